@@ -1,0 +1,323 @@
+"""Case configuration: one YAML file per DEA, validated with pydantic (unknown keys rejected).
+
+Units are SI with voltages in kV: x in m, force in N, m in kg, time in s, frequency in Hz.
+A bad file raises :class:`ConfigError` naming the file, the field path and what is allowed.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .errors import ConfigError
+from .model import ModelParameters
+
+__all__ = ["CASES", "CaseConfig", "apply_overrides", "case_schema", "load_case"]
+
+CASES = ("planar", "conical", "mes", "2dof")
+
+Pos = Annotated[float, Field(gt=0)]
+NonNeg = Annotated[float, Field(ge=0)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _check_range(lo_hi: tuple[float, float], what: str) -> None:
+    if not lo_hi[0] < lo_hi[1]:
+        raise ValueError(f"{what} must be [low, high] with low < high, got {list(lo_hi)}")
+
+
+class ModelSection(_Strict):
+    """Parameters of eq. (4), Table I layout; ``k`` and ``eta`` list the n rheological units."""
+
+    m: Pos = Field(description="moving mass, kg")
+    eta0: NonNeg = Field(description="damping, N s/m")
+    p: Pos = Field(description="linear stiffness of f(x) = p x + q x^2, N/m")
+    q: float = Field(description="quadratic stiffness, N/m^2")
+    a: float = Field(description="actuation coefficient of U^2 x^2, N/(kV^2 m^2)")
+    b: float = Field(description="actuation coefficient of U^2 x, N/(kV^2 m)")
+    c: Pos = Field(description="actuation coefficient of U^2, N/kV^2")
+    k: list[Pos] = Field(min_length=1, description="spring stiffness of each rheological unit, N/m")
+    eta: list[Pos] = Field(min_length=1, description="damper of each rheological unit, N s/m")
+
+    @model_validator(mode="after")
+    def _same_units(self) -> ModelSection:
+        if len(self.k) != len(self.eta):
+            raise ValueError(f"k lists {len(self.k)} rheological units but eta lists {len(self.eta)}")
+        return self
+
+    def parameters(self) -> ModelParameters:
+        return ModelParameters(self.m, self.eta0, self.p, self.q, self.a, self.b, self.c, self.k, self.eta)
+
+
+class Converter(_Strict):
+    bits: int = Field(16, ge=8, le=24, description="resolution")
+    range_v: tuple[float, float] = Field((-10.0, 10.0), description="analog range, V")
+
+    @model_validator(mode="after")
+    def _range(self) -> Converter:
+        _check_range(self.range_v, "range_v")
+        return self
+
+
+class Amplifier(_Strict):
+    gain: Pos = Field(1000.0, description="high-voltage amplifier gain, V/V")
+    output_limit_kv: Pos = Field(10.0, description="largest output of the amplifier, kV")
+
+
+class Sensor(_Strict):
+    range_m: tuple[float, float] = Field((-0.02, 0.02), description="measuring range, m")
+    analog_range_v: tuple[float, float] = Field((-10.0, 10.0), description="analog output for range_m, V")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> Sensor:
+        _check_range(self.range_m, "range_m")
+        _check_range(self.analog_range_v, "analog_range_v")
+        return self
+
+
+class RigSection(_Strict):
+    """The rig as built: sampling, converters, amplifier, displacement sensor."""
+
+    Ts: float = Field(0.001, gt=0, le=0.1, description="sampling time, s")
+    dac: Converter = Converter()
+    adc: Converter = Converter()
+    amplifier: Amplifier = Amplifier()
+    sensor: Sensor = Sensor()
+
+
+class Axis(_Strict):
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", description="axis name, e.g. x")
+    voltage_limit_kv: Pos = Field(description="largest voltage this channel may ever receive, kV")
+    model: ModelSection
+
+
+class SweepSection(_Strict):
+    """Eq. (31): V = A1 sin(pi t ((f2 - f1)/T t + f1) - pi/2) + A2, kV."""
+
+    A1: Pos = Field(description="amplitude, kV")
+    A2: NonNeg = Field(description="offset, kV")
+    f1: Pos = Field(description="start parameter, Hz (instantaneous frequency starts at f1/2)")
+    f2: Pos = Field(description="end parameter, Hz (instantaneous frequency ends at f2 - f1/2)")
+    T: Pos = Field(description="duration, s")
+
+    @model_validator(mode="after")
+    def _order(self) -> SweepSection:
+        if self.f2 <= self.f1:
+            raise ValueError(f"f2 must be above f1, got f1={self.f1}, f2={self.f2}")
+        if self.A2 < self.A1:
+            raise ValueError(f"A2 must be at least A1 so the voltage stays >= 0, got A1={self.A1}, A2={self.A2}")
+        return self
+
+
+class SinusoidSection(_Strict):
+    """Eq. (32): V = B1 sin(2 pi f t - pi/2) + B2, kV, at each frequency."""
+
+    B1: Pos = Field(description="amplitude, kV")
+    B2: NonNeg = Field(description="offset, kV")
+    frequencies_hz: list[Pos] = Field(min_length=1, description="frequencies, Hz")
+    cycles: Pos = Field(3.0, description="cycles recorded at each frequency")
+    min_duration_s: Pos = Field(10.0, description="shortest record at any frequency, s (shows the creep)")
+
+    @model_validator(mode="after")
+    def _positive(self) -> SinusoidSection:
+        if self.B2 < self.B1:
+            raise ValueError(f"B2 must be at least B1 so the voltage stays >= 0, got B1={self.B1}, B2={self.B2}")
+        return self
+
+    def duration(self, f: float) -> float:
+        return max(self.cycles / f, self.min_duration_s)
+
+
+class ExperimentsSection(_Strict):
+    sweep: SweepSection
+    sinusoid: SinusoidSection
+
+
+class PlantAmplifier(_Strict):
+    bandwidth_hz: Pos = Field(2000.0, description="first-order bandwidth of the amplifier, Hz")
+    slew_rate_kv_per_s: Pos = Field(500.0, description="slew-rate limit of the amplifier, kV/s")
+
+
+class PlantSensor(_Strict):
+    noise_std: NonNeg = Field(5e-7, description="Gaussian sensor noise, standard deviation, m")
+
+
+class SecondMode(_Strict):
+    """A secondary mass m2 = mass_ratio * m hung on the end effector (spring and damper)."""
+
+    frequency_hz: Pos
+    damping_ratio: Pos
+    mass_ratio: Pos
+
+
+class ExtraUnit(_Strict):
+    k: Pos = Field(description="N/m")
+    eta: Pos = Field(description="N s/m")
+
+
+class Unmodeled(_Strict):
+    """Effects a real actuator has and eq. (4) does not; used by the simulated plant only."""
+
+    extra_units: list[ExtraUnit] = Field(default_factory=list, description="rheological units beyond the model's")
+    cubic: float = Field(0.0, description="cubic stiffening: extra spring force cubic * x^3, N/m^3")
+    second_mode: SecondMode | None = None
+    sensor_lag_s: NonNeg = Field(0.0, description="first-order lag of the displacement sensor, s")
+
+
+class PlantSection(_Strict):
+    """The simulated plant behind the `sim` backend (ignored by hardware backends)."""
+
+    profile: Literal["twin", "lab"] = Field(
+        "twin", description="twin: the model exactly (plus rig and coupling); lab: also the effects under `lab`")
+    seed: int = Field(0, ge=0, description="seed of the sensor noise")
+    amplifier: PlantAmplifier = PlantAmplifier()
+    sensor: PlantSensor = PlantSensor()
+    coupling: list[list[float]] | None = Field(
+        None, description="coupling[i][j]: fraction of axis j's actuation force acting on axis i")
+    lab: dict[str, Unmodeled] = Field(default_factory=dict, description="per axis name: effects of profile lab")
+
+
+class CaseConfig(_Strict):
+    """One DEA case: the rig, its axes with their models, experiment defaults and the simulated plant."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_\-]+$")
+    description: str = ""
+    rig: RigSection = RigSection()
+    axes: list[Axis] = Field(min_length=1, max_length=8)
+    experiments: ExperimentsSection
+    plant: PlantSection = PlantSection()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CaseConfig:
+        names = [a.name for a in self.axes]
+        if len(set(names)) != len(names):
+            raise ValueError(f"axis names must be unique, got {names}")
+        amp = self.rig.amplifier
+        dac_max = max(abs(v) for v in self.rig.dac.range_v) * amp.gain / 1000.0
+        reach = min(amp.output_limit_kv, dac_max)
+        for a in self.axes:
+            if a.voltage_limit_kv > reach:
+                raise ValueError(f"axis {a.name}: voltage_limit_kv {a.voltage_limit_kv} is above what the "
+                                 f"amplifier can output ({reach:g} kV)")
+        nyq = 0.5 / self.rig.Ts
+        sw, si = self.experiments.sweep, self.experiments.sinusoid
+        if sw.f2 - sw.f1 / 2 >= nyq:
+            raise ValueError(f"experiments.sweep: f2 - f1/2 = {sw.f2 - sw.f1 / 2:g} Hz must be below Nyquist {nyq:g} Hz")
+        bad = [f for f in si.frequencies_hz if f >= nyq]
+        if bad:
+            raise ValueError(f"experiments.sinusoid.frequencies_hz: {bad} must be below Nyquist {nyq:g} Hz")
+        vmin = min(a.voltage_limit_kv for a in self.axes)
+        for what, peak in (("sweep A1 + A2", sw.A1 + sw.A2), ("sinusoid B1 + B2", si.B1 + si.B2)):
+            if peak > vmin + 1e-12:
+                raise ValueError(f"experiments: {what} = {peak:g} kV exceeds the voltage limit {vmin:g} kV")
+        n = len(self.axes)
+        if self.plant.coupling is not None:
+            c = self.plant.coupling
+            if len(c) != n or any(len(r) != n for r in c):
+                raise ValueError(f"plant.coupling must be a {n}x{n} matrix (one row per axis)")
+            if any(c[i][i] != 0 for i in range(n)):
+                raise ValueError("plant.coupling must have zeros on its diagonal")
+        unknown = set(self.plant.lab) - set(names)
+        if unknown:
+            raise ValueError(f"plant.lab names axes {sorted(unknown)}, the axes are {names}")
+        return self
+
+    def axis_key(self, axis: Axis) -> str:
+        """The paper's column name for an axis: the case name, or case_axis for several axes."""
+        return self.name if len(self.axes) == 1 else f"{self.name}_{axis.name}"
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+def case_schema() -> str:
+    """JSON Schema of a case config, for editors."""
+    return json.dumps(CaseConfig.model_json_schema(), indent=2)
+
+
+def _set_path(data: Any, path: list[str], value: Any, full: str) -> None:
+    node = data
+    for i, key in enumerate(path):
+        last = i == len(path) - 1
+        if isinstance(node, list):
+            if not key.isdigit() or int(key) >= len(node):
+                raise ConfigError(f"--set {full}: '{key}' is not an index of a list of {len(node)}")
+            if last:
+                node[int(key)] = value
+            else:
+                node = node[int(key)]
+        elif isinstance(node, dict):
+            if last:
+                node[key] = value
+            else:
+                node = node.setdefault(key, {})
+        else:
+            raise ConfigError(f"--set {full}: '{'.'.join(path[:i])}' is a value, not a section")
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Apply ``key.sub.0.leaf=value`` overrides (values parsed as YAML) to raw config data."""
+    for item in overrides:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. plant.sensor.noise_std=0")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else None
+        except yaml.YAMLError as e:
+            raise ConfigError(f"--set {item!r}: value is not valid YAML ({e})") from None
+        _set_path(data, key.strip().split("."), value, key.strip())
+    return data
+
+
+def _format_errors(source: str, err: ValidationError) -> str:
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        msg = e["msg"].removeprefix("Value error, ")
+        if e["type"] == "extra_forbidden":
+            msg = "unknown field (not allowed; `dea schema` lists the fields)"
+        elif e["type"] != "value_error" and "input" in e and not isinstance(e["input"], dict | list):
+            msg += f" (got {e['input']!r})"
+        lines.append(f"  {loc}: {msg}")
+    return f"{source}: invalid config\n" + "\n".join(lines)
+
+
+def packaged_case_path(name: str) -> Path:
+    if name not in CASES:
+        raise ConfigError(f"--case {name!r}: unknown case, choose one of {', '.join(CASES)}")
+    return Path(str(resources.files("dea_cli") / "configs" / f"{name}.yaml"))
+
+
+def load_case(path: str | Path | None = None, *, case: str | None = None,
+              overrides: Sequence[str] = ()) -> CaseConfig:
+    """Load and validate a case from a YAML file or a packaged case name, with overrides applied."""
+    if (path is None) == (case is None):
+        raise ConfigError("give either a config file or --case NAME (" + ", ".join(CASES) + ")")
+    p = packaged_case_path(case) if case is not None else Path(path)  # type: ignore[arg-type]
+    source = str(path) if path is not None else f"--case {case}"
+    try:
+        text = p.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{source}: no such file") from None
+    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{source}: cannot read ({e})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{source}: not valid YAML: {e}") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a config must be a YAML mapping with the sections of `dea schema`")
+    data = apply_overrides(data, overrides)
+    try:
+        return CaseConfig.model_validate(data)
+    except ValidationError as e:
+        raise ConfigError(_format_errors(source, e)) from None

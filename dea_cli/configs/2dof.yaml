@@ -1,0 +1,66 @@
+# dea case config: 2-DOF DEA (Case IV, acrylic elastomer), axes X and Y
+# Units: SI with voltages in kV (x in m, force in N, mass in kg, time in s, frequency in Hz).
+# `dea schema` prints the JSON Schema of this file. Parameters under `model` are the paper's
+# identified values (Table I), used as the simulated actuator and as the default model.
+name: 2dof
+description: 2-DOF DEA (Case IV, acrylic elastomer), axes X and Y
+rig:                        # the rig as built (Section IV-B)
+  Ts: 0.001                 # sampling time, s (dSPACE MicroLabBox, 1 kHz)
+  dac: {bits: 16, range_v: [-10.0, 10.0]}
+  adc: {bits: 16, range_v: [-10.0, 10.0]}
+  amplifier: {gain: 1000.0, output_limit_kv: 10.0}     # Trek 10/10B-HS
+  sensor: {range_m: [-0.02, 0.02], analog_range_v: [-10.0, 10.0]}   # Keyence LK-H085
+axes:
+  - name: x
+    voltage_limit_kv: 4.0      # breakdown-safe limit (Section IV-B)
+    model:                 # Table I of the paper (2dof_x), eq. (4); SI units, U in kV
+      m: 0.026
+      eta0: 2.48
+      p: 112.65
+      q: 5.87
+      a: 0.31
+      b: 0.3
+      c: 0.017
+      k: [325.8, 66.83, 35.19, 0.011]       # N/m, rheological units 1-4
+      eta: [7.18, 36.39, 342.76, 2097.28]   # N s/m
+  - name: y
+    voltage_limit_kv: 4.0      # breakdown-safe limit (Section IV-B)
+    model:                 # Table I of the paper (2dof_y), eq. (4); SI units, U in kV
+      m: 0.026
+      eta0: 2.43
+      p: 101.0
+      q: 5.39
+      a: 3.07
+      b: 0.29
+      c: 0.015
+      k: [296.34, 62.44, 31.85, 0.011]       # N/m, rheological units 1-4
+      eta: [6.4, 35.48, 325.32, 1961.49]   # N s/m
+experiments:                # Section IV-B defaults
+  sweep: {A1: 2.0, A2: 2.0, f1: 0.1, f2: 15.0, T: 150.0}    # eq. (31), kV; f_inst runs 0.05..14.95 Hz
+  sinusoid:                 # eq. (32), kV
+    B1: 1.5
+    B2: 2.5
+    frequencies_hz: [0.1, 1.0, 5.0, 10.0]    # Table II
+    cycles: 3
+    min_duration_s: 10.0
+plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  seed: 0
+  amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
+  sensor: {noise_std: 5.0e-7}       # m (0.5 um)
+  coupling: [[0.0, 0.03], [0.03, 0.0]]   # fraction of the other axis's actuation force (cross-coupling, Table V)
+  lab:                      # unmodeled effects switched on by `--profile lab` (documented in README)
+    x:
+      extra_units:
+        - {k: 11.27, eta: 0.02253}
+        - {k: 5.633, eta: 169}
+      cubic: 1.56e+06
+      second_mode: {frequency_hz: 25.0, damping_ratio: 0.05, mass_ratio: 0.1}
+      sensor_lag_s: 0.0005
+    y:
+      extra_units:
+        - {k: 10.1, eta: 0.0202}
+        - {k: 5.05, eta: 151.5}
+      cubic: 1.4e+06
+      second_mode: {frequency_hz: 25.0, damping_ratio: 0.05, mass_ratio: 0.1}
+      sensor_lag_s: 0.0005

@@ -1,0 +1,46 @@
+# dea case config: DEA with a minimum energy structure (Case III, acrylic elastomer)
+# Units: SI with voltages in kV (x in m, force in N, mass in kg, time in s, frequency in Hz).
+# `dea schema` prints the JSON Schema of this file. Parameters under `model` are the paper's
+# identified values (Table I), used as the simulated actuator and as the default model.
+name: mes
+description: DEA with a minimum energy structure (Case III, acrylic elastomer)
+rig:                        # the rig as built (Section IV-B)
+  Ts: 0.001                 # sampling time, s (dSPACE MicroLabBox, 1 kHz)
+  dac: {bits: 16, range_v: [-10.0, 10.0]}
+  adc: {bits: 16, range_v: [-10.0, 10.0]}
+  amplifier: {gain: 1000.0, output_limit_kv: 10.0}     # Trek 10/10B-HS
+  sensor: {range_m: [-0.02, 0.02], analog_range_v: [-10.0, 10.0]}   # Keyence LK-H085
+axes:
+  - name: x
+    voltage_limit_kv: 5.0      # breakdown-safe limit (Section IV-B)
+    model:                 # Table I of the paper (mes), eq. (4); SI units, U in kV
+      m: 0.023
+      eta0: 0.021
+      p: 81.86
+      q: 26.76
+      a: 1.43
+      b: 0.0016
+      c: 0.031
+      k: [2579.35, 103.54, 32.22, 0.011]       # N/m, rheological units 1-4
+      eta: [2.12, 5.05, 58.44, 378.2]   # N s/m
+experiments:                # Section IV-B defaults
+  sweep: {A1: 2.0, A2: 3.0, f1: 0.1, f2: 15.0, T: 150.0}    # eq. (31), kV; f_inst runs 0.05..14.95 Hz
+  sinusoid:                 # eq. (32), kV
+    B1: 2.0
+    B2: 3.0
+    frequencies_hz: [0.1, 1.0, 5.0, 10.0]    # Table II
+    cycles: 3
+    min_duration_s: 10.0
+plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  seed: 0
+  amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
+  sensor: {noise_std: 5.0e-7}       # m (0.5 um)
+  lab:                      # unmodeled effects switched on by `--profile lab` (documented in README)
+    x:
+      extra_units:
+        - {k: 8.186, eta: 0.01637}
+        - {k: 4.093, eta: 122.8}
+      cubic: 6.4e+04
+      second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
+      sensor_lag_s: 0.0005

@@ -1,0 +1,149 @@
+"""The generalized dynamic model of a DEA, eq. (4) of the paper.
+
+    m x'' + eta0 x' + p x + q x^2 + sum_i k_i z_i = U^2 (a x^2 + b x + c)
+    k_i z_i = eta_i (x' - z_i')                     (rheological units, Maxwell elements)
+
+Units are SI with the voltage in kV: x in m, U in kV, force in N, m in kg.
+The state of one axis is ``[x, v, z_1 .. z_n]``. Everything here is pure numpy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "ForceDecomposition",
+    "ModelParameters",
+    "force_decomposition",
+    "rhs",
+    "static_equilibrium",
+]
+
+#: names of the scalar parameters, in the order of :meth:`ModelParameters.scalars`
+SCALAR_NAMES: tuple[str, ...] = ("m", "eta0", "p", "q", "a", "b", "c")
+
+
+@dataclass(frozen=True)
+class ModelParameters:
+    """Parameters of eq. (4) for one axis (Table I layout)."""
+
+    m: float
+    eta0: float
+    p: float
+    q: float
+    a: float
+    b: float
+    c: float
+    k: tuple[float, ...] = field(default=())
+    eta: tuple[float, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k", tuple(float(v) for v in self.k))
+        object.__setattr__(self, "eta", tuple(float(v) for v in self.eta))
+        if len(self.k) != len(self.eta):
+            raise ValueError(f"k has {len(self.k)} entries but eta has {len(self.eta)}")
+
+    @property
+    def rheological_units(self) -> int:
+        """Number n of Maxwell rheological units."""
+        return len(self.k)
+
+    @property
+    def time_constants(self) -> np.ndarray:
+        """Relaxation times eta_i / k_i of the rheological units, s."""
+        return np.asarray(self.eta) / np.asarray(self.k)
+
+    def scalars(self) -> np.ndarray:
+        """``[m, eta0, p, q, a, b, c]`` as an array."""
+        return np.array([getattr(self, n) for n in SCALAR_NAMES], dtype=float)
+
+    def to_dict(self) -> dict[str, float | list[float]]:
+        d: dict[str, float | list[float]] = {n: float(getattr(self, n)) for n in SCALAR_NAMES}
+        d["k"] = list(self.k)
+        d["eta"] = list(self.eta)
+        return d
+
+    def linear_matrix(self) -> np.ndarray:
+        """State matrix of eq. (4) linearized at x = 0, U = 0 (the quadratic terms dropped)."""
+        n = self.rheological_units
+        A = np.zeros((2 + n, 2 + n))
+        A[0, 1] = 1.0
+        A[1, 0] = -self.p / self.m
+        A[1, 1] = -self.eta0 / self.m
+        for i, (ki, ei) in enumerate(zip(self.k, self.eta)):
+            A[1, 2 + i] = -ki / self.m
+            A[2 + i, 1] = 1.0
+            A[2 + i, 2 + i] = -ki / ei
+        return A
+
+
+def rhs(params: ModelParameters, state: np.ndarray, u_kv: float) -> np.ndarray:
+    """Time derivative of ``[x, v, z_1..z_n]`` under a voltage ``u_kv`` (kV), eq. (4)."""
+    x, v = state[0], state[1]
+    z = np.asarray(state[2:])
+    k = np.asarray(params.k)
+    eta = np.asarray(params.eta)
+    actuation = u_kv**2 * (params.a * x**2 + params.b * x + params.c)
+    force = actuation - params.eta0 * v - params.p * x - params.q * x**2 - np.dot(k, z)
+    dz = v - k / eta * z
+    return np.concatenate(([v, force / params.m], dz))
+
+
+def static_equilibrium(params: ModelParameters, u_kv: float) -> float:
+    """Displacement x solving p x + q x^2 = U^2 (a x^2 + b x + c) nearest to the linear estimate c U^2 / p.
+
+    At steady state every z_i = 0 and v = 0, so eq. (4) reduces to this quadratic.
+    """
+    u2 = u_kv**2
+    A = params.q - params.a * u2
+    B = params.p - params.b * u2
+    C = -params.c * u2
+    if abs(A) < 1e-300:
+        return float(-C / B)
+    disc = B * B - 4 * A * C
+    if disc < 0:
+        raise ValueError(f"no static equilibrium at U = {u_kv} kV (electromechanical instability)")
+    roots = np.array([(-B + np.sqrt(disc)) / (2 * A), (-B - np.sqrt(disc)) / (2 * A)])
+    guess = params.c * u2 / params.p
+    return float(roots[np.argmin(np.abs(roots - guess))])
+
+
+@dataclass(frozen=True)
+class ForceDecomposition:
+    """The force terms of eq. (4) along a record (the paper's Fig. 9), N; arrays of shape (N,)."""
+
+    elastic: np.ndarray  # p x + q x^2
+    actuation: np.ndarray  # U^2 (a x^2 + b x + c)
+    viscoelastic: np.ndarray  # sum_i k_i z_i
+    damping: np.ndarray  # eta0 x'
+
+    @property
+    def inertial(self) -> np.ndarray:
+        """m x'' = actuation - elastic - viscoelastic - damping."""
+        return self.actuation - self.elastic - self.viscoelastic - self.damping
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {
+            "elastic": self.elastic,
+            "actuation": self.actuation,
+            "viscoelastic": self.viscoelastic,
+            "damping": self.damping,
+            "inertial": self.inertial,
+        }
+
+
+def force_decomposition(
+    params: ModelParameters, x: np.ndarray, v: np.ndarray, z: np.ndarray, u_kv: np.ndarray
+) -> ForceDecomposition:
+    """Forces of eq. (4) from states x (N,), v (N,), z (N, n) and the applied voltage u (N,) in kV."""
+    x = np.asarray(x, dtype=float)
+    z = np.asarray(z, dtype=float).reshape(len(x), -1)
+    u = np.asarray(u_kv, dtype=float)
+    return ForceDecomposition(
+        elastic=params.p * x + params.q * x**2,
+        actuation=u**2 * (params.a * x**2 + params.b * x + params.c),
+        viscoelastic=z @ np.asarray(params.k),
+        damping=params.eta0 * np.asarray(v, dtype=float),
+    )

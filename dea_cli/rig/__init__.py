@@ -1,0 +1,57 @@
+"""Hardware-abstraction layer: ``open_rig(name, case)`` finds a backend and wraps it in the safety layer.
+
+Backends register a factory ``factory(case, seed) -> Rig`` in the entry-point group
+``dea_cli.backends`` (``sim`` is built in).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from importlib import import_module
+from importlib.metadata import entry_points
+from typing import Any
+
+from ..errors import BackendError, DeaError
+from .base import Channel, Reading, Rig
+from .safety import SafeRig
+
+__all__ = ["Channel", "Reading", "Rig", "SafeRig", "available_backends", "open_rig"]
+
+GROUP = "dea_cli.backends"
+_BUILTIN = {"sim": "dea_cli.rig.sim:open_sim_rig"}
+
+
+def available_backends() -> dict[str, str]:
+    """Backend name -> ``module:factory`` for the built-in and every registered backend."""
+    found = dict(_BUILTIN)
+    for ep in entry_points(group=GROUP):
+        found[ep.name] = ep.value
+    return found
+
+
+def _load(name: str, target: str) -> Callable[..., Any]:
+    module, _, attr = target.partition(":")
+    try:
+        obj: Any = import_module(module)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except Exception as e:  # a broken plugin must not crash the CLI
+        raise BackendError(f"backend {name!r} ({target}) failed to load: {type(e).__name__}: {e}") from None
+    return obj
+
+
+def open_rig(name: str, case: Any, *, seed: int | None = None) -> SafeRig:
+    """Open backend ``name`` for a validated case config, behind the safety layer."""
+    backends = available_backends()
+    if name not in backends:
+        raise BackendError(f"--backend {name!r}: unknown backend; installed: {', '.join(sorted(backends))}")
+    factory = _load(name, backends[name])
+    try:
+        rig = factory(case, seed=seed)
+    except DeaError:
+        raise
+    except Exception as e:
+        raise BackendError(f"backend {name!r} failed to start: {type(e).__name__}: {e}") from None
+    if not isinstance(rig, Rig):
+        raise BackendError(f"backend {name!r} returned {type(rig).__name__}, not a dea_cli.rig.Rig")
+    return SafeRig(rig)
