@@ -1,0 +1,203 @@
+"""The `dea` command line: parse, load the config, call one function, report. Errors exit with code 2."""
+
+from __future__ import annotations
+
+import functools
+import shlex
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+
+from . import __version__
+from .config import CASES, CaseConfig, case_schema, load_case
+from .console import console, err_console, print_run, progress_bar, sinusoid_table, sweep_table
+from .errors import DeaError
+from .rig import available_backends
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Model, identify and control dielectric elastomer actuators on a simulated or real rig.")
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+ConfigArg = Annotated[Path | None, typer.Argument(help="case config YAML (or use --case)", show_default=False)]
+CaseOpt = Annotated[str | None, typer.Option("--case", help=f"packaged case: {', '.join(CASES)}")]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a config field: KEY.PATH=VALUE")]
+ProfileOpt = Annotated[str | None, typer.Option("--profile", help="plant profile: twin (the model) or lab")]
+BackendOpt = Annotated[str, typer.Option("--backend", help="rig backend (`dea backends` lists them)")]
+SeedOpt = Annotated[int | None, typer.Option("--seed", help="seed of the simulated sensor noise")]
+OutOpt = Annotated[Path, typer.Option("--out", help="directory for the run file and figure (or a .h5 path)")]
+AxisOpt = Annotated[list[str] | None, typer.Option("--axis", help="excite only this axis (repeatable)")]
+PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="write the PNG figure")]
+
+
+def reports_errors(fn: F) -> F:
+    """Turn a DeaError into one message on stderr and exit code 2; Ctrl-C into exit code 130."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except DeaError as e:
+            err_console.print(f"[red]error:[/red] {e}", highlight=False, markup=True)
+            raise typer.Exit(e.exit_code) from None
+        except KeyboardInterrupt:
+            err_console.print("[yellow]interrupted[/yellow]: what was recorded is kept, marked aborted")
+            raise typer.Exit(130) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+def _case(config: Path | None, case: str | None, sets: list[str] | None, profile: str | None,
+          seed: int | None, extra: list[str] | None = None) -> CaseConfig:
+    overrides = list(sets or [])
+    if profile is not None:
+        overrides.append(f"plant.profile={profile}")
+    if seed is not None:
+        overrides.append(f"plant.seed={seed}")
+    return load_case(config, case=case, overrides=overrides + list(extra or []))
+
+
+def _command() -> str:
+    return "dea " + shlex.join(sys.argv[1:])
+
+
+def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: str, plot: bool) -> Path:
+    from . import experiments as E
+
+    if not plans:
+        raise DeaError("--axis: no axis of this case matches; axes are "
+                       + ", ".join(a.name for a in case.axes))
+    path = E.default_run_path(out, kind, case)
+    total = sum(len(p.u_cmd) for p in plans)
+    try:
+        with progress_bar(total, f"{kind} {case.name}") as advance:
+            E.record(case, kind, plans, path, backend=backend, command=_command(), progress=advance)
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(f"run file kept: {path} (marked aborted)")
+        raise
+    from .runfile import read_run
+
+    run = read_run(path)
+    if kind == "sweep":
+        rows = E.sweep_summary(run)
+        console.print(sweep_table(rows, f"{case.name}: frequency sweep, eq. (31)"))
+    else:
+        rows = E.sinusoid_summary(run)
+        console.print(sinusoid_table(rows, f"{case.name}: sinusoidal voltages, eq. (32)"))
+    console.print(f"run file: {path}")
+    if plot:
+        from . import plots
+
+        fig = (plots.plot_sweep(run, rows, path.with_suffix(".png")) if kind == "sweep"
+               else plots.plot_sinusoid(run, path.with_suffix(".png")))
+        console.print(f"figure:   {fig}")
+    return path
+
+
+@app.command()
+@reports_errors
+def sweep(config: ConfigArg = None, case: CaseOpt = None, set_: SetOpt = None, profile: ProfileOpt = None,
+          backend: BackendOpt = "sim", seed: SeedOpt = None, out: OutOpt = Path("runs"), axis: AxisOpt = None,
+          plot: PlotOpt = True) -> None:
+    """Frequency sweep, eq. (31), on each axis in turn: the amplitude-frequency response (Fig. 6)."""
+    from .experiments import sweep_plan
+
+    c = _case(config, case, set_, profile, seed)
+    _record(c, "sweep", sweep_plan(c, axis), out, backend, plot)
+
+
+@app.command()
+@reports_errors
+def sinusoid(config: ConfigArg = None, case: CaseOpt = None,
+             freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
+             set_: SetOpt = None, profile: ProfileOpt = None, backend: BackendOpt = "sim", seed: SeedOpt = None,
+             out: OutOpt = Path("runs"), axis: AxisOpt = None, plot: PlotOpt = True) -> None:
+    """Sinusoidal voltages, eq. (32), at the config's frequencies: creep and hysteresis (Fig. 7)."""
+    from .experiments import sinusoid_plan
+
+    extra = [f"experiments.sinusoid.frequencies_hz={list(freq)}"] if freq else []
+    c = _case(config, case, set_, profile, seed, extra)
+    _record(c, "sinusoid", sinusoid_plan(c, axes=axis), out, backend, plot)
+
+
+@app.command()
+@reports_errors
+def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
+    """What is in a run file, at a glance (also one cut short or still being written)."""
+    from .runfile import read_run
+
+    print_run(read_run(run, with_data=True))
+
+
+@app.command()
+@reports_errors
+def export(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
+           csv: Annotated[Path, typer.Option("--csv", help="directory for one CSV per segment")]) -> None:
+    """Export a run's segments as plain CSV (header row: column names with units)."""
+    from .runfile import read_run
+    from .tables import export_csv
+
+    for p in export_csv(read_run(run), csv):
+        console.print(str(p))
+
+
+@app.command()
+@reports_errors
+def forces(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
+           segment: Annotated[str | None, typer.Option("--segment", help="only this segment (e.g. 1Hz)")] = None,
+           config: Annotated[Path | None, typer.Option("--model", help="config whose model to use")] = None,
+           plot: PlotOpt = True) -> None:
+    """Force decomposition of eq. (4) along a run, the model replayed on its voltage (Fig. 9)."""
+    from rich.table import Table
+
+    from .replay import run_forces
+    from .runfile import read_run
+
+    r = read_run(run)
+    result = run_forces(r, load_case(config) if config else None, segment)
+    t = Table(title=f"{run.name}: RMS of each force term of eq. (4), mN")
+    names = list(result[0].forces.as_dict()) if result else []
+    for h in ["segment", "axis", *names]:
+        t.add_column(h, justify="right")
+    for sf in result:
+        t.add_row(sf.segment, sf.axis, *[f"{(v**2).mean() ** 0.5 * 1e3:.3f}" for v in sf.forces.as_dict().values()])
+    console.print(t)
+    if plot:
+        from . import plots
+
+        for sf in result:
+            path = run.with_name(f"{run.stem}_forces_{sf.segment}.png")
+            plots.plot_forces(sf.t, sf.forces.as_dict(), f"{r.attrs.get('case')} {sf.segment}: forces of eq. (4)",
+                              path)
+            console.print(f"figure: {path}")
+
+
+@app.command()
+def schema() -> None:
+    """Print the JSON Schema of a case config (for editor validation and completion)."""
+    typer.echo(case_schema())
+
+
+@app.command()
+def backends() -> None:
+    """List the rig backends (built in and registered under the entry-point group dea_cli.backends)."""
+    for name, target in sorted(available_backends().items()):
+        typer.echo(f"{name}\t{target}")
+
+
+@app.command()
+def version() -> None:
+    """Print the version."""
+    typer.echo(__version__)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()
