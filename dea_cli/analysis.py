@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from scipy.signal import find_peaks
 
@@ -13,9 +15,7 @@ def stroke(x: np.ndarray) -> float:
     return float(np.max(x) - np.min(x)) if len(x) else float("nan")
 
 
-def amplitude_frequency(
-    t: np.ndarray, x: np.ndarray, f1: float, f2: float, T: float
-) -> tuple[np.ndarray, np.ndarray]:
+def amplitude_frequency(t: np.ndarray, x: np.ndarray, f1: float, f2: float, T: float) -> tuple[np.ndarray, np.ndarray]:
     """Amplitude-frequency response of an eq. (31) sweep (the paper's Fig. 6).
 
     The record is cut into the excitation's cycles (its phase ``pi t ((f2 - f1) t / T + f1)`` crossing
@@ -25,9 +25,9 @@ def amplitude_frequency(
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     cycle = np.floor(t * ((f2 - f1) / T * t + f1) / 2.0).astype(np.int64)
-    edges = np.flatnonzero(np.diff(cycle)) + 1
+    edges = np.concatenate(([0], np.flatnonzero(np.diff(cycle)) + 1))
     freq, amp = [], []
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    for lo, hi in itertools.pairwise(edges):
         if hi - lo < 4:
             break
         freq.append((f2 - f1) * t[(lo + hi) // 2] / T + f1 / 2)

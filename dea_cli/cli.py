@@ -17,8 +17,12 @@ from .console import console, err_console, print_run, progress_bar, sinusoid_tab
 from .errors import DeaError
 from .rig import available_backends
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="Model, identify and control dielectric elastomer actuators on a simulated or real rig.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="Model, identify and control dielectric elastomer actuators on a simulated or real rig.",
+)
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -50,8 +54,14 @@ def reports_errors(fn: F) -> F:
     return wrapper  # type: ignore[return-value]
 
 
-def _case(config: Path | None, case: str | None, sets: list[str] | None, profile: str | None,
-          seed: int | None, extra: list[str] | None = None) -> CaseConfig:
+def _case(
+    config: Path | None,
+    case: str | None,
+    sets: list[str] | None,
+    profile: str | None,
+    seed: int | None,
+    extra: list[str] | None = None,
+) -> CaseConfig:
     overrides = list(sets or [])
     if profile is not None:
         overrides.append(f"plant.profile={profile}")
@@ -68,8 +78,7 @@ def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: s
     from . import experiments as E
 
     if not plans:
-        raise DeaError("--axis: no axis of this case matches; axes are "
-                       + ", ".join(a.name for a in case.axes))
+        raise DeaError("--axis: no axis of this case matches; axes are " + ", ".join(a.name for a in case.axes))
     path = E.default_run_path(out, kind, case)
     total = sum(len(p.u_cmd) for p in plans)
     try:
@@ -92,17 +101,28 @@ def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: s
     if plot:
         from . import plots
 
-        fig = (plots.plot_sweep(run, rows, path.with_suffix(".png")) if kind == "sweep"
-               else plots.plot_sinusoid(run, path.with_suffix(".png")))
+        fig = (
+            plots.plot_sweep(run, rows, path.with_suffix(".png"))
+            if kind == "sweep"
+            else plots.plot_sinusoid(run, path.with_suffix(".png"))
+        )
         console.print(f"figure:   {fig}")
     return path
 
 
 @app.command()
 @reports_errors
-def sweep(config: ConfigArg = None, case: CaseOpt = None, set_: SetOpt = None, profile: ProfileOpt = None,
-          backend: BackendOpt = "sim", seed: SeedOpt = None, out: OutOpt = Path("runs"), axis: AxisOpt = None,
-          plot: PlotOpt = True) -> None:
+def sweep(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    axis: AxisOpt = None,
+    plot: PlotOpt = True,
+) -> None:
     """Frequency sweep, eq. (31), on each axis in turn: the amplitude-frequency response (Fig. 6)."""
     from .experiments import sweep_plan
 
@@ -112,10 +132,18 @@ def sweep(config: ConfigArg = None, case: CaseOpt = None, set_: SetOpt = None, p
 
 @app.command()
 @reports_errors
-def sinusoid(config: ConfigArg = None, case: CaseOpt = None,
-             freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
-             set_: SetOpt = None, profile: ProfileOpt = None, backend: BackendOpt = "sim", seed: SeedOpt = None,
-             out: OutOpt = Path("runs"), axis: AxisOpt = None, plot: PlotOpt = True) -> None:
+def sinusoid(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    axis: AxisOpt = None,
+    plot: PlotOpt = True,
+) -> None:
     """Sinusoidal voltages, eq. (32), at the config's frequencies: creep and hysteresis (Fig. 7)."""
     from .experiments import sinusoid_plan
 
@@ -135,8 +163,10 @@ def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
 
 @app.command()
 @reports_errors
-def export(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
-           csv: Annotated[Path, typer.Option("--csv", help="directory for one CSV per segment")]) -> None:
+def export(
+    run: Annotated[Path, typer.Argument(help="run file (.h5)")],
+    csv: Annotated[Path, typer.Option("--csv", help="directory for one CSV per segment")],
+) -> None:
     """Export a run's segments as plain CSV (header row: column names with units)."""
     from .runfile import read_run
     from .tables import export_csv
@@ -147,10 +177,12 @@ def export(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
 
 @app.command()
 @reports_errors
-def forces(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
-           segment: Annotated[str | None, typer.Option("--segment", help="only this segment (e.g. 1Hz)")] = None,
-           config: Annotated[Path | None, typer.Option("--model", help="config whose model to use")] = None,
-           plot: PlotOpt = True) -> None:
+def forces(
+    run: Annotated[Path, typer.Argument(help="run file (.h5)")],
+    segment: Annotated[str | None, typer.Option("--segment", help="only this segment (e.g. 1Hz)")] = None,
+    config: Annotated[Path | None, typer.Option("--model", help="config whose model to use")] = None,
+    plot: PlotOpt = True,
+) -> None:
     """Force decomposition of eq. (4) along a run, the model replayed on its voltage (Fig. 9)."""
     from rich.table import Table
 
@@ -171,8 +203,7 @@ def forces(run: Annotated[Path, typer.Argument(help="run file (.h5)")],
 
         for sf in result:
             path = run.with_name(f"{run.stem}_forces_{sf.segment}.png")
-            plots.plot_forces(sf.t, sf.forces.as_dict(), f"{r.attrs.get('case')} {sf.segment}: forces of eq. (4)",
-                              path)
+            plots.plot_forces(sf.t, sf.forces.as_dict(), f"{r.attrs.get('case')} {sf.segment}: forces of eq. (4)", path)
             console.print(f"figure: {path}")
 
 

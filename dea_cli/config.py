@@ -177,12 +177,14 @@ class PlantSection(_Strict):
     """The simulated plant behind the `sim` backend (ignored by hardware backends)."""
 
     profile: Literal["twin", "lab"] = Field(
-        "twin", description="twin: the model exactly (plus rig and coupling); lab: also the effects under `lab`")
+        "twin", description="twin: the model exactly (plus rig and coupling); lab: also the effects under `lab`"
+    )
     seed: int = Field(0, ge=0, description="seed of the sensor noise")
     amplifier: PlantAmplifier = PlantAmplifier()
     sensor: PlantSensor = PlantSensor()
     coupling: list[list[float]] | None = Field(
-        None, description="coupling[i][j]: fraction of axis j's actuation force acting on axis i")
+        None, description="coupling[i][j]: fraction of axis j's actuation force acting on axis i"
+    )
     lab: dict[str, Unmodeled] = Field(default_factory=dict, description="per axis name: effects of profile lab")
 
 
@@ -206,12 +208,16 @@ class CaseConfig(_Strict):
         reach = min(amp.output_limit_kv, dac_max)
         for a in self.axes:
             if a.voltage_limit_kv > reach:
-                raise ValueError(f"axis {a.name}: voltage_limit_kv {a.voltage_limit_kv} is above what the "
-                                 f"amplifier can output ({reach:g} kV)")
+                raise ValueError(
+                    f"axis {a.name}: voltage_limit_kv {a.voltage_limit_kv} is above what the "
+                    f"amplifier can output ({reach:g} kV)"
+                )
         nyq = 0.5 / self.rig.Ts
         sw, si = self.experiments.sweep, self.experiments.sinusoid
         if sw.f2 - sw.f1 / 2 >= nyq:
-            raise ValueError(f"experiments.sweep: f2 - f1/2 = {sw.f2 - sw.f1 / 2:g} Hz must be below Nyquist {nyq:g} Hz")
+            raise ValueError(
+                f"experiments.sweep: f2 - f1/2 = {sw.f2 - sw.f1 / 2:g} Hz must be below Nyquist {nyq:g} Hz"
+            )
         bad = [f for f in si.frequencies_hz if f >= nyq]
         if bad:
             raise ValueError(f"experiments.sinusoid.frequencies_hz: {bad} must be below Nyquist {nyq:g} Hz")
@@ -297,8 +303,7 @@ def packaged_case_path(name: str) -> Path:
     return Path(str(resources.files("dea_cli") / "configs" / f"{name}.yaml"))
 
 
-def load_case(path: str | Path | None = None, *, case: str | None = None,
-              overrides: Sequence[str] = ()) -> CaseConfig:
+def load_case(path: str | Path | None = None, *, case: str | None = None, overrides: Sequence[str] = ()) -> CaseConfig:
     """Load and validate a case from a YAML file or a packaged case name, with overrides applied."""
     if (path is None) == (case is None):
         raise ConfigError("give either a config file or --case NAME (" + ", ".join(CASES) + ")")

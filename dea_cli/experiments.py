@@ -43,14 +43,29 @@ def sweep_plan(case: CaseConfig, axes: Sequence[str] | None = None) -> list[Segm
     sw = case.experiments.sweep
     t = signals.sample_times(sw.T, case.rig.Ts)
     u = signals.sweep_voltage(t, sw.A1, sw.A2, sw.f1, sw.f2, sw.T)
-    return [SegmentPlan(f"sweep_{a.name}", _excite(case, i, u),
-                        {"kind": "sweep", "axis": a.name, "axis_key": case.axis_key(a), "A1": sw.A1, "A2": sw.A2,
-                         "f1": sw.f1, "f2": sw.f2, "T": sw.T})
-            for i, a in enumerate(case.axes) if axes is None or a.name in axes]
+    return [
+        SegmentPlan(
+            f"sweep_{a.name}",
+            _excite(case, i, u),
+            {
+                "kind": "sweep",
+                "axis": a.name,
+                "axis_key": case.axis_key(a),
+                "A1": sw.A1,
+                "A2": sw.A2,
+                "f1": sw.f1,
+                "f2": sw.f2,
+                "T": sw.T,
+            },
+        )
+        for i, a in enumerate(case.axes)
+        if axes is None or a.name in axes
+    ]
 
 
-def sinusoid_plan(case: CaseConfig, frequencies: Sequence[float] | None = None,
-                  axes: Sequence[str] | None = None) -> list[SegmentPlan]:
+def sinusoid_plan(
+    case: CaseConfig, frequencies: Sequence[float] | None = None, axes: Sequence[str] | None = None
+) -> list[SegmentPlan]:
     """Eq. (32) at each frequency on each axis in turn (the others at 0 kV)."""
     si = case.experiments.sinusoid
     plans = []
@@ -60,9 +75,20 @@ def sinusoid_plan(case: CaseConfig, frequencies: Sequence[float] | None = None,
         for f in frequencies or si.frequencies_hz:
             t = signals.sample_times(si.duration(f), case.rig.Ts)
             u = signals.sinusoid_voltage(t, si.B1, si.B2, f)
-            plans.append(SegmentPlan(f"sin_{a.name}_{f:g}Hz", _excite(case, i, u),
-                                     {"kind": "sinusoid", "axis": a.name, "axis_key": case.axis_key(a),
-                                      "frequency_hz": float(f), "B1": si.B1, "B2": si.B2}))
+            plans.append(
+                SegmentPlan(
+                    f"sin_{a.name}_{f:g}Hz",
+                    _excite(case, i, u),
+                    {
+                        "kind": "sinusoid",
+                        "axis": a.name,
+                        "axis_key": case.axis_key(a),
+                        "frequency_hz": float(f),
+                        "B1": si.B1,
+                        "B2": si.B2,
+                    },
+                )
+            )
     return plans
 
 
@@ -76,8 +102,9 @@ def _columns(rig: SafeRig, first: Reading) -> dict[str, tuple[tuple[int, ...], s
     return cols
 
 
-def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], writer: RunWriter,
-                 progress: Progress | None = None) -> None:
+def run_segments(
+    rig: SafeRig, plans: Sequence[SegmentPlan], writer: RunWriter, progress: Progress | None = None
+) -> None:
     """Play each segment from rest and record it; the rig is stopped safely however this ends.
 
     Row k of a segment holds t_k, the command and the applied voltage over [t_k, t_k + Ts), and the
@@ -93,8 +120,12 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], writer: RunWriter,
             seg = writer.segment(plan.name, {**plan.attrs, "Ts": Ts, "planned_samples": len(plan.u_cmd)}, cols)
             for k, u in enumerate(plan.u_cmd):
                 nxt = rig.make_step(u)
-                row = {"t": k * Ts, "u_cmd": u[0] if single else u, "u": nxt.u[0] if single else nxt.u,
-                       "x": r.x[0] if single else r.x}
+                row = {
+                    "t": k * Ts,
+                    "u_cmd": u[0] if single else u,
+                    "u": nxt.u[0] if single else nxt.u,
+                    "x": r.x[0] if single else r.x,
+                }
                 for key, val in r.extras.items():
                     row[key] = val[0] if single else val
                 seg.append(**row)
@@ -110,17 +141,34 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], writer: RunWriter,
         writer.set_attrs(clamped_samples=rig.clamped.tolist())
 
 
-def record(case: CaseConfig, kind: str, plans: Sequence[SegmentPlan], path: Path, *, backend: str = "sim",
-           seed: int | None = None, command: str = "", progress: Progress | None = None) -> Path:
+def record(
+    case: CaseConfig,
+    kind: str,
+    plans: Sequence[SegmentPlan],
+    path: Path,
+    *,
+    backend: str = "sim",
+    seed: int | None = None,
+    command: str = "",
+    progress: Progress | None = None,
+) -> Path:
     """Open the rig, play ``plans`` and write them to the run file ``path``; returns the path.
 
     The file is complete, or marked aborted with the reason (a safety stop, Ctrl-C) and re-raised.
     """
     with open_rig(backend, case, seed=seed) as rig:
-        attrs = {"command": command, "config_yaml": case.to_yaml(), "backend": backend,
-                 "seed": case.plant.seed if seed is None else int(seed), "kind": kind, "case": case.name,
-                 "channels": [c.name for c in rig.channels], "voltage_limits_kv": rig.limits_kv,
-                 "Ts": rig.Ts, **{f"backend_{k}": v for k, v in rig.info().items()}}
+        attrs = {
+            "command": command,
+            "config_yaml": case.to_yaml(),
+            "backend": backend,
+            "seed": case.plant.seed if seed is None else int(seed),
+            "kind": kind,
+            "case": case.name,
+            "channels": [c.name for c in rig.channels],
+            "voltage_limits_kv": rig.limits_kv,
+            "Ts": rig.Ts,
+            **{f"backend_{k}": v for k, v in rig.info().items()},
+        }
         with RunWriter(path, attrs) as writer:
             run_segments(rig, plans, writer, progress)
     return path
@@ -163,11 +211,18 @@ def sinusoid_summary(run: RunData) -> list[dict[str, Any]]:
         f, Ts = s.attrs["frequency_hz"], s.attrs["Ts"]
         x = _axis_data(s.data, len(names), i, "x")
         u = _axis_data(s.data, len(names), i, "u")
-        rows.append({"axis": s.attrs["axis"], "frequency_hz": f, "stroke_m": analysis.stroke(x),
-                     "creep_m": analysis.creep_drift(x, f, Ts),
-                     "loop_area_kv_m": analysis.hysteresis_loop_area(u, x, f, Ts),
-                     "coupling_peak_m": _others_peak(s.data, names, i), "u_max_kv": float(np.max(u)),
-                     "complete": bool(s.attrs.get("complete", False))})
+        rows.append(
+            {
+                "axis": s.attrs["axis"],
+                "frequency_hz": f,
+                "stroke_m": analysis.stroke(x),
+                "creep_m": analysis.creep_drift(x, f, Ts),
+                "loop_area_kv_m": analysis.hysteresis_loop_area(u, x, f, Ts),
+                "coupling_peak_m": _others_peak(s.data, names, i),
+                "u_max_kv": float(np.max(u)),
+                "complete": bool(s.attrs.get("complete", False)),
+            }
+        )
     return rows
 
 
@@ -180,14 +235,21 @@ def sweep_summary(run: RunData) -> list[dict[str, Any]]:
             continue
         i = names.index(s.attrs["axis"])
         a = s.attrs
-        freq, amp = analysis.amplitude_frequency(s.data["t"], _axis_data(s.data, len(names), i, "x"),
-                                                 a["f1"], a["f2"], a["T"])
+        freq, amp = analysis.amplitude_frequency(
+            s.data["t"], _axis_data(s.data, len(names), i, "x"), a["f1"], a["f2"], a["T"]
+        )
         peak = int(np.argmax(amp)) if len(amp) else 0
-        rows.append({"axis": a["axis"], "freq_hz": freq, "amplitude_m": amp,
-                     "f_range_hz": (float(freq[0]), float(freq[-1])) if len(freq) else (float("nan"),) * 2,
-                     "peak_amplitude_m": float(amp[peak]) if len(amp) else float("nan"),
-                     "peak_freq_hz": float(freq[peak]) if len(freq) else float("nan"),
-                     "resonances_hz": analysis.resonances(freq, amp).tolist(),
-                     "coupling_peak_m": _others_peak(s.data, names, i),
-                     "complete": bool(s.attrs.get("complete", False))})
+        rows.append(
+            {
+                "axis": a["axis"],
+                "freq_hz": freq,
+                "amplitude_m": amp,
+                "f_range_hz": (float(freq[0]), float(freq[-1])) if len(freq) else (float("nan"),) * 2,
+                "peak_amplitude_m": float(amp[peak]) if len(amp) else float("nan"),
+                "peak_freq_hz": float(freq[peak]) if len(freq) else float("nan"),
+                "resonances_hz": analysis.resonances(freq, amp).tolist(),
+                "coupling_peak_m": _others_peak(s.data, names, i),
+                "complete": bool(s.attrs.get("complete", False)),
+            }
+        )
     return rows

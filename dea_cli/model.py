@@ -92,22 +92,18 @@ def rhs(params: ModelParameters, state: np.ndarray, u_kv: float) -> np.ndarray:
 
 
 def static_equilibrium(params: ModelParameters, u_kv: float) -> float:
-    """Displacement x solving p x + q x^2 = U^2 (a x^2 + b x + c) nearest to the linear estimate c U^2 / p.
+    """Displacement solving p x + q x^2 = U^2 (a x^2 + b x + c), the root reached from x = 0 as U rises.
 
-    At steady state every z_i = 0 and v = 0, so eq. (4) reduces to this quadratic.
+    At steady state every z_i = 0 and v = 0, so eq. (4) reduces to this quadratic; the root is taken in
+    the cancellation-free form ``2 c U^2 / (B + sqrt(B^2 + 4 A c U^2))``, A = q - a U^2, B = p - b U^2.
     """
     u2 = u_kv**2
     A = params.q - params.a * u2
     B = params.p - params.b * u2
-    C = -params.c * u2
-    if abs(A) < 1e-300:
-        return float(-C / B)
-    disc = B * B - 4 * A * C
-    if disc < 0:
+    disc = B * B + 4.0 * A * params.c * u2
+    if B <= 0 or disc < 0:
         raise ValueError(f"no static equilibrium at U = {u_kv} kV (electromechanical instability)")
-    roots = np.array([(-B + np.sqrt(disc)) / (2 * A), (-B - np.sqrt(disc)) / (2 * A)])
-    guess = params.c * u2 / params.p
-    return float(roots[np.argmin(np.abs(roots - guess))])
+    return float(2.0 * params.c * u2 / (B + np.sqrt(disc)))
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,10 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from .runfile import RunData  # noqa: E402
+from .runfile import RunData
 
 __all__ = ["plot_forces", "plot_sinusoid", "plot_sweep"]
 
@@ -60,8 +60,14 @@ def plot_sinusoid(run: RunData, path: Path) -> Path:
             if len(names) > 1:
                 for j, other in enumerate(names):
                     if j != i:
-                        row[0].plot(s.data["t"], s.data["x"][:, j] * MM, lw=0.6, ls="--", color=f"C{n}",
-                                    label=f"{label}, axis {other} (coupling)")
+                        row[0].plot(
+                            s.data["t"],
+                            s.data["x"][:, j] * MM,
+                            lw=0.6,
+                            ls="--",
+                            color=f"C{n}",
+                            label=f"{label}, axis {other} (coupling)",
+                        )
             row[1].plot(u, x * MM, lw=0.7, color=f"C{n}", label=label)
         row[0].set_xlabel("t (s)")
         row[0].set_ylabel(f"x_{axis} (mm)")

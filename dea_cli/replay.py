@@ -59,8 +59,9 @@ def run_forces(run: RunData, case: CaseConfig | None = None, segment: str | None
         u = s.data["u"] if s.data["u"].ndim == 1 else s.data["u"][:, i]
         model = case.axes[i].model.parameters()
         st = replay_states(model, u, float(s.attrs.get("Ts", case.rig.Ts)))
-        out.append(SegmentForces(s.name, axis, s.data["t"],
-                                 force_decomposition(model, st[:, 0], st[:, 1], st[:, 2:], u)))
+        out.append(
+            SegmentForces(s.name, axis, s.data["t"], force_decomposition(model, st[:, 0], st[:, 1], st[:, 2:], u))
+        )
     if segment is not None and not out:
         raise DataError(f"{run.path}: no segment named {segment!r}; segments: {[s.name for s in run.segments]}")
     return out

@@ -33,9 +33,10 @@ import numpy as np
 
 from .errors import DataError
 
-__all__ = ["RunWriter", "SegmentData", "RunData", "read_run", "run_state", "utc_now"]
+__all__ = ["RunData", "RunWriter", "SegmentData", "read_run", "run_state", "utc_now"]
 
 CHUNK = 1000
+_ORDER = ["t", "u_cmd", "u", "x"]  # datasets first in a segment, the rest alphabetically
 
 
 def utc_now() -> str:
@@ -51,8 +52,9 @@ def _attr(v: Any) -> Any:
 class SegmentWriter:
     """Appends samples to one segment; buffers ``chunk`` rows and flushes them to disk."""
 
-    def __init__(self, run: RunWriter, group: h5py.Group, columns: Mapping[str, tuple[tuple[int, ...], str]],
-                 chunk: int) -> None:
+    def __init__(
+        self, run: RunWriter, group: h5py.Group, columns: Mapping[str, tuple[tuple[int, ...], str]], chunk: int
+    ) -> None:
         self.run = run
         self.group = group
         self.chunk = chunk
@@ -60,8 +62,7 @@ class SegmentWriter:
         self._fill = 0
         self._buf = {k: np.zeros((chunk, *shape)) for k, (shape, _) in columns.items()}
         for k, (shape, units) in columns.items():
-            ds = group.create_dataset(k, shape=(0, *shape), maxshape=(None, *shape), dtype="f8",
-                                      chunks=(chunk, *shape))
+            ds = group.create_dataset(k, shape=(0, *shape), maxshape=(None, *shape), dtype="f8", chunks=(chunk, *shape))
             ds.attrs["units"] = units
         group.attrs["n_samples"] = 0
         group.attrs["complete"] = False
@@ -79,7 +80,7 @@ class SegmentWriter:
             for k, buf in self._buf.items():
                 ds = self.group[k]
                 ds.resize(self.n + self._fill, axis=0)
-                ds[self.n:self.n + self._fill] = buf[: self._fill]
+                ds[self.n : self.n + self._fill] = buf[: self._fill]
             self.n += self._fill
             self._fill = 0
             self.group.attrs["n_samples"] = self.n
@@ -107,15 +108,23 @@ class RunWriter:
         self._open: SegmentWriter | None = None
         from . import __version__
 
-        root = {"dea_version": __version__, "created_utc": utc_now(), "status": "running",
-                "abort_reason": "", "finished_utc": "", "pid": os.getpid(), "host": socket.gethostname()}
+        root = {
+            "dea_version": __version__,
+            "created_utc": utc_now(),
+            "status": "running",
+            "abort_reason": "",
+            "finished_utc": "",
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+        }
         root.update(attrs)
         for k, v in root.items():
             self.file.attrs[k] = _attr(v)
         self.file.flush()
 
-    def segment(self, name: str, attrs: Mapping[str, Any],
-                columns: Mapping[str, tuple[tuple[int, ...], str]]) -> SegmentWriter:
+    def segment(
+        self, name: str, attrs: Mapping[str, Any], columns: Mapping[str, tuple[tuple[int, ...], str]]
+    ) -> SegmentWriter:
         """Start segment ``name``; ``columns`` maps dataset name to (per-sample shape, units)."""
         if self._open is not None:
             self._open.close()
@@ -200,8 +209,9 @@ def read_run(path: str | Path, *, with_data: bool = True) -> RunData:
         segs = []
         for name in sorted(f["segments"], key=lambda n: int(f["segments"][n].attrs.get("index", 0))):
             g = f["segments"][name]
-            data = {k: g[k][()] for k in g} if with_data else {k: np.empty(g[k].shape) for k in g}
-            units = {k: _py(g[k].attrs.get("units", "")) for k in g}
+            keys = sorted(g, key=lambda k: (_ORDER.index(k) if k in _ORDER else len(_ORDER), k))
+            data = {k: g[k][()] if with_data else np.broadcast_to(np.float64(0), g[k].shape) for k in keys}
+            units = {k: _py(g[k].attrs.get("units", "")) for k in keys}
             segs.append(SegmentData(name, {k: _py(v) for k, v in g.attrs.items()}, data, units))
     return RunData(p, attrs, segs)
 

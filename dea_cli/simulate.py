@@ -78,8 +78,7 @@ class PlantArrays:
         second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``.
         """
         n = len(models)
-        units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in
-                 enumerate(models)]
+        units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in enumerate(models)]
         nz = max(len(u) for u in units)
         k = np.zeros((n, nz))
         eta = np.ones((n, nz))
@@ -207,7 +206,7 @@ def _simulate_batch(u, scal, k, eta, h, nsub):  # pragma: no cover - compiled
         x[b, 0] = 0.0
         for t in range(n):
             ub[0] = u[t]
-            _advance(s, ub, scal[b:b + 1], k[b:b + 1], eta[b:b + 1], kappa, h, nsub, w)
+            _advance(s, ub, scal[b : b + 1], k[b : b + 1], eta[b : b + 1], kappa, h, nsub, w)
             x[b, t + 1] = s[0, 0]
     return x
 
@@ -235,8 +234,9 @@ def simulate(
         raise ValueError(f"voltage record has {u.shape[1]} columns for {plant.n_axes} axes")
     s0 = np.zeros((plant.n_axes, plant.n_states)) if state0 is None else np.array(state0, dtype=float)
     nsub = substeps_for(plant, Ts) if substeps is None else int(substeps)
-    return _simulate(s0, u, plant.scal, plant.k, plant.eta, plant.kappa, Ts / nsub, nsub,
-                     _work(plant.n_axes, plant.n_states))
+    return _simulate(
+        s0, u, plant.scal, plant.k, plant.eta, plant.kappa, Ts / nsub, nsub, _work(plant.n_axes, plant.n_states)
+    )
 
 
 def simulate_batch(
@@ -250,12 +250,18 @@ def simulate_batch(
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
     if substeps is None:
         substeps = max(substeps_for(_row(plant, i), Ts) for i in range(plant.n_axes))
-    return _simulate_batch(u, np.ascontiguousarray(plant.scal), np.ascontiguousarray(plant.k),
-                           np.ascontiguousarray(plant.eta), Ts / substeps, substeps)
+    return _simulate_batch(
+        u,
+        np.ascontiguousarray(plant.scal),
+        np.ascontiguousarray(plant.k),
+        np.ascontiguousarray(plant.eta),
+        Ts / substeps,
+        substeps,
+    )
 
 
 def _row(plant: PlantArrays, i: int) -> PlantArrays:
-    return PlantArrays(plant.scal[i:i + 1], plant.k[i:i + 1], plant.eta[i:i + 1], np.zeros((1, 1)))
+    return PlantArrays(plant.scal[i : i + 1], plant.k[i : i + 1], plant.eta[i : i + 1], np.zeros((1, 1)))
 
 
 class Stepper:

@@ -9,6 +9,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from types import TracebackType
+from typing import ClassVar
 
 import numpy as np
 
@@ -49,7 +50,7 @@ class Rig(ABC):
     #: backend name, as registered in the entry-point group ``dea_cli.backends``
     name: str = "?"
     #: units of the arrays a backend puts in ``Reading.extras``
-    extra_units: dict[str, str] = {}
+    extra_units: ClassVar[dict[str, str]] = {}
 
     @property
     @abstractmethod

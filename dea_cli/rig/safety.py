@@ -49,8 +49,7 @@ class SafeRig(Rig):
         if bad.any():
             self.safe_stop()
             names = [c.name for c, b in zip(self.channels, bad) if b]
-            raise SafetyStop(f"sensor reading out of range or invalid on axis {', '.join(names)}; "
-                             "voltage set to 0 kV")
+            raise SafetyStop(f"sensor reading out of range or invalid on axis {', '.join(names)}; voltage set to 0 kV")
         return r
 
     def clamp(self, u_kv: np.ndarray) -> np.ndarray:

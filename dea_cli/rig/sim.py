@@ -7,6 +7,7 @@ and is reported as ``Reading.u``: a recorded run can be replayed through the mod
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numpy as np
 
@@ -108,7 +109,7 @@ class SimRig(Rig):
     """The simulated rig of a case config (seeded, reproducible)."""
 
     name = "sim"
-    extra_units = {"x_true": "m", "v_true": "m/s", "z_true": "m"}
+    extra_units: ClassVar[dict[str, str]] = {"x_true": "m", "v_true": "m/s", "z_true": "m"}
 
     def __init__(self, case: CaseConfig, seed: int | None = None) -> None:
         self.case = case
@@ -119,11 +120,18 @@ class SimRig(Rig):
         self._Ts = rig.Ts
         self.plant = plant_arrays(case)
         self.stepper = Stepper(self.plant, rig.Ts)
-        self.amp = Amplifier(n, rig.amplifier.gain, rig.amplifier.output_limit_kv,
-                             case.plant.amplifier.bandwidth_hz, case.plant.amplifier.slew_rate_kv_per_s, rig.Ts)
+        self.amp = Amplifier(
+            n,
+            rig.amplifier.gain,
+            rig.amplifier.output_limit_kv,
+            case.plant.amplifier.bandwidth_hz,
+            case.plant.amplifier.slew_rate_kv_per_s,
+            rig.Ts,
+        )
         lab = case.plant.profile == "lab"
-        lags = np.array([case.plant.lab[a.name].sensor_lag_s if lab and a.name in case.plant.lab else 0.0
-                         for a in case.axes])
+        lags = np.array(
+            [case.plant.lab[a.name].sensor_lag_s if lab and a.name in case.plant.lab else 0.0 for a in case.axes]
+        )
         self.sensor = LaserSensor(case, lags, np.random.default_rng(self.seed))
         self._nz = self.plant.n_units
 
@@ -136,14 +144,22 @@ class SimRig(Rig):
         return self._Ts
 
     def info(self) -> dict[str, str | float | int]:
-        return {"plant_profile": self.case.plant.profile, "plant_seed": self.seed,
-                "rk4_substeps": self.stepper.nsub, "plant_units": self._nz}
+        return {
+            "plant_profile": self.case.plant.profile,
+            "plant_seed": self.seed,
+            "rk4_substeps": self.stepper.nsub,
+            "plant_units": self._nz,
+        }
 
     def _reading(self, u: np.ndarray) -> Reading:
         s = self.stepper.state
         x_meas, in_range = self.sensor.read(s[:, 0])
-        return Reading(x_meas, u.copy(), in_range,
-                       {"x_true": s[:, 0].copy(), "v_true": s[:, 1].copy(), "z_true": s[:, 2:2 + self._nz].copy()})
+        return Reading(
+            x_meas,
+            u.copy(),
+            in_range,
+            {"x_true": s[:, 0].copy(), "v_true": s[:, 1].copy(), "z_true": s[:, 2 : 2 + self._nz].copy()},
+        )
 
     def arm(self) -> Reading:
         self.stepper.reset()

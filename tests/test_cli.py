@@ -1,0 +1,123 @@
+"""The command line end to end, on the simulated rig."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dea_cli.cli import app
+from dea_cli.runfile import read_run
+
+ROOT = Path(__file__).resolve().parents[1]
+SHORT = ["--set", "experiments.sinusoid.min_duration_s=1", "--set", "experiments.sinusoid.cycles=1"]
+runner = CliRunner()
+
+
+def _run(*args: str) -> object:
+    result = runner.invoke(app, list(args))
+    assert result.exit_code == 0, result.output
+    return result
+
+
+def _only(out: Path, suffix: str) -> Path:
+    files = sorted(out.glob(f"*{suffix}"))
+    assert len(files) == 1, files
+    return files[0]
+
+
+def test_sinusoid_from_config_file(tmp_path: Path) -> None:
+    res = _run("sinusoid", str(ROOT / "configs" / "conical.yaml"), "--freq", "1", "--freq", "5", *SHORT,
+               "--out", str(tmp_path))
+    h5 = _only(tmp_path, ".h5")
+    assert h5.name.startswith("sinusoid-conical-") and h5.with_suffix(".png").stat().st_size > 10_000
+    assert "stroke" in res.output and "sinusoidal voltages" in res.output
+    run = read_run(h5)
+    assert run.attrs["status"] == "complete" and run.attrs["command"].startswith("dea ")
+    assert [s.attrs["frequency_hz"] for s in run.segments] == [1.0, 5.0]
+
+
+def test_packaged_case_from_any_directory(tmp_path: Path) -> None:
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        _run("sinusoid", "--case", "mes", "--freq", "0.5", "--freq", "2", *SHORT, "--no-plot")
+    finally:
+        os.chdir(cwd)
+    run = read_run(_only(tmp_path / "runs", ".h5"))
+    assert run.attrs["case"] == "mes" and len(run.segments) == 2
+
+
+def test_set_overrides_any_field(tmp_path: Path) -> None:
+    _run("sinusoid", "--case", "planar", "--freq", "2", *SHORT, "--no-plot", "--out", str(tmp_path),
+         "--set", "plant.sensor.noise_std=0", "--seed", "7")
+    run = read_run(_only(tmp_path, ".h5"))
+    s = run.segments[0].data
+    assert np.max(np.abs(s["x"] - s["x_true"])) <= 0.04 / 2**16  # only ADC rounding left
+    assert run.attrs["seed"] == 7 and "noise_std: 0" in run.attrs["config_yaml"]
+
+
+def test_sweep_2dof_each_axis_and_figure(tmp_path: Path) -> None:
+    res = _run("sweep", "--case", "2dof", "--set", "experiments.sweep.T=20", "--set", "experiments.sweep.f2=8",
+               "--out", str(tmp_path))
+    run = read_run(_only(tmp_path, ".h5"))
+    assert [s.attrs["axis"] for s in run.segments] == ["x", "y"]
+    assert _only(tmp_path, ".png").stat().st_size > 10_000
+    assert "amplitude" in res.output and "coupling" in res.output
+
+
+def test_sweep_finds_the_conical_resonance(tmp_path: Path) -> None:
+    """The Table I conical model resonates near 6.5 Hz (Fig. 6B shows 3 and 6 Hz on the real DEA)."""
+    from dea_cli.experiments import sweep_summary
+
+    _run("sweep", "--case", "conical", "--set", "experiments.sweep.T=60", "--set", "experiments.sweep.f2=12",
+         "--no-plot", "--out", str(tmp_path))
+    row = sweep_summary(read_run(_only(tmp_path, ".h5")))[0]
+    assert any(5.5 < f < 7.5 for f in row["resonances_hz"]), row["resonances_hz"]
+    # a linear chirp's first whole cycle is centred near 0.3 Hz here; the last reaches f2 - f1/2
+    assert row["f_range_hz"][0] < 0.5 and row["f_range_hz"][1] > 11
+
+
+def test_show_export_forces(tmp_path: Path) -> None:
+    _run("sinusoid", "--case", "2dof", "--freq", "1", *SHORT, "--no-plot", "--out", str(tmp_path))
+    h5 = _only(tmp_path, ".h5")
+    res = _run("show", str(h5))
+    assert "complete" in res.output and "sin_x_1Hz" in res.output and "sin_y_1Hz" in res.output
+    res = _run("export", str(h5), "--csv", str(tmp_path / "csv"))
+    assert len(list((tmp_path / "csv").glob("*.csv"))) == 2
+    res = _run("forces", str(h5), "--segment", "sin_x_1Hz")
+    assert "viscoelastic" in res.output
+    assert len(list(tmp_path.glob("*_forces_*.png"))) == 1
+
+
+def test_schema_and_backends() -> None:
+    assert '"CaseConfig"' in _run("schema").output
+    assert "sim" in _run("backends").output
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
+def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
+    dea = Path(sys.executable).with_name("dea")
+    proc = subprocess.Popen([str(dea), "sinusoid", "--case", "conical", "--freq", "0.1", "--no-plot",
+                             "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        files = list(tmp_path.glob("*.h5"))
+        if files and read_run(files[0], with_data=False).segments:
+            if read_run(files[0], with_data=False).segments[0].attrs.get("n_samples", 0) > 0:
+                break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "kept" in err
+    run = read_run(files[0])
+    assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
+    assert 0 < run.segments[0].n_samples < 30000

@@ -1,0 +1,365 @@
+"""Error paths of the `dea` command line: exit code 2, one message naming the culprit, nothing written.
+
+Messages go through rich, which wraps long lines at the console width (80 columns when not a terminal),
+so message contents are compared with all whitespace removed.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+import textwrap
+from collections.abc import Iterator
+from importlib import resources
+from importlib.metadata import EntryPoint
+from pathlib import Path
+from typing import Any
+
+import h5py
+import pytest
+import yaml
+from typer.testing import CliRunner, Result
+
+import dea_cli.rig
+from dea_cli.cli import app
+
+TINY = [
+    "--set",
+    "experiments.sinusoid.min_duration_s=0.5",
+    "--set",
+    "experiments.sinusoid.cycles=1",
+    "--freq",
+    "2",
+    "--no-plot",
+]
+
+
+@pytest.fixture
+def runner() -> CliRunner:
+    return CliRunner()
+
+
+def flat(text: str) -> str:
+    return "".join(text.split())
+
+
+def stderr_of(result: Result) -> str:
+    try:
+        return result.stderr
+    except (AttributeError, ValueError):  # older click: stderr mixed into output
+        return result.output
+
+
+def assert_error(result: Result, *fragments: str) -> str:
+    """Exit code 2, one `error:` message (no traceback) on stderr that contains each fragment."""
+    err = stderr_of(result)
+    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
+    assert isinstance(result.exception, SystemExit), repr(result.exception)
+    assert "Traceback" not in result.output
+    assert len(re.findall(r"^error: ", result.output, re.MULTILINE)) == 1, result.output
+    assert re.search(r"^error: ", err, re.MULTILINE), err
+    assert "error: " not in getattr(result, "stdout", ""), result.stdout
+    for fragment in fragments:
+        assert flat(fragment) in flat(err), f"{fragment!r} not in {err!r}"
+    return err
+
+
+def bad_config(tmp_path: Path, case: str = "conical", **changes: Any) -> Path:
+    """A packaged case with ``changes`` applied (keys: dotted paths with '__' for '.')."""
+    data = yaml.safe_load((resources.files("dea_cli") / "configs" / f"{case}.yaml").read_text())
+    for dotted, value in changes.items():
+        *parents, leaf = dotted.split("__")
+        node = data
+        for key in parents:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        node[leaf] = value
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def nothing_written(out: Path) -> bool:
+    return not out.exists() or not any(out.iterdir())
+
+
+# ------------------------------------------------------------------------------------------- a good run
+
+
+def test_tiny_run_writes_a_run_file(runner: CliRunner, tmp_path: Path) -> None:
+    # the control for every "nothing written" check below: the same command with a good config writes
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--out", str(out)])
+    assert result.exit_code == 0, (result.output, result.exception)
+    files = list(out.glob("*.h5"))
+    assert len(files) == 1, list(out.iterdir())
+    shown = runner.invoke(app, ["show", str(files[0])])
+    assert shown.exit_code == 0, shown.output
+    assert "complete" in shown.output
+
+
+# ------------------------------------------------------------------------------------- bad config files
+
+
+@pytest.mark.parametrize("command", ["sinusoid", "sweep"])
+def test_bad_config_file_exits_2_and_writes_nothing(runner: CliRunner, tmp_path: Path, command: str) -> None:
+    path = bad_config(tmp_path, axes__0__model__m=0)
+    out = tmp_path / "out"
+    args = [command, str(path), "--out", str(out), "--no-plot"]
+    err = assert_error(runner.invoke(app, args), str(path), "axes.0.model.m", "greater than 0")
+    assert err.count("axes.0.model.m") == 1
+    assert nothing_written(out)
+
+
+def test_bad_config_with_existing_out_dir_leaves_it_empty(runner: CliRunner, tmp_path: Path) -> None:
+    path = bad_config(tmp_path, experiments__sweep__f2=0.05)
+    out = tmp_path / "out"
+    out.mkdir()
+    result = runner.invoke(app, ["sweep", str(path), "--out", str(out)])
+    assert_error(result, str(path), "experiments.sweep", "f2 must be above f1")
+    assert nothing_written(out)
+
+
+def test_cross_field_error_of_a_file(runner: CliRunner, tmp_path: Path) -> None:
+    path = bad_config(tmp_path, experiments__sinusoid__B2=3.5)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", str(path), "--out", str(out)])
+    assert_error(result, str(path), "sinusoid B1 + B2 = 5.5 kV", "voltage limit 5 kV")
+    assert nothing_written(out)
+
+
+def test_config_file_not_found(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "nope.yaml"
+    out = tmp_path / "out"
+    assert_error(runner.invoke(app, ["sinusoid", str(path), "--out", str(out)]), f"{path}: no such file")
+    assert nothing_written(out)
+
+
+def test_config_not_yaml(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "broken.yaml"
+    path.write_text("axes: [unclosed\n")
+    out = tmp_path / "out"
+    assert_error(runner.invoke(app, ["sweep", str(path), "--out", str(out)]), f"{path}: not valid YAML")
+    assert nothing_written(out)
+
+
+def test_no_config_and_no_case(runner: CliRunner) -> None:
+    assert_error(runner.invoke(app, ["sinusoid"]), "give either a config file or --case NAME")
+
+
+def test_unknown_case(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "tubular", "--out", str(out)])
+    assert_error(result, "--case 'tubular': unknown case", "planar, conical, mes, 2dof")
+    assert nothing_written(out)
+
+
+# ----------------------------------------------------------------------------------- options and --set
+
+
+def test_set_unknown_field(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", "--set", "plant.sensor.noise=0", "--out", str(out)])
+    assert_error(result, "--case conical", "plant.sensor.noise: unknown field")
+    assert nothing_written(out)
+
+
+def test_set_without_equals(runner: CliRunner, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["sweep", "--case", "conical", "--set", "axes.0.model.m", "--out", str(tmp_path)])
+    assert_error(result, "--set 'axes.0.model.m': expected KEY=VALUE")
+
+
+def test_set_bad_index(runner: CliRunner, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["sweep", "--case", "conical", "--set", "axes.3.name=y", "--out", str(tmp_path)])
+    assert_error(result, "--set axes.3.name: '3' is not an index of a list of 1")
+
+
+@pytest.mark.parametrize(("freq", "why"), [("600", "[600.0] must be below Nyquist 500 Hz"), ("500", "Nyquist")])
+def test_freq_at_or_above_nyquist(runner: CliRunner, tmp_path: Path, freq: str, why: str) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", freq, "--out", str(out)])
+    assert_error(result, "--case conical", "experiments.sinusoid.frequencies_hz", why)
+    assert nothing_written(out)
+
+
+def test_freq_zero(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", "2", "--freq", "0", "--out", str(out)])
+    assert_error(result, "experiments.sinusoid.frequencies_hz.1", "greater than 0")
+    assert nothing_written(out)
+
+
+def test_bad_profile(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", "--case", "conical", "--profile", "bench", "--out", str(out)])
+    assert_error(result, "plant.profile", "'twin' or 'lab'", "'bench'")
+    assert nothing_written(out)
+
+
+def test_negative_seed(runner: CliRunner, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["sweep", "--case", "conical", "--seed", "-1", "--out", str(tmp_path / "out")])
+    assert_error(result, "plant.seed", "greater than or equal to 0")
+
+
+def test_unknown_axis(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "2dof", *TINY, "--axis", "z", "--out", str(out)])
+    assert_error(result, "--axis: no axis of this case matches; axes are x, y")
+    assert nothing_written(out)
+
+
+# ------------------------------------------------------------------------------------------- backends
+
+
+def test_unknown_backend_lists_installed(runner: CliRunner, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "nosuch", "--out", str(out)])
+    assert_error(result, "--backend 'nosuch': unknown backend; installed: sim")
+    assert nothing_written(out)
+
+
+def test_unknown_backend_lists_every_registered_one(
+    runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(dea_cli.rig._BUILTIN, "bench", "dea_cli.rig.sim:open_sim_rig")
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "nosuch", "--out", str(tmp_path)])
+    assert_error(result, "installed: bench, sim")
+
+
+@pytest.fixture
+def plugin_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Path]:
+    """A directory on sys.path holding backend modules written by the test (removed from sys.modules after)."""
+    d = tmp_path / "plugins"
+    d.mkdir()
+    monkeypatch.syspath_prepend(str(d))
+    before = set(sys.modules)
+    yield d
+    for name in set(sys.modules) - before:
+        if name.startswith("dea_test_backend"):
+            del sys.modules[name]
+
+
+def write_plugin(plugin_dir: Path, name: str, source: str) -> None:
+    (plugin_dir / f"{name}.py").write_text(textwrap.dedent(source))
+
+
+@pytest.mark.parametrize(
+    ("target", "why"),
+    [
+        ("dea_test_backend_missing:open_rig", "ModuleNotFoundError: No module named 'dea_test_backend_missing'"),
+        ("dea_test_backend_importerror:open_rig", "ImportError: needs libdaq.so"),
+        ("dea_test_backend_syntax:open_rig", "SyntaxError"),
+        ("dea_cli.rig.sim:no_such_factory", "AttributeError"),
+    ],
+)
+def test_backend_failing_to_load(
+    runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, plugin_dir: Path, target: str, why: str
+) -> None:
+    write_plugin(plugin_dir, "dea_test_backend_importerror", "raise ImportError('needs libdaq.so')\n")
+    write_plugin(plugin_dir, "dea_test_backend_syntax", "def open_rig(case, seed=None)\n    pass\n")
+    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", target)
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
+    assert_error(result, f"backend 'daq' ({target}) failed to load", why)
+    assert nothing_written(out)
+
+
+def test_entry_point_backend_failing_to_load(
+    runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # registered the way a plugin package registers: an entry point in group dea_cli.backends
+    ep = EntryPoint(name="labview", value="dea_test_backend_absent:factory", group=dea_cli.rig.GROUP)
+    monkeypatch.setattr(dea_cli.rig, "entry_points", lambda group: [ep] if group == dea_cli.rig.GROUP else [])
+    listed = runner.invoke(app, ["backends"])
+    assert listed.exit_code == 0
+    assert "labview\tdea_test_backend_absent:factory" in listed.output
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sweep", "--case", "conical", "--backend", "labview", "--out", str(out), "--no-plot"])
+    assert_error(result, "backend 'labview' (dea_test_backend_absent:factory) failed to load", "ModuleNotFoundError")
+    assert nothing_written(out)
+
+
+def test_backend_failing_to_start(
+    runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, plugin_dir: Path
+) -> None:
+    write_plugin(
+        plugin_dir,
+        "dea_test_backend_nohw",
+        """
+        def open_rig(case, seed=None):
+            raise RuntimeError("no DAQ card found")
+        """,
+    )
+    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", "dea_test_backend_nohw:open_rig")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
+    assert_error(result, "backend 'daq' failed to start: RuntimeError: no DAQ card found")
+    assert nothing_written(out)
+
+
+def test_backend_returning_something_else(
+    runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, plugin_dir: Path
+) -> None:
+    write_plugin(plugin_dir, "dea_test_backend_dict", "def open_rig(case, seed=None):\n    return {}\n")
+    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", "dea_test_backend_dict:open_rig")
+    out = tmp_path / "out"
+    result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
+    assert_error(result, "backend 'daq' returned dict, not a dea_cli.rig.Rig")
+    assert nothing_written(out)
+
+
+# ------------------------------------------------------------------------------------------ run files
+
+
+def test_show_missing_file(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "run.h5"
+    assert_error(runner.invoke(app, ["show", str(path)]), f"{path}: no such run file")
+
+
+def test_show_directory(runner: CliRunner, tmp_path: Path) -> None:
+    assert_error(runner.invoke(app, ["show", str(tmp_path)]), f"{tmp_path}: no such run file")
+
+
+def test_show_non_hdf5_file(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "run.h5"
+    path.write_text("this is not HDF5\n")
+    assert_error(runner.invoke(app, ["show", str(path)]), f"{path}: not a readable HDF5 run file")
+
+
+def test_show_hdf5_that_is_not_a_run(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "other.h5"
+    with h5py.File(path, "w") as f:
+        f.create_dataset("x", data=[1.0, 2.0])
+    assert_error(runner.invoke(app, ["show", str(path)]), f"{path}: an HDF5 file, but not a dea run")
+
+
+@pytest.mark.parametrize("command", [["export", "--csv", "csvdir"], ["forces", "--no-plot"]])
+def test_other_run_commands_on_missing_file(runner: CliRunner, tmp_path: Path, command: list[str]) -> None:
+    path = tmp_path / "run.h5"
+    args = [command[0], str(path), *[str(tmp_path / a) if a == "csvdir" else a for a in command[1:]]]
+    assert_error(runner.invoke(app, args), f"{path}: no such run file")
+    assert not (tmp_path / "csvdir").exists()
+
+
+# ---------------------------------------------------------------------------------------------- schema
+
+
+def test_schema_is_json_with_the_config_sections(runner: CliRunner) -> None:
+    result = runner.invoke(app, ["schema"])
+    assert result.exit_code == 0, result.output
+    schema = json.loads(result.stdout)
+    assert schema["title"] == "CaseConfig"
+    assert {"name", "description", "rig", "axes", "experiments", "plant"} == set(schema["properties"])
+    assert schema["additionalProperties"] is False
+
+
+# ------------------------------------------------------------------------------------------ known bugs
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="cli.py reports_errors prints the message as rich markup: '[/b]' in a path raises MarkupError",
+)
+def test_message_with_brackets_is_printed_verbatim(runner: CliRunner, tmp_path: Path) -> None:
+    path = tmp_path / "a[/b]" / "c.yaml"
+    assert_error(runner.invoke(app, ["sinusoid", str(path)]), f"{path}: no such file")

@@ -1,0 +1,163 @@
+"""The hardware-abstraction layer: safety for every backend, the simulated rig's fidelity, replay exactness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dea_cli.config import load_case
+from dea_cli.errors import BackendError, SafetyStop
+from dea_cli.rig import Channel, Reading, Rig, SafeRig, available_backends, open_rig
+from dea_cli.rig.sim import SimRig
+from dea_cli.simulate import PlantArrays, simulate
+
+
+class RecordingBackend(Rig):
+    """A fake hardware backend that records every command it receives (to check what leaves the layer)."""
+
+    name = "recording"
+
+    def __init__(self, limits: list[float], x: float = 0.0) -> None:
+        self._ch = tuple(Channel(f"a{i}", v) for i, v in enumerate(limits))
+        self.received: list[np.ndarray] = []
+        self.stops = 0
+        self.x = x
+
+    @property
+    def channels(self) -> tuple[Channel, ...]:
+        return self._ch
+
+    @property
+    def Ts(self) -> float:
+        return 1e-3
+
+    def _r(self, u: np.ndarray) -> Reading:
+        n = len(self._ch)
+        x = np.full(n, self.x)
+        return Reading(x, u, np.abs(x) < 0.02)
+
+    def arm(self) -> Reading:
+        return self._r(np.zeros(len(self._ch)))
+
+    def make_step(self, u_kv: np.ndarray) -> Reading:
+        self.received.append(np.array(u_kv, dtype=float))
+        return self._r(np.array(u_kv))
+
+    def safe_stop(self) -> None:
+        self.stops += 1
+
+
+def test_no_command_outside_limits_ever_leaves_the_layer() -> None:
+    rng = np.random.default_rng(1)
+    back = RecordingBackend([5.0, 4.0])
+    rig = SafeRig(back)
+    rig.arm()
+    for _ in range(5000):
+        u = rng.normal(0, 20, 2) * rng.choice([1e-3, 1, 1e3], 2)
+        rig.make_step(u)
+    sent = np.array(back.received)
+    assert sent.min() >= 0.0
+    assert np.all(sent[:, 0] <= 5.0) and np.all(sent[:, 1] <= 4.0)
+    assert rig.clamped.sum() > 0
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_command_stops_with_zero_voltage(bad: float) -> None:
+    back = RecordingBackend([5.0])
+    rig = SafeRig(back)
+    rig.arm()
+    with pytest.raises(SafetyStop, match="non-finite"):
+        rig.make_step(np.array([bad]))
+    assert back.received == [] and back.stops >= 1
+
+
+def test_wrong_number_of_channels_is_refused() -> None:
+    rig = SafeRig(RecordingBackend([5.0, 4.0]))
+    with pytest.raises(SafetyStop, match="2 channels"):
+        rig.make_step(np.array([1.0]))
+
+
+def test_out_of_range_reading_stops_the_run() -> None:
+    back = RecordingBackend([5.0], x=0.03)
+    rig = SafeRig(back)
+    with pytest.raises(SafetyStop, match="out of range"):
+        rig.arm()
+    assert back.stops >= 1
+
+
+def test_sim_sensor_out_of_range_stops_safely() -> None:
+    """A stroke beyond the laser's range (here a range shrunk to 0.5 mm) stops the run at 0 kV."""
+    case = load_case(case="conical", overrides=["rig.sensor.range_m=[-0.0005, 0.0005]"])
+    rig = open_rig("sim", case)
+    rig.arm()
+    with pytest.raises(SafetyStop, match="axis x"):
+        for _ in range(5000):
+            rig.make_step(np.array([5.0]))
+    assert rig.backend.amp.out[0] == 0.0
+
+
+def test_sim_records_what_the_plant_saw_so_runs_replay_exactly() -> None:
+    """The applied voltage u, replayed through the plant from rest, reproduces x_true to rounding."""
+    case = load_case(case="2dof")
+    rig = open_rig("sim", case)
+    r = rig.arm()
+    rng = np.random.default_rng(0)
+    us, xs = [], [r.extras["x_true"]]
+    for _ in range(3000):
+        r = rig.make_step(rng.uniform(0, 4, 2))
+        us.append(r.u)
+        xs.append(r.extras["x_true"])
+    rep = simulate(rig.backend.plant, np.array(us), case.rig.Ts)[:, :, 0]
+    np.testing.assert_allclose(rep, np.array(xs), rtol=0, atol=1e-15)
+
+
+def test_sim_amplifier_slew_and_dac_quantization() -> None:
+    case = load_case(case="planar")
+    rig = SimRig(case)
+    rig.arm()
+    u1 = rig.make_step(np.array([5.0])).u[0]
+    assert u1 == pytest.approx(case.plant.amplifier.slew_rate_kv_per_s * case.rig.Ts, rel=1e-9)
+    for _ in range(20):
+        u = rig.make_step(np.array([1.23456789])).u[0]
+    lsb_kv = 20.0 / 2**16  # 16-bit DAC on +-10 V, gain 1000 V/V
+    assert abs(u - 1.23456789) <= lsb_kv / 2 + 1e-9
+    assert abs(u / lsb_kv - round(u / lsb_kv)) < 1e-6 or abs((u + 10) / lsb_kv - round((u + 10) / lsb_kv)) < 1e-6
+
+
+def test_sim_sensor_noise_and_adc_resolution_are_seeded() -> None:
+    case = load_case(case="conical")
+
+    def record(seed: int) -> np.ndarray:
+        rig = SimRig(case, seed=seed)
+        rig.arm()
+        return np.array([rig.make_step(np.array([0.0])).x[0] for _ in range(4000)])
+
+    a, b, c = record(3), record(3), record(4)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert 0.4e-6 < a.std() < 0.7e-6  # 0.5 um noise plus ADC rounding (0.61 um LSB)
+    lsb_m = 0.04 / 2**16
+    assert np.allclose(np.round((a + 0.02) / lsb_m) * lsb_m - 0.02, a, atol=1e-12)
+
+
+def test_noise_off_gives_the_plant_exactly_up_to_adc() -> None:
+    case = load_case(case="mes", overrides=["plant.sensor.noise_std=0"])
+    rig = SimRig(case)
+    rig.arm()
+    for _ in range(500):
+        r = rig.make_step(np.array([4.0]))
+    assert abs(r.x[0] - r.extras["x_true"][0]) <= 0.04 / 2**16
+
+
+def test_lab_profile_changes_the_plant_and_twin_is_the_model() -> None:
+    twin = SimRig(load_case(case="conical"))
+    lab = SimRig(load_case(case="conical", overrides=["plant.profile=lab"]))
+    model = PlantArrays.from_models([load_case(case="conical").axes[0].model.parameters()])
+    np.testing.assert_array_equal(twin.plant.scal, model.scal)
+    assert lab.plant.n_units > twin.plant.n_units and lab.plant.scal[0, 8] > 0 and lab.plant.scal[0, 7] > 0
+
+
+def test_backend_registry() -> None:
+    assert "sim" in available_backends()
+    with pytest.raises(BackendError, match="unknown backend"):
+        open_rig("nosuch", load_case(case="planar"))

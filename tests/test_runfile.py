@@ -1,0 +1,128 @@
+"""Run files: layout, round trip, interrupted and killed runs, CSV export."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from dea_cli import experiments as E
+from dea_cli.config import CaseConfig, load_case
+from dea_cli.errors import SafetyStop
+from dea_cli.runfile import RunWriter, read_run, run_state
+from dea_cli.tables import export_csv
+
+SHORT = ["experiments.sinusoid.min_duration_s=0.5", "experiments.sinusoid.cycles=1"]
+
+
+def _case(name: str = "2dof", extra: tuple[str, ...] = ()) -> CaseConfig:
+    return load_case(case=name, overrides=[*SHORT, *extra])
+
+
+def test_layout_readable_with_h5py_alone(tmp_path: Path) -> None:
+    case = _case()
+    path = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0, 4.0]), tmp_path / "r.h5", command="dea test")
+    with h5py.File(path, "r") as f:
+        a = f.attrs
+        for key in ("dea_version", "command", "config_yaml", "backend", "seed", "created_utc", "finished_utc",
+                    "status", "abort_reason"):
+            assert key in a, key
+        assert a["status"] == "complete" and a["backend"] == "sim" and a["command"] == "dea test"
+        assert CaseConfig.model_validate(yaml.safe_load(a["config_yaml"])) == case
+        segs = sorted(f["segments"])
+        assert segs == ["000_sin_x_2Hz", "001_sin_x_4Hz", "002_sin_y_2Hz", "003_sin_y_4Hz"]
+        g = f["segments"]["002_sin_y_2Hz"]
+        assert g.attrs["axis"] == "y" and g.attrs["frequency_hz"] == 2.0 and g.attrs["complete"]
+        n = 500
+        assert g["t"].shape == (n,) and g["x"].shape == (n, 2) and g["u"].shape == (n, 2)
+        assert g["z_true"].shape == (n, 2, 4)
+        units = {k: g[k].attrs["units"] for k in g}
+        assert units["t"] == "s" and units["u"] == "kV" and units["u_cmd"] == "kV" and units["x"] == "m"
+        assert units["x_true"] == "m" and units["v_true"] == "m/s"
+        np.testing.assert_allclose(g["t"][:3], [0, 0.001, 0.002])
+        # the excited axis gets eq. (32), the other 0 kV
+        assert np.all(g["u_cmd"][:, 0] == 0) and g["u_cmd"][:, 1].max() == pytest.approx(4.0)
+
+
+def test_single_axis_shapes_and_round_trip(tmp_path: Path) -> None:
+    case = _case("conical")
+    path = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0]), tmp_path / "r.h5")
+    run = read_run(path)
+    s = run.segments[0]
+    assert s.data["x"].shape == (500,) and s.data["z_true"].shape == (500, 4)
+    assert run_state(run.attrs) == "complete"
+    # measured x is the true x plus sensor noise of about 0.5 um
+    assert 0.2e-6 < np.std(s.data["x"] - s.data["x_true"]) < 1e-6
+
+
+def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path) -> None:
+    case = _case("planar")
+    calls = {"n": 0}
+
+    def progress(n: int) -> None:
+        calls["n"] += n
+        if calls["n"] >= 1500:
+            raise KeyboardInterrupt
+
+    plans = E.sinusoid_plan(case, [1.0, 0.5, 2.0])  # 1000, 2000 and 500 samples
+    with pytest.raises(KeyboardInterrupt):
+        E.record(case, "sinusoid", plans, tmp_path / "r.h5", progress=progress)
+    run = read_run(tmp_path / "r.h5")
+    assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
+    assert run.attrs["finished_utc"]
+    assert [s.attrs["complete"] for s in run.segments] == [True, False]
+    assert [s.n_samples for s in run.segments] == [1000, 500]  # everything up to the interrupt is kept
+
+
+def test_safety_stop_is_recorded(tmp_path: Path) -> None:
+    case = _case("mes", ("rig.sensor.range_m=[-0.001, 0.001]",))
+    with pytest.raises(SafetyStop):
+        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), tmp_path / "r.h5")
+    run = read_run(tmp_path / "r.h5")
+    assert run.attrs["status"] == "aborted" and "out of range" in run.attrs["abort_reason"]
+    assert run_state(run.attrs).startswith("aborted: SafetyStop")
+
+
+def test_hard_killed_run_still_opens_and_is_recognized(tmp_path: Path) -> None:
+    path = tmp_path / "killed.h5"
+    code = textwrap.dedent(f"""
+        import os
+        import numpy as np
+        from dea_cli.runfile import RunWriter
+        w = RunWriter({str(path)!r}, {{"command": "x", "channels": ["x"]}}, chunk=100)
+        seg = w.segment("s", {{"kind": "test"}}, {{"t": ((), "s"), "x": ((), "m")}})
+        for k in range(250):
+            seg.append(t=k * 1e-3, x=float(k))
+        os._exit(9)  # no close, no flush of the last 50 samples: as after kill -9
+    """)
+    subprocess.run([sys.executable, "-c", code], check=False)
+    run = read_run(path)
+    assert run.attrs["status"] == "running"
+    assert run_state(run.attrs).startswith("INCOMPLETE")
+    np.testing.assert_array_equal(run.segments[0].data["x"], np.arange(200.0))
+
+
+def test_writer_refuses_to_overwrite(tmp_path: Path) -> None:
+    p = tmp_path / "r.h5"
+    RunWriter(p, {}).finish()
+    with pytest.raises(FileExistsError):
+        RunWriter(p, {})
+
+
+def test_csv_export(tmp_path: Path) -> None:
+    case = _case()
+    path = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0]), tmp_path / "r.h5")
+    files = export_csv(read_run(path), tmp_path / "csv")
+    assert [f.name for f in files] == ["r_000_sin_x_2Hz.csv", "r_001_sin_y_2Hz.csv"]
+    header = files[1].read_text().splitlines()[0].split(",")
+    assert header[:7] == ["t_s", "u_cmd_x_kV", "u_cmd_y_kV", "u_x_kV", "u_y_kV", "x_x_m", "x_y_m"]
+    assert "z_true_y_4_m" in header
+    data = np.loadtxt(files[1], delimiter=",", skiprows=1)
+    run = read_run(path)
+    np.testing.assert_allclose(data[:, header.index("x_y_m")], run.segments[1].data["x"][:, 1], rtol=1e-8)
