@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
 import typer
+from rich.markup import escape
 
 from . import __version__
 from .config import CASES, CaseConfig, case_schema, load_case
@@ -45,7 +46,7 @@ def reports_errors(fn: F) -> F:
         try:
             return fn(*args, **kwargs)
         except DeaError as e:
-            err_console.print(f"[red]error:[/red] {e}", highlight=False, markup=True)
+            err_console.print(f"[red]error:[/red] {escape(str(e))}", highlight=False, soft_wrap=True)
             raise typer.Exit(e.exit_code) from None
         except KeyboardInterrupt:
             err_console.print("[yellow]interrupted[/yellow]: what was recorded is kept, marked aborted")
@@ -86,7 +87,7 @@ def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: s
             E.record(case, kind, plans, path, backend=backend, command=_command(), progress=advance)
     except (DeaError, KeyboardInterrupt):
         if path.exists():
-            err_console.print(f"run file kept: {path} (marked aborted)")
+            err_console.print(f"run file kept: {escape(str(path))} (marked aborted)", soft_wrap=True)
         raise
     from .runfile import read_run
 

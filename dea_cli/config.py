@@ -26,13 +26,21 @@ Pos = Annotated[float, Field(gt=0)]
 NonNeg = Annotated[float, Field(ge=0)]
 
 
+class FieldProblem(ValueError):
+    """A cross-field rule that failed, with the dotted path of the field to blame (relative to the model)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def _check_range(lo_hi: tuple[float, float], what: str) -> None:
     if not lo_hi[0] < lo_hi[1]:
-        raise ValueError(f"{what} must be [low, high] with low < high, got {list(lo_hi)}")
+        raise FieldProblem(what, f"must be [low, high] with low < high, got {list(lo_hi)}")
 
 
 class ModelSection(_Strict):
@@ -51,7 +59,9 @@ class ModelSection(_Strict):
     @model_validator(mode="after")
     def _same_units(self) -> ModelSection:
         if len(self.k) != len(self.eta):
-            raise ValueError(f"k lists {len(self.k)} rheological units but eta lists {len(self.eta)}")
+            raise FieldProblem(
+                "eta", f"lists {len(self.eta)} rheological units but k lists {len(self.k)}; they must match"
+            )
         return self
 
     def parameters(self) -> ModelParameters:
@@ -112,9 +122,9 @@ class SweepSection(_Strict):
     @model_validator(mode="after")
     def _order(self) -> SweepSection:
         if self.f2 <= self.f1:
-            raise ValueError(f"f2 must be above f1, got f1={self.f1}, f2={self.f2}")
+            raise FieldProblem("f2", f"must be above f1, got f1={self.f1}, f2={self.f2}")
         if self.A2 < self.A1:
-            raise ValueError(f"A2 must be at least A1 so the voltage stays >= 0, got A1={self.A1}, A2={self.A2}")
+            raise FieldProblem("A2", f"must be at least A1 so the voltage stays >= 0, got A1={self.A1}, A2={self.A2}")
         return self
 
 
@@ -130,7 +140,7 @@ class SinusoidSection(_Strict):
     @model_validator(mode="after")
     def _positive(self) -> SinusoidSection:
         if self.B2 < self.B1:
-            raise ValueError(f"B2 must be at least B1 so the voltage stays >= 0, got B1={self.B1}, B2={self.B2}")
+            raise FieldProblem("B2", f"must be at least B1 so the voltage stays >= 0, got B1={self.B1}, B2={self.B2}")
         return self
 
     def duration(self, f: float) -> float:
@@ -201,40 +211,48 @@ class CaseConfig(_Strict):
     @model_validator(mode="after")
     def _consistent(self) -> CaseConfig:
         names = [a.name for a in self.axes]
-        if len(set(names)) != len(names):
-            raise ValueError(f"axis names must be unique, got {names}")
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise FieldProblem(f"axes.{i}.name", f"axis name {name!r} is used twice; names must be unique")
         amp = self.rig.amplifier
         dac_max = max(abs(v) for v in self.rig.dac.range_v) * amp.gain / 1000.0
         reach = min(amp.output_limit_kv, dac_max)
-        for a in self.axes:
+        for i, a in enumerate(self.axes):
             if a.voltage_limit_kv > reach:
-                raise ValueError(
-                    f"axis {a.name}: voltage_limit_kv {a.voltage_limit_kv} is above what the "
-                    f"amplifier can output ({reach:g} kV)"
+                raise FieldProblem(
+                    f"axes.{i}.voltage_limit_kv",
+                    f"{a.voltage_limit_kv} kV is above what the amplifier can output; allowed: <= {reach:g} kV",
                 )
         nyq = 0.5 / self.rig.Ts
         sw, si = self.experiments.sweep, self.experiments.sinusoid
         if sw.f2 - sw.f1 / 2 >= nyq:
-            raise ValueError(
-                f"experiments.sweep: f2 - f1/2 = {sw.f2 - sw.f1 / 2:g} Hz must be below Nyquist {nyq:g} Hz"
+            raise FieldProblem(
+                "experiments.sweep.f2", f"f2 - f1/2 = {sw.f2 - sw.f1 / 2:g} Hz must be below Nyquist {nyq:g} Hz"
             )
-        bad = [f for f in si.frequencies_hz if f >= nyq]
-        if bad:
-            raise ValueError(f"experiments.sinusoid.frequencies_hz: {bad} must be below Nyquist {nyq:g} Hz")
+        for j, f in enumerate(si.frequencies_hz):
+            if f >= nyq:
+                raise FieldProblem(
+                    f"experiments.sinusoid.frequencies_hz.{j}", f"{f:g} Hz must be below Nyquist {nyq:g} Hz"
+                )
         vmin = min(a.voltage_limit_kv for a in self.axes)
-        for what, peak in (("sweep A1 + A2", sw.A1 + sw.A2), ("sinusoid B1 + B2", si.B1 + si.B2)):
+        for where, what, peak in (
+            ("experiments.sweep", "A1 + A2", sw.A1 + sw.A2),
+            ("experiments.sinusoid", "B1 + B2", si.B1 + si.B2),
+        ):
             if peak > vmin + 1e-12:
-                raise ValueError(f"experiments: {what} = {peak:g} kV exceeds the voltage limit {vmin:g} kV")
+                raise FieldProblem(where, f"{what} = {peak:g} kV exceeds the voltage limit; allowed: <= {vmin:g} kV")
         n = len(self.axes)
         if self.plant.coupling is not None:
             c = self.plant.coupling
             if len(c) != n or any(len(r) != n for r in c):
-                raise ValueError(f"plant.coupling must be a {n}x{n} matrix (one row per axis)")
+                raise FieldProblem("plant.coupling", f"must be a {n}x{n} matrix (one row per axis)")
             if any(c[i][i] != 0 for i in range(n)):
-                raise ValueError("plant.coupling must have zeros on its diagonal")
-        unknown = set(self.plant.lab) - set(names)
-        if unknown:
-            raise ValueError(f"plant.lab names axes {sorted(unknown)}, the axes are {names}")
+                raise FieldProblem(
+                    "plant.coupling", "must have zeros on its diagonal (an axis does not couple to itself)"
+                )
+        for name in self.plant.lab:
+            if name not in names:
+                raise FieldProblem(f"plant.lab.{name}", f"names no axis; the axes are {names}")
         return self
 
     def axis_key(self, axis: Axis) -> str:
@@ -287,7 +305,11 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
 def _format_errors(source: str, err: ValidationError) -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+        loc = ".".join(str(p) for p in e["loc"])
+        problem = e.get("ctx", {}).get("error")
+        if isinstance(problem, FieldProblem):
+            loc = f"{loc}.{problem.field}" if loc else problem.field
+        loc = loc or "(top level)"
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown field (not allowed; `dea schema` lists the fields)"
@@ -325,4 +347,7 @@ def load_case(path: str | Path | None = None, *, case: str | None = None, overri
     try:
         return CaseConfig.model_validate(data)
     except ValidationError as e:
-        raise ConfigError(_format_errors(source, e)) from None
+        msg = _format_errors(source, e)
+        if overrides:
+            msg += "\n  (with overrides: " + ", ".join(overrides) + ")"
+        raise ConfigError(msg) from None

@@ -24,18 +24,30 @@ err_console = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 @contextlib.contextmanager
 def progress_bar(total: int, label: str) -> Iterator[Any]:
-    """A progress bar over ``total`` samples; yields ``advance(n)``."""
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=err_console,
-        transient=False,
-    ) as p:
-        task = p.add_task(label, total=total)
-        yield lambda n: p.advance(task, n)
+    """A progress bar over ``total`` samples; yields ``advance(n)``. It appears at the first advance, so an
+    error raised before any sample is recorded is not preceded by an empty bar."""
+    state: dict[str, Any] = {}
+
+    def advance(n: int) -> None:
+        if not state:
+            p = Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                TextColumn("{task.percentage:>3.0f}%"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=err_console,
+                transient=False,
+            )
+            p.start()
+            state["p"], state["task"] = p, p.add_task(label, total=total)
+        state["p"].advance(state["task"], n)
+
+    try:
+        yield advance
+    finally:
+        if state:
+            state["p"].stop()
 
 
 def _f(v: float, scale: float = 1.0, digits: int = 3) -> str:

@@ -34,8 +34,9 @@ def _only(out: Path, suffix: str) -> Path:
 
 
 def test_sinusoid_from_config_file(tmp_path: Path) -> None:
-    res = _run("sinusoid", str(ROOT / "configs" / "conical.yaml"), "--freq", "1", "--freq", "5", *SHORT,
-               "--out", str(tmp_path))
+    res = _run(
+        "sinusoid", str(ROOT / "configs" / "conical.yaml"), "--freq", "1", "--freq", "5", *SHORT, "--out", str(tmp_path)
+    )
     h5 = _only(tmp_path, ".h5")
     assert h5.name.startswith("sinusoid-conical-") and h5.with_suffix(".png").stat().st_size > 10_000
     assert "stroke" in res.output and "sinusoidal voltages" in res.output
@@ -56,8 +57,21 @@ def test_packaged_case_from_any_directory(tmp_path: Path) -> None:
 
 
 def test_set_overrides_any_field(tmp_path: Path) -> None:
-    _run("sinusoid", "--case", "planar", "--freq", "2", *SHORT, "--no-plot", "--out", str(tmp_path),
-         "--set", "plant.sensor.noise_std=0", "--seed", "7")
+    _run(
+        "sinusoid",
+        "--case",
+        "planar",
+        "--freq",
+        "2",
+        *SHORT,
+        "--no-plot",
+        "--out",
+        str(tmp_path),
+        "--set",
+        "plant.sensor.noise_std=0",
+        "--seed",
+        "7",
+    )
     run = read_run(_only(tmp_path, ".h5"))
     s = run.segments[0].data
     assert np.max(np.abs(s["x"] - s["x_true"])) <= 0.04 / 2**16  # only ADC rounding left
@@ -65,8 +79,17 @@ def test_set_overrides_any_field(tmp_path: Path) -> None:
 
 
 def test_sweep_2dof_each_axis_and_figure(tmp_path: Path) -> None:
-    res = _run("sweep", "--case", "2dof", "--set", "experiments.sweep.T=20", "--set", "experiments.sweep.f2=8",
-               "--out", str(tmp_path))
+    res = _run(
+        "sweep",
+        "--case",
+        "2dof",
+        "--set",
+        "experiments.sweep.T=20",
+        "--set",
+        "experiments.sweep.f2=8",
+        "--out",
+        str(tmp_path),
+    )
     run = read_run(_only(tmp_path, ".h5"))
     assert [s.attrs["axis"] for s in run.segments] == ["x", "y"]
     assert _only(tmp_path, ".png").stat().st_size > 10_000
@@ -77,8 +100,18 @@ def test_sweep_finds_the_conical_resonance(tmp_path: Path) -> None:
     """The Table I conical model resonates near 6.5 Hz (Fig. 6B shows 3 and 6 Hz on the real DEA)."""
     from dea_cli.experiments import sweep_summary
 
-    _run("sweep", "--case", "conical", "--set", "experiments.sweep.T=60", "--set", "experiments.sweep.f2=12",
-         "--no-plot", "--out", str(tmp_path))
+    _run(
+        "sweep",
+        "--case",
+        "conical",
+        "--set",
+        "experiments.sweep.T=60",
+        "--set",
+        "experiments.sweep.f2=12",
+        "--no-plot",
+        "--out",
+        str(tmp_path),
+    )
     row = sweep_summary(read_run(_only(tmp_path, ".h5")))[0]
     assert any(5.5 < f < 7.5 for f in row["resonances_hz"]), row["resonances_hz"]
     # a linear chirp's first whole cycle is centred near 0.3 Hz here; the last reaches f2 - f1/2
@@ -105,17 +138,21 @@ def test_schema_and_backends() -> None:
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     dea = Path(sys.executable).with_name("dea")
-    proc = subprocess.Popen([str(dea), "sinusoid", "--case", "conical", "--freq", "0.1", "--no-plot",
-                             "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [str(dea), "sinusoid", "--case", "conical", "--freq", "0.1", "--no-plot", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     while time.time() < deadline:
         files = list(tmp_path.glob("*.h5"))
-        if files and read_run(files[0], with_data=False).segments:
-            if read_run(files[0], with_data=False).segments[0].attrs.get("n_samples", 0) > 0:
-                break
+        segments = read_run(files[0], with_data=False).segments if files else []
+        if segments and segments[0].attrs.get("n_samples", 0) > 0:
+            break
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "kept" in err
     run = read_run(files[0])

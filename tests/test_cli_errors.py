@@ -116,7 +116,7 @@ def test_bad_config_with_existing_out_dir_leaves_it_empty(runner: CliRunner, tmp
     out = tmp_path / "out"
     out.mkdir()
     result = runner.invoke(app, ["sweep", str(path), "--out", str(out)])
-    assert_error(result, str(path), "experiments.sweep", "f2 must be above f1")
+    assert_error(result, str(path), "experiments.sweep.f2: must be above f1")
     assert nothing_written(out)
 
 
@@ -124,7 +124,7 @@ def test_cross_field_error_of_a_file(runner: CliRunner, tmp_path: Path) -> None:
     path = bad_config(tmp_path, experiments__sinusoid__B2=3.5)
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", str(path), "--out", str(out)])
-    assert_error(result, str(path), "sinusoid B1 + B2 = 5.5 kV", "voltage limit 5 kV")
+    assert_error(result, str(path), "experiments.sinusoid: B1 + B2 = 5.5 kV", "allowed: <= 5 kV")
     assert nothing_written(out)
 
 
@@ -174,7 +174,9 @@ def test_set_bad_index(runner: CliRunner, tmp_path: Path) -> None:
     assert_error(result, "--set axes.3.name: '3' is not an index of a list of 1")
 
 
-@pytest.mark.parametrize(("freq", "why"), [("600", "[600.0] must be below Nyquist 500 Hz"), ("500", "Nyquist")])
+@pytest.mark.parametrize(
+    ("freq", "why"), [("600", "frequencies_hz.0: 600 Hz must be below Nyquist 500 Hz"), ("500", "Nyquist")]
+)
 def test_freq_at_or_above_nyquist(runner: CliRunner, tmp_path: Path, freq: str, why: str) -> None:
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", freq, "--out", str(out)])
@@ -356,10 +358,6 @@ def test_schema_is_json_with_the_config_sections(runner: CliRunner) -> None:
 # ------------------------------------------------------------------------------------------ known bugs
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="cli.py reports_errors prints the message as rich markup: '[/b]' in a path raises MarkupError",
-)
 def test_message_with_brackets_is_printed_verbatim(runner: CliRunner, tmp_path: Path) -> None:
     path = tmp_path / "a[/b]" / "c.yaml"
     assert_error(runner.invoke(app, ["sinusoid", str(path)]), f"{path}: no such file")

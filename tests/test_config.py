@@ -142,8 +142,8 @@ FIELD_ERRORS = [
     (
         "conical",
         {"axes.0.model.eta": [0.46, 7.24, 13.41]},
-        "axes.0.model",
-        ["k lists 4 rheological units but eta lists 3"],
+        "axes.0.model.eta",
+        ["lists 3 rheological units but k lists 4"],
     ),
     ("conical", {"axes.0.name": "X"}, "axes.0.name", ["should match pattern", "^[a-z][a-z0-9_]*$"]),
     ("conical", {"axes": []}, "axes", ["at least 1 item"]),
@@ -151,8 +151,8 @@ FIELD_ERRORS = [
     ("conical", {"rig.Ts": 0}, "rig.Ts", ["greater than 0"]),
     ("conical", {"rig.Ts": 0.5}, "rig.Ts", ["less than or equal to 0.1"]),
     ("conical", {"rig.dac.bits": 4}, "rig.dac.bits", ["greater than or equal to 8"]),
-    ("conical", {"rig.dac.range_v": [10.0, -10.0]}, "rig.dac", ["range_v must be [low, high] with low < high"]),
-    ("conical", {"rig.sensor.range_m": [0.02, 0.02]}, "rig.sensor", ["range_m must be [low, high]"]),
+    ("conical", {"rig.dac.range_v": [10.0, -10.0]}, "rig.dac.range_v", ["must be [low, high] with low < high"]),
+    ("conical", {"rig.sensor.range_m": [0.02, 0.02]}, "rig.sensor.range_m", ["must be [low, high]"]),
     (
         "conical",
         {"experiments.sinusoid.frequencies_hz": [1.0, 0]},
@@ -171,19 +171,19 @@ FIELD_ERRORS = [
         "experiments.sinusoid.frequencies_hz",
         ["at least 1 item"],
     ),
-    ("conical", {"experiments.sweep.f2": 0.1}, "experiments.sweep", ["f2 must be above f1", "f1=0.1, f2=0.1"]),
-    ("conical", {"experiments.sweep.f2": 0.05}, "experiments.sweep", ["f2 must be above f1"]),
+    ("conical", {"experiments.sweep.f2": 0.1}, "experiments.sweep.f2", ["must be above f1", "f1=0.1, f2=0.1"]),
+    ("conical", {"experiments.sweep.f2": 0.05}, "experiments.sweep.f2", ["must be above f1"]),
     (
         "conical",
         {"experiments.sweep.A1": 3.0, "experiments.sweep.A2": 2.0},
-        "experiments.sweep",
-        ["A2 must be at least A1", "voltage stays >= 0", "A1=3.0, A2=2.0"],
+        "experiments.sweep.A2",
+        ["must be at least A1", "voltage stays >= 0", "A1=3.0, A2=2.0"],
     ),
     (
         "conical",
         {"experiments.sinusoid.B1": 3.0, "experiments.sinusoid.B2": 2.0},
-        "experiments.sinusoid",
-        ["B2 must be at least B1", "voltage stays >= 0"],
+        "experiments.sinusoid.B2",
+        ["must be at least B1", "voltage stays >= 0"],
     ),
     ("conical", {"experiments.sweep.T": 0}, "experiments.sweep.T", ["greater than 0"]),
     ("conical", {"plant.profile": "bench"}, "plant.profile", ["'twin' or 'lab'", "(got 'bench')"]),
@@ -232,56 +232,65 @@ def assert_case_error(msg: str, source: str, *fragments: str) -> None:
 
 def test_voltage_limit_above_amplifier_output_limit(tmp_path: Path) -> None:
     path = write_case(tmp_path, "conical", {"axes.0.voltage_limit_kv": 10.5})
-    assert_case_error(config_error(path), str(path), "axis x", "voltage_limit_kv 10.5", "amplifier can output (10 kV)")
+    assert_case_error(
+        config_error(path), str(path), "\n  axes.0.voltage_limit_kv: 10.5 kV", "amplifier can output; allowed: <= 10 kV"
+    )
 
 
 def test_voltage_limit_above_lowered_output_limit(tmp_path: Path) -> None:
     path = write_case(tmp_path, "2dof", {"rig.amplifier.output_limit_kv": 3.5})
-    assert_case_error(config_error(path), str(path), "axis x", "voltage_limit_kv 4.0", "(3.5 kV)")
+    assert_case_error(config_error(path), str(path), "\n  axes.0.voltage_limit_kv: 4.0 kV", "allowed: <= 3.5 kV")
 
 
 def test_voltage_limit_above_what_the_dac_times_gain_reaches(tmp_path: Path) -> None:
     # 10 V DAC * 400 V/V = 4 kV, below the amplifier's 10 kV output limit
     path = write_case(tmp_path, "conical", {"rig.amplifier.gain": 400.0})
-    assert_case_error(config_error(path), str(path), "voltage_limit_kv 5.0", "(4 kV)")
+    assert_case_error(config_error(path), str(path), "\n  axes.0.voltage_limit_kv: 5.0 kV", "allowed: <= 4 kV")
 
 
 @pytest.mark.parametrize("freq", [500.0, 600.0, 1e6])
 def test_sinusoid_frequency_at_or_above_nyquist(tmp_path: Path, freq: float) -> None:
     path = write_case(tmp_path, "conical", {"experiments.sinusoid.frequencies_hz": [1.0, freq]})
     msg = config_error(path)
-    assert_case_error(msg, str(path), "experiments.sinusoid.frequencies_hz", f"[{freq}]", "below Nyquist 500 Hz")
-    assert "1.0," not in msg  # only the offending frequency is listed
+    assert_case_error(msg, str(path), f"\n  experiments.sinusoid.frequencies_hz.1: {freq:g} Hz", "below Nyquist 500 Hz")
+    assert "frequencies_hz.0" not in msg  # only the offending frequency is named
 
 
 def test_nyquist_follows_the_sampling_time(tmp_path: Path) -> None:
     # Ts = 0.01 s: Nyquist 50 Hz, so the default 10 Hz sinusoid is fine but 60 Hz is not
     path = write_case(tmp_path, "conical", {"rig.Ts": 0.01, "experiments.sinusoid.frequencies_hz": [10.0, 60.0]})
-    assert_case_error(config_error(path), str(path), "[60.0]", "Nyquist 50 Hz")
+    assert_case_error(
+        config_error(path), str(path), "\n  experiments.sinusoid.frequencies_hz.1: 60 Hz", "Nyquist 50 Hz"
+    )
 
 
 @pytest.mark.parametrize(("f1", "f2", "top"), [(0.1, 600.0, "599.95"), (2.0, 501.0, "500")])
 def test_sweep_end_frequency_above_nyquist(tmp_path: Path, f1: float, f2: float, top: str) -> None:
     path = write_case(tmp_path, "conical", {"experiments.sweep.f1": f1, "experiments.sweep.f2": f2})
     assert_case_error(
-        config_error(path), str(path), "experiments.sweep", f"f2 - f1/2 = {top} Hz", "below Nyquist 500 Hz"
+        config_error(path), str(path), "\n  experiments.sweep.f2: ", f"f2 - f1/2 = {top} Hz", "below Nyquist 500 Hz"
     )
 
 
 def test_sweep_peak_above_voltage_limit(tmp_path: Path) -> None:
     path = write_case(tmp_path, "conical", {"experiments.sweep.A2": 3.5})
-    assert_case_error(config_error(path), str(path), "sweep A1 + A2 = 5.5 kV", "exceeds the voltage limit 5 kV")
+    assert_case_error(
+        config_error(path),
+        str(path),
+        "\n  experiments.sweep: A1 + A2 = 5.5 kV",
+        "exceeds the voltage limit; allowed: <= 5 kV",
+    )
 
 
 def test_sinusoid_peak_above_voltage_limit(tmp_path: Path) -> None:
     path = write_case(tmp_path, "conical", {"experiments.sinusoid.B2": 3.5})
-    assert_case_error(config_error(path), str(path), "sinusoid B1 + B2 = 5.5 kV", "exceeds the voltage limit 5 kV")
+    assert_case_error(config_error(path), str(path), "\n  experiments.sinusoid: B1 + B2 = 5.5 kV", "allowed: <= 5 kV")
 
 
 def test_peak_is_checked_against_the_lowest_axis_limit(tmp_path: Path) -> None:
     # 2dof: sweep peak 4 kV is fine for axis x (4 kV) but not for axis y lowered to 3 kV
     path = write_case(tmp_path, "2dof", {"axes.1.voltage_limit_kv": 3.0})
-    assert_case_error(config_error(path), str(path), "sweep A1 + A2 = 4 kV", "voltage limit 3 kV")
+    assert_case_error(config_error(path), str(path), "\n  experiments.sweep: A1 + A2 = 4 kV", "allowed: <= 3 kV")
 
 
 @pytest.mark.parametrize(
@@ -295,23 +304,23 @@ def test_peak_is_checked_against_the_lowest_axis_limit(tmp_path: Path) -> None:
 )
 def test_coupling_of_wrong_shape(tmp_path: Path, case: str, coupling: list[list[float]], size: str) -> None:
     path = write_case(tmp_path, case, {"plant.coupling": coupling})
-    assert_case_error(config_error(path), str(path), f"plant.coupling must be a {size} matrix", "one row per axis")
+    assert_case_error(config_error(path), str(path), f"\n  plant.coupling: must be a {size} matrix", "one row per axis")
 
 
 def test_coupling_with_nonzero_diagonal(tmp_path: Path) -> None:
     path = write_case(tmp_path, "2dof", {"plant.coupling": [[0.0, 0.03], [0.03, 0.1]]})
-    assert_case_error(config_error(path), str(path), "plant.coupling must have zeros on its diagonal")
+    assert_case_error(config_error(path), str(path), "\n  plant.coupling: must have zeros on its diagonal")
 
 
 def test_lab_names_unknown_axis(tmp_path: Path) -> None:
     data_lab = packaged_data("conical")["plant"]["lab"]
     path = write_case(tmp_path, "conical", {"plant.lab": {"z": copy.deepcopy(data_lab["x"])}})
-    assert_case_error(config_error(path), str(path), "plant.lab names axes ['z']", "the axes are ['x']")
+    assert_case_error(config_error(path), str(path), "\n  plant.lab.z: names no axis", "the axes are ['x']")
 
 
 def test_duplicate_axis_names(tmp_path: Path) -> None:
     path = write_case(tmp_path, "2dof", {"axes.1.name": "x", "plant.lab": {}})
-    assert_case_error(config_error(path), str(path), "axis names must be unique", "['x', 'x']")
+    assert_case_error(config_error(path), str(path), "\n  axes.1.name: axis name 'x' is used twice", "must be unique")
 
 
 # --------------------------------------------------------------------------------- file-level rejections
@@ -410,7 +419,13 @@ def test_override_of_unknown_field_is_validated() -> None:
 
 def test_override_that_breaks_a_cross_field_rule() -> None:
     msg = config_error(case="conical", overrides=("experiments.sinusoid.frequencies_hz=[600]",))
-    assert_case_error(msg, "--case conical", "experiments.sinusoid.frequencies_hz", "[600.0]", "Nyquist 500 Hz")
+    assert_case_error(
+        msg,
+        "--case conical",
+        "experiments.sinusoid.frequencies_hz.0: 600 Hz",
+        "Nyquist 500 Hz",
+        "(with overrides: experiments.sinusoid.frequencies_hz=[600])",
+    )
 
 
 def test_valid_overrides_take_effect(tmp_path: Path) -> None:

@@ -30,8 +30,17 @@ def test_layout_readable_with_h5py_alone(tmp_path: Path) -> None:
     path = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0, 4.0]), tmp_path / "r.h5", command="dea test")
     with h5py.File(path, "r") as f:
         a = f.attrs
-        for key in ("dea_version", "command", "config_yaml", "backend", "seed", "created_utc", "finished_utc",
-                    "status", "abort_reason"):
+        for key in (
+            "dea_version",
+            "command",
+            "config_yaml",
+            "backend",
+            "seed",
+            "created_utc",
+            "finished_utc",
+            "status",
+            "abort_reason",
+        ):
             assert key in a, key
         assert a["status"] == "complete" and a["backend"] == "sim" and a["command"] == "dea test"
         assert CaseConfig.model_validate(yaml.safe_load(a["config_yaml"])) == case

@@ -140,8 +140,10 @@ def test_2dof_cross_coupling_tens_of_micrometres() -> None:
 
 def test_batch_equals_single_runs() -> None:
     base = _model("conical", 0)
-    sets = [ModelParameters(base.m, base.eta0, base.p * s, base.q, base.a, base.b, base.c * s, base.k, base.eta)
-            for s in (0.8, 1.0, 1.3)]
+    sets = [
+        ModelParameters(base.m, base.eta0, base.p * s, base.q, base.a, base.b, base.c * s, base.k, base.eta)
+        for s in (0.8, 1.0, 1.3)
+    ]
     u = signals.sinusoid_voltage(signals.sample_times(2.0, TS), 2, 3, 1.0)
     xb = simulate_batch(sets, u, TS)
     for j, mp in enumerate(sets):
