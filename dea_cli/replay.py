@@ -11,7 +11,7 @@ from .config import CaseConfig
 from .errors import DataError
 from .model import ForceDecomposition, ModelParameters, force_decomposition
 from .runfile import RunData
-from .simulate import PlantArrays, simulate
+from .simulate import simulate
 
 __all__ = ["SegmentForces", "replay_states", "run_case", "run_forces"]
 
@@ -21,8 +21,7 @@ def replay_states(model: ModelParameters, u_kv: np.ndarray, Ts: float) -> np.nda
 
     Row k is the state at t_k, before ``u[k]`` is applied (the run-file convention).
     """
-    states = simulate(PlantArrays.from_models([model]), np.asarray(u_kv, dtype=float), Ts)
-    return states[:-1, 0, : 2 + model.rheological_units]
+    return simulate(model, np.asarray(u_kv, dtype=float), Ts)[:-1]
 
 
 @dataclass(frozen=True)

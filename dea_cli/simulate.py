@@ -1,286 +1,134 @@
-"""Fast integration of eq. (4) over zero-order-held voltage records (the one hot loop, numba).
+"""Fast integration of the model, eq. (4), over zero-order-held voltage records: single and batched.
 
-The integrator is classical RK4 on each sample interval of length Ts, with the voltage held
-constant over the interval. The number of RK4 sub-steps per sample is chosen from the stiffest
-eigenvalue of the linearized model so that ``Ts/nsub * |lambda|max <= 1.5``, well inside RK4's
-stability interval (2.78); for the paper's five axes at Ts = 1 ms this is one step per sample
-(DEA-MES, whose unit 1 relaxes in 0.82 ms < Ts, has ``Ts |lambda|max = 1.12``). The accuracy
-against a tight ``solve_ivp(Radau)`` integration is pinned by ``tests/test_simulate.py``.
+The linear part of eq. (4) (mass, p, eta0 and the rheological units) is integrated exactly through its
+matrix exponential; what remains, the scalar force ``N(x) = U^2 (a x^2 + b x + c) - q x^2`` acting on
+the velocity, enters through the fourth-order exponential Runge-Kutta scheme of Cox & Matthews
+(ETDRK4, J. Comput. Phys. 176, 2002) with the voltage held over each sample. One step per sample is
+exact for the stiff relaxations (DEA-MES unit 1 relaxes in 0.82 ms < Ts) and fourth-order in the small
+nonlinear terms. Because N depends on x alone, the stages reduce to scalars and a step costs one
+matrix-vector product: this is the hot loop of identification.
 
-A *plant* generalizes the model with what a real actuator adds (cubic stiffening, a second
-mechanical mode, cross-coupling of the actuation forces between axes); with those set to zero it
-is eq. (4) exactly, and the same kernel serves the plant, the model replay and identification.
-State layout per axis: ``[x, v, z_1 .. z_nz, y2, w2]`` (y2, w2: the second-mode mass).
+The coefficient matrices are computed once per parameter set with scipy's ``expm`` on an augmented
+matrix (the phi-functions ``phi_k(hA) B`` of Al-Mohy & Higham).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numba
 import numpy as np
+from scipy.linalg import expm
 
 from .model import ModelParameters
 
-__all__ = [
-    "PlantArrays",
-    "Stepper",
-    "simulate",
-    "simulate_batch",
-    "substeps_for",
-]
-
-#: columns of PlantArrays.scal
-SCAL = ("m", "eta0", "p", "q", "a", "b", "c", "cubic", "m2", "k2", "c2")
-_RK4_STABLE_MARGIN = 1.5
+__all__ = ["etd_coefficients", "simulate", "simulate_batch"]
 
 
-@dataclass(frozen=True)
-class PlantArrays:
-    """Packed parameters of one or several coupled axes.
-
-    scal:  (axes, 11) columns ``m, eta0, p, q, a, b, c, cubic, m2, k2, c2``
-    k, eta: (axes, nz) rheological units (a unit with k = 0 does nothing)
-    kappa: (axes, axes) fraction of axis j's actuation force that acts on axis i (diagonal 0)
-    """
-
-    scal: np.ndarray
-    k: np.ndarray
-    eta: np.ndarray
-    kappa: np.ndarray
-
-    @property
-    def n_axes(self) -> int:
-        return self.scal.shape[0]
-
-    @property
-    def n_units(self) -> int:
-        return self.k.shape[1]
-
-    @property
-    def n_states(self) -> int:
-        return 4 + self.n_units
-
-    @classmethod
-    def from_models(
-        cls,
-        models: Sequence[ModelParameters],
-        *,
-        cubic: Sequence[float] | None = None,
-        second_mode: Sequence[tuple[float, float, float]] | None = None,
-        extra_units: Sequence[Sequence[tuple[float, float]]] | None = None,
-        kappa: np.ndarray | None = None,
-    ) -> PlantArrays:
-        """Pack models (one per axis) and optional unmodeled effects.
-
-        second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``.
-        """
-        n = len(models)
-        units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in enumerate(models)]
-        nz = max(len(u) for u in units)
-        k = np.zeros((n, nz))
-        eta = np.ones((n, nz))
-        scal = np.zeros((n, len(SCAL)))
-        for i, mp in enumerate(models):
-            for j, (kj, ej) in enumerate(units[i]):
-                k[i, j], eta[i, j] = kj, ej
-            scal[i, :7] = mp.scalars()
-            scal[i, 7] = cubic[i] if cubic else 0.0
-            if second_mode and second_mode[i] is not None:
-                scal[i, 8:11] = second_mode[i]
-        kap = np.zeros((n, n)) if kappa is None else np.asarray(kappa, dtype=float).reshape(n, n)
-        return cls(scal, k, eta, kap)
-
-    def max_rate(self) -> float:
-        """Largest |eigenvalue| of the linearized plant, 1/s (sets the RK4 sub-step)."""
-        rate = 0.0
-        for i in range(self.n_axes):
-            m, eta0, p = self.scal[i, 0], self.scal[i, 1], self.scal[i, 2]
-            units = [(kk, ee) for kk, ee in zip(self.k[i], self.eta[i]) if kk > 0]
-            mp = ModelParameters(m, eta0, p, 0.0, 0.0, 0.0, 0.0, [u[0] for u in units], [u[1] for u in units])
-            A = mp.linear_matrix()
-            rate = max(rate, float(np.abs(np.linalg.eigvals(A)).max()))
-            m2, k2, c2 = self.scal[i, 8:11]
-            if m2 > 0:
-                mu = 1.0 / m2 + 1.0 / m
-                rate = max(rate, math.sqrt(k2 * mu) + c2 * mu)
-        return rate
+def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``expm(X)`` and ``[phi_1(X) w, phi_2(X) w, phi_3(X) w]`` from one augmented exponential."""
+    n = X.shape[0]
+    M = np.zeros((n + 3, n + 3))
+    M[:n, :n] = X
+    M[:n, n] = w
+    M[n, n + 1] = 1.0
+    M[n + 1, n + 2] = 1.0
+    E = expm(M)
+    return E[:n, :n], E[:n, n:n + 3]
 
 
-def substeps_for(plant: PlantArrays, Ts: float) -> int:
-    """RK4 sub-steps per sample so that h |lambda|max stays below 1.5."""
-    return max(1, math.ceil(Ts * plant.max_rate() / _RK4_STABLE_MARGIN))
+def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
+    """Flat ETDRK4 coefficients of one parameter set for step ``h`` (see :func:`_step` for the layout)."""
+    A = params.linear_matrix()
+    ns = A.shape[0]
+    B = np.zeros(ns)
+    B[1] = 1.0 / params.m
+    E, phi = _phi_columns(A * h, B * h)  # phi[:, k-1] = h phi_k(hA) B
+    E2, phi_half = _phi_columns(A * h / 2, B * h / 2)
+    q2 = phi_half[:, 0]  # (h/2) phi_1(hA/2) B
+    F1 = phi[:, 0] - 3 * phi[:, 1] + 4 * phi[:, 2]
+    F2 = phi[:, 1] - 2 * phi[:, 2]
+    F3 = -phi[:, 1] + 4 * phi[:, 2]
+    force = [params.a, params.b, params.c, params.q]
+    return np.concatenate([E.ravel(), E2[0], [q2[0], E2[0] @ q2], F1, F2, F3, force])
 
 
-@numba.njit(cache=True, fastmath=False)
-def _derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - compiled
-    n_axes = s.shape[0]
-    nz = k.shape[1]
-    for i in range(n_axes):
-        x = s[i, 0]
-        fa[i] = u[i] * u[i] * (scal[i, 4] * x * x + scal[i, 5] * x + scal[i, 6])
-    for i in range(n_axes):
-        x = s[i, 0]
-        v = s[i, 1]
-        f = fa[i] - scal[i, 1] * v - scal[i, 2] * x - scal[i, 3] * x * x - scal[i, 7] * x * x * x
-        for j in range(n_axes):
-            if j != i:
-                f += kappa[i, j] * fa[j]
-        for j in range(nz):
-            zj = s[i, 2 + j]
-            f -= k[i, j] * zj
-            out[i, 2 + j] = v - k[i, j] / eta[i, j] * zj
-        m2 = scal[i, 8]
-        if m2 > 0.0:
-            y2 = s[i, 2 + nz]
-            w2 = s[i, 3 + nz]
-            fs = scal[i, 9] * (x - y2) + scal[i, 10] * (v - w2)
-            f -= fs
-            out[i, 2 + nz] = w2
-            out[i, 3 + nz] = fs / m2
-        else:
-            out[i, 2 + nz] = 0.0
-            out[i, 3 + nz] = 0.0
-        out[i, 0] = v
-        out[i, 1] = f / scal[i, 0]
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _force(x, u2, co, off):  # pragma: no cover - compiled
+    return u2 * (co[off] * x * x + co[off + 1] * x + co[off + 2]) - co[off + 3] * x * x
 
 
-@numba.njit(cache=True)
-def _advance(s, u, scal, k, eta, kappa, h, nsub, w):  # pragma: no cover - compiled
-    """Advance state s (axes, ns) in place by nsub RK4 steps of size h at constant voltage u."""
-    fa = w[0, :, 0]
-    k1 = w[1]
-    k2 = w[2]
-    k3 = w[3]
-    k4 = w[4]
-    tmp = w[5]
-    n_axes, ns = s.shape
-    for _ in range(nsub):
-        _derivs(s, u, scal, k, eta, kappa, fa, k1)
-        for i in range(n_axes):
-            for j in range(ns):
-                tmp[i, j] = s[i, j] + 0.5 * h * k1[i, j]
-        _derivs(tmp, u, scal, k, eta, kappa, fa, k2)
-        for i in range(n_axes):
-            for j in range(ns):
-                tmp[i, j] = s[i, j] + 0.5 * h * k2[i, j]
-        _derivs(tmp, u, scal, k, eta, kappa, fa, k3)
-        for i in range(n_axes):
-            for j in range(ns):
-                tmp[i, j] = s[i, j] + h * k3[i, j]
-        _derivs(tmp, u, scal, k, eta, kappa, fa, k4)
-        for i in range(n_axes):
-            for j in range(ns):
-                s[i, j] += h / 6.0 * (k1[i, j] + 2.0 * k2[i, j] + 2.0 * k3[i, j] + k4[i, j])
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
+    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q]."""
+    o_e2 = ns * ns
+    o_q = o_e2 + ns
+    o_f = o_q + 2
+    o_n = o_f + 3 * ns
+    u2 = u * u
+    e2y = 0.0
+    for i in range(ns):
+        acc = 0.0
+        for j in range(ns):
+            acc += co[i * ns + j] * y[j]
+        ey[i] = acc
+        e2y += co[o_e2 + i] * y[i]
+    q2 = co[o_q]
+    nu = _force(y[0], u2, co, o_n)
+    na = _force(e2y + q2 * nu, u2, co, o_n)
+    nb = _force(e2y + q2 * na, u2, co, o_n)
+    nc = _force(ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu), u2, co, o_n)
+    for i in range(ns):
+        y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
 
 
-def _work(n_axes: int, ns: int) -> np.ndarray:
-    return np.zeros((6, n_axes, ns))
-
-
-@numba.njit(cache=True)
-def _simulate(s0, u, scal, k, eta, kappa, h, nsub, w):  # pragma: no cover - compiled
-    n = u.shape[0]
-    out = np.empty((n + 1, s0.shape[0], s0.shape[1]))
-    s = s0.copy()
-    out[0] = s
-    for t in range(n):
-        _advance(s, u[t], scal, k, eta, kappa, h, nsub, w)
-        out[t + 1] = s
+@numba.njit(cache=True, fastmath=True)
+def _simulate(co, u, y0):  # pragma: no cover - compiled
+    ns = y0.shape[0]
+    out = np.empty((u.shape[0] + 1, ns))
+    y = y0.copy()
+    ey = np.empty(ns)
+    out[0] = y
+    for t in range(u.shape[0]):
+        _step(y, ey, u[t], co, ns)
+        out[t + 1] = y
     return out
 
 
-@numba.njit(cache=True, parallel=True)
-def _simulate_batch(u, scal, k, eta, h, nsub):  # pragma: no cover - compiled
-    n_sets = scal.shape[0]
-    nz = k.shape[1]
-    n = u.shape[0]
-    x = np.empty((n_sets, n + 1))
-    kappa = np.zeros((1, 1))
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _simulate_batch(co, u, ns):  # pragma: no cover - compiled
+    n_sets = co.shape[0]
+    x = np.empty((n_sets, u.shape[0] + 1))
     for b in numba.prange(n_sets):
-        w = np.zeros((6, 1, 4 + nz))
-        s = np.zeros((1, 4 + nz))
-        ub = np.empty(1)
+        y = np.zeros(ns)
+        ey = np.empty(ns)
+        cb = co[b]
         x[b, 0] = 0.0
-        for t in range(n):
-            ub[0] = u[t]
-            _advance(s, ub, scal[b : b + 1], k[b : b + 1], eta[b : b + 1], kappa, h, nsub, w)
-            x[b, t + 1] = s[0, 0]
+        for t in range(u.shape[0]):
+            _step(y, ey, u[t], cb, ns)
+            x[b, t + 1] = y[0]
     return x
 
 
-def simulate(
-    plant: PlantArrays,
-    u_kv: np.ndarray,
-    Ts: float,
-    state0: np.ndarray | None = None,
-    substeps: int | None = None,
-) -> np.ndarray:
-    """Integrate the plant over a zero-order-held voltage record.
+def simulate(params: ModelParameters, u_kv: np.ndarray, Ts: float, state0: np.ndarray | None = None) -> np.ndarray:
+    """States ``[x, v, z_1..z_n]`` of eq. (4) at ``0, Ts, ..., N Ts`` under the held voltages ``u`` (N,).
 
-    Parameters
-    ----------
-    u_kv : (N,) for one axis or (N, axes); ``u[t]`` is held over ``[t Ts, (t+1) Ts)``.
-    state0 : (axes, n_states) initial state; rest (all zero) by default.
-
-    Returns
-    -------
-    (N + 1, axes, n_states) states at the sample instants ``0, Ts, ..., N Ts``.
+    Returns an array (N + 1, 2 + n); row 0 is ``state0`` (rest by default).
     """
-    u = np.ascontiguousarray(u_kv, dtype=float).reshape(len(u_kv), -1)
-    if u.shape[1] != plant.n_axes:
-        raise ValueError(f"voltage record has {u.shape[1]} columns for {plant.n_axes} axes")
-    s0 = np.zeros((plant.n_axes, plant.n_states)) if state0 is None else np.array(state0, dtype=float)
-    nsub = substeps_for(plant, Ts) if substeps is None else int(substeps)
-    return _simulate(
-        s0, u, plant.scal, plant.k, plant.eta, plant.kappa, Ts / nsub, nsub, _work(plant.n_axes, plant.n_states)
-    )
-
-
-def simulate_batch(
-    models: Sequence[ModelParameters] | PlantArrays, u_kv: np.ndarray, Ts: float, substeps: int | None = None
-) -> np.ndarray:
-    """Displacement of many single-axis parameter sets driven by one voltage record, from rest.
-
-    Returns ``x`` of shape (sets, N + 1); runs the sets in parallel threads.
-    """
-    plant = models if isinstance(models, PlantArrays) else PlantArrays.from_models(models)
+    ns = 2 + params.rheological_units
+    y0 = np.zeros(ns) if state0 is None else np.asarray(state0, dtype=float).reshape(ns)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    if substeps is None:
-        substeps = max(substeps_for(_row(plant, i), Ts) for i in range(plant.n_axes))
-    return _simulate_batch(
-        u,
-        np.ascontiguousarray(plant.scal),
-        np.ascontiguousarray(plant.k),
-        np.ascontiguousarray(plant.eta),
-        Ts / substeps,
-        substeps,
-    )
+    return _simulate(etd_coefficients(params, Ts), u, y0)
 
 
-def _row(plant: PlantArrays, i: int) -> PlantArrays:
-    return PlantArrays(plant.scal[i : i + 1], plant.k[i : i + 1], plant.eta[i : i + 1], np.zeros((1, 1)))
+def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: float) -> np.ndarray:
+    """Displacement of many parameter sets (same number of units) under one voltage record, from rest.
 
-
-class Stepper:
-    """Sample-by-sample integration of a plant (used by the simulated rig)."""
-
-    def __init__(self, plant: PlantArrays, Ts: float, substeps: int | None = None) -> None:
-        self.plant = plant
-        self.nsub = substeps_for(plant, Ts) if substeps is None else int(substeps)
-        self.h = Ts / self.nsub
-        self.state = np.zeros((plant.n_axes, plant.n_states))
-        self._w = _work(plant.n_axes, plant.n_states)
-        self._u = np.zeros(plant.n_axes)
-
-    def reset(self) -> None:
-        self.state[:] = 0.0
-
-    def step(self, u_kv: np.ndarray) -> np.ndarray:
-        """Hold ``u_kv`` (axes,) over one sample; return the new state (a view, do not keep)."""
-        self._u[:] = u_kv
-        p = self.plant
-        _advance(self.state, self._u, p.scal, p.k, p.eta, p.kappa, self.h, self.nsub, self._w)
-        return self.state
+    Returns ``x`` (sets, N + 1); the sets run in parallel threads.
+    """
+    units = {mp.rheological_units for mp in models}
+    if len(units) != 1:
+        raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
+    co = np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
+    u = np.ascontiguousarray(u_kv, dtype=float).ravel()
+    return _simulate_batch(co, u, 2 + units.pop())

@@ -7,9 +7,9 @@ import pytest
 
 from dea_cli.config import load_case
 from dea_cli.errors import BackendError, SafetyStop
+from dea_cli.plant import PlantArrays, simulate_plant
 from dea_cli.rig import Channel, Reading, Rig, SafeRig, available_backends, open_rig
 from dea_cli.rig.sim import SimRig
-from dea_cli.simulate import PlantArrays, simulate
 
 
 class RecordingBackend(Rig):
@@ -107,7 +107,7 @@ def test_sim_records_what_the_plant_saw_so_runs_replay_exactly() -> None:
         r = rig.make_step(rng.uniform(0, 4, 2))
         us.append(r.u)
         xs.append(r.extras["x_true"])
-    rep = simulate(rig.backend.plant, np.array(us), case.rig.Ts)[:, :, 0]
+    rep = simulate_plant(rig.backend.plant, np.array(us), case.rig.Ts)[:, :, 0]
     np.testing.assert_allclose(rep, np.array(xs), rtol=0, atol=1e-15)
 
 

@@ -1,4 +1,5 @@
-"""The integrator against an independent solve_ivp integration, equilibria, creep, hysteresis, coupling."""
+"""Both integrators (the model's ETDRK4, the plant's RK4) against an independent solve_ivp integration;
+equilibria, creep, hysteresis, coupling."""
 
 from __future__ import annotations
 
@@ -9,9 +10,10 @@ from scipy.integrate import solve_ivp
 from dea_cli import analysis, signals
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters, force_decomposition, rhs, static_equilibrium
+from dea_cli.plant import PlantArrays, Stepper, simulate_plant, substeps_for
 from dea_cli.replay import replay_states
 from dea_cli.rig.sim import plant_arrays
-from dea_cli.simulate import PlantArrays, Stepper, simulate, simulate_batch, substeps_for
+from dea_cli.simulate import simulate, simulate_batch
 
 TS = 1e-3
 AXES = [("planar", 0), ("conical", 0), ("mes", 0), ("2dof", 0), ("2dof", 1)]
@@ -46,20 +48,24 @@ def test_matches_radau_within_1e4_of_stroke(case: str, i: int, f: float, duratio
     mp = _model(case, i)
     si = load_case(case=case).experiments.sinusoid
     u = signals.sinusoid_voltage(signals.sample_times(duration, TS), si.B1, si.B2, f)
-    x = simulate(PlantArrays.from_models([mp]), u, TS)[:, 0, 0]
     ref = _radau_zoh(mp, u)
-    assert np.max(np.abs(x - ref)) < 1e-4 * (ref.max() - ref.min())
+    stroke = ref.max() - ref.min()
+    x_model = simulate(mp, u, TS)[:, 0]  # ETDRK4, one step per sample
+    x_plant = simulate_plant(PlantArrays.from_models([mp]), u, TS)[:, 0, 0]  # RK4 of the simulated rig
+    assert np.max(np.abs(x_model - ref)) < 1e-4 * stroke
+    assert np.max(np.abs(x_plant - ref)) < 1e-4 * stroke
 
 
 def test_one_step_per_sample_is_stable_for_mes_fast_unit() -> None:
     mp = _model("mes", 0)
     assert mp.time_constants[0] < TS  # unit 1 relaxes faster than a sample
     assert substeps_for(PlantArrays.from_models([mp]), TS) == 1
-    # a much longer sample forces sub-steps instead of blowing up
+    # a much longer sample makes the plant's RK4 sub-step instead of blowing up; the model's ETD is exact
     assert substeps_for(PlantArrays.from_models([mp]), 0.01) > 1
     u = np.full(20000, 4.0)
-    x = simulate(PlantArrays.from_models([mp]), u, 0.01)[:, 0, 0]
-    assert np.all(np.isfinite(x)) and abs(x[-1] - static_equilibrium(mp, 4.0)) < 0.02 * static_equilibrium(mp, 4.0)
+    xs = static_equilibrium(mp, 4.0)
+    for x in (simulate_plant(PlantArrays.from_models([mp]), u, 0.01)[:, 0, 0], simulate(mp, u, 0.01)[:, 0]):
+        assert np.all(np.isfinite(x)) and abs(x[-1] - xs) < 0.02 * xs
 
 
 def test_model_rhs_is_eq4() -> None:
@@ -79,13 +85,19 @@ def test_static_equilibrium_at_steady_state(case: str, i: int) -> None:
     tau = max(t for t, k in zip(mp.time_constants, mp.k) if k / mp.p > 1e-3)
     Ts = 0.01 if tau > 50 else TS
     n = int(12 * tau / Ts) + 1
-    x = simulate(PlantArrays.from_models([mp]), np.full(n, U), Ts)[:, 0, 0]
     slow = sum(k for k in mp.k if k / mp.p <= 1e-3) / mp.p
-    assert abs(x[-1] - xs) < (2e-4 + slow) * abs(xs)
-    # the equilibrium is a fixed point of the discrete map
-    state = np.zeros((1, 4 + mp.rheological_units))
-    state[0, 0] = xs
-    s = simulate(PlantArrays.from_models([mp]), np.full(2000, U), TS, state0=state)
+    for x in (
+        simulate(mp, np.full(n, U), Ts)[:, 0],
+        simulate_plant(PlantArrays.from_models([mp]), np.full(n, U), Ts)[:, 0, 0],
+    ):
+        assert abs(x[-1] - xs) < (2e-4 + slow) * abs(xs)
+    # the equilibrium is a fixed point of both discrete maps
+    y0 = np.zeros(2 + mp.rheological_units)
+    y0[0] = xs
+    assert np.max(np.abs(simulate(mp, np.full(2000, U), TS, state0=y0)[:, 0] - xs)) < 1e-9 * abs(xs)
+    s0 = np.zeros((1, 4 + mp.rheological_units))
+    s0[0, 0] = xs
+    s = simulate_plant(PlantArrays.from_models([mp]), np.full(2000, U), TS, state0=s0)
     assert np.max(np.abs(s[:, 0, 0] - xs)) < 1e-9 * abs(xs)
 
 
@@ -93,7 +105,7 @@ def test_static_equilibrium_at_steady_state(case: str, i: int) -> None:
 def test_creep_after_a_voltage_step(case: str, i: int) -> None:
     """A step of voltage gives a displacement that keeps growing for seconds (slow rheological units)."""
     mp = _model(case, i)
-    x = simulate(PlantArrays.from_models([mp]), np.full(20000, 3.0), TS)[:, 0, 0]
+    x = simulate(mp, np.full(20000, 3.0), TS)[:, 0]
     at = x[[1000, 2000, 5000, 20000]]  # 1, 2, 5, 20 s: after the mechanical transient
     assert np.all(np.diff(at) > 0)
     assert at[-1] - at[0] > 1e-3 * at[0]  # a real drift, far above rounding
@@ -113,7 +125,7 @@ def test_hysteresis_loop_area_grows_with_frequency(case: str, i: int) -> None:
     for f in (0.05, 0.1, 1.0):
         t = signals.sample_times(max(5.0 / f, 5.0), TS)
         u = signals.sinusoid_voltage(t, si.B1, si.B2, f)
-        x = simulate(PlantArrays.from_models([mp]), u, TS)[:-1, 0, 0]
+        x = simulate(mp, u, TS)[:-1, 0]
         areas.append(analysis.hysteresis_loop_area(u, x, f, TS))
     assert areas[0] < areas[1] < areas[2], areas
 
@@ -128,14 +140,14 @@ def test_2dof_cross_coupling_tens_of_micrometres() -> None:
         for axis in (0, 1):
             u = np.zeros((len(t), 2))
             u[:, axis] = signals.sinusoid_voltage(t, si.B1, si.B2, f)
-            s = simulate(plant, u, TS)
+            s = simulate_plant(plant, u, TS)
             other = np.max(np.abs(s[:, 1 - axis, 0]))
             assert 10e-6 < other < 150e-6, (f, axis, other)
     # without the configured coupling the axes are independent, as in eq. (4)
     uncoupled = PlantArrays.from_models([a.model.parameters() for a in c.axes])
     u = np.zeros((2000, 2))
     u[:, 0] = 3.0
-    assert np.all(simulate(uncoupled, u, TS)[:, 1, 0] == 0.0)
+    assert np.all(simulate_plant(uncoupled, u, TS)[:, 1, 0] == 0.0)
 
 
 def test_batch_equals_single_runs() -> None:
@@ -147,13 +159,13 @@ def test_batch_equals_single_runs() -> None:
     u = signals.sinusoid_voltage(signals.sample_times(2.0, TS), 2, 3, 1.0)
     xb = simulate_batch(sets, u, TS)
     for j, mp in enumerate(sets):
-        np.testing.assert_allclose(xb[j], simulate(PlantArrays.from_models([mp]), u, TS)[:, 0, 0], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(xb[j], simulate(mp, u, TS)[:, 0], rtol=0, atol=1e-15)
 
 
 def test_stepper_equals_record_integration() -> None:
     plant = plant_arrays(load_case(case="2dof"))
     u = np.column_stack([np.linspace(0, 4, 500), np.linspace(4, 1, 500)])
-    ref = simulate(plant, u, TS)
+    ref = simulate_plant(plant, u, TS)
     st = Stepper(plant, TS)
     for k in range(len(u)):
         st.step(u[k])

@@ -12,7 +12,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..config import CaseConfig, Converter, Unmodeled
-from ..simulate import PlantArrays, Stepper
+from ..plant import PlantArrays, Stepper
 from .base import Channel, Reading, Rig
 
 __all__ = ["Amplifier", "LaserSensor", "SimRig", "open_sim_rig", "plant_arrays", "quantize"]
