@@ -205,15 +205,21 @@ def read_run(path: str | Path, *, with_data: bool = True) -> RunData:
     with f:
         if "segments" not in f or "status" not in f.attrs:
             raise DataError(f"{p}: an HDF5 file, but not a dea run (no /segments or status attribute)")
-        attrs = {k: _py(v) for k, v in f.attrs.items()}
-        segs = []
-        for name in sorted(f["segments"], key=lambda n: int(f["segments"][n].attrs.get("index", 0))):
-            g = f["segments"][name]
-            keys = sorted(g, key=lambda k: (_ORDER.index(k) if k in _ORDER else len(_ORDER), k))
-            data = {k: g[k][()] if with_data else np.broadcast_to(np.float64(0), g[k].shape) for k in keys}
-            units = {k: _py(g[k].attrs.get("units", "")) for k in keys}
-            segs.append(SegmentData(name, {k: _py(v) for k, v in g.attrs.items()}, data, units))
-    return RunData(p, attrs, segs)
+        try:
+            return RunData(p, {k: _py(v) for k, v in f.attrs.items()}, _read_segments(f["segments"], with_data))
+        except (OSError, RuntimeError, KeyError) as e:  # caught mid-write by another process
+            raise DataError(f"{p}: cannot read it consistently ({e}); if it is being written, try again") from None
+
+
+def _read_segments(root: h5py.Group, with_data: bool) -> list[SegmentData]:
+    segs = []
+    for name in sorted(root, key=lambda n: int(root[n].attrs.get("index", 0))):
+        g = root[name]
+        keys = sorted(g, key=lambda k: (_ORDER.index(k) if k in _ORDER else len(_ORDER), k))
+        data = {k: g[k][()] if with_data else np.broadcast_to(np.float64(0), g[k].shape) for k in keys}
+        units = {k: _py(g[k].attrs.get("units", "")) for k in keys}
+        segs.append(SegmentData(name, {k: _py(v) for k, v in g.attrs.items()}, data, units))
+    return segs
 
 
 def _alive(pid: int) -> bool:

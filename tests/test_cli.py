@@ -14,6 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
+from dea_cli.errors import DataError
 from dea_cli.runfile import read_run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -147,7 +148,10 @@ def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     deadline = time.time() + 60
     while time.time() < deadline:
         files = list(tmp_path.glob("*.h5"))
-        segments = read_run(files[0], with_data=False).segments if files else []
+        try:
+            segments = read_run(files[0], with_data=False).segments if files else []
+        except DataError:  # read while the writer was half way through a flush
+            segments = []
         if segments and segments[0].attrs.get("n_samples", 0) > 0:
             break
         time.sleep(0.1)
