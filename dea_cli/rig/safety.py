@@ -61,7 +61,7 @@ class SafeRig(Rig):
         if not np.all(np.isfinite(u)):
             self.safe_stop()
             raise SafetyStop(f"non-finite voltage command {u.tolist()}; voltage set to 0 kV")
-        safe = np.clip(u, 0.0, self._limits)
+        safe = np.minimum(np.maximum(u, 0.0), self._limits)
         self.clamped += safe != u
         return safe
 

@@ -24,7 +24,7 @@ def quantize(v: np.ndarray, conv: Converter) -> np.ndarray:
     """Round analog values (V) to the converter's codes, saturating at its range."""
     lo, hi = conv.range_v
     lsb = (hi - lo) / 2**conv.bits
-    code = np.clip(np.round((np.asarray(v) - lo) / lsb), 0, 2**conv.bits - 1)
+    code = np.minimum(np.maximum(np.round((np.asarray(v) - lo) / lsb), 0.0), 2**conv.bits - 1.0)
     return lo + code * lsb
 
 
@@ -43,8 +43,8 @@ class Amplifier:
 
     def step(self, v_in: np.ndarray) -> np.ndarray:
         target = v_in * self.gain_kv_per_v
-        delta = np.clip(self.alpha * (target - self.out), -self.max_step, self.max_step)
-        self.out = np.clip(self.out + delta, -self.limit, self.limit)
+        delta = np.minimum(np.maximum(self.alpha * (target - self.out), -self.max_step), self.max_step)
+        self.out = np.minimum(np.maximum(self.out + delta, -self.limit), self.limit)
         return self.out
 
 
@@ -79,7 +79,7 @@ class LaserSensor:
         x = self.filtered + self._next_noise()
         in_range = (x >= self.r_lo) & (x <= self.r_hi)
         volts = self.a_lo + (x - self.r_lo) * (self.a_hi - self.a_lo) / (self.r_hi - self.r_lo)
-        volts = quantize(np.clip(volts, self.a_lo, self.a_hi), self.adc)
+        volts = quantize(np.minimum(np.maximum(volts, self.a_lo), self.a_hi), self.adc)
         x_meas = self.r_lo + (volts - self.a_lo) * (self.r_hi - self.r_lo) / (self.a_hi - self.a_lo)
         return x_meas, in_range
 
