@@ -6,7 +6,7 @@ a rig (through the safety layer) and records every sample in a run file.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,7 +16,7 @@ import numpy as np
 from . import analysis, signals
 from .config import CaseConfig
 from .rig import Reading, SafeRig, open_rig
-from .runfile import RunData, RunWriter, utc_now
+from .runfile import RunData, RunWriter, SegmentData, utc_now
 
 __all__ = ["SegmentPlan", "record", "run_segments", "sinusoid_plan", "sinusoid_summary", "sweep_plan", "sweep_summary"]
 
@@ -200,14 +200,18 @@ def _others_peak(seg_data: dict[str, np.ndarray], names: list[str], i: int) -> f
     return float(max(np.max(np.abs(x[:, j])) for j in range(len(names)) if j != i))
 
 
+def _recorded(run: RunData, kind: str) -> Iterator[tuple[SegmentData, list[str], int]]:
+    """Segments of one kind that hold data, with the channel names and the index of the excited axis."""
+    names = list(run.attrs["channels"])
+    for s in run.segments:
+        if s.attrs.get("kind") == kind and s.n_samples > 0:
+            yield s, names, names.index(s.attrs["axis"])
+
+
 def sinusoid_summary(run: RunData) -> list[dict[str, Any]]:
     """Per segment: stroke, creep drift, hysteresis loop area, peak cross-coupling (SI units)."""
-    names = list(run.attrs["channels"])
     rows = []
-    for s in run.segments:
-        if s.attrs.get("kind") != "sinusoid" or s.n_samples == 0:
-            continue
-        i = names.index(s.attrs["axis"])
+    for s, names, i in _recorded(run, "sinusoid"):
         f, Ts = s.attrs["frequency_hz"], s.attrs["Ts"]
         x = _axis_data(s.data, len(names), i, "x")
         u = _axis_data(s.data, len(names), i, "u")
@@ -228,12 +232,8 @@ def sinusoid_summary(run: RunData) -> list[dict[str, Any]]:
 
 def sweep_summary(run: RunData) -> list[dict[str, Any]]:
     """Per swept axis: the amplitude-frequency response, its peak and its resonances (SI units)."""
-    names = list(run.attrs["channels"])
     rows = []
-    for s in run.segments:
-        if s.attrs.get("kind") != "sweep" or s.n_samples == 0:
-            continue
-        i = names.index(s.attrs["axis"])
+    for s, names, i in _recorded(run, "sweep"):
         a = s.attrs
         freq, amp = analysis.amplitude_frequency(
             s.data["t"], _axis_data(s.data, len(names), i, "x"), a["f1"], a["f2"], a["T"]
