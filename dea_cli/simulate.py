@@ -22,7 +22,7 @@ from scipy.linalg import expm
 
 from .model import ModelParameters
 
-__all__ = ["etd_coefficients", "simulate", "simulate_batch"]
+__all__ = ["batch_coefficients", "etd_coefficients", "simulate", "simulate_batch", "simulate_records"]
 
 
 def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -34,7 +34,7 @@ def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     M[n, n + 1] = 1.0
     M[n + 1, n + 2] = 1.0
     E = expm(M)
-    return E[:n, :n], E[:n, n:n + 3]
+    return E[:n, :n], E[:n, n : n + 3]
 
 
 def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
@@ -110,6 +110,46 @@ def _simulate_batch(co, u, ns):  # pragma: no cover - compiled
     return x
 
 
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _simulate_records(co, u, starts, ns):  # pragma: no cover - compiled
+    """x at every row of several records laid end to end (each from rest), for every coefficient set."""
+    n_sets = co.shape[0]
+    x = np.empty((n_sets, u.shape[0]))
+    for b in numba.prange(n_sets):
+        y = np.zeros(ns)
+        ey = np.empty(ns)
+        cb = co[b]
+        r = 0
+        for t in range(u.shape[0]):
+            if r < starts.shape[0] and t == starts[r]:
+                y[:] = 0.0
+                r += 1
+            x[b, t] = y[0]
+            _step(y, ey, u[t], cb, ns)
+    return x
+
+
+def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarray:
+    """ETDRK4 coefficients of many parameter sets with the same number of units, (sets, length)."""
+    units = {mp.rheological_units for mp in models}
+    if len(units) != 1:
+        raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
+    return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
+
+
+def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_units: int) -> list[np.ndarray]:
+    """Displacement at the rows of each voltage record (row k: before u[k] is applied), each from rest.
+
+    ``co`` from :func:`batch_coefficients`; returns one array (sets, N_j) per record. This is the hot loop
+    of identification: every parameter set and every record in one parallel call.
+    """
+    lengths = [len(r) for r in records]
+    starts = np.cumsum([0, *lengths[:-1]]).astype(np.int64)
+    u = np.ascontiguousarray(np.concatenate([np.asarray(r, dtype=float).ravel() for r in records]))
+    x = _simulate_records(co, u, starts, 2 + n_units)
+    return np.split(x, np.cumsum(lengths)[:-1], axis=1)
+
+
 def simulate(params: ModelParameters, u_kv: np.ndarray, Ts: float, state0: np.ndarray | None = None) -> np.ndarray:
     """States ``[x, v, z_1..z_n]`` of eq. (4) at ``0, Ts, ..., N Ts`` under the held voltages ``u`` (N,).
 
@@ -126,9 +166,6 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
 
     Returns ``x`` (sets, N + 1); the sets run in parallel threads.
     """
-    units = {mp.rheological_units for mp in models}
-    if len(units) != 1:
-        raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
-    co = np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
+    co = batch_coefficients(models, Ts)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    return _simulate_batch(co, u, 2 + units.pop())
+    return _simulate_batch(co, u, 2 + models[0].rheological_units)

@@ -1,0 +1,26 @@
+"""Error measures of the paper: e_m and e_rms, eq. (35); cross-coupling C_m and C_rms, eq. (36)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["cross_coupling_errors", "prediction_errors"]
+
+
+def prediction_errors(y_e: np.ndarray, y_p: np.ndarray) -> tuple[float, float]:
+    """Eq. (35): ``(e_m, e_rms)`` in percent of the experimental range ``max(y_E) - min(y_E)``."""
+    y_e = np.asarray(y_e, dtype=float)
+    y_p = np.asarray(y_p, dtype=float)
+    if y_e.shape != y_p.shape or y_e.size == 0:
+        raise ValueError(f"need two arrays of one shape, got {y_e.shape} and {y_p.shape}")
+    span = float(np.max(y_e) - np.min(y_e))
+    if span <= 0:
+        raise ValueError("the experimental data have no range (max = min)")
+    err = y_e - y_p
+    return 100.0 * float(np.max(np.abs(err))) / span, 100.0 * float(np.sqrt(np.mean(err**2))) / span
+
+
+def cross_coupling_errors(d_c: np.ndarray, d_r: float | np.ndarray) -> tuple[float, float]:
+    """Eq. (36): ``(C_m, C_rms)``, the max and RMS of ``D_c - D_r``, in the units of the inputs."""
+    diff = np.asarray(d_c, dtype=float) - np.asarray(d_r, dtype=float)
+    return float(np.max(np.abs(diff))), float(np.sqrt(np.mean(diff**2)))
