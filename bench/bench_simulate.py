@@ -16,36 +16,50 @@ from dea_cli import signals
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
 from dea_cli.plant import PlantArrays, simulate_plant
-from dea_cli.simulate import simulate, simulate_batch
+from dea_cli.simulate import batch_coefficients, simulate, simulate_batch, simulate_records
 
 TS = 1e-3
 
 
 def python_rk4(mp: ModelParameters, u: list[float], h: float) -> list[float]:
-    """The baseline: eq. (4) with classical RK4, one step per sample, plain Python floats and lists."""
+    """The baseline: eq. (4) with classical RK4, one step per sample, in plain Python written for speed
+    (scalar locals, the paper's four rheological units unrolled, no containers in the loop)."""
+    if mp.rheological_units != 4:
+        raise ValueError("the baseline is written out for four rheological units")
     m, eta0, p, q, a, b, c = mp.m, mp.eta0, mp.p, mp.q, mp.a, mp.b, mp.c
-    k = list(mp.k)
-    rate = [ki / ei for ki, ei in zip(mp.k, mp.eta)]
-    units = range(len(k))
-    x = v = 0.0
-    z = [0.0] * len(k)
+    k1, k2, k3, k4 = mp.k
+    r1, r2, r3, r4 = (ki / ei for ki, ei in zip(mp.k, mp.eta))
+    x = v = z1 = z2 = z3 = z4 = 0.0
+    h2, h6 = 0.5 * h, h / 6.0
     out = [0.0]
     for uu in u:
         u2 = uu * uu
-
-        def f(x: float, v: float, z: list[float], u2: float = u2) -> tuple[float, float, list[float]]:
-            force = u2 * (a * x * x + b * x + c) - eta0 * v - p * x - q * x * x
-            for i in units:
-                force -= k[i] * z[i]
-            return v, force / m, [v - rate[i] * z[i] for i in units]
-
-        dx1, dv1, dz1 = f(x, v, z)
-        dx2, dv2, dz2 = f(x + 0.5 * h * dx1, v + 0.5 * h * dv1, [z[i] + 0.5 * h * dz1[i] for i in units])
-        dx3, dv3, dz3 = f(x + 0.5 * h * dx2, v + 0.5 * h * dv2, [z[i] + 0.5 * h * dz2[i] for i in units])
-        dx4, dv4, dz4 = f(x + h * dx3, v + h * dv3, [z[i] + h * dz3[i] for i in units])
-        x += h / 6 * (dx1 + 2 * dx2 + 2 * dx3 + dx4)
-        v += h / 6 * (dv1 + 2 * dv2 + 2 * dv3 + dv4)
-        z = [z[i] + h / 6 * (dz1[i] + 2 * dz2[i] + 2 * dz3[i] + dz4[i]) for i in units]
+        ax = (u2 * (a * x * x + b * x + c) - eta0 * v - p * x - q * x * x - k1 * z1 - k2 * z2 - k3 * z3 - k4 * z4) / m
+        d1, d2, d3, d4 = v - r1 * z1, v - r2 * z2, v - r3 * z3, v - r4 * z4
+        xb, vb = x + h2 * v, v + h2 * ax
+        y1, y2, y3, y4 = z1 + h2 * d1, z2 + h2 * d2, z3 + h2 * d3, z4 + h2 * d4
+        bx = (
+            u2 * (a * xb * xb + b * xb + c) - eta0 * vb - p * xb - q * xb * xb - k1 * y1 - k2 * y2 - k3 * y3 - k4 * y4
+        ) / m
+        e1, e2, e3, e4 = vb - r1 * y1, vb - r2 * y2, vb - r3 * y3, vb - r4 * y4
+        xc, vc = x + h2 * vb, v + h2 * bx
+        y1, y2, y3, y4 = z1 + h2 * e1, z2 + h2 * e2, z3 + h2 * e3, z4 + h2 * e4
+        cx = (
+            u2 * (a * xc * xc + b * xc + c) - eta0 * vc - p * xc - q * xc * xc - k1 * y1 - k2 * y2 - k3 * y3 - k4 * y4
+        ) / m
+        f1, f2, f3, f4 = vc - r1 * y1, vc - r2 * y2, vc - r3 * y3, vc - r4 * y4
+        xd, vd = x + h * vc, v + h * cx
+        y1, y2, y3, y4 = z1 + h * f1, z2 + h * f2, z3 + h * f3, z4 + h * f4
+        dx = (
+            u2 * (a * xd * xd + b * xd + c) - eta0 * vd - p * xd - q * xd * xd - k1 * y1 - k2 * y2 - k3 * y3 - k4 * y4
+        ) / m
+        g1, g2, g3, g4 = vd - r1 * y1, vd - r2 * y2, vd - r3 * y3, vd - r4 * y4
+        x += h6 * (v + 2 * vb + 2 * vc + vd)
+        v += h6 * (ax + 2 * bx + 2 * cx + dx)
+        z1 += h6 * (d1 + 2 * e1 + 2 * f1 + g1)
+        z2 += h6 * (d2 + 2 * e2 + 2 * f2 + g2)
+        z3 += h6 * (d3 + 2 * e3 + 2 * f3 + g3)
+        z4 += h6 * (d4 + 2 * e4 + 2 * f4 + g4)
         out.append(x)
     return out
 
@@ -65,16 +79,19 @@ def main() -> None:
     u_long = signals.sinusoid_voltage(signals.sample_times(2000.0, TS), 2, 3, 1.0)  # 2e6 samples
     u_short = u_long[:20000]
     simulate(mp, u_short, TS)  # compile or load the numba cache before timing
+    simulate_records(batch_coefficients([mp], TS), [u_short], 4)
     simulate_plant(plant, u_short, TS, substeps=1)
 
     t_py = best_of(lambda: python_rk4(mp, u_short.tolist(), TS), repeat=2)
     py_rate = len(u_short) / t_py
-    ref = np.array(python_rk4(mp, u_short.tolist(), TS))
+    ref = np.array(python_rk4(mp, u_short.tolist(), TS))[:-1]
     print(f"{'integrator':44} {'M samples/s':>12} {'x plain Python':>15} {'max |x - x_python| (m)':>24}")
     print(f"{'plain Python RK4 loop (baseline)':44} {py_rate / 1e6:12.3f} {1.0:15.1f} {0.0:24.1e}")
+    co = batch_coefficients([mp], TS)
     for name, fn in (
-        ("dea_cli.simulate: model, ETDRK4 (numba)", lambda u: simulate(mp, u, TS)[:, 0]),
-        ("dea_cli.plant: simulated rig, RK4 (numba)", lambda u: simulate_plant(plant, u, TS, substeps=1)[:, 0, 0]),
+        ("dea_cli.simulate: model x, ETDRK4 (numba)", lambda u: simulate_records(co, [u], 4)[0][0]),
+        ("dea_cli.simulate: model states, ETDRK4", lambda u: simulate(mp, u, TS)[:-1, 0]),
+        ("dea_cli.plant: simulated rig, RK4 (numba)", lambda u: simulate_plant(plant, u, TS, substeps=1)[:-1, 0, 0]),
     ):
         rate = len(u_long) / best_of(lambda fn=fn: fn(u_long))
         diff = np.max(np.abs(fn(u_short) - ref))

@@ -19,15 +19,17 @@ def amplitude_frequency(t: np.ndarray, x: np.ndarray, f1: float, f2: float, T: f
     """Amplitude-frequency response of an eq. (31) sweep (the paper's Fig. 6).
 
     The record is cut into the excitation's cycles (its phase ``pi t ((f2 - f1) t / T + f1)`` crossing
-    multiples of 2 pi); for each cycle the amplitude is half the peak-to-peak displacement and the
-    frequency is the true instantaneous frequency ``(f2 - f1) t / T + f1/2`` at the cycle's middle.
+    multiples of 2 pi); for each cycle but the first (which starts from rest) the amplitude is half the
+    peak-to-peak displacement and the frequency is the true instantaneous frequency
+    ``(f2 - f1) t / T + f1/2`` at the cycle's middle.
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     cycle = np.floor(t * ((f2 - f1) / T * t + f1) / 2.0).astype(np.int64)
     edges = np.concatenate(([0], np.flatnonzero(np.diff(cycle)) + 1))
     freq, amp = [], []
-    for lo, hi in itertools.pairwise(edges):
+    # the first cycle starts from rest (the actuator has not reached its periodic response): skip it
+    for lo, hi in itertools.pairwise(edges[1:]):
         if hi - lo < 4:
             break
         freq.append((f2 - f1) * t[(lo + hi) // 2] / T + f1 / 2)

@@ -49,7 +49,7 @@ def reports_errors(fn: F) -> F:
             err_console.print(f"[red]error:[/red] {escape(str(e))}", highlight=False, soft_wrap=True)
             raise typer.Exit(e.exit_code) from None
         except KeyboardInterrupt:
-            err_console.print("[yellow]interrupted[/yellow]: what was recorded is kept, marked aborted")
+            err_console.print("[yellow]interrupted[/yellow]")
             raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
@@ -78,8 +78,6 @@ def _command() -> str:
 def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: str, plot: bool) -> Path:
     from . import experiments as E
 
-    if not plans:
-        raise DeaError("--axis: no axis of this case matches; axes are " + ", ".join(a.name for a in case.axes))
     path = E.default_run_path(out, kind, case)
     total = sum(len(p.u_cmd) for p in plans)
     try:
@@ -87,7 +85,9 @@ def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: s
             E.record(case, kind, plans, path, backend=backend, command=_command(), progress=advance)
     except (DeaError, KeyboardInterrupt):
         if path.exists():
-            err_console.print(f"run file kept: {escape(str(path))} (marked aborted)", soft_wrap=True)
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
         raise
     from .runfile import read_run
 
@@ -159,7 +159,7 @@ def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
     """What is in a run file, at a glance (also one cut short or still being written)."""
     from .runfile import read_run
 
-    print_run(read_run(run, with_data=True))
+    print_run(read_run(run, with_data=False))
 
 
 @app.command()

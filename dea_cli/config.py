@@ -10,192 +10,24 @@ import json
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from .errors import ConfigError
-from .model import ModelParameters
+from .sections import (
+    Axis,
+    ExperimentsSection,
+    FieldProblem,
+    PlantSection,
+    RigSection,
+    _Strict,
+)
 
 __all__ = ["CASES", "CaseConfig", "apply_overrides", "case_schema", "load_case"]
 
 CASES = ("planar", "conical", "mes", "2dof")
-
-Pos = Annotated[float, Field(gt=0)]
-NonNeg = Annotated[float, Field(ge=0)]
-
-
-class FieldProblem(ValueError):
-    """A cross-field rule that failed, with the dotted path of the field to blame (relative to the model)."""
-
-    def __init__(self, field: str, message: str) -> None:
-        super().__init__(message)
-        self.field = field
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _check_range(lo_hi: tuple[float, float], what: str) -> None:
-    if not lo_hi[0] < lo_hi[1]:
-        raise FieldProblem(what, f"must be [low, high] with low < high, got {list(lo_hi)}")
-
-
-class ModelSection(_Strict):
-    """Parameters of eq. (4), Table I layout; ``k`` and ``eta`` list the n rheological units."""
-
-    m: Pos = Field(description="moving mass, kg")
-    eta0: NonNeg = Field(description="damping, N s/m")
-    p: Pos = Field(description="linear stiffness of f(x) = p x + q x^2, N/m")
-    q: float = Field(description="quadratic stiffness, N/m^2")
-    a: float = Field(description="actuation coefficient of U^2 x^2, N/(kV^2 m^2)")
-    b: float = Field(description="actuation coefficient of U^2 x, N/(kV^2 m)")
-    c: Pos = Field(description="actuation coefficient of U^2, N/kV^2")
-    k: list[Pos] = Field(min_length=1, description="spring stiffness of each rheological unit, N/m")
-    eta: list[Pos] = Field(min_length=1, description="damper of each rheological unit, N s/m")
-
-    @model_validator(mode="after")
-    def _same_units(self) -> ModelSection:
-        if len(self.k) != len(self.eta):
-            raise FieldProblem(
-                "eta", f"lists {len(self.eta)} rheological units but k lists {len(self.k)}; they must match"
-            )
-        return self
-
-    def parameters(self) -> ModelParameters:
-        return ModelParameters(self.m, self.eta0, self.p, self.q, self.a, self.b, self.c, self.k, self.eta)
-
-
-class Converter(_Strict):
-    bits: int = Field(16, ge=8, le=24, description="resolution")
-    range_v: tuple[float, float] = Field((-10.0, 10.0), description="analog range, V")
-
-    @model_validator(mode="after")
-    def _range(self) -> Converter:
-        _check_range(self.range_v, "range_v")
-        return self
-
-
-class Amplifier(_Strict):
-    gain: Pos = Field(1000.0, description="high-voltage amplifier gain, V/V")
-    output_limit_kv: Pos = Field(10.0, description="largest output of the amplifier, kV")
-
-
-class Sensor(_Strict):
-    range_m: tuple[float, float] = Field((-0.02, 0.02), description="measuring range, m")
-    analog_range_v: tuple[float, float] = Field((-10.0, 10.0), description="analog output for range_m, V")
-
-    @model_validator(mode="after")
-    def _ranges(self) -> Sensor:
-        _check_range(self.range_m, "range_m")
-        _check_range(self.analog_range_v, "analog_range_v")
-        return self
-
-
-class RigSection(_Strict):
-    """The rig as built: sampling, converters, amplifier, displacement sensor."""
-
-    Ts: float = Field(0.001, gt=0, le=0.1, description="sampling time, s")
-    dac: Converter = Converter()
-    adc: Converter = Converter()
-    amplifier: Amplifier = Amplifier()
-    sensor: Sensor = Sensor()
-
-
-class Axis(_Strict):
-    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", description="axis name, e.g. x")
-    voltage_limit_kv: Pos = Field(description="largest voltage this channel may ever receive, kV")
-    model: ModelSection
-
-
-class SweepSection(_Strict):
-    """Eq. (31): V = A1 sin(pi t ((f2 - f1)/T t + f1) - pi/2) + A2, kV."""
-
-    A1: Pos = Field(description="amplitude, kV")
-    A2: NonNeg = Field(description="offset, kV")
-    f1: Pos = Field(description="start parameter, Hz (instantaneous frequency starts at f1/2)")
-    f2: Pos = Field(description="end parameter, Hz (instantaneous frequency ends at f2 - f1/2)")
-    T: Pos = Field(description="duration, s")
-
-    @model_validator(mode="after")
-    def _order(self) -> SweepSection:
-        if self.f2 <= self.f1:
-            raise FieldProblem("f2", f"must be above f1, got f1={self.f1}, f2={self.f2}")
-        if self.A2 < self.A1:
-            raise FieldProblem("A2", f"must be at least A1 so the voltage stays >= 0, got A1={self.A1}, A2={self.A2}")
-        return self
-
-
-class SinusoidSection(_Strict):
-    """Eq. (32): V = B1 sin(2 pi f t - pi/2) + B2, kV, at each frequency."""
-
-    B1: Pos = Field(description="amplitude, kV")
-    B2: NonNeg = Field(description="offset, kV")
-    frequencies_hz: list[Pos] = Field(min_length=1, description="frequencies, Hz")
-    cycles: Pos = Field(3.0, description="cycles recorded at each frequency")
-    min_duration_s: Pos = Field(10.0, description="shortest record at any frequency, s (shows the creep)")
-
-    @model_validator(mode="after")
-    def _positive(self) -> SinusoidSection:
-        if self.B2 < self.B1:
-            raise FieldProblem("B2", f"must be at least B1 so the voltage stays >= 0, got B1={self.B1}, B2={self.B2}")
-        return self
-
-    def duration(self, f: float) -> float:
-        return max(self.cycles / f, self.min_duration_s)
-
-
-class ExperimentsSection(_Strict):
-    sweep: SweepSection
-    sinusoid: SinusoidSection
-
-
-class PlantAmplifier(_Strict):
-    bandwidth_hz: Pos = Field(2000.0, description="first-order bandwidth of the amplifier, Hz")
-    slew_rate_kv_per_s: Pos = Field(500.0, description="slew-rate limit of the amplifier, kV/s")
-
-
-class PlantSensor(_Strict):
-    noise_std: NonNeg = Field(5e-7, description="Gaussian sensor noise, standard deviation, m")
-
-
-class SecondMode(_Strict):
-    """A secondary mass m2 = mass_ratio * m hung on the end effector (spring and damper)."""
-
-    frequency_hz: Pos
-    damping_ratio: Pos
-    mass_ratio: Pos
-
-
-class ExtraUnit(_Strict):
-    k: Pos = Field(description="N/m")
-    eta: Pos = Field(description="N s/m")
-
-
-class Unmodeled(_Strict):
-    """Effects a real actuator has and eq. (4) does not; used by the simulated plant only."""
-
-    extra_units: list[ExtraUnit] = Field(default_factory=list, description="rheological units beyond the model's")
-    cubic: float = Field(0.0, description="cubic stiffening: extra spring force cubic * x^3, N/m^3")
-    second_mode: SecondMode | None = None
-    sensor_lag_s: NonNeg = Field(0.0, description="first-order lag of the displacement sensor, s")
-
-
-class PlantSection(_Strict):
-    """The simulated plant behind the `sim` backend (ignored by hardware backends)."""
-
-    profile: Literal["twin", "lab"] = Field(
-        "twin", description="twin: the model exactly (plus rig and coupling); lab: also the effects under `lab`"
-    )
-    seed: int = Field(0, ge=0, description="seed of the sensor noise")
-    amplifier: PlantAmplifier = PlantAmplifier()
-    sensor: PlantSensor = PlantSensor()
-    coupling: list[list[float]] | None = Field(
-        None, description="coupling[i][j]: fraction of axis j's actuation force acting on axis i"
-    )
-    lab: dict[str, Unmodeled] = Field(default_factory=dict, description="per axis name: effects of profile lab")
 
 
 class CaseConfig(_Strict):
@@ -261,6 +93,18 @@ class CaseConfig(_Strict):
 
     def to_yaml(self) -> str:
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+    @classmethod
+    def from_yaml(cls, text: str, source: str) -> CaseConfig:
+        """Validate a config given as YAML text (e.g. the ``config_yaml`` recorded in a run file)."""
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise ConfigError(f"{source}: not valid YAML: {e}") from None
+        try:
+            return cls.model_validate(data)
+        except ValidationError as e:
+            raise ConfigError(_format_errors(source, e)) from None
 
 
 def case_schema() -> str:

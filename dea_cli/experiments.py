@@ -15,6 +15,7 @@ import numpy as np
 
 from . import analysis, signals
 from .config import CaseConfig
+from .errors import DeaError
 from .rig import Reading, SafeRig, open_rig
 from .runfile import RunData, RunWriter, SegmentData, utc_now
 
@@ -38,8 +39,16 @@ def _excite(case: CaseConfig, axis: int, u: np.ndarray) -> np.ndarray:
     return out
 
 
+def _check_axes(case: CaseConfig, axes: Sequence[str] | None) -> None:
+    names = [a.name for a in case.axes]
+    unknown = [a for a in axes or () if a not in names]
+    if unknown:
+        raise DeaError(f"--axis {', '.join(unknown)}: no such axis in case {case.name}; its axes are {names}")
+
+
 def sweep_plan(case: CaseConfig, axes: Sequence[str] | None = None) -> list[SegmentPlan]:
     """Eq. (31) on each axis in turn (the others at 0 kV)."""
+    _check_axes(case, axes)
     sw = case.experiments.sweep
     t = signals.sample_times(sw.T, case.rig.Ts)
     u = signals.sweep_voltage(t, sw.A1, sw.A2, sw.f1, sw.f2, sw.T)
@@ -67,6 +76,7 @@ def sinusoid_plan(
     case: CaseConfig, frequencies: Sequence[float] | None = None, axes: Sequence[str] | None = None
 ) -> list[SegmentPlan]:
     """Eq. (32) at each frequency on each axis in turn (the others at 0 kV)."""
+    _check_axes(case, axes)
     si = case.experiments.sinusoid
     plans = []
     for i, a in enumerate(case.axes):
@@ -95,7 +105,7 @@ def sinusoid_plan(
 def _columns(rig: SafeRig, first: Reading) -> dict[str, tuple[tuple[int, ...], str]]:
     n = len(rig.channels)
     per = () if n == 1 else (n,)
-    cols = {"t": ((), "s"), "u_cmd": (per, "kV"), "u": (per, "kV"), "x": (per, "m")}
+    cols = {"t": ((), "s"), "u_cmd": (per, "kV"), "u_sent": (per, "kV"), "u": (per, "kV"), "x": (per, "m")}
     for k, v in first.extras.items():
         shape = np.shape(v)
         cols[k] = ((shape[1:] if n == 1 else shape), rig.extra_units.get(k, ""))
@@ -123,6 +133,7 @@ def run_segments(
                 row = {
                     "t": k * Ts,
                     "u_cmd": u[0] if single else u,
+                    "u_sent": rig.last_sent[0] if single else rig.last_sent,
                     "u": nxt.u[0] if single else nxt.u,
                     "x": r.x[0] if single else r.x,
                 }

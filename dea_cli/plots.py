@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .analysis import cycle_bounds
 from .runfile import RunData
 
 __all__ = ["plot_forces", "plot_sinusoid", "plot_sweep"]
@@ -33,9 +34,17 @@ def plot_sweep(run: RunData, rows: list[dict[str, Any]], path: Path) -> Path:
         ax.plot(r["freq_hz"], r["amplitude_m"] * MM, lw=1.2)
         for f in r["resonances_hz"]:
             ax.axvline(f, color="C3", ls=":", lw=1)
-            ax.annotate(f"{f:.2f} Hz", (f, ax.get_ylim()[1]), color="C3", fontsize=8, ha="left", va="top")
+            ax.annotate(
+                f" {f:.2f} Hz",
+                (f, 0.97),
+                xycoords=("data", "axes fraction"),
+                color="C3",
+                fontsize=8,
+                ha="left",
+                va="top",
+            )
         ax.set_xscale("log")
-        ax.set_xlabel("instantaneous frequency (Hz)")
+        ax.set_xlabel("instantaneous frequency (Hz, log scale)")
         ax.set_ylabel("amplitude (mm)")
         ax.set_title(f"{run.attrs.get('case')} axis {r['axis']}: amplitude-frequency response, eq. (31)")
         ax.grid(True, which="both", alpha=0.3)
@@ -43,41 +52,51 @@ def plot_sweep(run: RunData, rows: list[dict[str, Any]], path: Path) -> Path:
 
 
 def plot_sinusoid(run: RunData, path: Path) -> Path:
-    """Time response with creep and hysteresis loops x vs U at each frequency (Fig. 7)."""
+    """One row per segment (Fig. 7): the time response with its creep, and the hysteresis loop x vs U
+    over the last two cycles; for several axes, the displacement of the axes not excited, in um."""
     names = list(run.attrs["channels"])
-    by_axis: dict[str, list[Any]] = {}
-    for s in run.segments:
-        if s.attrs.get("kind") == "sinusoid" and s.n_samples:
-            by_axis.setdefault(s.attrs["axis"], []).append(s)
-    fig, axes = plt.subplots(len(by_axis), 2, figsize=(11, 3.6 * max(len(by_axis), 1)), squeeze=False)
-    for row, (axis, segs) in zip(axes, by_axis.items()):
+    segs = [s for s in run.segments if s.attrs.get("kind") == "sinusoid" and s.n_samples]
+    multi = len(names) > 1
+    ratios = [2.2, 1, 1.4] if multi else [2.2, 1]
+    fig, axes = plt.subplots(
+        max(len(segs), 1),
+        len(ratios),
+        figsize=(4.4 * sum(ratios), 2.6 * max(len(segs), 1)),
+        squeeze=False,
+        gridspec_kw={"width_ratios": ratios},
+    )
+    for row, s in zip(axes, segs):
+        axis, f, Ts = s.attrs["axis"], float(s.attrs["frequency_hz"]), float(s.attrs["Ts"])
         i = names.index(axis)
-        for n, s in enumerate(segs):
-            x = s.data["x"] if len(names) == 1 else s.data["x"][:, i]
-            u = s.data["u"] if len(names) == 1 else s.data["u"][:, i]
-            label = f"{s.attrs['frequency_hz']:g} Hz"
-            row[0].plot(s.data["t"], x * MM, lw=0.8, color=f"C{n}", label=label)
-            if len(names) > 1:
-                for j, other in enumerate(names):
-                    if j != i:
-                        row[0].plot(
-                            s.data["t"],
-                            s.data["x"][:, j] * MM,
-                            lw=0.6,
-                            ls="--",
-                            color=f"C{n}",
-                            label=f"{label}, axis {other} (coupling)",
-                        )
-            row[1].plot(u, x * MM, lw=0.7, color=f"C{n}", label=label)
-        row[0].set_xlabel("t (s)")
+        x = s.data["x"] if len(names) == 1 else s.data["x"][:, i]
+        u = s.data["u"] if len(names) == 1 else s.data["u"][:, i]
+        t = s.data["t"]
+        row[0].plot(t, x * MM, lw=0.6, color="C0")
+        bounds = cycle_bounds(len(x), f, Ts)
+        if len(bounds) >= 2:  # the creep: the mean of each cycle
+            mids = [t[(a + b) // 2] for a, b in bounds]
+            means = [x[a:b].mean() * MM for a, b in bounds]
+            row[0].plot(mids, means, "o-", ms=3, lw=1.2, color="C3", label="cycle mean (creep)")
+            row[0].legend(fontsize=7, loc="lower right")
         row[0].set_ylabel(f"x_{axis} (mm)")
-        row[0].set_title(f"{run.attrs.get('case')} axis {axis}: time response (creep), eq. (32)")
+        row[0].set_title(f"{run.attrs.get('case')} axis {axis}, {f:g} Hz: time response, eq. (32)", fontsize=9)
+        if multi:
+            for j, other in enumerate(names):
+                if j != i:
+                    row[2].plot(t, s.data["x"][:, j] * 1e6, lw=0.6, color="C2", label=f"x_{other}")
+            row[2].set_ylabel("um")
+            row[2].set_title("cross-coupling: the axes at 0 kV", fontsize=9)
+            row[2].legend(fontsize=7)
+        lo = bounds[-2][0] if len(bounds) >= 2 else 0
+        row[1].plot(u[lo:], x[lo:] * MM, lw=0.9, color="C0")
         row[1].set_xlabel(f"U_{axis} (kV)")
         row[1].set_ylabel(f"x_{axis} (mm)")
-        row[1].set_title("hysteresis loops")
+        row[1].set_title("hysteresis loop, last two cycles", fontsize=9)
         for ax in row:
             ax.grid(True, alpha=0.3)
-            ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel("t (s)")
+    if multi:
+        axes[-1, 2].set_xlabel("t (s)")
     return _save(fig, path)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 from .config import CaseConfig
 from .errors import DataError
@@ -34,10 +33,7 @@ class SegmentForces:
 
 def run_case(run: RunData) -> CaseConfig:
     """The validated config a run was recorded with."""
-    try:
-        return CaseConfig.model_validate(yaml.safe_load(run.attrs["config_yaml"]))
-    except Exception as e:
-        raise DataError(f"{run.path}: its config_yaml does not validate ({e})") from None
+    return CaseConfig.from_yaml(str(run.attrs.get("config_yaml", "")), f"{run.path} (its config_yaml)")
 
 
 def run_forces(run: RunData, case: CaseConfig | None = None, segment: str | None = None) -> list[SegmentForces]:
@@ -47,6 +43,9 @@ def run_forces(run: RunData, case: CaseConfig | None = None, segment: str | None
     """
     case = case or run_case(run)
     names = [a.name for a in case.axes]
+    channels = list(run.attrs.get("channels", names))
+    if channels != names:
+        raise DataError(f"{run.path}: recorded on axes {channels}, but the model's config has axes {names}")
     out = []
     for s in run.segments:
         if segment is not None and s.name != segment and not s.name.endswith(f"_{segment}"):

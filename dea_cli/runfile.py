@@ -8,6 +8,7 @@ Layout (readable with h5py alone)::
     /segments/NNN_name   attrs: index, kind, axis, ... (what the segment is), n_samples, complete
         t      (N,)            s
         u_cmd  (N,) | (N, A)   kV   voltage asked for by the experiment or controller
+        u_sent (N,) | (N, A)   kV   voltage that left the safety layer (u_cmd clamped to [0, limit])
         u      (N,) | (N, A)   kV   voltage applied over [t, t + Ts) (what the actuator saw)
         x      (N,) | (N, A)   m    measured displacement at t
         x_true, v_true, z_true ...  simulation only: the plant's true states at t
@@ -36,7 +37,7 @@ from .errors import DataError
 __all__ = ["RunData", "RunWriter", "SegmentData", "read_run", "run_state", "utc_now"]
 
 CHUNK = 1000
-_ORDER = ["t", "u_cmd", "u", "x"]  # datasets first in a segment, the rest alphabetically
+_ORDER = ["t", "u_cmd", "u_sent", "u", "x"]  # datasets first in a segment, the rest alphabetically
 
 
 def utc_now() -> str:
@@ -101,8 +102,16 @@ class RunWriter:
 
     def __init__(self, path: str | Path, attrs: Mapping[str, Any], chunk: int = CHUNK) -> None:
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.file = h5py.File(self.path, "x")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise DataError(f"{self.path.parent}: cannot create the output directory ({e.strerror or e})") from None
+        if self.path.exists():
+            raise DataError(f"{self.path}: exists already; a run never overwrites one (choose another --out)")
+        try:
+            self.file = h5py.File(self.path, "x")
+        except OSError as e:
+            raise DataError(f"{self.path}: cannot create the run file ({e})") from None
         self.chunk = chunk
         self._segments = self.file.create_group("segments")
         self._open: SegmentWriter | None = None

@@ -54,18 +54,20 @@ def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _force(x, u2, co, off):  # pragma: no cover - compiled
-    return u2 * (co[off] * x * x + co[off + 1] * x + co[off + 2]) - co[off + 3] * x * x
-
-
-@numba.njit(cache=True, inline="always", fastmath=True)
 def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
-    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q]."""
+    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q].
+
+    With U held, the force is a quadratic in x, ``N(x) = g0 + x (g1 + g2 x)``: its coefficients are formed
+    once per step, which shortens the chain of dependent operations through the four stages.
+    """
     o_e2 = ns * ns
     o_q = o_e2 + ns
     o_f = o_q + 2
     o_n = o_f + 3 * ns
     u2 = u * u
+    g0 = u2 * co[o_n + 2]
+    g1 = u2 * co[o_n + 1]
+    g2 = u2 * co[o_n] - co[o_n + 3]
     e2y = 0.0
     for i in range(ns):
         acc = 0.0
@@ -74,10 +76,14 @@ def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
         ey[i] = acc
         e2y += co[o_e2 + i] * y[i]
     q2 = co[o_q]
-    nu = _force(y[0], u2, co, o_n)
-    na = _force(e2y + q2 * nu, u2, co, o_n)
-    nb = _force(e2y + q2 * na, u2, co, o_n)
-    nc = _force(ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu), u2, co, o_n)
+    x = y[0]
+    nu = g0 + x * (g1 + g2 * x)
+    x = e2y + q2 * nu
+    na = g0 + x * (g1 + g2 * x)
+    x = e2y + q2 * na
+    nb = g0 + x * (g1 + g2 * x)
+    x = ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu)
+    nc = g0 + x * (g1 + g2 * x)
     for i in range(ns):
         y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
 

@@ -38,7 +38,12 @@ def segment_columns(seg: SegmentData, channels: list[str]) -> tuple[list[str], n
 
 def export_csv(run: RunData, out_dir: Path) -> list[Path]:
     """One CSV per segment in ``out_dir``: ``<run stem>_<segment>.csv`` with a header row of names and units."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise DataError(f"--csv {out_dir}: is a file; give a directory")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise DataError(f"--csv {out_dir}: cannot create the directory ({e.strerror or e})") from None
     channels = list(run.attrs.get("channels", []))
     written = []
     for seg in run.segments:

@@ -115,8 +115,12 @@ def test_sweep_finds_the_conical_resonance(tmp_path: Path) -> None:
     )
     row = sweep_summary(read_run(_only(tmp_path, ".h5")))[0]
     assert any(5.5 < f < 7.5 for f in row["resonances_hz"]), row["resonances_hz"]
-    # a linear chirp's first whole cycle is centred near 0.3 Hz here; the last reaches f2 - f1/2
-    assert row["f_range_hz"][0] < 0.5 and row["f_range_hz"][1] > 11
+    # the first cycle (from rest) is skipped: the response starts at the middle of the second cycle, where the
+    # phase pi t ((f2 - f1) t / T + f1) of eq. (31) is 3 pi; it ends near f2 - f1/2
+    f1, f2, T = 0.1, 12.0, 60.0
+    t_mid = (-f1 / 2 + np.sqrt(f1**2 / 4 + 4 * 1.5 * (f2 - f1) / (2 * T))) / ((f2 - f1) / T)
+    assert abs(row["f_range_hz"][0] - ((f2 - f1) * t_mid / T + f1 / 2)) < 0.02
+    assert row["f_range_hz"][1] > 11.5
 
 
 def test_show_export_forces(tmp_path: Path) -> None:

@@ -206,7 +206,11 @@ def test_negative_seed(runner: CliRunner, tmp_path: Path) -> None:
 def test_unknown_axis(runner: CliRunner, tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", "--case", "2dof", *TINY, "--axis", "z", "--out", str(out)])
-    assert_error(result, "--axis: no axis of this case matches; axes are x, y")
+    assert_error(result, "--axis z: no such axis in case 2dof; its axes are ['x', 'y']")
+    assert nothing_written(out)
+    # one good name does not hide a bad one
+    result = runner.invoke(app, ["sinusoid", "--case", "2dof", *TINY, "--axis", "x", "--axis", "zz", "--out", str(out)])
+    assert_error(result, "--axis zz: no such axis")
     assert nothing_written(out)
 
 

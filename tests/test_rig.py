@@ -120,8 +120,8 @@ def test_sim_amplifier_slew_and_dac_quantization() -> None:
     for _ in range(20):
         u = rig.make_step(np.array([1.23456789])).u[0]
     lsb_kv = 20.0 / 2**16  # 16-bit DAC on +-10 V, gain 1000 V/V
-    assert abs(u - 1.23456789) <= lsb_kv / 2 + 1e-9
-    assert abs(u / lsb_kv - round(u / lsb_kv)) < 1e-6 or abs((u + 10) / lsb_kv - round((u + 10) / lsb_kv)) < 1e-6
+    assert 1.23456789 - lsb_kv < u <= 1.23456789  # the code at or below the request
+    assert abs(u / lsb_kv - round(u / lsb_kv)) < 1e-6
 
 
 def test_sim_sensor_noise_and_adc_resolution_are_seeded() -> None:
@@ -155,6 +155,73 @@ def test_lab_profile_changes_the_plant_and_twin_is_the_model() -> None:
     model = PlantArrays.from_models([load_case(case="conical").axes[0].model.parameters()])
     np.testing.assert_array_equal(twin.plant.scal, model.scal)
     assert lab.plant.n_units > twin.plant.n_units and lab.plant.scal[0, 8] > 0 and lab.plant.scal[0, 7] > 0
+
+
+class HotBackend(RecordingBackend):
+    """Claims a 50 kV channel; the config says 5 kV."""
+
+    def __init__(self, case: object = None, seed: object = None) -> None:
+        super().__init__([50.0])
+        self._ch = (Channel("x", 50.0),)
+
+
+class FlakyBackend(RecordingBackend):
+    """Fails after three samples, like a USB link dropping."""
+
+    def __init__(self, case: object = None, seed: object = None) -> None:
+        super().__init__([5.0])
+        self._ch = (Channel("x", 5.0),)
+
+    def make_step(self, u_kv: np.ndarray) -> Reading:
+        if len(self.received) == 3:
+            raise OSError("USB disconnected")
+        return super().make_step(u_kv)
+
+
+def _with_backend(monkeypatch: pytest.MonkeyPatch, name: str, target: str) -> None:
+    import dea_cli.rig as registry
+
+    monkeypatch.setitem(registry._BUILTIN, name, target)
+
+
+def test_config_limit_wins_over_a_backend_that_claims_more(monkeypatch: pytest.MonkeyPatch) -> None:
+    _with_backend(monkeypatch, "hot", f"{__name__}:HotBackend")
+    rig = open_rig("hot", load_case(case="conical"))
+    rig.arm()
+    rig.make_step(np.array([9.0]))
+    assert rig.backend.received[-1][0] == 5.0 and rig.limits_kv.tolist() == [5.0]
+
+
+def test_backend_channels_must_match_the_config(monkeypatch: pytest.MonkeyPatch) -> None:
+    _with_backend(monkeypatch, "hot", f"{__name__}:HotBackend")
+    with pytest.raises(BackendError, match=r"channels \['x'\], the config's axes are \['x', 'y'\]"):
+        open_rig("hot", load_case(case="2dof"))
+
+
+def test_backend_failure_mid_run_stops_and_latches(monkeypatch: pytest.MonkeyPatch) -> None:
+    _with_backend(monkeypatch, "flaky", f"{__name__}:FlakyBackend")
+    rig = open_rig("flaky", load_case(case="conical"))
+    rig.arm()
+    for _ in range(3):
+        rig.make_step(np.array([2.0]))
+    with pytest.raises(BackendError, match="failed in make_step: OSError: USB disconnected; voltage set to 0 kV"):
+        rig.make_step(np.array([2.0]))
+    assert rig.backend.stops >= 1 and rig.last_sent[0] == 0.0
+    with pytest.raises(SafetyStop, match="arm"):  # latched until armed again
+        rig.make_step(np.array([2.0]))
+    rig.arm()
+
+
+def test_sim_never_applies_more_than_the_limit() -> None:
+    """The DAC rounds toward zero, so even a limit between two DAC codes is never exceeded."""
+    case = load_case(
+        case="conical",
+        overrides=["axes.0.voltage_limit_kv=4.9999", "experiments.sweep.A2=2.9999", "experiments.sinusoid.B2=2.9999"],
+    )
+    rig = open_rig("sim", case)
+    rig.arm()
+    applied = [rig.make_step(np.array([7.0])).u[0] for _ in range(200)]
+    assert max(applied) <= 4.9999 and max(applied) > 4.999
 
 
 def test_backend_registry() -> None:

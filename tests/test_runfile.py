@@ -14,7 +14,7 @@ import yaml
 
 from dea_cli import experiments as E
 from dea_cli.config import CaseConfig, load_case
-from dea_cli.errors import SafetyStop
+from dea_cli.errors import DataError, SafetyStop
 from dea_cli.runfile import RunWriter, read_run, run_state
 from dea_cli.tables import export_csv
 
@@ -52,6 +52,7 @@ def test_layout_readable_with_h5py_alone(tmp_path: Path) -> None:
         assert g["t"].shape == (n,) and g["x"].shape == (n, 2) and g["u"].shape == (n, 2)
         assert g["z_true"].shape == (n, 2, 4)
         units = {k: g[k].attrs["units"] for k in g}
+        assert units["u_sent"] == "kV" and np.all(g["u_sent"][()] <= 4.0)
         assert units["t"] == "s" and units["u"] == "kV" and units["u_cmd"] == "kV" and units["x"] == "m"
         assert units["x_true"] == "m" and units["v_true"] == "m/s"
         np.testing.assert_allclose(g["t"][:3], [0, 0.001, 0.002])
@@ -120,8 +121,10 @@ def test_hard_killed_run_still_opens_and_is_recognized(tmp_path: Path) -> None:
 def test_writer_refuses_to_overwrite(tmp_path: Path) -> None:
     p = tmp_path / "r.h5"
     RunWriter(p, {}).finish()
-    with pytest.raises(FileExistsError):
+    with pytest.raises(DataError, match="exists already"):
         RunWriter(p, {})
+    with pytest.raises(DataError, match="cannot create the output directory"):
+        RunWriter(p / "sub" / "r.h5", {})  # a file where a directory should be
 
 
 def test_csv_export(tmp_path: Path) -> None:
@@ -130,7 +133,17 @@ def test_csv_export(tmp_path: Path) -> None:
     files = export_csv(read_run(path), tmp_path / "csv")
     assert [f.name for f in files] == ["r_000_sin_x_2Hz.csv", "r_001_sin_y_2Hz.csv"]
     header = files[1].read_text().splitlines()[0].split(",")
-    assert header[:7] == ["t_s", "u_cmd_x_kV", "u_cmd_y_kV", "u_x_kV", "u_y_kV", "x_x_m", "x_y_m"]
+    assert header[:9] == [
+        "t_s",
+        "u_cmd_x_kV",
+        "u_cmd_y_kV",
+        "u_sent_x_kV",
+        "u_sent_y_kV",
+        "u_x_kV",
+        "u_y_kV",
+        "x_x_m",
+        "x_y_m",
+    ]
     assert "z_true_y_4_m" in header
     data = np.loadtxt(files[1], delimiter=",", skiprows=1)
     run = read_run(path)

@@ -99,7 +99,7 @@ def test_amplitude_frequency_recovers_a_known_response() -> None:
     res = analysis.resonances(freq, amp)
     assert len(res) == 1 and abs(res[0] - 6.0) < 0.1
     # against the nominal f1..f2 axis the peak would sit at 6 + f1/2 Hz: the true frequency matters
-    assert freq[0] < 0.5 and freq[-1] > f2 - f1 / 2 - 0.2
+    assert freq[0] < 0.6 and freq[-1] > f2 - f1 / 2 - 0.2  # the first cycle, from rest, is skipped
 
 
 def test_loop_area_and_creep_of_known_signals() -> None:

@@ -54,4 +54,9 @@ def open_rig(name: str, case: Any, *, seed: int | None = None) -> SafeRig:
         raise BackendError(f"backend {name!r} failed to start: {type(e).__name__}: {e}") from None
     if not isinstance(rig, Rig):
         raise BackendError(f"backend {name!r} returned {type(rig).__name__}, not a dea_cli.rig.Rig")
-    return SafeRig(rig)
+    axes = [a.name for a in case.axes]
+    channels = [c.name for c in rig.channels]
+    if channels != axes:
+        rig.safe_stop()
+        raise BackendError(f"backend {name!r} has channels {channels}, the config's axes are {axes}")
+    return SafeRig(rig, limits_kv=[a.voltage_limit_kv for a in case.axes])

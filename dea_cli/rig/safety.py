@@ -2,31 +2,44 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from ..errors import SafetyStop
+from ..errors import BackendError, SafetyStop
 from .base import Channel, Reading, Rig
 
 __all__ = ["SafeRig"]
 
 
 class SafeRig(Rig):
-    """Wraps a backend: clamps every command to ``[0, voltage_limit_kv]`` and stops on a bad reading.
+    """Wraps a backend: clamps every command to ``[0, limit]`` and stops on anything unsafe.
 
-    A non-finite command, or a reading that is NaN or out of the sensor's range, sets every output to
-    0 kV and raises :class:`SafetyStop` with the reason. ``clamped`` counts the clamped samples per channel;
-    ``last_sent`` is the command that actually left the layer.
+    The limit of a channel is the lower of what the backend reports and ``limits_kv`` (the config's
+    ``voltage_limit_kv``), so a backend cannot raise it. A non-finite or wrong-sized command, a reading
+    that is NaN or out of the sensor's range, or a backend call that fails sets every output to 0 kV and
+    raises :class:`SafetyStop` (or :class:`BackendError`) with the reason; the layer then refuses every
+    command until the next ``arm()``. ``clamped`` counts the clamped samples per channel and ``last_sent``
+    is the command that last left the layer.
     """
 
-    def __init__(self, backend: Rig) -> None:
+    def __init__(self, backend: Rig, limits_kv: Sequence[float] | None = None) -> None:
         self.backend = backend
         self.name = backend.name
         self.extra_units = backend.extra_units
-        self._limits = np.array([c.voltage_limit_kv for c in backend.channels], dtype=float)
-        if np.any(~np.isfinite(self._limits)) or np.any(self._limits <= 0):
-            raise SafetyStop(f"backend {backend.name!r} reports invalid channel limits {self._limits.tolist()}")
+        reported = np.array([c.voltage_limit_kv for c in backend.channels], dtype=float)
+        if np.any(~np.isfinite(reported)) or np.any(reported <= 0):
+            raise SafetyStop(f"backend {backend.name!r} reports invalid channel limits {reported.tolist()}")
+        if limits_kv is not None:
+            cfg = np.asarray(limits_kv, dtype=float)
+            if cfg.shape != reported.shape:
+                raise BackendError(f"backend {backend.name!r} has {reported.size} channels, the config {cfg.size} axes")
+            reported = np.minimum(reported, cfg)
+        self._limits = reported
         self.clamped = np.zeros(len(self._limits), dtype=np.int64)
         self.last_sent = np.zeros(len(self._limits))
+        self._k = 0
+        self._stopped: str | None = None
 
     @property
     def channels(self) -> tuple[Channel, ...]:
@@ -43,36 +56,50 @@ class SafeRig(Rig):
     def info(self) -> dict[str, str | float | int]:
         return self.backend.info()
 
+    def _stop(self, reason: str, error: type[Exception] = SafetyStop) -> Exception:
+        """Zero the outputs, latch, and build the exception to raise."""
+        self._stopped = reason
+        self.safe_stop()
+        return error(f"{reason}; voltage set to 0 kV")
+
+    def _call(self, what: str, fn: object, *args: object) -> Reading:
+        try:
+            return fn(*args)  # type: ignore[operator]
+        except Exception as e:
+            raise self._stop(f"backend {self.name!r} failed in {what}: {type(e).__name__}: {e}", BackendError) from e
+
     def _checked(self, r: Reading) -> Reading:
         x = np.asarray(r.x, dtype=float)
         bad = ~np.isfinite(x) | ~np.asarray(r.in_range, dtype=bool)
         if bad.any():
-            self.safe_stop()
-            names = [c.name for c, b in zip(self.channels, bad) if b]
-            raise SafetyStop(f"sensor reading out of range or invalid on axis {', '.join(names)}; voltage set to 0 kV")
+            what = ", ".join(f"axis {c.name} reads {v * 1e3:.4g} mm" for c, v, b in zip(self.channels, x, bad) if b)
+            raise self._stop(f"sensor reading out of range or invalid at t = {self._k * self.Ts:.3f} s ({what})")
         return r
 
     def clamp(self, u_kv: np.ndarray) -> np.ndarray:
-        """The command that may leave the layer for a requested ``u_kv``; raises on NaN/inf."""
+        """The command that may leave the layer for a requested ``u_kv``; raises on NaN/inf or a wrong size."""
         u = np.asarray(u_kv, dtype=float).reshape(-1)
         if u.shape != self._limits.shape:
-            self.safe_stop()
-            raise SafetyStop(f"command has {u.size} values for {self._limits.size} channels; voltage set to 0 kV")
+            raise self._stop(f"command has {u.size} values for {self._limits.size} channels")
         if not np.all(np.isfinite(u)):
-            self.safe_stop()
-            raise SafetyStop(f"non-finite voltage command {u.tolist()}; voltage set to 0 kV")
+            raise self._stop(f"non-finite voltage command {u.tolist()} at t = {self._k * self.Ts:.3f} s")
         safe = np.minimum(np.maximum(u, 0.0), self._limits)
         self.clamped += safe != u
         return safe
 
     def arm(self) -> Reading:
+        self._stopped = None
+        self._k = 0
         self.last_sent[:] = 0.0
-        return self._checked(self.backend.arm())
+        return self._checked(self._call("arm", self.backend.arm))
 
     def make_step(self, u_kv: np.ndarray) -> Reading:
+        if self._stopped is not None:
+            raise SafetyStop(f"the rig was stopped ({self._stopped}); arm() it again before commanding")
         safe = self.clamp(u_kv)
         self.last_sent[:] = safe
-        return self._checked(self.backend.make_step(safe))
+        self._k += 1
+        return self._checked(self._call("make_step", self.backend.make_step, safe))
 
     def safe_stop(self) -> None:
         self.last_sent[:] = 0.0

@@ -11,8 +11,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..config import CaseConfig, Converter, Unmodeled
+from ..config import CaseConfig
 from ..plant import PlantArrays, Stepper
+from ..sections import Converter, Unmodeled
 from .base import Channel, Reading, Rig
 
 __all__ = ["Amplifier", "LaserSensor", "SimRig", "open_sim_rig", "plant_arrays", "quantize"]
@@ -20,11 +21,15 @@ __all__ = ["Amplifier", "LaserSensor", "SimRig", "open_sim_rig", "plant_arrays",
 _NOISE_BLOCK = 4096
 
 
-def quantize(v: np.ndarray, conv: Converter) -> np.ndarray:
-    """Round analog values (V) to the converter's codes, saturating at its range."""
+def quantize(v: np.ndarray, conv: Converter, *, toward_zero: bool = False) -> np.ndarray:
+    """Analog values (V) to the converter's codes, saturating at its range; nearest code, or the code
+    nearer zero with ``toward_zero`` (so the output never exceeds the request in magnitude)."""
     lo, hi = conv.range_v
     lsb = (hi - lo) / 2**conv.bits
-    code = np.minimum(np.maximum(np.round((np.asarray(v) - lo) / lsb), 0.0), 2**conv.bits - 1.0)
+    steps = (np.asarray(v) - lo) / lsb
+    if toward_zero:
+        steps = np.where(np.asarray(v) >= 0, np.floor(steps + 1e-9), np.ceil(steps - 1e-9))
+    code = np.minimum(np.maximum(np.round(steps), 0.0), 2**conv.bits - 1.0)
     return lo + code * lsb
 
 
@@ -148,7 +153,8 @@ class SimRig(Rig):
             "plant_profile": self.case.plant.profile,
             "plant_seed": self.seed,
             "rk4_substeps": self.stepper.nsub,
-            "plant_units": self._nz,
+            "plant_units": self._nz,  # columns of z_true: the model's units first, then the lab's extra ones
+            "model_units": max(a.model.parameters().rheological_units for a in self.case.axes),
         }
 
     def _reading(self, u: np.ndarray) -> Reading:
@@ -168,7 +174,7 @@ class SimRig(Rig):
         return self._reading(np.zeros(len(self._channels)))
 
     def make_step(self, u_kv: np.ndarray) -> Reading:
-        v_dac = quantize(np.asarray(u_kv, dtype=float) / self.amp.gain_kv_per_v, self.case.rig.dac)
+        v_dac = quantize(np.asarray(u_kv, dtype=float) / self.amp.gain_kv_per_v, self.case.rig.dac, toward_zero=True)
         u = self.amp.step(v_dac)
         self.stepper.step(u)
         return self._reading(u)
