@@ -94,10 +94,12 @@ def _simulate(co, u, y0):  # pragma: no cover - compiled
     out = np.empty((u.shape[0] + 1, ns))
     y = y0.copy()
     ey = np.empty(ns)
-    out[0] = y
+    for i in range(ns):
+        out[0, i] = y[i]
     for t in range(u.shape[0]):
         _step(y, ey, u[t], co, ns)
-        out[t + 1] = y
+        for i in range(ns):
+            out[t + 1, i] = y[i]
     return out
 
 
