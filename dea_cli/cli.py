@@ -155,6 +155,150 @@ def sinusoid(
 
 @app.command()
 @reports_errors
+def identify(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    data: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--data", help="fit these records (.h5 runs or .csv) instead of recording on the rig (repeatable)"
+        ),
+    ] = None,
+    validate: Annotated[list[Path] | None, typer.Option("--validate", help="held-out records (repeatable)")] = None,
+    x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in CSV files: m or mm")] = "m",
+    trials: Annotated[int | None, typer.Option("--trials", min=1, help="optimizer trials per axis")] = None,
+    sampler: Annotated[str | None, typer.Option("--sampler", help="tpe, gp or cmaes")] = None,
+    sampler_seed: Annotated[int | None, typer.Option("--sampler-seed", help="seed of the sampler")] = None,
+    storage: Annotated[
+        str | None,
+        typer.Option(
+            "--storage", help="optuna storage: sqlite:///file.db, postgresql://..., journal:PATH (resumable, shareable)"
+        ),
+    ] = None,
+    study_name: Annotated[str | None, typer.Option("--study-name", help="name of the optuna study")] = None,
+    write_config: Annotated[
+        Path | None, typer.Option("--write-config", help="write a complete config with the identified models here")
+    ] = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    plot: PlotOpt = True,
+) -> None:
+    """Identify the model of eq. (4): eq. (32) on the rig (or recorded data), Bayesian optimization of
+    eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
+    from . import experiments as E
+    from .console import TrialsBars, identify_tables
+    from .identify_session import identify_plans, run_identify
+
+    c = _case(config, case, set_, profile, seed)
+    if write_config is not None and write_config.exists():
+        raise DeaError(f"--write-config {write_config}: exists already; choose a new path (nothing is overwritten)")
+    path = E.default_run_path(out, "identify", c)
+    bars = TrialsBars()
+    total = 0 if data else sum(len(p.u_cmd) for p in identify_plans(c)) if c.identify else 0
+    try:
+        with progress_bar(total, f"record {c.name}") as advance:
+            report = run_identify(
+                c,
+                path,
+                data=data or (),
+                validate=validate or (),
+                x_unit=x_unit,
+                trials=trials,
+                sampler=sampler,
+                seed=sampler_seed,
+                storage=storage,
+                study_name=study_name,
+                backend=backend,
+                command=_command(),
+                record_progress=advance,
+                trials_progress=bars,
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    finally:
+        bars.close()
+    for t in identify_tables(report):
+        console.print(t)
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in report.results[0].space.fixed.items()) if report.results else ""
+    console.print(f"fixed: {fixed} (eq. 4 is invariant to scaling every force coefficient, so one is held)")
+    for r in report.results:
+        better = (
+            ""
+            if r.fit is None
+            else f", refined {r.fit.loss:.3g} ({r.search_loss / max(r.fit.loss, 1e-300):.3g}x lower)"
+        )
+        console.print(
+            f"axis {r.axis}: study {r.study_name!r}, {r.new_trials} new of {len(r.trial_losses)} trials, "
+            f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s"
+        )
+        poor = r.unc.poorly_constrained(5e-7) if r.unc else []
+        if poor:
+            err_console.print(
+                f"[yellow]warning[/yellow]: axis {r.axis}: these data barely constrain {', '.join(poor)} "
+                "(a 10% change moves x by less than the 0.5 um sensor noise, or SE > 50%)",
+                soft_wrap=True,
+            )
+    model_path = path.with_suffix(".model.yaml")
+    model_path.write_text(report.model_yaml)
+    console.print("identified model (drops into a config's axes):")
+    console.print(report.model_yaml, markup=False, highlight=False)
+    console.print(f"run file: {path}\nmodel:    {model_path}")
+    if write_config is not None:
+        write_config.parent.mkdir(parents=True, exist_ok=True)
+        write_config.write_text(report.identified.to_yaml())
+        console.print(f"config:   {write_config}")
+    if plot:
+        _identify_figures(report)
+    if report.interrupted:
+        err_console.print("[yellow]interrupted[/yellow]: the best result found so far is kept (run marked aborted)")
+        raise typer.Exit(130)
+
+
+def _identify_figures(report: Any) -> None:
+    import numpy as np
+
+    from . import plots
+    from .model import force_decomposition
+    from .simulate import simulate
+
+    for res in report.results:
+        exps = report.experiments[res.axis]
+        from .fitting import predictions
+
+        preds = predictions(res.space, exps, res.free_values)
+        recs = [
+            (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role) for ex, p in zip(exps, preds)
+        ]
+        fig8 = plots.plot_identification(
+            recs,
+            f"{report.case.name} axis {res.axis}: measured vs identified model (Fig. 8)",
+            report.path.with_name(f"{report.path.stem}_fit_{res.axis}.png"),
+        )
+        console.print(f"figure:   {fig8}")
+        sins = [ex for ex in exps if ex.frequency_hz is not None]
+        if sins:
+            ex = min(sins, key=lambda e: abs(np.log(e.frequency_hz / 1.0)))
+            st = simulate(res.model, ex.u, ex.Ts)[:-1]
+            fd = force_decomposition(res.model, st[:, 0], st[:, 1], st[:, 2:], ex.u)
+            fig9 = plots.plot_forces(
+                np.arange(len(ex.u)) * ex.Ts,
+                fd.as_dict(),
+                f"{report.case.name} axis {res.axis}, {ex.frequency_hz:g} Hz: forces of eq. (4), "
+                "identified model (Fig. 9)",
+                report.path.with_name(f"{report.path.stem}_forces_{res.axis}.png"),
+            )
+            console.print(f"figure:   {fig9}")
+
+
+@app.command()
+@reports_errors
 def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
     """What is in a run file, at a glance (also one cut short or still being written)."""
     from .runfile import read_run

@@ -20,6 +20,7 @@ from .sections import (
     Axis,
     ExperimentsSection,
     FieldProblem,
+    IdentifySection,
     PlantSection,
     RigSection,
     _Strict,
@@ -39,6 +40,7 @@ class CaseConfig(_Strict):
     axes: list[Axis] = Field(min_length=1, max_length=8)
     experiments: ExperimentsSection
     plant: PlantSection = PlantSection()
+    identify: IdentifySection | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> CaseConfig:
@@ -85,6 +87,18 @@ class CaseConfig(_Strict):
         for name in self.plant.lab:
             if name not in names:
                 raise FieldProblem(f"plant.lab.{name}", f"names no axis; the axes are {names}")
+        if self.identify is not None:
+            n_fix = {f for f in self.identify.fixed if f[0] in "kt" and f[1:].isdigit()}
+            n_id = len(self.identify.bounds.k)
+            for a in self.axes:
+                if n_fix and len(a.model.k) != n_id:
+                    raise FieldProblem(
+                        "identify.fixed",
+                        f"fixes a unit of a {n_id}-unit model, but axis {a.name}'s model has {len(a.model.k)} units",
+                    )
+            for f in self.identify.frequencies_hz + self.identify.validation.frequencies_hz:
+                if f >= nyq:
+                    raise FieldProblem("identify", f"frequency {f:g} Hz must be below Nyquist {nyq:g} Hz")
         return self
 
     def axis_key(self, axis: Axis) -> str:

@@ -160,3 +160,99 @@ def print_run(run: RunData) -> None:
         )
         t.add_row(s.name, desc, samples, f"{dur:g}", ds)
     console.print(t)
+
+
+def identify_tables(report: Any) -> list[Table]:
+    """Table II form (e_m / e_rms per record beside the paper's values) and the parameters, per axis."""
+    from .reference import paper_table_ii
+
+    tables = []
+    for res in report.results:
+        paper = paper_table_ii(res.key)
+        t = Table(title=f"{report.case.name} axis {res.axis}: prediction errors, eq. (35), % of the measured range")
+        for h in (
+            "record",
+            "role",
+            "f (Hz)",
+            "e_m",
+            "e_rms",
+            "search only e_m",
+            "search only e_rms",
+            "paper e_m",
+            "paper e_rms",
+        ):
+            t.add_column(h, justify="right")
+        for ex, err in zip(report.experiments[res.axis], res.errors):
+            ref = paper.get(ex.frequency_hz) if ex.frequency_hz is not None and ex.role == "fit" else None
+            t.add_row(
+                ex.name.split("/", 1)[-1],
+                ex.role,
+                f"{ex.frequency_hz:g}" if ex.frequency_hz is not None else ex.kind,
+                f"{err['e_m']:.3f}",
+                f"{err['e_rms']:.3f}",
+                f"{err['search_e_m']:.2f}",
+                f"{err['search_e_rms']:.2f}",
+                *(f"{v:.2f}" for v in ref) if ref else ("-", "-"),
+            )
+        t.caption = "paper: Table II, the identified model on the authors' real rig (reference values)"
+        tables.append(t)
+        p = Table(title=f"axis {res.axis}: identified parameters (95% CI from the Jacobian)")
+        for h in ("parameter", "identified", "95% CI low", "95% CI high", "config model", "note"):
+            p.add_column(h, justify="right")
+        cfg = (
+            res.space.free_values_of(
+                report.case.axes[[a.name for a in report.case.axes].index(res.axis)].model.parameters()
+            )
+            if len(report.case.axes[0].model.k) == res.space.n_units
+            else [float("nan")] * len(res.space.free)
+        )
+        poor = set(res.unc.poorly_constrained(5e-7)) if res.unc else set()
+        for j, name in enumerate(res.space.free):
+            lo = hi = float("nan")
+            if res.unc is not None:
+                lo, hi = res.unc.low95[j], res.unc.high95[j]
+            note = "barely constrained by these data" if name in poor else ""
+            if res.unc is not None and res.unc.at_bound[j]:
+                note = (note + "; " if note else "") + "at a bound"
+            p.add_row(name, f"{res.free_values[j]:.5g}", f"{lo:.4g}", f"{hi:.4g}", f"{cfg[j]:.5g}", note)
+        for name, v in res.space.fixed.items():
+            p.add_row(name, f"{v:.5g}", "-", "-", f"{v:.5g}", "fixed (scale of eq. 4)" if name == "m" else "fixed")
+        p.caption = "tau_i = eta_i / k_i. " + (
+            "CIs include model error when the plant is not the model." if res.unc else "no refinement: no CIs"
+        )
+        tables.append(p)
+    return tables
+
+
+class TrialsBars:
+    """One progress bar per axis over the optimizer's trials, showing the best loss so far."""
+
+    def __init__(self) -> None:
+        self._p: Progress | None = None
+        self._tasks: dict[str, Any] = {}
+
+    def __call__(self, axis: str) -> Any:
+        def update(done: int, total: int, best: float) -> None:
+            if self._p is None:
+                self._p = Progress(
+                    TextColumn("[bold]{task.description}"),
+                    BarColumn(),
+                    TextColumn("{task.completed}/{task.total} trials"),
+                    TimeElapsedColumn(),
+                    console=err_console,
+                )
+                self._p.start()
+            if axis not in self._tasks:
+                self._tasks[axis] = self._p.add_task("", total=total)
+            self._p.update(
+                self._tasks[axis],
+                completed=done,
+                total=total,
+                description=f"identify axis {axis}: best loss {best:.3g}",
+            )
+
+        return update
+
+    def close(self) -> None:
+        if self._p is not None:
+            self._p.stop()

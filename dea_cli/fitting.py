@@ -46,6 +46,8 @@ class Experiment:
     x: np.ndarray
     Ts: float
     role: str = "fit"  # or "validation"
+    kind: str = ""  # sinusoid, sweep, csv
+    frequency_hz: float | None = None
 
     @property
     def span(self) -> float:

@@ -14,7 +14,7 @@ import numpy as np
 from .analysis import cycle_bounds
 from .runfile import RunData
 
-__all__ = ["plot_forces", "plot_sinusoid", "plot_sweep"]
+__all__ = ["plot_forces", "plot_identification", "plot_sinusoid", "plot_sweep"]
 
 MM = 1e3
 
@@ -110,4 +110,30 @@ def plot_forces(t: np.ndarray, forces: dict[str, np.ndarray], title: str, path: 
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_identification(
+    records: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, str, float | None]], title: str, path: Path
+) -> Path:
+    """Measured against predicted displacement, one panel per record (Fig. 8):
+    ``(label, t, x, x_pred, role, frequency_hz or None)``; the last two cycles (at least 3 s) are shown,
+    the error in um behind them."""
+    fig, axes = plt.subplots(len(records), 1, figsize=(9, 2.3 * len(records)), squeeze=False)
+    for ax, (label, t, x, xp, role, f) in zip(axes[:, 0], records):
+        window = max(3.0, 2.0 / f) if f else 3.0
+        keep = t >= t[-1] - window
+        err = ax.twinx()
+        err.plot(t[keep], (x[keep] - xp[keep]) * 1e6, lw=0.5, color="0.75")
+        err.set_ylabel("error (um)", color="0.5", fontsize=8)
+        ax.set_zorder(err.get_zorder() + 1)
+        ax.patch.set_visible(False)
+        ax.plot(t[keep], x[keep] * MM, lw=1.2, color="C0", label="measured")
+        ax.plot(t[keep], xp[keep] * MM, lw=1.0, ls="--", color="C3", label="model")
+        ax.set_ylabel("x (mm)")
+        ax.set_title(f"{label} ({role})", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    axes[-1, 0].set_xlabel("t (s)")
+    fig.suptitle(title, fontsize=10)
     return _save(fig, path)

@@ -145,6 +145,54 @@ class RunWriter:
         self._open = SegmentWriter(self, g, columns, self.chunk)
         return self._open
 
+    def write_segment(self, name: str, attrs: Mapping[str, Any], data: Mapping[str, tuple[np.ndarray, str]]) -> str:
+        """Write a whole segment at once (``data``: dataset name -> (array, units)); returns its group name."""
+        if self._open is not None:
+            self._open.close()
+            self._open = None
+        index = len(self._segments)
+        g = self._segments.create_group(f"{index:03d}_{name}")
+        g.attrs["index"] = index
+        for k, v in attrs.items():
+            g.attrs[k] = _attr(v)
+        for k, (arr, units) in data.items():
+            g.create_dataset(k, data=np.asarray(arr, dtype=float), chunks=True)
+            g[k].attrs["units"] = units
+        g.attrs["n_samples"] = len(next(iter(data.values()))[0]) if data else 0
+        g.attrs["complete"] = True
+        self.file.flush()
+        return g.name.rsplit("/", 1)[-1]
+
+    def add_to_segment(
+        self, segment: str, attrs: Mapping[str, Any], data: Mapping[str, tuple[np.ndarray, str]]
+    ) -> None:
+        """Add datasets and attributes to an existing segment (e.g. a model's prediction)."""
+        if self._open is not None:
+            self._open.close()
+            self._open = None
+        g = self._segments[segment]
+        for k, v in attrs.items():
+            g.attrs[k] = _attr(v)
+        for k, (arr, units) in data.items():
+            g.create_dataset(k, data=np.asarray(arr, dtype=float))
+            g[k].attrs["units"] = units
+        self.file.flush()
+
+    def write_group(self, path: str, attrs: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> None:
+        """A group of results outside /segments (e.g. ``/identify/x``), written at once."""
+        g = self.file.require_group(path)
+        for k, v in attrs.items():
+            g.attrs[k] = _attr(v)
+        for k, arr in data.items():
+            g.create_dataset(k, data=np.asarray(arr))
+        self.file.flush()
+
+    def read(self) -> RunData:
+        """What has been written so far, read back through the open file."""
+        if self._open is not None:
+            self._open.flush()
+        return RunData(self.path, {k: _py(v) for k, v in self.file.attrs.items()}, _read_segments(self._segments, True))
+
     def set_attrs(self, **attrs: Any) -> None:
         for k, v in attrs.items():
             self.file.attrs[k] = _attr(v)

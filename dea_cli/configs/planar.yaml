@@ -31,6 +31,25 @@ experiments:                # Section IV-B defaults
     frequencies_hz: [0.1, 1.0, 5.0, 10.0]    # Table II
     cycles: 3
     min_duration_s: 10.0
+identify:                   # dea identify (Section IV-B ii): the same generic bounds for every case
+  fixed: [m]                # m, the measured moving mass, fixes the scale of the force coefficients
+  bounds:                   # [low, high]; log scale when low > 0. Units by stiffness k (N/m) and tau = eta/k (s)
+    eta0: [1.0e-4, 10.0]
+    p: [1.0, 1.0e+4]
+    q: [0.0, 500.0]
+    a: [0.0, 10.0]
+    b: [0.0, 1.0]
+    c: [1.0e-4, 1.0]
+    k: [[1.0, 1.0e+4], [1.0, 1.0e+4], [0.1, 1.0e+3], [1.0e-3, 100.0]]
+    tau: [[1.0e-4, 0.05], [5.0e-3, 2.0], [0.05, 50.0], [10.0, 1.0e+6]]
+  frequencies_hz: [0.1, 1.0, 5.0, 10.0]   # eq. (32) records fitted (Table II)
+  validation: {sweep: true, frequencies_hz: [2.0]}   # held out: the eq. (31) sweep and 2 Hz
+  trials: 300
+  batch: 16
+  sampler: tpe              # tpe | gp | cmaes (optuna)
+  seed: 0
+  refine_starts: 2
+  refine_max_nfev: 200
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
   profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
   seed: 0
