@@ -235,7 +235,8 @@ def identify(
             else f", refined {r.fit.loss:.3g} ({r.search_loss / max(r.fit.loss, 1e-300):.3g}x lower)"
         )
         console.print(
-            f"axis {r.axis}: study {r.study_name!r}, {r.new_trials} new of {len(r.trial_losses)} trials, "
+            f"axis {r.axis}: study {r.study_name!r}: {r.new_trials} trials run now, "
+            f"{len(r.trial_losses)} complete in the study, "
             f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s"
         )
         poor = r.unc.poorly_constrained(5e-7) if r.unc else []
@@ -274,7 +275,8 @@ def _identify_figures(report: Any) -> None:
 
         preds = predictions(res.space, exps, res.free_values)
         recs = [
-            (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role) for ex, p in zip(exps, preds)
+            (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role, ex.frequency_hz)
+            for ex, p in zip(exps, preds)
         ]
         fig8 = plots.plot_identification(
             recs,

@@ -1,0 +1,225 @@
+"""Identification: metrics and loss against hand computations, recovery of an unknown plant, resumable
+studies, the CLI end to end and its error paths."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from dea_cli import experiments as E
+from dea_cli.cli import app
+from dea_cli.config import CaseConfig, load_case
+from dea_cli.errors import ConfigError
+from dea_cli.fitting import Experiment, loss
+from dea_cli.identify import identify_axis, parameter_space
+from dea_cli.metrics import cross_coupling_errors, prediction_errors
+from dea_cli.runfile import read_run
+from dea_cli.simulate import simulate
+from dea_cli.sources import experiments_from_run
+
+TS = 1e-3
+QUICK = [
+    "experiments.sinusoid.min_duration_s=4",
+    "experiments.sinusoid.cycles=2",
+    "identify.validation.sweep=false",
+    "identify.refine_starts=1",
+    "identify.refine_max_nfev=60",
+    "identify.batch=16",
+]
+runner = CliRunner()
+
+
+def test_eq35_and_eq36_by_hand() -> None:
+    y_e = np.array([0.0, 1.0, 2.0, 4.0])
+    y_p = np.array([0.5, 1.0, 1.0, 4.0])
+    e_m, e_rms = prediction_errors(y_e, y_p)
+    assert e_m == pytest.approx(100 * 1.0 / 4.0)
+    assert e_rms == pytest.approx(100 * np.sqrt((0.25 + 0 + 1 + 0) / 4) / 4.0)
+    c_m, c_rms = cross_coupling_errors(np.array([1.0e-3, 1.02e-3, 0.97e-3]), 1e-3)
+    assert c_m == pytest.approx(3e-5) and c_rms == pytest.approx(np.sqrt((0 + 4e-10 + 9e-10) / 3))
+    with pytest.raises(ValueError, match="no range"):
+        prediction_errors(np.ones(3), np.ones(3))
+
+
+def test_loss_is_eq33_normalized_per_record() -> None:
+    case = load_case(case="conical")
+    space = parameter_space(case, 0)
+    truth = case.axes[0].model.parameters()
+    rng = np.random.default_rng(0)
+    exps = []
+    for f, n in ((0.5, 4000), (3.0, 1500)):
+        u = 3 + 2 * np.sin(2 * np.pi * f * np.arange(n) * TS)
+        exps.append(Experiment(f"{f}", u, simulate(truth, u, TS)[:-1, 0] + rng.normal(0, 2e-6, n), TS))
+    trial = space.free_values_of(truth) * 1.05
+    by_hand = 0.0
+    for ex in exps:
+        pred = simulate(space.model(trial), ex.u, TS)[:-1, 0]  # the model from rest, row k before u[k]
+        by_hand += np.mean((ex.x - pred) ** 2) / (ex.x.max() - ex.x.min()) ** 2
+    got = loss(space, exps, np.vstack([trial, space.free_values_of(truth)]))
+    assert got[0] == pytest.approx(by_hand, rel=1e-9)
+    assert got[1] < got[0] / 100  # the truth fits down to the noise
+
+
+def _perturbed(tmp_path: Path) -> tuple[CaseConfig, Path]:
+    """A conical plant whose parameters differ from Table I by tens of percent, and its recorded data."""
+    data = yaml.safe_load((Path(__file__).parents[1] / "configs" / "conical.yaml").read_text())
+    m = data["axes"][0]["model"]
+    m["p"] *= 1.3
+    m["c"] *= 0.8
+    m["eta0"] *= 1.5
+    m["k"] = [v * s for v, s in zip(m["k"], (0.7, 1.4, 1.25, 1.0))]
+    m["eta"] = [v * s for v, s in zip(m["eta"], (1.0, 0.75, 1.6, 1.0))]
+    path = tmp_path / "plant.yaml"
+    path.write_text(yaml.safe_dump(data))
+    case = load_case(
+        path,
+        overrides=[
+            *QUICK,
+            "identify.frequencies_hz=[0.2, 1.0, 4.0]",
+            "identify.validation.frequencies_hz=[2.0]",
+            "identify.trials=64",
+        ],
+    )
+    return case, path
+
+
+def test_recovers_a_plant_that_differs_from_table_i(tmp_path: Path) -> None:
+    from dea_cli.identify_session import run_identify
+
+    case, _ = _perturbed(tmp_path)
+    report = run_identify(case, tmp_path / "id.h5")
+    res = report.results[0]
+    truth = case.axes[0].model.parameters()  # the simulated plant; the search saw only the bounds
+    got = dict(zip(res.space.free, res.free_values))
+    want = dict(zip(res.space.free, res.space.free_values_of(truth)))
+    for name in ("p", "c", "k2", "k3", "tau2", "tau3"):  # the parameters these data determine
+        assert got[name] == pytest.approx(want[name], rel=0.05), name
+    assert all(e["e_rms"] < 1.0 for e in res.errors)
+    assert res.fit is not None and res.fit.loss < res.search_loss / 10  # refinement beats optuna alone
+    with h5py.File(tmp_path / "id.h5") as f:
+        assert f.attrs["status"] == "complete"
+        g = f["identify/x"]
+        assert g["trial_loss"].shape == (64,) and g["trial_params"].shape == (64, len(res.space.free))
+        seg = f["segments"][sorted(f["segments"])[0]]
+        assert seg.attrs["role"] == "fit" and "x_pred" in seg and seg["x_pred"].attrs["units"] == "m"
+
+
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_study_resumes_after_an_interruption(tmp_path: Path, kind: str) -> None:
+    case = load_case(case="planar", overrides=[*QUICK, "identify.batch=8", "identify.refine_max_nfev=10"])
+    run = read_run(E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]), tmp_path / "d.h5"))
+    exps = experiments_from_run(run, case)["x"]
+    storage = f"journal:{tmp_path / 'study.log'}" if kind == "journal" else f"sqlite:///{tmp_path / 'study.db'}"
+    seen: list[int] = []
+
+    def stop_at_16(done: int, total: int, best: float) -> None:
+        seen.append(done)
+        if done >= 16:
+            raise KeyboardInterrupt
+
+    first = identify_axis(case, 0, exps, trials=32, storage=storage, study_name="s", progress=stop_at_16)
+    n1 = len(first.trial_losses)  # complete trials (a diverging parameter set is a failed trial)
+    assert first.interrupted and first.fit is None and 16 <= n1 < 32
+    second = identify_axis(case, 0, exps, trials=32, storage=storage, study_name="s")
+    assert not second.interrupted and len(second.trial_losses) == 32
+    assert 32 - n1 <= second.new_trials < 32  # it continued the study instead of starting again
+    assert second.search_loss <= first.search_loss and second.fit is not None
+
+
+def _tiny_run(tmp_path: Path, case_name: str = "planar") -> Path:
+    case = load_case(case=case_name, overrides=QUICK)
+    return E.record(case, "sinusoid", E.sinusoid_plan(case, [0.5, 2.0, 5.0]), tmp_path / "data.h5")
+
+
+def test_cli_identify_from_recorded_data(tmp_path: Path) -> None:
+    data = _tiny_run(tmp_path)
+    out = tmp_path / "out"
+    new = tmp_path / "identified.yaml"
+    res = runner.invoke(
+        app,
+        [
+            "identify",
+            "--case",
+            "planar",
+            "--data",
+            str(data),
+            "--trials",
+            "24",
+            "--out",
+            str(out),
+            "--write-config",
+            str(new),
+            "--sampler",
+            "cmaes",
+            *[a for s in QUICK for a in ("--set", s)],
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "paper e_rms" in res.output and "m = 0.0164" in res.output and "barely constrain" in res.output
+    identified = load_case(new)
+    model = yaml.safe_load(next(out.glob("*.model.yaml")).read_text())["axes"][0]["model"]
+    assert identified.axes[0].model.p == model["p"] and identified.axes[0].model.m == 0.0164
+    assert len(list(out.glob("*_fit_x.png"))) == 1 and len(list(out.glob("*_forces_x.png"))) == 1
+    run = read_run(next(out.glob("*.h5")))
+    assert run.attrs["kind"] == "identify" and run.attrs["backend"] == "data" and len(run.segments) == 3
+    assert all("x_pred" in s.data and s.attrs["e_rms"] < 1.0 for s in run.segments)
+
+
+def _csv(path: Path, rows: list[str]) -> Path:
+    path.write_text("t,u,x\n" + "\n".join(rows) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("rows", "why"),
+    [
+        ([f"{k * 0.002},3,0.001" for k in range(50)], "not uniform at the config's Ts = 0.001 s"),
+        ([f"{k * 0.001},3,{'nan' if k == 7 else 0.001}" for k in range(50)], "x has 1 NaN"),
+    ],
+)
+def test_cli_rejects_bad_csv_data(tmp_path: Path, rows: list[str], why: str) -> None:
+    out = tmp_path / "out"
+    res = runner.invoke(
+        app, ["identify", "--case", "planar", "--data", str(_csv(tmp_path / "d.csv", rows)), "--out", str(out)]
+    )
+    assert res.exit_code == 2 and why in res.output.replace("\n", " ") and str(tmp_path / "d.csv") in res.output
+    assert not out.exists()
+
+
+def test_cli_rejects_data_without_columns_or_datasets(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    p = tmp_path / "d.csv"
+    p.write_text("t,u\n0,1\n0.001,1\n")
+    res = runner.invoke(app, ["identify", "--case", "planar", "--data", str(p), "--out", str(out)])
+    assert res.exit_code == 2 and "missing column(s) x" in res.output
+    bad = tmp_path / "bad.h5"
+    with h5py.File(bad, "w") as f:
+        f.attrs["status"] = "complete"
+        f.attrs["channels"] = ["x"]
+        g = f.create_group("segments/000_s")
+        g.attrs["kind"], g.attrs["axis"], g.attrs["n_samples"] = "sinusoid", "x", 20
+        g.create_dataset("t", data=np.arange(20) * TS)
+        g.create_dataset("x", data=np.zeros(20))
+    res = runner.invoke(app, ["identify", "--case", "planar", "--data", str(bad), "--out", str(out)])
+    assert res.exit_code == 2 and "has no dataset 'u'" in res.output
+    assert not out.exists()
+
+
+def test_cli_refuses_to_overwrite_and_needs_bounds(tmp_path: Path) -> None:
+    existing = tmp_path / "mine.yaml"
+    existing.write_text("keep me")
+    res = runner.invoke(
+        app, ["identify", "--case", "planar", "--write-config", str(existing), "--out", str(tmp_path / "out")]
+    )
+    assert res.exit_code == 2 and "exists already" in res.output and existing.read_text() == "keep me"
+    with pytest.raises(ConfigError, match=r"identify\.bounds\.p: missing: a free parameter needs \[low, high\]"):
+        load_case(case="planar", overrides=["identify.bounds.p=null"])
+    with pytest.raises(ConfigError, match="invariant to scaling"):
+        load_case(case="planar", overrides=["identify.fixed=[]", "identify.bounds.m=[0.001, 1.0]"])
+    res = runner.invoke(app, ["identify", "--case", "planar", "--sampler", "nope", "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "allowed are tpe, gp, cmaes" in res.output
