@@ -164,14 +164,14 @@ def speed(repeat: int) -> None:
         f"\n=== speed: one loss evaluation, {len(models)} parameter sets x {len(records)} fit records "
         f"({n_samples} samples each set, {total} in all), conical axis, 4 units ==="
     )
-    print(f"{'method':66} {'time (s)':>9} {'M samples/s':>12} {'x naive':>8}")
+    print(f"{'method':74} {'time (s)':>9} {'M samples/s':>12} {'x naive':>8}")
     for label, t in (
         ("(a) naive: plain-Python RK4 per set and record (extrapolated*)", t_a),
         ("(b) one compiled simulate() call per set per record (ETDRK4, numba)", t_b),
         ("(c) batched parallel simulate_records, all sets and records at once", t_c),
         ("(c') the full loss(), i.e. (c) plus residuals, as the optimizer calls it", t_loss),
     ):
-        print(f"{label:66} {t:9.4f} {total / t / 1e6:12.3f} {t_a / t:8.1f}")
+        print(f"{label:74} {t:9.4f} {total / t / 1e6:12.3f} {t_a / t:8.1f}")
     print(f"speed-up (b)/(a) {t_a / t_b:.1f}x, (c)/(a) {t_a / t_c:.1f}x, (c)/(b) {t_b / t_c:.2f}x")
     print(
         f"* (a) timed on {len(short)} samples (1 Hz record) for 2 sets and extrapolated per sample to {total} samples"
