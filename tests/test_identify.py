@@ -223,3 +223,58 @@ def test_cli_refuses_to_overwrite_and_needs_bounds(tmp_path: Path) -> None:
         load_case(case="planar", overrides=["identify.fixed=[]", "identify.bounds.m=[0.001, 1.0]"])
     res = runner.invoke(app, ["identify", "--case", "planar", "--sampler", "nope", "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "allowed are tpe, gp, cmaes" in res.output
+
+
+def test_two_processes_share_one_study(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    import optuna
+
+    data = _tiny_run(tmp_path)
+    dea = str(Path(sys.executable).with_name("dea"))
+    storage = f"journal:{tmp_path / 'shared.log'}"
+    sets = [a for s in QUICK for a in ("--set", s)]
+    procs = [
+        subprocess.Popen(
+            [
+                dea,
+                "identify",
+                "--case",
+                "planar",
+                "--data",
+                str(data),
+                "--trials",
+                "48",
+                "--storage",
+                storage,
+                "--study-name",
+                "shared",
+                "--sampler-seed",
+                str(k),
+                "--no-plot",
+                "--out",
+                str(tmp_path / f"out{k}"),
+                *sets,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for k in (1, 2)
+    ]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    study = optuna.load_study(
+        study_name="shared",
+        storage=optuna.storages.JournalStorage(
+            optuna.storages.journal.JournalFileBackend(str(tmp_path / "shared.log"))
+        ),
+    )
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    assert 48 <= len(complete) < 48 + 2 * 16  # the two workers shared the target (each stops when it is met)
+    with (
+        h5py.File(next((tmp_path / "out1").glob("*.h5"))) as f1,
+        h5py.File(next((tmp_path / "out2").glob("*.h5"))) as f2,
+    ):
+        assert f1["identify/x"].attrs["new_trials"] + f2["identify/x"].attrs["new_trials"] >= 48
