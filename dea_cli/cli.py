@@ -190,7 +190,7 @@ def identify(
     eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
     from . import experiments as E
     from .console import TrialsBars, identify_tables
-    from .identify_session import identify_plans, run_identify
+    from .identify_session import identify_figures, identify_plans, run_identify
 
     c = _case(config, case, set_, profile, seed)
     if write_config is not None and write_config.exists():
@@ -256,47 +256,11 @@ def identify(
         write_config.write_text(report.identified.to_yaml())
         console.print(f"config:   {write_config}")
     if plot:
-        _identify_figures(report)
+        for fig in identify_figures(report):
+            console.print(f"figure:   {fig}")
     if report.interrupted:
         err_console.print("[yellow]interrupted[/yellow]: the best result found so far is kept (run marked aborted)")
         raise typer.Exit(130)
-
-
-def _identify_figures(report: Any) -> None:
-    import numpy as np
-
-    from . import plots
-    from .model import force_decomposition
-    from .simulate import simulate
-
-    for res in report.results:
-        exps = report.experiments[res.axis]
-        from .fitting import predictions
-
-        preds = predictions(res.space, exps, res.free_values)
-        recs = [
-            (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role, ex.frequency_hz)
-            for ex, p in zip(exps, preds)
-        ]
-        fig8 = plots.plot_identification(
-            recs,
-            f"{report.case.name} axis {res.axis}: measured vs identified model (Fig. 8)",
-            report.path.with_name(f"{report.path.stem}_fit_{res.axis}.png"),
-        )
-        console.print(f"figure:   {fig8}")
-        sins = [ex for ex in exps if ex.frequency_hz is not None]
-        if sins:
-            ex = min(sins, key=lambda e: abs(np.log(e.frequency_hz / 1.0)))
-            st = simulate(res.model, ex.u, ex.Ts)[:-1]
-            fd = force_decomposition(res.model, st[:, 0], st[:, 1], st[:, 2:], ex.u)
-            fig9 = plots.plot_forces(
-                np.arange(len(ex.u)) * ex.Ts,
-                fd.as_dict(),
-                f"{report.case.name} axis {res.axis}, {ex.frequency_hz:g} Hz: forces of eq. (4), "
-                "identified model (Fig. 9)",
-                report.path.with_name(f"{report.path.stem}_forces_{res.axis}.png"),
-            )
-            console.print(f"figure:   {fig9}")
 
 
 @app.command()

@@ -20,7 +20,7 @@ from .rig import open_rig
 from .runfile import RunWriter
 from .sources import experiments_from_files, experiments_from_run
 
-__all__ = ["IdentifyReport", "identify_plans", "run_identify"]
+__all__ = ["IdentifyReport", "identify_figures", "identify_plans", "run_identify"]
 
 
 @dataclass
@@ -183,3 +183,43 @@ def _write_results(
             **({"ci95_low": u.low95, "ci95_high": u.high95, "rel_se": u.rel_se, "effect_m": u.effect_m} if u else {}),
         },
     )
+
+
+def identify_figures(report: IdentifyReport) -> list[Path]:
+    """PNGs next to the run file: measured vs predicted per axis (Fig. 8), forces near 1 Hz (Fig. 9)."""
+    from . import plots
+    from .fitting import predictions
+    from .model import force_decomposition
+    from .simulate import simulate
+
+    written = []
+    for res in report.results:
+        exps = report.experiments[res.axis]
+        preds = predictions(res.space, exps, res.free_values)
+        recs = [
+            (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role, ex.frequency_hz)
+            for ex, p in zip(exps, preds)
+        ]
+        stem = report.path.stem
+        written.append(
+            plots.plot_identification(
+                recs,
+                f"{report.case.name} axis {res.axis}: measured vs identified model (Fig. 8)",
+                report.path.with_name(f"{stem}_fit_{res.axis}.png"),
+            )
+        )
+        sins = [ex for ex in exps if ex.frequency_hz is not None]
+        if sins:
+            ex = min(sins, key=lambda e: abs(np.log(e.frequency_hz)))  # nearest to 1 Hz
+            st = simulate(res.model, ex.u, ex.Ts)[:-1]
+            fd = force_decomposition(res.model, st[:, 0], st[:, 1], st[:, 2:], ex.u)
+            written.append(
+                plots.plot_forces(
+                    np.arange(len(ex.u)) * ex.Ts,
+                    fd.as_dict(),
+                    f"{report.case.name} axis {res.axis}, {ex.frequency_hz:g} Hz: forces of eq. (4), identified model "
+                    "(Fig. 9)",
+                    report.path.with_name(f"{stem}_forces_{res.axis}.png"),
+                )
+            )
+    return written
