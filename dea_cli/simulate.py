@@ -19,10 +19,16 @@ from collections.abc import Sequence
 import numba
 import numpy as np
 from scipy.linalg import expm
+from threadpoolctl import threadpool_limits
 
 from .model import ModelParameters
 
 __all__ = ["batch_coefficients", "etd_coefficients", "simulate", "simulate_batch", "simulate_records"]
+
+
+def _one_blas_thread() -> threadpool_limits:
+    """expm of these tiny matrices is 10-20x slower when BLAS threads compete with numba's worker threads."""
+    return threadpool_limits(1, "blas")
 
 
 def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -142,7 +148,8 @@ def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarr
     units = {mp.rheological_units for mp in models}
     if len(units) != 1:
         raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
-    return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
+    with _one_blas_thread():
+        return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
 
 
 def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_units: int) -> list[np.ndarray]:
@@ -166,7 +173,9 @@ def simulate(params: ModelParameters, u_kv: np.ndarray, Ts: float, state0: np.nd
     ns = 2 + params.rheological_units
     y0 = np.zeros(ns) if state0 is None else np.asarray(state0, dtype=float).reshape(ns)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    return _simulate(etd_coefficients(params, Ts), u, y0)
+    with _one_blas_thread():
+        co = etd_coefficients(params, Ts)
+    return _simulate(co, u, y0)
 
 
 def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: float) -> np.ndarray:
