@@ -3,6 +3,7 @@ studies, the CLI end to end and its error paths."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import h5py
@@ -278,3 +279,26 @@ def test_two_processes_share_one_study(tmp_path: Path) -> None:
         h5py.File(next((tmp_path / "out2").glob("*.h5"))) as f2,
     ):
         assert f1["identify/x"].attrs["new_trials"] + f2["identify/x"].attrs["new_trials"] >= 48
+
+
+def test_ctrl_c_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
+    from dea_cli.identify_session import run_identify
+
+    case = load_case(case="planar", overrides=[*QUICK, "identify.trials=64"])
+    data = _tiny_run(tmp_path)
+
+    def progress(axis: str) -> Callable[[int, int, float], None]:
+        def update(done: int, total: int, best: float) -> None:
+            if done >= 32:
+                raise KeyboardInterrupt
+
+        return update
+
+    report = run_identify(case, tmp_path / "id.h5", data=[data], trials_progress=progress)
+    assert report.interrupted and report.results[0].interrupted
+    run = read_run(tmp_path / "id.h5")
+    assert run.attrs["status"] == "aborted" and "best result found so far is kept" in run.attrs["abort_reason"]
+    assert "p:" in run.attrs["identified_models_yaml"]
+    with h5py.File(tmp_path / "id.h5") as f:
+        assert 32 <= f["identify/x/trial_loss"].shape[0] < 64
+        assert np.isfinite(f["identify/x"].attrs["search_loss"])
