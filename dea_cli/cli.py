@@ -265,6 +265,49 @@ def identify(
 
 @app.command()
 @reports_errors
+def control(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    controller: Annotated[
+        list[str] | None, typer.Option("--controller", help="eerlsmc (default), pid, smc, supertwisting; repeatable")
+    ] = None,
+    freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+) -> None:
+    """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
+    from . import experiments as E
+    from .console import control_table
+    from .control import run_control
+
+    c = _case(config, case, set_, profile, seed)
+    path = E.default_run_path(out, "control", c)
+    try:
+        with progress_bar(0, f"control {c.name}") as advance:
+            rows = run_control(
+                c,
+                path,
+                controllers=controller or ["eerlsmc"],
+                frequencies=freq,
+                backend=backend,
+                command=_command(),
+                progress=advance,
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    console.print(control_table(rows, c.name))
+    console.print(f"run file: {path}")
+
+
+@app.command()
+@reports_errors
 def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
     """What is in a run file, at a glance (also one cut short or still being written)."""
     from .runfile import read_run

@@ -18,6 +18,7 @@ from pydantic import Field, ValidationError, model_validator
 from .errors import ConfigError
 from .sections import (
     Axis,
+    ControlSection,
     ExperimentsSection,
     FieldProblem,
     IdentifySection,
@@ -41,6 +42,7 @@ class CaseConfig(_Strict):
     experiments: ExperimentsSection
     plant: PlantSection = PlantSection()
     identify: IdentifySection | None = None
+    control: ControlSection | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> CaseConfig:
@@ -87,6 +89,13 @@ class CaseConfig(_Strict):
         for name in self.plant.lab:
             if name not in names:
                 raise FieldProblem(f"plant.lab.{name}", f"names no axis; the axes are {names}")
+        if self.control is not None:
+            for name in list(self.control.eerlsmc) + list(self.control.pid):
+                if name not in names:
+                    raise FieldProblem(f"control.eerlsmc.{name}", f"names no axis; the axes are {names}")
+            for f in self.control.frequencies_hz:
+                if f >= nyq:
+                    raise FieldProblem("control.frequencies_hz", f"{f:g} Hz must be below Nyquist {nyq:g} Hz")
         if self.identify is not None:
             n_fix = {f for f in self.identify.fixed if f[0] in "kt" and f[1:].isdigit()}
             n_id = len(self.identify.bounds.k)

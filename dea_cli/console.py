@@ -256,3 +256,43 @@ class TrialsBars:
     def close(self) -> None:
         if self._p is not None:
             self._p.stop()
+
+
+def control_table(rows: list[Any], case_name: str) -> Table:
+    """Tables IV / V form: e_m / e_rms (and C_m / C_rms for several axes) beside the paper's values."""
+    from .reference import paper_tracking
+
+    multi = any(r.c_m == r.c_m for r in rows)  # not NaN
+    t = Table(title=f"{case_name}: tracking, eq. (34); e_m / e_rms in %" + (", C_m / C_rms in um" if multi else ""))
+    heads = ["axis", "f (Hz)", "controller", "e_m", "e_rms", "paper e_m", "paper e_rms"]
+    if multi:
+        heads += ["C_m", "C_rms", "paper C_m", "paper C_rms"]
+    heads += ["U^2 clamped"]
+    for h in heads:
+        t.add_column(h, justify="right")
+    for r in rows:
+        ref = paper_tracking(r.key).get(r.frequency_hz, {})
+        col = "open_loop" if r.controller == "open loop" else "eerlsmc" if r.controller == "eerlsmc" else ""
+        cells = [
+            r.axis,
+            f"{r.frequency_hz:g}",
+            r.controller,
+            f"{r.e_m:.2f}",
+            f"{r.e_rms:.2f}",
+            _f(ref.get(f"{col}_e_m", float("nan")), 1, 2),
+            _f(ref.get(f"{col}_e_rms", float("nan")), 1, 2),
+        ]
+        if multi:
+            cells += [
+                _f(r.c_m, 1e6, 1),
+                _f(r.c_rms, 1e6, 1),
+                _f(ref.get(f"{col}_C_m", float("nan")), 1e6, 0),
+                _f(ref.get(f"{col}_C_rms", float("nan")), 1e6, 0),
+            ]
+        cells.append("-" if r.saturation != r.saturation else f"{100 * r.saturation:.1f}%")
+        t.add_row(*cells)
+    t.caption = (
+        "paper: Tables IV/V on the authors' rig (reference values). Metrics leave out the first cycle; "
+        "open loop normalized as the paper's 'No controller'."
+    )
+    return t

@@ -267,3 +267,42 @@ class IdentifySection(_Strict):
                 "fixed", "fix one force coefficient (m by default): eq. (4) is invariant to scaling them all"
             )
         return self
+
+
+class EerlsmcGains(_Strict):
+    """Table III: the sliding surface (lambda, xi) and the reaching law of eq. (13)."""
+
+    lam: Pos = Field(description="lambda of eq. (5)")
+    K1: Pos
+    K2: Pos
+    beta: Pos
+    omega: Pos = Field(description="boundary-layer width of sat(delta / omega), eq. (21)")
+    xi: Pos = Field(description="xi of eq. (5)")
+    gamma: Pos = Field(lt=1, description="power of eq. (13); < 1 for a finite reaching time (eq. 27)")
+    alpha: Pos
+    form: Literal["printed", "delta_rate"] = Field(
+        "delta_rate",
+        description="printed: U_R added to the force as eq. (12) prints it (delta' = xi/m U_R); "
+        "delta_rate: (m/xi) U_R, so that delta' = U_R as eq. (13) defines it",
+    )
+
+
+class PidGains(_Strict):
+    kp: float = Field(description="kV^2 per m of error")
+    ki: float = Field(description="kV^2 per m s")
+    kd: float = Field(0.0, description="kV^2 per m/s")
+
+
+class ControlSection(_Strict):
+    """Trajectory tracking (Section IV-B iii)."""
+
+    frequencies_hz: list[Pos] = Field(min_length=1, description="eq. (34) frequencies (Table IV / V)")
+    cycles: Pos = Field(3.0, description="cycles tracked at each frequency")
+    min_duration_s: Pos = Field(5.0, description="shortest record, s")
+    span: float = Field(0.8, gt=0, le=1, description="reference span as a fraction of the 0.1 Hz open-loop stroke")
+    u_margin: float = Field(0.9, gt=0, le=1, description="a reference may need at most this fraction of the limit")
+    velocity: Literal["backward", "alpha_beta"] = Field("alpha_beta", description="velocity estimator")
+    velocity_bandwidth_hz: Pos = 40.0
+    hold_m: float = Field(1e-3, description="2-DOF: the other axis holds this displacement under control, m")
+    eerlsmc: dict[str, EerlsmcGains] = Field(description="per axis name: Table III gains")
+    pid: dict[str, PidGains] = Field(default_factory=dict, description="per axis name: PID baseline gains")

@@ -50,6 +50,19 @@ identify:                   # dea identify (Section IV-B ii): the same generic b
   seed: 0
   refine_starts: 2
   refine_max_nfev: 200
+control:                    # dea control / dea track (Section IV-B iii)
+  frequencies_hz: [0.1, 0.5, 1.0, 2.0]   # eq. (34), Table IV
+  cycles: 3
+  min_duration_s: 5.0
+  span: 0.8                 # reference span: 80% of the 0.1 Hz open-loop stroke (checked per frequency)
+  u_margin: 0.9             # a reference may need at most 90% of the voltage limit (model inverse)
+  velocity: alpha_beta      # backward | alpha_beta (velocity estimate from the measured x)
+  velocity_bandwidth_hz: 40.0
+  hold_m: 0.001             # 2-DOF: the other axis holds 1 mm under control (Table V)
+  eerlsmc:                  # Table III of the paper; form: see README (printed | delta_rate)
+    x: {lam: 12, K1: 2, K2: 0.34, beta: 20, omega: 0.0045, xi: 1, gamma: 0.01, alpha: 2, form: delta_rate}
+  pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
+    x: {kp: 1320, ki: 1.32e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
   profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
   seed: 0

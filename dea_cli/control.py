@@ -1,0 +1,244 @@
+"""`dea control`: eq. (34) tracking at the config's frequencies, open loop against the controllers (Tables IV, V).
+
+Open loop ("No controller", as the paper computes it): eq. (32) on the axis, the displacement normalized by the
+min/max of the 0.1 Hz record, the voltage by its own min/max, and e_m / e_rms of eq. (35) of the normalized
+displacement against the normalized voltage (in % of full scale). Closed loop: eq. (34) on the axis while the
+other axes hold ``control.hold_m``; e_m / e_rms of x against x_r, and C_m / C_rms of eq. (36) on the other axes.
+Every metric leaves out the first cycle (the start from rest), and the reference amplitude at each frequency is
+the largest (up to ``control.span`` of the 0.1 Hz stroke) whose model inverse needs at most ``u_margin`` of the
+voltage limit and never a negative U^2.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import signals
+from .closedloop import Reference, required_voltage, run_closed_loop
+from .config import CaseConfig
+from .controllers import EERLSMC, PID, Controller, SignReachingLaw, SlidingModeController, SuperTwisting
+from .errors import DeaError
+from .experiments import SegmentPlan, run_segments
+from .metrics import cross_coupling_errors, prediction_errors
+from .model import static_equilibrium
+from .observer import RheologicalObserver, make_velocity
+from .rig import open_rig
+from .runfile import RunWriter
+from .sections import ControlSection
+
+__all__ = ["CONTROLLERS", "ControlRow", "make_controller", "reference_amplitude", "run_control"]
+
+CONTROLLERS = ("eerlsmc", "pid", "smc", "supertwisting")
+
+
+def _section(case: CaseConfig) -> ControlSection:
+    if case.control is None:
+        raise DeaError(f"case {case.name}: the config has no `control` section")
+    return case.control
+
+
+def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
+    """A controller of one axis, by name, from the config's gains (SMC and super-twisting reuse Table III's
+    surface and K1/K2: the same loop, only the reaching law differs)."""
+    c = _section(case)
+    a = case.axes[axis]
+    mp, Ts, umax = a.model.parameters(), case.rig.Ts, a.voltage_limit_kv
+    if name == "pid":
+        if a.name not in c.pid:
+            raise DeaError(f"--controller pid: control.pid has no gains for axis {a.name}")
+        g = c.pid[a.name]
+        return PID(g.kp, g.ki, g.kd, umax, Ts)
+    if a.name not in c.eerlsmc:
+        raise DeaError(f"control.eerlsmc has no gains for axis {a.name}")
+    e = c.eerlsmc[a.name]
+    if name == "eerlsmc":
+        return EERLSMC(
+            mp,
+            lam=e.lam,
+            K1=e.K1,
+            K2=e.K2,
+            beta=e.beta,
+            omega=e.omega,
+            xi=e.xi,
+            gamma=e.gamma,
+            alpha=e.alpha,
+            u_max_kv=umax,
+            Ts=Ts,
+            form=e.form,
+        )
+    if name == "smc":
+        ctl = SlidingModeController(mp, e.xi, e.lam, SignReachingLaw(K=e.K2, K1=e.K1), umax, Ts, e.form)
+    elif name == "supertwisting":
+        ctl = SlidingModeController(mp, e.xi, e.lam, SuperTwisting(1.5 * math.sqrt(e.K2), e.K2), umax, Ts, e.form)
+    else:
+        raise DeaError(f"--controller {name!r}: allowed are {', '.join(CONTROLLERS)}")
+    ctl.name = name
+    return ctl
+
+
+def _duration(c: ControlSection, f: float) -> float:
+    return max(c.cycles / f, c.min_duration_s, 2.0 / f)
+
+
+def reference_amplitude(case: CaseConfig, axis: int, f: float) -> tuple[float, float, float]:
+    """``(C1, C2, peak voltage needed)`` of eq. (34) at frequency f: centred in the 0.1 Hz open-loop range,
+    as wide as ``span`` of it allows while the model inverse stays within ``u_margin`` of the limit."""
+    c = _section(case)
+    a = case.axes[axis]
+    mp, si, Ts = a.model.parameters(), case.experiments.sinusoid, case.rig.Ts
+    lo, hi = static_equilibrium(mp, si.B2 - si.B1), static_equilibrium(mp, si.B2 + si.B1)
+    C2, C1 = (lo + hi) / 2, c.span * (hi - lo) / 2
+    t = signals.sample_times(_duration(c, f), Ts)
+    while 0.02 * (hi - lo) < C1:
+        ref = Reference.from_samples(signals.sinusoid_reference(t, C1, C2, f), Ts)
+        u2 = required_voltage(mp, ref.x[:, 0], ref.v[:, 0], ref.a[:, 0], Ts)[int(1 / (f * Ts)) :]
+        if u2.min() >= 0 and math.sqrt(u2.max()) <= c.u_margin * a.voltage_limit_kv:
+            return C1, C2, math.sqrt(u2.max())
+        C1 *= 0.9
+    raise DeaError(f"axis {a.name} at {f:g} Hz: no eq. (34) reference within the voltage limit; lower the frequency")
+
+
+@dataclass
+class ControlRow:
+    axis: str
+    key: str
+    frequency_hz: float
+    controller: str
+    e_m: float
+    e_rms: float
+    c_m: float = float("nan")
+    c_rms: float = float("nan")
+    saturation: float = float("nan")
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def _after_first_cycle(n: int, f: float, Ts: float) -> slice:
+    return slice(min(int(round(1.0 / (f * Ts))), n - 2), n)
+
+
+def run_control(
+    case: CaseConfig,
+    path: Path,
+    *,
+    controllers: Sequence[str] = ("eerlsmc",),
+    frequencies: Sequence[float] | None = None,
+    backend: str = "sim",
+    command: str = "",
+    progress: Callable[[int], None] | None = None,
+) -> list[ControlRow]:
+    """Open loop and each controller at each frequency on each axis; the rows of Tables IV / V."""
+    c = _section(case)
+    freqs = list(frequencies or c.frequencies_hz)
+    names = [a.name for a in case.axes]
+    ctls = [[make_controller(case, i, n) for i in range(len(names))] for n in controllers]  # fail early
+    rows: list[ControlRow] = []
+    Ts, si = case.rig.Ts, case.experiments.sinusoid
+    attrs = {
+        "command": command,
+        "config_yaml": case.to_yaml(),
+        "backend": backend,
+        "kind": "control",
+        "case": case.name,
+        "channels": names,
+        "Ts": Ts,
+        "seed": case.plant.seed,
+        "controllers": list(controllers),
+    }
+    with open_rig(backend, case) as rig, RunWriter(path, attrs) as writer:
+        for i, a in enumerate(case.axes):
+            key = case.axis_key(a)
+            # open loop: eq. (32) at 0.1 Hz (the normalization) and at every frequency
+            ol_freqs = sorted({0.1, *freqs})
+            plans = []
+            for f in ol_freqs:
+                t = signals.sample_times(_duration(c, f), Ts)
+                u = np.zeros((len(t), len(names)))
+                u[:, i] = signals.sinusoid_voltage(t, si.B1, si.B2, f)
+                plans.append(
+                    SegmentPlan(f"open_{a.name}_{f:g}Hz", u, {"kind": "open_loop", "axis": a.name, "frequency_hz": f})
+                )
+            run_segments(rig, plans, writer, progress)
+            data = {
+                s.attrs["frequency_hz"]: s
+                for s in writer.read().segments
+                if s.attrs.get("kind") == "open_loop" and s.attrs.get("axis") == a.name
+            }
+            pick = (lambda d, j: d) if len(names) == 1 else (lambda d, j: d[:, j])
+            x01 = pick(data[0.1].data["x"], i)
+            x_lo, x_hi = float(x01.min()), float(x01.max())
+            for f in freqs:
+                s = data[f]
+                keep = _after_first_cycle(s.n_samples, f, Ts)
+                x, u = pick(s.data["x"], i)[keep], pick(s.data["u"], i)[keep]
+                xn = (x - x_lo) / (x_hi - x_lo)
+                un = (u - u.min()) / (u.max() - u.min())
+                e_m, e_rms = (100 * float(np.max(np.abs(xn - un))), 100 * float(np.sqrt(np.mean((xn - un) ** 2))))
+                row = ControlRow(a.name, key, f, "open loop", e_m, e_rms)
+                if len(names) > 1:
+                    others = [j for j in range(len(names)) if j != i]
+                    row.c_m, row.c_rms = cross_coupling_errors(s.data["x"][keep][:, others], 0.0)
+                rows.append(row)
+            # closed loop
+            for name, per_axis in zip(controllers, ctls):
+                for f in freqs:
+                    C1, C2, u_need = reference_amplitude(case, i, f)
+                    t = signals.sample_times(_duration(c, f), Ts)
+                    xr = np.full((len(t), len(names)), c.hold_m)
+                    xr[:, i] = signals.sinusoid_reference(t, C1, C2, f)
+                    ref = Reference.from_samples(xr, Ts)
+                    obs = [
+                        RheologicalObserver(
+                            ax.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz)
+                        )
+                        for ax in case.axes
+                    ]
+                    run_closed_loop(
+                        rig,
+                        per_axis,
+                        obs,
+                        ref,
+                        writer,
+                        f"{name}_{a.name}_{f:g}Hz",
+                        {
+                            "kind": "tracking",
+                            "axis": a.name,
+                            "controller": name,
+                            "frequency_hz": f,
+                            "C1": C1,
+                            "C2": C2,
+                            "u_needed_kv": u_need,
+                        },
+                        progress,
+                    )
+                    seg = writer.read().segments[-1]
+                    keep = _after_first_cycle(seg.n_samples, f, Ts)
+                    xs, xrs = seg.data["x"][keep], seg.data["x_r"][keep]
+                    e_m, e_rms = prediction_errors(pick(xrs, i), pick(xs, i))
+                    row = ControlRow(
+                        a.name,
+                        key,
+                        f,
+                        name,
+                        e_m,
+                        e_rms,
+                        saturation=per_axis[i].saturation_fraction,
+                        extra={"C1": C1, "C2": C2},
+                    )
+                    if len(names) > 1:
+                        others = [j for j in range(len(names)) if j != i]
+                        row.c_m, row.c_rms = cross_coupling_errors(xs[:, others], c.hold_m)
+                    rows.append(row)
+        writer.set_attrs(rows_yaml=_rows_yaml(rows))
+    return rows
+
+
+def _rows_yaml(rows: list[ControlRow]) -> str:
+    import yaml
+
+    return yaml.safe_dump([{k: v for k, v in r.__dict__.items() if k != "extra"} for r in rows], sort_keys=False)

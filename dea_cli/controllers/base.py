@@ -1,0 +1,57 @@
+"""The controller contract: one ``make_step`` per sample, voltage out, within [0, U_max]."""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ControlInput:
+    """What a controller sees at sample k: the state estimate and the reference with its derivatives."""
+
+    x: float  # displacement estimate, m
+    v: float  # velocity estimate, m/s
+    viscoelastic: float  # sum_i k_i z_i from the observer, N
+    x_r: float  # reference, m
+    v_r: float = 0.0  # m/s
+    a_r: float = 0.0  # m/s^2
+
+
+class Controller(ABC):
+    """Returns the voltage (kV) for the next sample. ``U^2`` is clamped to ``[0, u_max^2]`` here and the
+    clamped samples are counted (the rig's safety layer clamps again, whatever a controller asks)."""
+
+    name = "?"
+
+    def __init__(self, u_max_kv: float, Ts: float) -> None:
+        if not u_max_kv > 0 or not Ts > 0:
+            raise ValueError("u_max_kv and Ts must be positive")
+        self.u_max = u_max_kv
+        self.Ts = Ts
+        self.saturated = 0
+        self.steps = 0
+        self.last_delta = 0.0
+
+    def reset(self) -> None:
+        self.saturated = 0
+        self.steps = 0
+        self.last_delta = 0.0
+
+    @abstractmethod
+    def u_squared(self, s: ControlInput) -> float:
+        """The requested U^2 (kV^2), before clamping."""
+
+    def make_step(self, s: ControlInput) -> float:
+        u2 = self.u_squared(s)
+        self.steps += 1
+        hi = self.u_max * self.u_max
+        if not math.isfinite(u2) or u2 < 0.0 or u2 > hi:
+            self.saturated += 1
+            u2 = 0.0 if not math.isfinite(u2) or u2 < 0.0 else hi
+        return math.sqrt(u2)
+
+    @property
+    def saturation_fraction(self) -> float:
+        return self.saturated / self.steps if self.steps else 0.0

@@ -1,0 +1,29 @@
+"""PID baseline on U^2 (the actuation force is linear in U^2), with anti-windup by clamping the integral."""
+
+from __future__ import annotations
+
+from .base import ControlInput, Controller
+
+
+class PID(Controller):
+    """``U^2 = kp e + ki int e + kd e'`` with ``e = x_r - x`` (kV^2 per m, m s, m/s)."""
+
+    name = "pid"
+
+    def __init__(self, kp: float, ki: float, kd: float, u_max_kv: float, Ts: float) -> None:
+        super().__init__(u_max_kv, Ts)
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.integral = 0.0
+
+    def reset(self) -> None:
+        super().reset()
+        self.integral = 0.0
+
+    def u_squared(self, s: ControlInput) -> float:
+        e = s.x_r - s.x
+        de = s.v_r - s.v
+        self.last_delta = e
+        u2 = self.kp * e + self.ki * (self.integral + e * self.Ts) + self.kd * de
+        if 0.0 <= u2 <= self.u_max**2:  # integrate only while not saturated (anti-windup)
+            self.integral += e * self.Ts
+        return u2

@@ -1,0 +1,180 @@
+"""Control: the EERLSMC law against a hand computation of eqs. (9)-(13), the observer (Proposition 3), the
+reaching time of eq. (27), limits under random gains, and `dea control` end to end."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from dea_cli import signals
+from dea_cli.cli import app
+from dea_cli.closedloop import Reference, required_voltage, run_closed_loop
+from dea_cli.config import load_case
+from dea_cli.controllers import EERLSMC, ControlInput
+from dea_cli.controllers.sliding import reaching_time_bound
+from dea_cli.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
+from dea_cli.rig import open_rig
+from dea_cli.runfile import RunWriter, read_run
+from dea_cli.simulate import simulate
+
+TS = 1e-3
+
+
+@pytest.mark.parametrize("form", ["printed", "delta_rate"])
+def test_eerlsmc_law_by_hand(form: str) -> None:
+    mp = load_case(case="mes").axes[0].model.parameters()
+    g = dict(lam=12.0, K1=2.0, K2=0.34, beta=20.0, omega=0.0045, xi=1.0, gamma=0.01, alpha=2.0)
+    ctl = EERLSMC(mp, **g, u_max_kv=50.0, Ts=TS, form=form)
+    s = ControlInput(x=3.1e-3, v=0.02, viscoelastic=0.05, x_r=3.0e-3, v_r=0.015, a_r=-0.3)
+    eps, deps = s.x - s.x_r, s.v - s.v_r
+    delta = g["xi"] * deps + g["lam"] * eps  # eq. (5)
+    F = mp.eta0 * s.v + mp.p * s.x + mp.q * s.x**2 + s.viscoelastic + mp.m * (s.a_r - g["lam"] / g["xi"] * deps)  # (9)
+    sat = max(-1.0, min(1.0, delta / g["omega"]))  # (21)
+    U_R = -(
+        g["K1"] * delta
+        + g["K2"] * abs(delta) ** g["gamma"] / (g["alpha"] + (1 - g["alpha"]) * math.exp(-g["beta"] * abs(delta))) * sat
+    )  # (13)
+    W = U_R if form == "printed" else mp.m / g["xi"] * U_R
+    U2 = (F + W) / (mp.a * s.x**2 + mp.b * s.x + mp.c)  # (12)
+    assert ctl.u_squared(s) == pytest.approx(U2, rel=1e-12)
+    assert ctl.make_step(s) == pytest.approx(math.sqrt(min(max(U2, 0.0), 50.0**2)), rel=1e-12)
+    assert ctl.last_delta == pytest.approx(delta)
+
+
+def test_u_squared_is_clamped_and_counted() -> None:
+    mp = load_case(case="conical").axes[0].model.parameters()
+    ctl = EERLSMC(mp, lam=2, K1=0.1, K2=0.5, beta=1.5, omega=4e-4, xi=0.05, gamma=0.05, alpha=0.25, u_max_kv=5.0, Ts=TS)
+    assert ctl.make_step(ControlInput(0.0, 0.0, 0.0, x_r=0.05)) == 5.0  # far below the reference: U at the limit
+    assert ctl.make_step(ControlInput(0.0, 0.0, -10.0, x_r=0.0)) == 0.0  # U^2 < 0 (a pull) -> 0
+    assert ctl.saturated == 2 and ctl.saturation_fraction == 1.0
+
+
+def test_stability_conditions_are_checked() -> None:
+    mp = load_case(case="conical").axes[0].model.parameters()
+    base = dict(lam=2, K1=0.1, K2=0.5, beta=1.5, omega=4e-4, xi=0.05, gamma=0.05, alpha=0.25, u_max_kv=5.0, Ts=TS)
+    for bad in ({"gamma": 1.0}, {"omega": 0.0}, {"K2": -1.0}, {"xi": 0.0}):
+        with pytest.raises(ValueError):
+            EERLSMC(mp, **{**base, **bad})
+
+
+def test_observer_converges_to_the_true_rheological_states() -> None:
+    """Proposition 3: driven by the measured x of the simulated rig, z_hat converges to the plant's z."""
+    case = load_case(case="mes")
+    mp = case.axes[0].model.parameters()
+    u = signals.sinusoid_voltage(signals.sample_times(6.0, TS), 2, 3, 1.0)
+    states = simulate(mp, u, TS)
+    rng = np.random.default_rng(0)
+    x_meas = states[:, 0] + rng.normal(0, 0.5e-6, len(states))
+    for vel in (BackwardDifference(TS), AlphaBetaVelocity(TS, 40.0)):
+        obs = RheologicalObserver(mp, TS, vel)
+        obs.reset(0.0)
+        z = np.array([obs.make_step(x).copy() for x in x_meas])
+        true_force = states[:, 2:] @ np.array(mp.k)
+        est_force = z @ np.array(mp.k)
+        late = slice(3000, None)
+        err = np.sqrt(np.mean((est_force[late] - true_force[late]) ** 2)) / np.ptp(true_force[late])
+        assert err < 0.05, (type(vel).__name__, err)
+    # the alpha-beta estimate of the velocity is much smoother than the backward difference
+    bd, ab = BackwardDifference(TS), AlphaBetaVelocity(TS, 40.0)
+    bd.reset(0.0)
+    ab.reset(0.0)
+    noise = rng.normal(0, 0.5e-6, 5000)
+    jitter = [np.std([e.make_step(n)[1] for n in noise]) for e in (bd, ab)]
+    assert jitter[1] < jitter[0] / 5
+
+
+def test_sliding_variable_reaches_the_boundary_layer_within_eq27(tmp_path: Path) -> None:
+    """On the nominal plant (twin, no noise) with the delta' = U_R form, from an initial tracking error."""
+    case = load_case(case="mes", overrides=["plant.sensor.noise_std=0"])
+    a = case.axes[0]
+    mp = a.model.parameters()
+    g = dict(lam=12.0, K1=2.0, K2=0.34, beta=20.0, omega=0.0045, xi=1.0, gamma=0.01, alpha=2.0)
+    ctl = EERLSMC(mp, **g, u_max_kv=a.voltage_limit_kv, Ts=TS)
+    obs = RheologicalObserver(mp, TS, BackwardDifference(TS))
+    x_r = np.full(3000, 3e-3)  # a step of 3 mm from rest: delta_0 = lambda * 3 mm
+    delta0 = g["lam"] * -3e-3
+    bound = reaching_time_bound(delta0, g["K2"], g["alpha"], g["beta"], g["gamma"])
+    with open_rig("sim", case) as rig, RunWriter(tmp_path / "reach.h5", {"channels": ["x"]}) as w:
+        run_closed_loop(rig, [ctl], [obs], Reference.from_samples(x_r, TS), w, "step", {})
+        delta = w.read().segments[0].data["delta"]
+    inside = np.flatnonzero(np.abs(delta) <= g["omega"])
+    assert len(inside) and inside[0] * TS <= bound, (inside[0] * TS if len(inside) else None, bound)
+
+
+def test_random_gains_never_exceed_the_limits(tmp_path: Path) -> None:
+    case = load_case(case="2dof")
+    rng = np.random.default_rng(3)
+    with open_rig("sim", case) as rig, RunWriter(tmp_path / "r.h5", {"channels": ["x", "y"]}) as w:
+        for trial in range(4):
+            ctls = []
+            for a in case.axes:
+                mp = a.model.parameters()
+                ctls.append(
+                    EERLSMC(
+                        mp,
+                        lam=10 ** rng.uniform(-1, 2),
+                        K1=10 ** rng.uniform(-2, 3),
+                        K2=10 ** rng.uniform(-2, 2),
+                        beta=10 ** rng.uniform(-1, 2),
+                        omega=10 ** rng.uniform(-5, -2),
+                        xi=10 ** rng.uniform(-2, 1),
+                        gamma=rng.uniform(0.01, 0.9),
+                        alpha=rng.uniform(0.1, 3),
+                        u_max_kv=50.0,
+                        Ts=TS,
+                        form=str(rng.choice(["printed", "delta_rate"])),
+                    )
+                )
+            obs = [RheologicalObserver(a.model.parameters(), TS, BackwardDifference(TS)) for a in case.axes]
+            xr = np.column_stack([signals.sinusoid_reference(signals.sample_times(0.6, TS), 5e-4, 1e-3, 2.0)] * 2)
+            try:
+                run_closed_loop(rig, ctls, obs, Reference.from_samples(xr, TS), w, f"t{trial}", {})
+            except Exception as e:  # a wild controller may drive the stroke out of the sensor's range
+                assert "out of range" in str(e), e
+    run = read_run(tmp_path / "r.h5")
+    for s in run.segments:
+        assert np.all(s.data["u_sent"] >= 0) and np.all(s.data["u_sent"] <= 4.0)
+        assert np.all(s.data["u"] <= 4.0 + 1e-12) and np.all(s.data["u"] >= 0)
+
+
+def test_required_voltage_is_the_model_inverse() -> None:
+    """Driving the model with the inverse's voltage reproduces the reference."""
+    mp = load_case(case="conical").axes[0].model.parameters()
+    t = signals.sample_times(3.0, TS)
+    ref = Reference.from_samples(signals.sinusoid_reference(t, 0.5e-3, 1.2e-3, 1.0), TS)
+    u2 = required_voltage(mp, ref.x[:, 0], ref.v[:, 0], ref.a[:, 0], TS)
+    x = simulate(mp, np.sqrt(np.maximum(u2, 0)), TS)[:-1, 0]
+    assert np.max(np.abs(x[1000:] - ref.x[1000:, 0])) < 0.05 * 1e-3  # after the start from rest
+
+
+def test_cli_control_end_to_end(tmp_path: Path) -> None:
+    res = CliRunner().invoke(
+        app,
+        [
+            "control",
+            "--case",
+            "conical",
+            "--freq",
+            "1",
+            "--controller",
+            "eerlsmc",
+            "--controller",
+            "pid",
+            "--set",
+            "control.cycles=2",
+            "--out",
+            str(tmp_path),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "paper e_rms" in res.output and "eerlsmc" in res.output and "pid" in res.output
+    run = read_run(next(tmp_path.glob("*.h5")))
+    seg = next(s for s in run.segments if s.attrs.get("controller") == "eerlsmc")
+    for key in ("x_r", "x", "u_cmd", "u_sent", "u", "v_hat", "z_hat", "delta"):
+        assert key in seg.data
+    err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
+    assert err < 0.01  # EERLSMC on the twin conical DEA at 1 Hz: well under 1 % e_rms
