@@ -277,13 +277,25 @@ def control(
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
     out: OutOpt = Path("runs"),
+    analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from . import experiments as E
     from .console import control_table
-    from .control import run_control
+    from .control import analyze as analyze_case
+    from .control import gain_warnings, run_control
 
     c = _case(config, case, set_, profile, seed)
+    for w in gain_warnings(c):
+        err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
+    if analyze:
+        for r in analyze_case(c):
+            console.print(
+                f"axis {r['axis']} ({r['form']} form): {r['conditions']}; g Ts = {r['gTs_printed']:.3g} "
+                f"(printed), {r['gTs_delta_rate']:.3g} (delta_rate); reaching time bound T_R = "
+                f"{r['T_R_s']:.3g} s for delta_0 = {r['delta0']:.3g} (eq. 27)"
+            )
+        return
     path = E.default_run_path(out, "control", c)
     try:
         with progress_bar(0, f"control {c.name}") as advance:

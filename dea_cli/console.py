@@ -267,7 +267,7 @@ def control_table(rows: list[Any], case_name: str) -> Table:
     heads = ["axis", "f (Hz)", "controller", "e_m", "e_rms", "paper e_m", "paper e_rms"]
     if multi:
         heads += ["C_m", "C_rms", "paper C_m", "paper C_rms"]
-    heads += ["U^2 clamped"]
+    heads += ["U^2 clamped", "chattering (V)"]
     for h in heads:
         t.add_column(h, justify="right")
     for r in rows:
@@ -290,6 +290,7 @@ def control_table(rows: list[Any], case_name: str) -> Table:
                 _f(ref.get(f"{col}_C_rms", float("nan")), 1e6, 0),
             ]
         cells.append("-" if r.saturation != r.saturation else f"{100 * r.saturation:.1f}%")
+        cells.append(_f(r.chattering_v, 1, 2))
         t.add_row(*cells)
     t.caption = (
         "paper: Tables IV/V on the authors' rig (reference values). Metrics leave out the first cycle; "

@@ -25,14 +25,24 @@ from .config import CaseConfig
 from .controllers import EERLSMC, PID, Controller, SignReachingLaw, SlidingModeController, SuperTwisting
 from .errors import DeaError
 from .experiments import SegmentPlan, run_segments
-from .metrics import cross_coupling_errors, prediction_errors
+from .metrics import chattering, cross_coupling_errors, prediction_errors
 from .model import static_equilibrium
 from .observer import RheologicalObserver, make_velocity
 from .rig import open_rig
 from .runfile import RunWriter
 from .sections import ControlSection
 
-__all__ = ["CONTROLLERS", "ControlRow", "make_controller", "reference_amplitude", "run_control"]
+__all__ = [
+    "CONTROLLERS",
+    "ControlRow",
+    "analyze",
+    "gain_warnings",
+    "make_controller",
+    "reference_amplitude",
+    "run_control",
+]
+
+DISCRETE_GAIN_LIMIT = 1.5  # g Ts of the boundary layer above which a 1 kHz loop rings (the Euler limit is 2)
 
 CONTROLLERS = ("eerlsmc", "pid", "smc", "supertwisting")
 
@@ -82,6 +92,55 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     return ctl
 
 
+def gain_warnings(case: CaseConfig) -> list[str]:
+    """The discrete-time check of every axis's EERLSMC: g Ts of the boundary layer, and an omega that fixes it."""
+    out = []
+    for i, a in enumerate(case.axes):
+        ctl = make_controller(case, i, "eerlsmc")
+        assert isinstance(ctl, SlidingModeController)
+        gts = ctl.discrete_gain()
+        if gts > DISCRETE_GAIN_LIMIT:
+            e = _section(case).eerlsmc[a.name]
+            scale = case.rig.Ts * (e.xi / a.model.m if e.form == "printed" else 1.0)
+            target = 1.0
+            omega = e.K2 / (target / scale - e.K1) if target / scale > e.K1 else float("inf")
+            out.append(
+                f"axis {a.name}: EERLSMC ({e.form} form) has a boundary-layer gain g Ts = {gts:.3g} on a "
+                f"{case.rig.Ts * 1e3:g} ms loop (> {DISCRETE_GAIN_LIMIT}: it will ring or saturate); "
+                + (
+                    f"omega = {omega:.3g} would give g Ts = {target}"
+                    if math.isfinite(omega)
+                    else "K1 alone is too large for this loop"
+                )
+            )
+    return out
+
+
+def analyze(case: CaseConfig) -> list[dict[str, Any]]:
+    """Per axis: the Section III-B conditions, g Ts of both forms, and the reaching-time bound T_R of eq. (27)
+    for delta_0 = lambda times the 0.1 Hz reference span."""
+    from .controllers.sliding import discrete_gain, reaching_time_bound
+
+    rows = []
+    for i, a in enumerate(case.axes):
+        e = _section(case).eerlsmc[a.name]
+        C1, _, _ = reference_amplitude(case, i, 0.1)
+        delta0 = e.lam * 2 * C1
+        g = e.K1 + e.K2 / e.omega
+        rows.append(
+            {
+                "axis": a.name,
+                "form": e.form,
+                "conditions": "xi, lambda, alpha, beta, gamma, omega > 0; gamma < 1; K1, K2 > 0: hold",
+                "gTs_printed": discrete_gain(g, e.xi, a.model.m, "printed", case.rig.Ts),
+                "gTs_delta_rate": discrete_gain(g, e.xi, a.model.m, "delta_rate", case.rig.Ts),
+                "delta0": delta0,
+                "T_R_s": reaching_time_bound(delta0, e.K2, e.alpha, e.beta, e.gamma),
+            }
+        )
+    return rows
+
+
 def _duration(c: ControlSection, f: float) -> float:
     return max(c.cycles / f, c.min_duration_s, 2.0 / f)
 
@@ -115,6 +174,7 @@ class ControlRow:
     c_m: float = float("nan")
     c_rms: float = float("nan")
     saturation: float = float("nan")
+    chattering_v: float = float("nan")
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -179,7 +239,7 @@ def run_control(
                 xn = (x - x_lo) / (x_hi - x_lo)
                 un = (u - u.min()) / (u.max() - u.min())
                 e_m, e_rms = (100 * float(np.max(np.abs(xn - un))), 100 * float(np.sqrt(np.mean((xn - un) ** 2))))
-                row = ControlRow(a.name, key, f, "open loop", e_m, e_rms)
+                row = ControlRow(a.name, key, f, "open loop", e_m, e_rms, chattering_v=1e3 * chattering(u))
                 if len(names) > 1:
                     others = [j for j in range(len(names)) if j != i]
                     row.c_m, row.c_rms = cross_coupling_errors(s.data["x"][keep][:, others], 0.0)
@@ -228,6 +288,7 @@ def run_control(
                         e_m,
                         e_rms,
                         saturation=per_axis[i].saturation_fraction,
+                        chattering_v=1e3 * chattering(pick(seg.data["u"][keep], i)),
                         extra={"C1": C1, "C2": C2},
                     )
                     if len(names) > 1:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross_coupling_errors", "prediction_errors"]
+__all__ = ["chattering", "cross_coupling_errors", "prediction_errors"]
 
 
 def prediction_errors(y_e: np.ndarray, y_p: np.ndarray) -> tuple[float, float]:
@@ -24,3 +24,16 @@ def cross_coupling_errors(d_c: np.ndarray, d_r: float | np.ndarray) -> tuple[flo
     """Eq. (36): ``(C_m, C_rms)``, the max and RMS of ``D_c - D_r``, in the units of the inputs."""
     diff = np.asarray(d_c, dtype=float) - np.asarray(d_r, dtype=float)
     return float(np.max(np.abs(diff))), float(np.sqrt(np.mean(diff**2)))
+
+
+def chattering(u: np.ndarray) -> float:
+    """Chattering of a voltage record: RMS of its second difference ``u[k] - 2 u[k-1] + u[k-2]``, in the units of u.
+
+    A smooth command (any frequency well below the sampling rate) scores near 0; switching between two
+    levels every sample scores about twice the jump.
+    """
+    u = np.asarray(u, dtype=float)
+    if len(u) < 3:
+        return float("nan")
+    d2 = u[2:] - 2 * u[1:-1] + u[:-2]
+    return float(np.sqrt(np.mean(d2 * d2)))
