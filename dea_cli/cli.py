@@ -320,6 +320,94 @@ def control(
 
 @app.command()
 @reports_errors
+def track(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    traj: Annotated[
+        str,
+        typer.Option(
+            "--traj",
+            help="sine, triangle, chirp, step; 2-DOF: circle, butterfly, "
+            "flower, xsine-ytriangle, xstep-ysine; or a CSV file (t, x[, y])",
+        ),
+    ] = "triangle",
+    controller: Annotated[str, typer.Option("--controller", help="eerlsmc, pid, smc, supertwisting")] = "eerlsmc",
+    x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in a CSV trajectory: m or mm")] = "m",
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    plot: PlotOpt = True,
+) -> None:
+    """Track a trajectory with one controller (Figs. 10-13); the packaged conical DEA without a config."""
+    from rich.table import Table
+
+    from . import experiments as E
+    from . import plots
+    from .track import run_track
+
+    if config is None and case is None:
+        case = "conical"
+    c = _case(config, case, set_, profile, seed)
+    path = E.default_run_path(out, "track", c)
+    try:
+        with progress_bar(0, f"track {c.name}") as advance:
+            r = run_track(
+                c,
+                traj,
+                path,
+                controller=controller,
+                x_unit=x_unit,
+                backend=backend,
+                command=_command(),
+                progress=advance,
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    for w in r.feasibility:
+        err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
+    t = Table(title=f"{c.name}: {controller} tracking {traj} (after a {r.start * c.rig.Ts:g} s lead-in from rest)")
+    for h in ("axis", "e_m (%)", "e_rms (%)", "chattering (V)"):
+        t.add_column(h, justify="right")
+    for (axis, e_m, e_rms), ch in zip(r.errors, r.chattering_v):
+        t.add_row(axis, f"{e_m:.2f}", f"{e_rms:.2f}", f"{ch:.2f}")
+    if traj == "triangle":
+        t.caption = "paper (Fig. 12A, planar/conical/DEA-MES): e_m <= 9.88 %, e_rms <= 3.81 % (reference values)"
+    console.print(t)
+    if r.closure is not None:
+        console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
+    console.print(f"run file: {path}")
+    if plot:
+        s = r.segment
+        x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
+        names = [a.name for a in c.axes]
+        figs = [
+            plots.plot_tracking(
+                s.data["t"],
+                xr,
+                x,
+                u,
+                names,
+                r.start,
+                f"{c.name}: {controller}, {traj} (Figs. 10, 11)",
+                path.with_suffix(".png"),
+            )
+        ]
+        if len(names) == 2:
+            figs.append(
+                plots.plot_drawing(xr, x, r.start, f"{c.name}: {traj} (Fig. 13)", path.with_name(f"{path.stem}_xy.png"))
+            )
+        for f in figs:
+            console.print(f"figure:   {f}")
+
+
+@app.command()
+@reports_errors
 def show(run: Annotated[Path, typer.Argument(help="run file (.h5)")]) -> None:
     """What is in a run file, at a glance (also one cut short or still being written)."""
     from .runfile import read_run

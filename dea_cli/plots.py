@@ -14,7 +14,7 @@ import numpy as np
 from .analysis import cycle_bounds
 from .runfile import RunData
 
-__all__ = ["plot_forces", "plot_identification", "plot_sinusoid", "plot_sweep"]
+__all__ = ["plot_drawing", "plot_forces", "plot_identification", "plot_sinusoid", "plot_sweep", "plot_tracking"]
 
 MM = 1e3
 
@@ -136,4 +136,61 @@ def plot_identification(
         ax.legend(fontsize=7, loc="upper left")
     axes[-1, 0].set_xlabel("t (s)")
     fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_tracking(
+    t: np.ndarray,
+    x_r: np.ndarray,
+    x: np.ndarray,
+    u: np.ndarray,
+    axes_names: list[str],
+    start: int,
+    title: str,
+    path: Path,
+) -> Path:
+    """Per axis (Figs. 10, 11): x and x_r against time, x against x_r, the applied voltage, and the normalized
+    x_r-U-x relation (the controller's inverse hysteresis). Arrays (N, axes); ``start`` ends the lead-in."""
+    n = len(axes_names)
+    fig, axs = plt.subplots(n, 4, figsize=(17, 3.2 * n), squeeze=False, gridspec_kw={"width_ratios": [2.2, 1, 1.6, 1]})
+
+    def norm(a: np.ndarray) -> np.ndarray:
+        return (a - a.min()) / max(a.max() - a.min(), 1e-300)
+
+    for i, (row, name) in enumerate(zip(axs, axes_names)):
+        row[0].plot(t, x_r[:, i] * MM, lw=1.0, color="0.3", ls="--", label="reference x_r")
+        row[0].plot(t, x[:, i] * MM, lw=0.8, color="C0", label="measured x")
+        row[0].axvline(t[start], color="0.7", lw=0.8)
+        row[0].set_ylabel(f"x_{name} (mm)")
+        row[0].legend(fontsize=7)
+        row[1].plot(x_r[start:, i] * MM, x[start:, i] * MM, lw=0.6)
+        row[1].set_xlabel("x_r (mm)")
+        row[1].set_ylabel("x (mm)")
+        row[2].plot(t, u[:, i], lw=0.6, color="C1")
+        row[2].set_ylabel(f"U_{name} (kV)")
+        xr_n, u_n, x_n = norm(x_r[start:, i]), norm(u[start:, i]), norm(x[start:, i])
+        row[3].plot(xr_n, u_n, lw=0.6, color="C1", label="U")
+        row[3].plot(xr_n, x_n, lw=0.6, color="C0", label="x")
+        row[3].set_xlabel("normalized x_r")
+        row[3].set_ylabel("normalized U, x")
+        row[3].legend(fontsize=7)
+        for ax in row:
+            ax.grid(True, alpha=0.3)
+    axs[-1, 0].set_xlabel("t (s)")
+    axs[-1, 2].set_xlabel("t (s)")
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
+def plot_drawing(x_r: np.ndarray, x: np.ndarray, start: int, title: str, path: Path) -> Path:
+    """The 2-D drawing (Fig. 13): y against x, reference and measured, in mm."""
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    ax.plot(x_r[start:, 0] * MM, x_r[start:, 1] * MM, color="0.3", ls="--", lw=1.0, label="reference")
+    ax.plot(x[start:, 0] * MM, x[start:, 1] * MM, color="C0", lw=0.8, label="measured")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
     return _save(fig, path)

@@ -304,5 +304,9 @@ class ControlSection(_Strict):
     velocity: Literal["backward", "alpha_beta"] = Field("alpha_beta", description="velocity estimator")
     velocity_bandwidth_hz: Pos = 40.0
     hold_m: float = Field(1e-3, description="2-DOF: the other axis holds this displacement under control, m")
+    triangle_slope_m_per_s: Pos = Field(
+        2e-3, description="slope limit of triangle references (the paper: 0.5, 2.0, 3.0 mm/s), m/s"
+    )
+    track_period_s: Pos = Field(10.0, description="period of `dea track` trajectories, s")
     eerlsmc: dict[str, EerlsmcGains] = Field(description="per axis name: Table III gains")
     pid: dict[str, PidGains] = Field(default_factory=dict, description="per axis name: PID baseline gains")

@@ -178,3 +178,71 @@ def test_cli_control_end_to_end(tmp_path: Path) -> None:
         assert key in seg.data
     err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
     assert err < 0.01  # EERLSMC on the twin conical DEA at 1 Hz: well under 1 % e_rms
+
+
+@pytest.mark.parametrize(
+    "name", ["sine", "triangle", "chirp", "step", "circle", "butterfly", "flower", "xsine-ytriangle", "xstep-ysine"]
+)
+def test_every_trajectory_kind(name: str) -> None:
+    from dea_cli.trajectories import TWO_AXES, lead_in, trajectory
+
+    n_axes = 2 if name in TWO_AXES else 1
+    centre, half = [1.5e-3] * n_axes, [0.5e-3] * n_axes
+    x = trajectory(name, centre, half, TS, period_s=4.0, slope=[2e-3] * n_axes)
+    assert x.shape == (8000, n_axes) and np.all(np.isfinite(x))
+    assert np.all(x >= 1e-3 - 1e-9) and np.all(x <= 2e-3 + 1e-9)  # inside centre +- half
+    if name == "triangle":
+        assert np.max(np.abs(np.diff(x[:, 0]))) / TS <= 2e-3 * (1 + 1e-9)
+    if name in ("circle", "butterfly", "flower"):
+        assert np.allclose(x[0], x[4000], atol=1e-6)  # closed curves
+    y, n0 = lead_in(x, TS)
+    assert y[0].tolist() == [0.0] * n_axes and np.allclose(y[n0], x[0])
+    with pytest.raises(ValueError):
+        trajectory("circle", [1e-3], [1e-4], TS)
+
+
+def test_cli_track_default_case_and_a_2d_drawing(tmp_path: Path) -> None:
+    runner = CliRunner()
+    res = runner.invoke(app, ["track", "--traj", "triangle", "--out", str(tmp_path / "a")])
+    assert res.exit_code == 0, res.output
+    run = read_run(next((tmp_path / "a").glob("*.h5")))
+    assert run.attrs["case"] == "conical" and run.attrs["trajectory"] == "triangle"
+    s = run.segments[0]
+    n0 = s.attrs["lead_in_samples"]
+    e_m, e_rms = (
+        100 * np.max(np.abs(s.data["x"][n0:] - s.data["x_r"][n0:])) / np.ptp(s.data["x_r"][n0:]),
+        100 * np.sqrt(np.mean((s.data["x"][n0:] - s.data["x_r"][n0:]) ** 2)) / np.ptp(s.data["x_r"][n0:]),
+    )
+    assert e_m <= 9.88 and e_rms <= 3.81  # the paper's triangle bound (Fig. 12A)
+    res = runner.invoke(
+        app,
+        [
+            "track",
+            "--case",
+            "2dof",
+            "--traj",
+            "circle",
+            "--set",
+            "control.track_period_s=5",
+            "--out",
+            str(tmp_path / "b"),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "closes on itself within" in res.output and len(list((tmp_path / "b").glob("*_xy.png"))) == 1
+    res = runner.invoke(app, ["track", "--traj", "circle", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 2 and "needs two axes" in res.output and not (tmp_path / "c").exists()
+
+
+def test_cli_track_from_csv(tmp_path: Path) -> None:
+    t = np.arange(0, 4, 0.01)
+    p = tmp_path / "ref.csv"
+    np.savetxt(
+        p, np.column_stack([t, 1.2 + 0.4 * np.sin(2 * np.pi * 0.5 * t)]), delimiter=",", header="t,x", comments=""
+    )
+    res = CliRunner().invoke(
+        app, ["track", "--traj", str(p), "--x-unit", "mm", "--no-plot", "--out", str(tmp_path / "o")]
+    )
+    assert res.exit_code == 0, res.output
+    s = read_run(next((tmp_path / "o").glob("*.h5"))).segments[0]
+    assert s.data["x_r"].max() == pytest.approx(1.6e-3, rel=1e-3)

@@ -71,6 +71,8 @@ control:                    # dea control / dea track (Section IV-B iii)
   velocity: alpha_beta      # backward | alpha_beta (velocity estimate from the measured x)
   velocity_bandwidth_hz: 40.0
   hold_m: 0.001             # 2-DOF: the other axis holds 1 mm under control (Table V)
+  triangle_slope_m_per_s: 0.001   # triangle slope limit (the paper's remark: 0.5 / 2.0 / 3.0 mm/s)
+  track_period_s: 10.0
   eerlsmc:                  # Table III of the paper; form: see README (printed | delta_rate)
     x: {lam: 1.5, K1: 110, K2: 0.5, beta: 1.5, omega: 0.00045, xi: 0.1, gamma: 0.09, alpha: 0.5, form: delta_rate}
     y: {lam: 1.6, K1: 130, K2: 0.5, beta: 1.5, omega: 0.00065, xi: 0.1, gamma: 0.09, alpha: 0.5, form: delta_rate}

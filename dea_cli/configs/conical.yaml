@@ -59,6 +59,8 @@ control:                    # dea control / dea track (Section IV-B iii)
   velocity: alpha_beta      # backward | alpha_beta (velocity estimate from the measured x)
   velocity_bandwidth_hz: 40.0
   hold_m: 0.001             # 2-DOF: the other axis holds 1 mm under control (Table V)
+  triangle_slope_m_per_s: 0.002   # triangle slope limit (the paper's remark: 0.5 / 2.0 / 3.0 mm/s)
+  track_period_s: 10.0
   eerlsmc:                  # Table III of the paper; form: see README (printed | delta_rate)
     x: {lam: 2, K1: 0.1, K2: 0.5, beta: 1.5, omega: 0.0004, xi: 0.05, gamma: 0.05, alpha: 0.25, form: printed}   # the printed form: delta_rate oscillates here (see README)
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
