@@ -36,6 +36,9 @@ SeedOpt = Annotated[int | None, typer.Option("--seed", help="seed of the simulat
 OutOpt = Annotated[Path, typer.Option("--out", help="directory for the run file and figure (or a .h5 path)")]
 AxisOpt = Annotated[list[str] | None, typer.Option("--axis", help="excite only this axis (repeatable)")]
 PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="write the PNG figure")]
+ModelOpt = Annotated[
+    Path | None, typer.Option("--model", help="build the controller on an identified model (identify run .h5 or YAML)")
+]
 
 
 def reports_errors(fn: F) -> F:
@@ -69,6 +72,14 @@ def _case(
     if seed is not None:
         overrides.append(f"plant.seed={seed}")
     return load_case(config, case=case, overrides=overrides + list(extra or []))
+
+
+def _model_case(case: CaseConfig, model: Path | None) -> CaseConfig:
+    if model is None:
+        return case
+    from .identify_session import case_with_models
+
+    return case_with_models(case, model)
 
 
 def _command() -> str:
@@ -278,6 +289,7 @@ def control(
     seed: SeedOpt = None,
     out: OutOpt = Path("runs"),
     analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
+    model: ModelOpt = None,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from . import experiments as E
@@ -286,10 +298,11 @@ def control(
     from .control import gain_warnings, run_control
 
     c = _case(config, case, set_, profile, seed)
-    for w in gain_warnings(c):
+    mc = _model_case(c, model)
+    for w in gain_warnings(mc):
         err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
     if analyze:
-        for r in analyze_case(c):
+        for r in analyze_case(mc):
             console.print(
                 f"axis {r['axis']} ({r['form']} form): {r['conditions']}; g Ts = {r['gTs_printed']:.3g} "
                 f"(printed), {r['gTs_delta_rate']:.3g} (delta_rate); reaching time bound T_R = "
@@ -307,6 +320,7 @@ def control(
                 backend=backend,
                 command=_command(),
                 progress=advance,
+                model=mc,
             )
     except (DeaError, KeyboardInterrupt):
         if path.exists():
@@ -339,6 +353,7 @@ def track(
     seed: SeedOpt = None,
     out: OutOpt = Path("runs"),
     plot: PlotOpt = True,
+    model: ModelOpt = None,
 ) -> None:
     """Track a trajectory with one controller (Figs. 10-13); the packaged conical DEA without a config."""
     from rich.table import Table
@@ -362,6 +377,7 @@ def track(
                 backend=backend,
                 command=_command(),
                 progress=advance,
+                model=_model_case(c, model),
             )
     except (DeaError, KeyboardInterrupt):
         if path.exists():

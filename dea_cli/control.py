@@ -191,12 +191,17 @@ def run_control(
     backend: str = "sim",
     command: str = "",
     progress: Callable[[int], None] | None = None,
+    model: CaseConfig | None = None,
 ) -> list[ControlRow]:
-    """Open loop and each controller at each frequency on each axis; the rows of Tables IV / V."""
-    c = _section(case)
+    """Open loop and each controller at each frequency on each axis; the rows of Tables IV / V.
+
+    ``model``: the config whose models the controllers, observers and references use (an identified one);
+    the rig is always ``case`` (for the simulated rig, its plant)."""
+    mc = model or case
+    c = _section(mc)
     freqs = list(frequencies or c.frequencies_hz)
     names = [a.name for a in case.axes]
-    ctls = [[make_controller(case, i, n) for i in range(len(names))] for n in controllers]  # fail early
+    ctls = [[make_controller(mc, i, n) for i in range(len(names))] for n in controllers]  # fail early
     rows: list[ControlRow] = []
     Ts, si = case.rig.Ts, case.experiments.sinusoid
     attrs = {
@@ -247,7 +252,7 @@ def run_control(
             # closed loop
             for name, per_axis in zip(controllers, ctls):
                 for f in freqs:
-                    C1, C2, u_need = reference_amplitude(case, i, f)
+                    C1, C2, u_need = reference_amplitude(mc, i, f)
                     t = signals.sample_times(_duration(c, f), Ts)
                     xr = np.full((len(t), len(names)), c.hold_m)
                     xr[:, i] = signals.sinusoid_reference(t, C1, C2, f)
@@ -256,7 +261,7 @@ def run_control(
                         RheologicalObserver(
                             ax.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz)
                         )
-                        for ax in case.axes
+                        for ax in mc.axes
                     ]
                     run_closed_loop(
                         rig,

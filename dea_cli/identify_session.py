@@ -20,7 +20,7 @@ from .rig import open_rig
 from .runfile import RunWriter
 from .sources import experiments_from_files, experiments_from_run
 
-__all__ = ["IdentifyReport", "identify_figures", "identify_plans", "run_identify"]
+__all__ = ["IdentifyReport", "case_with_models", "identify_figures", "identify_plans", "run_identify"]
 
 
 @dataclass
@@ -223,3 +223,31 @@ def identify_figures(report: IdentifyReport) -> list[Path]:
                 )
             )
     return written
+
+
+def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
+    """``case`` with its axes' models taken from an identification: an identify run file (.h5), its
+    ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+    from .runfile import read_run
+
+    if source.suffix == ".h5":
+        run = read_run(source, with_data=False)
+        text = run.attrs.get("identified_models_yaml")
+        if not text:
+            raise DataError(f"--model {source}: not an identify run (no identified_models_yaml)")
+    else:
+        try:
+            text = source.read_text()
+        except OSError as e:
+            raise DataError(f"--model {source}: cannot read ({e})") from None
+    try:
+        axes = {a["name"]: a["model"] for a in (yaml.safe_load(text) or {}).get("axes", [])}
+    except (yaml.YAMLError, TypeError, KeyError) as e:
+        raise DataError(f"--model {source}: expected `axes: [{{name, model}}, ...]` ({e})") from None
+    missing = [a.name for a in case.axes if a.name not in axes]
+    if missing:
+        raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")
+    data = case.model_dump(mode="json")
+    for a in data["axes"]:
+        a["model"] = axes[a["name"]]
+    return CaseConfig.from_yaml(yaml.safe_dump(data), f"--model {source}")

@@ -74,14 +74,17 @@ def run_track(
     backend: str = "sim",
     command: str = "",
     progress: Callable[[int], None] | None = None,
+    model: CaseConfig | None = None,
 ) -> TrackResult:
-    c = _section(case)
+    """Track on the rig of ``case`` with the controllers built on ``model`` (default: ``case``)."""
+    mc = model or case
+    c = _section(mc)
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
-    x_r, n0, period = build_reference(case, traj, x_unit)
+    x_r, n0, period = build_reference(mc, traj, x_unit)
     ref = Reference.from_samples(x_r, Ts)
     feas = []
-    for i, a in enumerate(case.axes):
+    for i, a in enumerate(mc.axes):
         u2 = required_voltage(a.model.parameters(), ref.x[n0:, i], ref.v[n0:, i], ref.a[n0:, i], Ts)
         over = np.mean((u2 < 0) | (u2 > a.voltage_limit_kv**2))
         if over > 0:
@@ -89,10 +92,10 @@ def run_track(
                 f"axis {a.name}: the model needs a voltage outside [0, {a.voltage_limit_kv:g}] kV on "
                 f"{100 * over:.1f}% of the trajectory; expect saturation there"
             )
-    ctls = [make_controller(case, i, controller) for i in range(len(names))]
+    ctls = [make_controller(mc, i, controller) for i in range(len(names))]
     obs = [
         RheologicalObserver(a.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz))
-        for a in case.axes
+        for a in mc.axes
     ]
     attrs = {
         "command": command,

@@ -355,7 +355,9 @@ def test_schema_is_json_with_the_config_sections(runner: CliRunner) -> None:
     assert result.exit_code == 0, result.output
     schema = json.loads(result.stdout)
     assert schema["title"] == "CaseConfig"
-    assert {"name", "description", "rig", "axes", "experiments", "plant", "identify", "control"} == set(schema["properties"])
+    assert {"name", "description", "rig", "axes", "experiments", "plant", "identify", "control"} == set(
+        schema["properties"]
+    )
     assert schema["additionalProperties"] is False
 
 

@@ -471,6 +471,15 @@ def test_schema_lists_the_sections() -> None:
     import json
 
     schema = json.loads(case_schema())
-    assert set(schema["properties"]) == {"name", "description", "rig", "axes", "experiments", "plant", "identify", "control"}
+    assert set(schema["properties"]) == {
+        "name",
+        "description",
+        "rig",
+        "axes",
+        "experiments",
+        "plant",
+        "identify",
+        "control",
+    }
     assert set(schema["required"]) == {"name", "axes", "experiments"}
     assert schema["additionalProperties"] is False

@@ -246,3 +246,44 @@ def test_cli_track_from_csv(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     s = read_run(next((tmp_path / "o").glob("*.h5"))).segments[0]
     assert s.data["x_r"].max() == pytest.approx(1.6e-3, rel=1e-3)
+
+
+def test_controller_built_on_another_model(tmp_path: Path) -> None:
+    """--model: the controller and observer use the given model, the simulated rig keeps the config's plant."""
+    import yaml
+
+    from dea_cli.errors import DataError
+    from dea_cli.identify_session import case_with_models
+
+    case = load_case(case="conical")
+    m = case.axes[0].model.model_dump()
+    m["p"] *= 1.2  # a model 20 % off the plant
+    src = tmp_path / "m.model.yaml"
+    src.write_text(yaml.safe_dump({"axes": [{"name": "x", "model": m}]}))
+    mc = case_with_models(case, src)
+    assert mc.axes[0].model.p == pytest.approx(1.2 * case.axes[0].model.p) and mc.plant == case.plant
+    res = CliRunner().invoke(
+        app,
+        [
+            "control",
+            "--case",
+            "conical",
+            "--freq",
+            "1",
+            "--model",
+            str(src),
+            "--set",
+            "control.cycles=2",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    run = read_run(next((tmp_path / "o").glob("*.h5")))
+    seg = next(s for s in run.segments if s.attrs.get("controller") == "eerlsmc")
+    err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
+    # still tracks with a 20 % stiffness error (measured 4.6 % e_rms; open loop is ~10 %), within the limit
+    assert err < 0.07 and np.all(seg.data["u_sent"] <= 5.0)
+    src.write_text(yaml.safe_dump({"axes": [{"name": "y", "model": m}]}))
+    with pytest.raises(DataError, match="no model for axis x"):
+        case_with_models(case, src)
