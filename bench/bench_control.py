@@ -1,0 +1,88 @@
+"""Control benchmark: cost of one controller + observer step, closed-loop speed against real time, and the
+Tables IV / V runs of every case beside the paper's values with the issue's targets.
+
+Run: python bench/bench_control.py [--cases planar,conical,mes,2dof] [--profile twin|lab]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from dea_cli.config import load_case
+from dea_cli.control import make_controller, run_control
+from dea_cli.controllers import ControlInput
+from dea_cli.observer import RheologicalObserver, make_velocity
+from dea_cli.reference import paper_tracking
+
+
+def step_cost() -> None:
+    case = load_case(case="conical")
+    mp = case.axes[0].model.parameters()
+    ctl = make_controller(case, 0, "eerlsmc")
+    obs = RheologicalObserver(mp, case.rig.Ts, make_velocity("alpha_beta", case.rig.Ts))
+    obs.reset(0.0)
+    n = 20000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        obs.make_step(1e-3)
+        ctl.make_step(ControlInput(obs.x, obs.v, obs.viscoelastic_force, 1.1e-3))
+    us = (time.perf_counter() - t0) / n * 1e6
+    print(f"one EERLSMC + observer step from Python: {us:.1f} us (target <= 20 us)")
+
+
+def tables(cases: list[str], profile: str) -> None:
+    ok = True
+    for name in cases:
+        case = load_case(case=name, overrides=[f"plant.profile={profile}"])
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            rows = run_control(case, Path(d) / "c.h5")
+            wall = time.perf_counter() - t0
+        simulated = 0.0
+        for r in rows:
+            c = case.control
+            assert c is not None
+            simulated += max(c.cycles / r.frequency_hz, c.min_duration_s, 2.0 / r.frequency_hz)
+        print(
+            f"\n{name} ({profile}): closed and open loop simulated {simulated:.0f} s in {wall:.1f} s "
+            f"({simulated / wall:.0f}x real time; target for the closed loop >= 1000x)"
+        )
+        print(
+            f"{'axis':4} {'f':>5} {'ctl':>10} {'e_m':>7} {'e_rms':>7} {'paper':>7} {'C_m um':>7} {'paper':>6}  target"
+        )
+        by = {(r.axis, r.frequency_hz, r.controller): r for r in rows}
+        for r in rows:
+            ref = paper_tracking(r.key).get(r.frequency_hz, {})
+            col = "open_loop" if r.controller == "open loop" else "eerlsmc"
+            verdict = ""
+            if r.controller == "eerlsmc":
+                p = ref.get("eerlsmc_e_rms", float("nan"))
+                good = r.e_rms <= p and (r.frequency_hz > 1.0 or r.e_rms <= p / 5)
+                if r.c_m == r.c_m:
+                    ol = by[(r.axis, r.frequency_hz, "open loop")]
+                    good = good and r.c_m < ol.c_m / 2 and r.c_rms < ol.c_rms / 2
+                verdict = "PASS" if good else "FAIL"
+                ok = ok and good
+            cm = f"{r.c_m * 1e6:7.1f}" if r.c_m == r.c_m else f"{'-':>7}"
+            pcm = ref.get(f"{col}_C_m", float("nan")) * 1e6
+            print(
+                f"{r.axis:4} {r.frequency_hz:5g} {r.controller:>10} {r.e_m:7.2f} {r.e_rms:7.2f} "
+                f"{ref.get(f'{col}_e_rms', float('nan')):7.2f} {cm} {pcm:6.0f}  {verdict}"
+            )
+    print("\ntargets (e_rms <= paper, <= paper/5 up to 1 Hz, C_m and C_rms halved):", "all PASS" if ok else "some FAIL")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", default="planar,conical,mes,2dof")
+    ap.add_argument("--profile", default="twin", choices=["twin", "lab"])
+    a = ap.parse_args()
+    step_cost()
+    tables(a.cases.split(","), a.profile)
+
+
+if __name__ == "__main__":
+    main()
