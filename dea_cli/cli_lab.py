@@ -1,0 +1,323 @@
+"""`dea identify`, `dea control`, `dea track`: identification and closed-loop commands."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from .cli_common import (
+    BackendOpt,
+    CaseOpt,
+    ConfigArg,
+    ModelOpt,
+    OutOpt,
+    PlotOpt,
+    ProfileOpt,
+    SeedOpt,
+    SetOpt,
+    _case,
+    _command,
+    _model_case,
+    app,
+    reports_errors,
+)
+from .config import CaseConfig
+from .console import console, err_console, progress_bar
+from .errors import DeaError
+
+
+def _tuned(mc: CaseConfig, trials: int, path: Path) -> CaseConfig:
+    """Tune every axis (dea control --tune), print the gains beside Table III, save them, return the config."""
+    import yaml
+    from rich.table import Table
+
+    from .console import TrialsBars
+    from .tune import tune_axis, with_gains
+
+    bars = TrialsBars()
+    results = []
+    try:
+        for i in range(len(mc.axes)):
+            results.append(tune_axis(mc, i, trials=trials, progress=bars(mc.axes[i].name)))
+    finally:
+        bars.close()
+    t = Table(title="EERLSMC gains: Table III (the paper's, by trial and error) and tuned here")
+    for h in ("axis", "gain", "Table III", "tuned"):
+        t.add_column(h, justify="right")
+    for r in results:
+        for k in r.gains:
+            t.add_row(r.axis, k, f"{r.table_iii[k]:.4g}", f"{r.gains[k]:.4g}")
+        t.add_row(r.axis, "objective", f"{r.objective_table_iii:.3g}", f"{r.objective:.3g}")
+        mc = with_gains(mc, r.axis, r.gains)
+    t.caption = "objective: mean e_rms (%) over the control frequencies + chattering and saturation penalties"
+    console.print(t)
+    gains_path = path.with_suffix(".gains.yaml")
+    gains_path.parent.mkdir(parents=True, exist_ok=True)
+    gains_path.write_text(yaml.safe_dump({"control": {"eerlsmc": {r.axis: r.gains for r in results}}}))
+    console.print(f"tuned gains: {gains_path}")
+    return mc
+
+
+@app.command()
+@reports_errors
+def identify(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    data: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--data", help="fit these records (.h5 runs or .csv) instead of recording on the rig (repeatable)"
+        ),
+    ] = None,
+    validate: Annotated[list[Path] | None, typer.Option("--validate", help="held-out records (repeatable)")] = None,
+    x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in CSV files: m or mm")] = "m",
+    trials: Annotated[int | None, typer.Option("--trials", min=1, help="optimizer trials per axis")] = None,
+    sampler: Annotated[str | None, typer.Option("--sampler", help="tpe, gp or cmaes")] = None,
+    sampler_seed: Annotated[int | None, typer.Option("--sampler-seed", help="seed of the sampler")] = None,
+    storage: Annotated[
+        str | None,
+        typer.Option(
+            "--storage", help="optuna storage: sqlite:///file.db, postgresql://..., journal:PATH (resumable, shareable)"
+        ),
+    ] = None,
+    study_name: Annotated[str | None, typer.Option("--study-name", help="name of the optuna study")] = None,
+    write_config: Annotated[
+        Path | None, typer.Option("--write-config", help="write a complete config with the identified models here")
+    ] = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    plot: PlotOpt = True,
+) -> None:
+    """Identify the model of eq. (4): eq. (32) on the rig (or recorded data), Bayesian optimization of
+    eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
+    from . import experiments as E
+    from .console import TrialsBars, identify_tables
+    from .identify_session import identify_figures, identify_plans, run_identify
+
+    c = _case(config, case, set_, profile, seed)
+    if write_config is not None and write_config.exists():
+        raise DeaError(f"--write-config {write_config}: exists already; choose a new path (nothing is overwritten)")
+    path = E.default_run_path(out, "identify", c)
+    bars = TrialsBars()
+    total = 0 if data else sum(len(p.u_cmd) for p in identify_plans(c)) if c.identify else 0
+    try:
+        with progress_bar(total, f"record {c.name}") as advance:
+            report = run_identify(
+                c,
+                path,
+                data=data or (),
+                validate=validate or (),
+                x_unit=x_unit,
+                trials=trials,
+                sampler=sampler,
+                seed=sampler_seed,
+                storage=storage,
+                study_name=study_name,
+                backend=backend,
+                command=_command(),
+                record_progress=advance,
+                trials_progress=bars,
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    finally:
+        bars.close()
+    for t in identify_tables(report):
+        console.print(t)
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in report.results[0].space.fixed.items()) if report.results else ""
+    console.print(f"fixed: {fixed} (eq. 4 is invariant to scaling every force coefficient, so one is held)")
+    for r in report.results:
+        better = (
+            ""
+            if r.fit is None
+            else f", refined {r.fit.loss:.3g} ({r.search_loss / max(r.fit.loss, 1e-300):.3g}x lower)"
+        )
+        console.print(
+            f"axis {r.axis}: study {r.study_name!r}: {r.new_trials} trials run now, "
+            f"{len(r.trial_losses)} complete in the study, "
+            f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s"
+        )
+        poor = r.unc.poorly_constrained(5e-7) if r.unc else []
+        if poor:
+            err_console.print(
+                f"[yellow]warning[/yellow]: axis {r.axis}: these data barely constrain {', '.join(poor)} "
+                "(a 10% change moves x by less than the 0.5 um sensor noise, or SE > 50%)",
+                soft_wrap=True,
+            )
+    model_path = path.with_suffix(".model.yaml")
+    model_path.write_text(report.model_yaml)
+    console.print("identified model (drops into a config's axes):")
+    console.print(report.model_yaml, markup=False, highlight=False)
+    console.print(f"run file: {path}\nmodel:    {model_path}")
+    if write_config is not None:
+        write_config.parent.mkdir(parents=True, exist_ok=True)
+        write_config.write_text(report.identified.to_yaml())
+        console.print(f"config:   {write_config}")
+    if plot:
+        for fig in identify_figures(report):
+            console.print(f"figure:   {fig}")
+    if report.interrupted:
+        err_console.print("[yellow]interrupted[/yellow]: the best result found so far is kept (run marked aborted)")
+        raise typer.Exit(130)
+
+
+@app.command()
+@reports_errors
+def control(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    controller: Annotated[
+        list[str] | None, typer.Option("--controller", help="eerlsmc (default), pid, smc, supertwisting; repeatable")
+    ] = None,
+    freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
+    model: ModelOpt = None,
+    tune: Annotated[bool, typer.Option("--tune", help="tune the EERLSMC gains on the model's simulated loop")] = False,
+    tune_trials: Annotated[int, typer.Option("--tune-trials", min=1, help="optuna trials per axis")] = 30,
+) -> None:
+    """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
+    from . import experiments as E
+    from .console import control_table
+    from .control import analyze as analyze_case
+    from .control import gain_warnings, run_control
+
+    c = _case(config, case, set_, profile, seed)
+    mc = _model_case(c, model)
+    for w in gain_warnings(mc):
+        err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
+    if analyze:
+        for r in analyze_case(mc):
+            console.print(
+                f"axis {r['axis']} ({r['form']} form): {r['conditions']}; g Ts = {r['gTs_printed']:.3g} "
+                f"(printed), {r['gTs_delta_rate']:.3g} (delta_rate); reaching time bound T_R = "
+                f"{r['T_R_s']:.3g} s for delta_0 = {r['delta0']:.3g} (eq. 27)"
+            )
+        return
+    path = E.default_run_path(out, "control", c)
+    if tune:
+        mc = _tuned(mc, tune_trials, path)
+    try:
+        with progress_bar(0, f"control {c.name}") as advance:
+            rows = run_control(
+                c,
+                path,
+                controllers=controller or ["eerlsmc"],
+                frequencies=freq,
+                backend=backend,
+                command=_command(),
+                progress=advance,
+                model=mc,
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    console.print(control_table(rows, c.name))
+    console.print(f"run file: {path}")
+
+
+@app.command()
+@reports_errors
+def track(
+    config: ConfigArg = None,
+    case: CaseOpt = None,
+    traj: Annotated[
+        str,
+        typer.Option(
+            "--traj",
+            help="sine, triangle, chirp, step; 2-DOF: circle, butterfly, "
+            "flower, xsine-ytriangle, xstep-ysine; or a CSV file (t, x[, y])",
+        ),
+    ] = "triangle",
+    controller: Annotated[str, typer.Option("--controller", help="eerlsmc, pid, smc, supertwisting")] = "eerlsmc",
+    x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in a CSV trajectory: m or mm")] = "m",
+    set_: SetOpt = None,
+    profile: ProfileOpt = None,
+    backend: BackendOpt = "sim",
+    seed: SeedOpt = None,
+    out: OutOpt = Path("runs"),
+    plot: PlotOpt = True,
+    model: ModelOpt = None,
+) -> None:
+    """Track a trajectory with one controller (Figs. 10-13); the packaged conical DEA without a config."""
+    from rich.table import Table
+
+    from . import experiments as E
+    from . import plots
+    from .track import run_track
+
+    if config is None and case is None:
+        case = "conical"
+    c = _case(config, case, set_, profile, seed)
+    path = E.default_run_path(out, "track", c)
+    try:
+        with progress_bar(0, f"track {c.name}") as advance:
+            r = run_track(
+                c,
+                traj,
+                path,
+                controller=controller,
+                x_unit=x_unit,
+                backend=backend,
+                command=_command(),
+                progress=advance,
+                model=_model_case(c, model),
+            )
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+    for w in r.feasibility:
+        err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
+    t = Table(title=f"{c.name}: {controller} tracking {traj} (after a {r.start * c.rig.Ts:g} s lead-in from rest)")
+    for h in ("axis", "e_m (%)", "e_rms (%)", "chattering (V)"):
+        t.add_column(h, justify="right")
+    for (axis, e_m, e_rms), ch in zip(r.errors, r.chattering_v):
+        t.add_row(axis, f"{e_m:.2f}", f"{e_rms:.2f}", f"{ch:.2f}")
+    if traj == "triangle":
+        t.caption = "paper (Fig. 12A, planar/conical/DEA-MES): e_m <= 9.88 %, e_rms <= 3.81 % (reference values)"
+    console.print(t)
+    if r.closure is not None:
+        console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
+    console.print(f"run file: {path}")
+    if plot:
+        s = r.segment
+        x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
+        names = [a.name for a in c.axes]
+        figs = [
+            plots.plot_tracking(
+                s.data["t"],
+                xr,
+                x,
+                u,
+                names,
+                r.start,
+                f"{c.name}: {controller}, {traj} (Figs. 10, 11)",
+                path.with_suffix(".png"),
+            )
+        ]
+        if len(names) == 2:
+            figs.append(
+                plots.plot_drawing(xr, x, r.start, f"{c.name}: {traj} (Fig. 13)", path.with_name(f"{path.stem}_xy.png"))
+            )
+        for f in figs:
+            console.print(f"figure:   {f}")
