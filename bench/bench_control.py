@@ -1,7 +1,7 @@
 """Control benchmark: cost of one controller + observer step, closed-loop speed against real time, and the
 Tables IV / V runs of every case beside the paper's values with the issue's targets.
 
-Run: python bench/bench_control.py [--cases planar,conical,mes,2dof] [--profile twin|lab]
+Run: python bench/bench_control.py [--cases planar,conical,mes,2dof] [--profile twin|lab] [--tune TRIALS]
 """
 
 from __future__ import annotations
@@ -33,10 +33,20 @@ def step_cost() -> None:
     print(f"one EERLSMC + observer step from Python: {us:.1f} us (target <= 20 us)")
 
 
-def tables(cases: list[str], profile: str) -> None:
+def tables(cases: list[str], profile: str, tune: int) -> None:
+    from dea_cli.tune import tune_axis, with_gains
+
     ok = True
     for name in cases:
         case = load_case(case=name, overrides=[f"plant.profile={profile}"])
+        if tune:
+            for i, a in enumerate(case.axes):
+                r = tune_axis(case, i, trials=tune)
+                print(
+                    f"{name} axis {a.name}: tuned {r.gains} (Table III {r.table_iii}); objective "
+                    f"{r.objective_table_iii:.3g} -> {r.objective:.3g}"
+                )
+                case = with_gains(case, a.name, r.gains)
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             rows = run_control(case, Path(d) / "c.h5")
@@ -79,9 +89,10 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", default="planar,conical,mes,2dof")
     ap.add_argument("--profile", default="twin", choices=["twin", "lab"])
+    ap.add_argument("--tune", type=int, default=0, help="tune the gains first, with this many trials per axis")
     a = ap.parse_args()
     step_cost()
-    tables(a.cases.split(","), a.profile)
+    tables(a.cases.split(","), a.profile, a.tune)
 
 
 if __name__ == "__main__":

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import shlex
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any, TypeVar
 
@@ -80,6 +81,19 @@ def _model_case(case: CaseConfig, model: Path | None) -> CaseConfig:
     return case_with_models(case, model)
 
 
+@contextlib.contextmanager
+def cut_short_kept(path: Path) -> Iterator[None]:
+    """On an error or Ctrl-C during a run, say that what was recorded is kept in ``path``, then re-raise."""
+    try:
+        yield
+    except (DeaError, KeyboardInterrupt):
+        if path.exists():
+            err_console.print(
+                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
+            )
+        raise
+
+
 def _command() -> str:
     return "dea " + shlex.join(sys.argv[1:])
 
@@ -89,15 +103,8 @@ def _record(case: CaseConfig, kind: str, plans: list[Any], out: Path, backend: s
 
     path = E.default_run_path(out, kind, case)
     total = sum(len(p.u_cmd) for p in plans)
-    try:
-        with progress_bar(total, f"{kind} {case.name}") as advance:
-            E.record(case, kind, plans, path, backend=backend, command=_command(), progress=advance)
-    except (DeaError, KeyboardInterrupt):
-        if path.exists():
-            err_console.print(
-                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
-            )
-        raise
+    with cut_short_kept(path), progress_bar(total, f"{kind} {case.name}") as advance:
+        E.record(case, kind, plans, path, backend=backend, command=_command(), progress=advance)
     from .runfile import read_run
 
     run = read_run(path)

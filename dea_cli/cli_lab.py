@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Annotated
 
@@ -22,6 +23,7 @@ from .cli_common import (
     _command,
     _model_case,
     app,
+    cut_short_kept,
     reports_errors,
 )
 from .config import CaseConfig
@@ -106,32 +108,23 @@ def identify(
     path = E.default_run_path(out, "identify", c)
     bars = TrialsBars()
     total = 0 if data else sum(len(p.u_cmd) for p in identify_plans(c)) if c.identify else 0
-    try:
-        with progress_bar(total, f"record {c.name}") as advance:
-            report = run_identify(
-                c,
-                path,
-                data=data or (),
-                validate=validate or (),
-                x_unit=x_unit,
-                trials=trials,
-                sampler=sampler,
-                seed=sampler_seed,
-                storage=storage,
-                study_name=study_name,
-                backend=backend,
-                command=_command(),
-                record_progress=advance,
-                trials_progress=bars,
-            )
-    except (DeaError, KeyboardInterrupt):
-        if path.exists():
-            err_console.print(
-                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
-            )
-        raise
-    finally:
-        bars.close()
+    with cut_short_kept(path), contextlib.closing(bars), progress_bar(total, f"record {c.name}") as advance:
+        report = run_identify(
+            c,
+            path,
+            data=data or (),
+            validate=validate or (),
+            x_unit=x_unit,
+            trials=trials,
+            sampler=sampler,
+            seed=sampler_seed,
+            storage=storage,
+            study_name=study_name,
+            backend=backend,
+            command=_command(),
+            record_progress=advance,
+            trials_progress=bars,
+        )
     for t in identify_tables(report):
         console.print(t)
     fixed = ", ".join(f"{k} = {v:g}" for k, v in report.results[0].space.fixed.items()) if report.results else ""
@@ -211,24 +204,17 @@ def control(
     path = E.default_run_path(out, "control", c)
     if tune:
         mc = _tuned(mc, tune_trials, path)
-    try:
-        with progress_bar(0, f"control {c.name}") as advance:
-            rows = run_control(
-                c,
-                path,
-                controllers=controller or ["eerlsmc"],
-                frequencies=freq,
-                backend=backend,
-                command=_command(),
-                progress=advance,
-                model=mc,
-            )
-    except (DeaError, KeyboardInterrupt):
-        if path.exists():
-            err_console.print(
-                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
-            )
-        raise
+    with cut_short_kept(path), progress_bar(0, f"control {c.name}") as advance:
+        rows = run_control(
+            c,
+            path,
+            controllers=controller or ["eerlsmc"],
+            frequencies=freq,
+            backend=backend,
+            command=_command(),
+            progress=advance,
+            model=mc,
+        )
     console.print(control_table(rows, c.name))
     console.print(f"run file: {path}")
 
@@ -267,25 +253,18 @@ def track(
         case = "conical"
     c = _case(config, case, set_, profile, seed)
     path = E.default_run_path(out, "track", c)
-    try:
-        with progress_bar(0, f"track {c.name}") as advance:
-            r = run_track(
-                c,
-                traj,
-                path,
-                controller=controller,
-                x_unit=x_unit,
-                backend=backend,
-                command=_command(),
-                progress=advance,
-                model=_model_case(c, model),
-            )
-    except (DeaError, KeyboardInterrupt):
-        if path.exists():
-            err_console.print(
-                f"run cut short: what was recorded is kept in {escape(str(path))} (marked aborted)", soft_wrap=True
-            )
-        raise
+    with cut_short_kept(path), progress_bar(0, f"track {c.name}") as advance:
+        r = run_track(
+            c,
+            traj,
+            path,
+            controller=controller,
+            x_unit=x_unit,
+            backend=backend,
+            command=_command(),
+            progress=advance,
+            model=_model_case(c, model),
+        )
     for w in r.feasibility:
         err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
     t = Table(title=f"{c.name}: {controller} tracking {traj} (after a {r.start * c.rig.Ts:g} s lead-in from rest)")
