@@ -93,7 +93,7 @@ def test_sim_sensor_out_of_range_stops_safely() -> None:
     with pytest.raises(SafetyStop, match="axis x"):
         for _ in range(5000):
             rig.make_step(np.array([5.0]))
-    assert rig.backend.amp.out[0] == 0.0
+    assert rig.backend.amp_out[0] == 0.0
 
 
 def test_sim_records_what_the_plant_saw_so_runs_replay_exactly() -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
+import numba
 import numpy as np
 
 from ..config import CaseConfig
@@ -16,7 +17,7 @@ from ..plant import PlantArrays, Stepper
 from ..sections import Converter, Unmodeled
 from .base import Channel, Reading, Rig
 
-__all__ = ["Amplifier", "LaserSensor", "SimRig", "open_sim_rig", "plant_arrays", "quantize"]
+__all__ = ["NoiseSource", "SimRig", "open_sim_rig", "plant_arrays", "quantize", "rig_params"]
 
 _NOISE_BLOCK = 4096
 
@@ -26,67 +27,99 @@ def quantize(v: np.ndarray, conv: Converter, *, toward_zero: bool = False) -> np
     nearer zero with ``toward_zero`` (so the output never exceeds the request in magnitude)."""
     lo, hi = conv.range_v
     lsb = (hi - lo) / 2**conv.bits
-    steps = (np.asarray(v) - lo) / lsb
+    v = np.asarray(v, dtype=float)
+    return np.array([_quantize(float(x), lo, lsb, 2.0**conv.bits - 1, toward_zero) for x in v.ravel()]).reshape(v.shape)
+
+
+@numba.njit(cache=True)
+def _quantize(v, lo, lsb, nmax, toward_zero):  # pragma: no cover - compiled
+    steps = (v - lo) / lsb
     if toward_zero:
-        steps = np.where(np.asarray(v) >= 0, np.floor(steps + 1e-9), np.ceil(steps - 1e-9))
-    code = np.minimum(np.maximum(np.round(steps), 0.0), 2**conv.bits - 1.0)
+        steps = math.floor(steps + 1e-9) if v >= 0 else math.ceil(steps - 1e-9)
+    code = min(max(np.round(steps), 0.0), nmax)
     return lo + code * lsb
 
 
-class Amplifier:
-    """High-voltage amplifier: gain, first-order bandwidth, slew-rate limit and output clamp, per sample."""
+#: layout of the rig parameter vector used by the compiled kernels
+RIG_PARAMS = (
+    "dac_lo",
+    "dac_lsb",
+    "dac_nmax",
+    "gain_kv_per_v",
+    "amp_alpha",
+    "amp_max_step",
+    "amp_limit",
+    "r_lo",
+    "r_hi",
+    "a_lo",
+    "a_hi",
+    "adc_lo",
+    "adc_lsb",
+    "adc_nmax",
+)
 
-    def __init__(self, n: int, gain: float, limit_kv: float, bandwidth_hz: float, slew_kv_s: float, Ts: float):
-        self.gain_kv_per_v = gain / 1000.0
-        self.limit = limit_kv
-        self.alpha = 1.0 - math.exp(-2 * math.pi * bandwidth_hz * Ts)
-        self.max_step = slew_kv_s * Ts
-        self.out = np.zeros(n)
 
-    def reset(self) -> None:
-        self.out[:] = 0.0
-
-    def step(self, v_in: np.ndarray) -> np.ndarray:
-        target = v_in * self.gain_kv_per_v
-        delta = np.minimum(np.maximum(self.alpha * (target - self.out), -self.max_step), self.max_step)
-        self.out = np.minimum(np.maximum(self.out + delta, -self.limit), self.limit)
-        return self.out
+@numba.njit(cache=True)
+def _drive(u_kv, rp, amp_out):  # pragma: no cover - compiled
+    """DAC (toward zero) and amplifier (gain, first-order lag, slew limit, clamp) for one sample, in place."""
+    for i in range(u_kv.shape[0]):
+        v = _quantize(u_kv[i] / rp[3], rp[0], rp[1], rp[2], True)
+        d = min(max(rp[4] * (v * rp[3] - amp_out[i]), -rp[5]), rp[5])
+        amp_out[i] = min(max(amp_out[i] + d, -rp[6]), rp[6])
 
 
-class LaserSensor:
-    """Displacement sensor: optional first-order lag, Gaussian noise, analog scaling, ADC, range flag."""
+@numba.njit(cache=True)
+def _sense(x_true, rp, beta, filtered, noise, x_out, in_range):  # pragma: no cover - compiled
+    """Laser sensor for one sample: lag, noise, range flag, analog scaling, ADC; in place."""
+    for i in range(x_true.shape[0]):
+        filtered[i] += beta[i] * (x_true[i] - filtered[i])
+        x = filtered[i] + noise[i]
+        in_range[i] = rp[7] <= x <= rp[8]
+        volts = rp[9] + (x - rp[7]) * (rp[10] - rp[9]) / (rp[8] - rp[7])
+        volts = _quantize(min(max(volts, rp[9]), rp[10]), rp[11], rp[12], rp[13], False)
+        x_out[i] = rp[7] + (volts - rp[9]) * (rp[8] - rp[7]) / (rp[10] - rp[9])
 
-    def __init__(self, case: CaseConfig, lag_s: np.ndarray, rng: np.random.Generator):
-        s, Ts = case.rig.sensor, case.rig.Ts
-        self.r_lo, self.r_hi = s.range_m
-        self.a_lo, self.a_hi = s.analog_range_v
-        self.adc = case.rig.adc
-        self.noise_std = case.plant.sensor.noise_std
-        self.beta = np.where(lag_s > 0, 1.0 - np.exp(-Ts / np.maximum(lag_s, 1e-300)), 1.0)
-        self.rng = rng
-        self.n = len(lag_s)
-        self.filtered = np.zeros(self.n)
-        self._noise = np.zeros((0, self.n))
+
+def rig_params(case: CaseConfig) -> np.ndarray:
+    """The rig of a case as the parameter vector of the compiled kernels (see RIG_PARAMS)."""
+    r, amp = case.rig, case.plant.amplifier
+    dlo, dhi = r.dac.range_v
+    alo, ahi = r.adc.range_v
+    return np.array(
+        [
+            dlo,
+            (dhi - dlo) / 2**r.dac.bits,
+            2.0**r.dac.bits - 1,
+            r.amplifier.gain / 1000.0,
+            1.0 - math.exp(-2 * math.pi * amp.bandwidth_hz * r.Ts),
+            amp.slew_rate_kv_per_s * r.Ts,
+            r.amplifier.output_limit_kv,
+            *r.sensor.range_m,
+            *r.sensor.analog_range_v,
+            alo,
+            (ahi - alo) / 2**r.adc.bits,
+            2.0**r.adc.bits - 1,
+        ]
+    )
+
+
+class NoiseSource:
+    """Seeded Gaussian sensor noise drawn in blocks, the same sequence for the rig and the compiled loop."""
+
+    def __init__(self, rng: np.random.Generator, n: int, std: float) -> None:
+        self.rng, self.n, self.std = rng, n, std
+        self._block = np.zeros((0, n))
         self._i = 0
 
-    def reset(self) -> None:
-        self.filtered[:] = 0.0
-
-    def _next_noise(self) -> np.ndarray:
-        if self._i >= len(self._noise):
-            self._noise = self.rng.normal(0.0, 1.0, (_NOISE_BLOCK, self.n)) * self.noise_std
+    def next(self) -> np.ndarray:
+        if self._i >= len(self._block):
+            self._block = self.rng.normal(0.0, 1.0, (_NOISE_BLOCK, self.n)) * self.std
             self._i = 0
         self._i += 1
-        return self._noise[self._i - 1]
+        return self._block[self._i - 1]
 
-    def read(self, x_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self.filtered += self.beta * (x_true - self.filtered)
-        x = self.filtered + self._next_noise()
-        in_range = (x >= self.r_lo) & (x <= self.r_hi)
-        volts = self.a_lo + (x - self.r_lo) * (self.a_hi - self.a_lo) / (self.r_hi - self.r_lo)
-        volts = quantize(np.minimum(np.maximum(volts, self.a_lo), self.a_hi), self.adc)
-        x_meas = self.r_lo + (volts - self.a_lo) * (self.r_hi - self.r_lo) / (self.a_hi - self.a_lo)
-        return x_meas, in_range
+    def take(self, rows: int) -> np.ndarray:
+        return np.array([self.next() for _ in range(rows)]).reshape(rows, self.n)
 
 
 def plant_arrays(case: CaseConfig) -> PlantArrays:
@@ -125,19 +158,17 @@ class SimRig(Rig):
         self._Ts = rig.Ts
         self.plant = plant_arrays(case)
         self.stepper = Stepper(self.plant, rig.Ts)
-        self.amp = Amplifier(
-            n,
-            rig.amplifier.gain,
-            rig.amplifier.output_limit_kv,
-            case.plant.amplifier.bandwidth_hz,
-            case.plant.amplifier.slew_rate_kv_per_s,
-            rig.Ts,
-        )
+        self.rp = rig_params(case)
+        self.amp_out = np.zeros(n)
         lab = case.plant.profile == "lab"
         lags = np.array(
             [case.plant.lab[a.name].sensor_lag_s if lab and a.name in case.plant.lab else 0.0 for a in case.axes]
         )
-        self.sensor = LaserSensor(case, lags, np.random.default_rng(self.seed))
+        self.beta = np.where(lags > 0, 1.0 - np.exp(-rig.Ts / np.maximum(lags, 1e-300)), 1.0)
+        self.filtered = np.zeros(n)
+        self.noise = NoiseSource(np.random.default_rng(self.seed), n, case.plant.sensor.noise_std)
+        self._x = np.zeros(n)
+        self._ok = np.zeros(n, dtype=np.bool_)
         self._nz = self.plant.n_units
 
     @property
@@ -159,28 +190,27 @@ class SimRig(Rig):
 
     def _reading(self, u: np.ndarray) -> Reading:
         s = self.stepper.state
-        x_meas, in_range = self.sensor.read(s[:, 0])
+        _sense(s[:, 0].copy(), self.rp, self.beta, self.filtered, self.noise.next(), self._x, self._ok)
         return Reading(
-            x_meas,
+            self._x.copy(),
             u.copy(),
-            in_range,
+            self._ok.copy(),
             {"x_true": s[:, 0].copy(), "v_true": s[:, 1].copy(), "z_true": s[:, 2 : 2 + self._nz].copy()},
         )
 
     def arm(self) -> Reading:
         self.stepper.reset()
-        self.amp.reset()
-        self.sensor.reset()
+        self.amp_out[:] = 0.0
+        self.filtered[:] = 0.0
         return self._reading(np.zeros(len(self._channels)))
 
     def make_step(self, u_kv: np.ndarray) -> Reading:
-        v_dac = quantize(np.asarray(u_kv, dtype=float) / self.amp.gain_kv_per_v, self.case.rig.dac, toward_zero=True)
-        u = self.amp.step(v_dac)
-        self.stepper.step(u)
-        return self._reading(u)
+        _drive(np.asarray(u_kv, dtype=float), self.rp, self.amp_out)
+        self.stepper.step(self.amp_out)
+        return self._reading(self.amp_out)
 
     def safe_stop(self) -> None:
-        self.amp.reset()
+        self.amp_out[:] = 0.0
 
 
 def open_sim_rig(case: CaseConfig, seed: int | None = None) -> SimRig:
