@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from .model import ModelParameters
@@ -75,11 +76,22 @@ class AlphaBetaVelocity(VelocityEstimator):
         self._x, self._v = x0, 0.0
 
     def make_step(self, x_meas: float) -> tuple[float, float]:
-        xp = self._x + self.Ts * self._v
-        r = x_meas - xp
-        self._x = xp + self.alpha * r
-        self._v = self._v + self.beta / self.Ts * r
+        self._x, self._v = _alpha_beta(self._x, self._v, x_meas, self.Ts, self.alpha, self.beta)
         return self._x, self._v
+
+
+@numba.njit(cache=True)
+def _alpha_beta(x, v, x_meas, Ts, alpha, beta):  # pragma: no cover - compiled
+    xp = x + Ts * v
+    r = x_meas - xp
+    return xp + alpha * r, v + beta / Ts * r
+
+
+@numba.njit(cache=True)
+def _units(z, decay, gain, v):  # pragma: no cover - compiled
+    """Each rheological unit over one sample with the velocity held, in place."""
+    for j in range(z.shape[0]):
+        z[j] = decay[j] * z[j] + gain[j] * v
 
 
 def make_velocity(kind: str, Ts: float, bandwidth_hz: float = 40.0) -> VelocityEstimator:
@@ -113,7 +125,7 @@ class RheologicalObserver:
     def make_step(self, x_meas: float) -> np.ndarray:
         """Take the measurement at t_k; return z at t_k (from the velocity held over the last sample)."""
         x, v = self.velocity.make_step(x_meas)
-        self.z = self.decay * self.z + self.gain * v
+        _units(self.z, self.decay, self.gain, v)
         self.x, self.v = x, v
         return self.z
 

@@ -17,6 +17,8 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+import numba
+
 from ..model import ModelParameters
 from .base import ControlInput, Controller
 
@@ -35,19 +37,32 @@ __all__ = [
 Form = Literal["printed", "delta_rate"]
 
 
+@numba.njit(cache=True)
+def _surface(xi, lam, x, v, x_r, v_r):  # pragma: no cover - compiled
+    return xi * (v - v_r) + lam * (x - x_r)
+
+
+@numba.njit(cache=True)
+def _equivalent_force(m, eta0, p, q, xi, lam, x, v, visco, v_r, a_r):  # pragma: no cover - compiled
+    return eta0 * v + p * x + q * x * x + visco + m * (a_r - lam / xi * (v - v_r))
+
+
+@numba.njit(cache=True)
+def _eerl(delta, K1, K2, alpha, beta, gamma, omega):  # pragma: no cover - compiled
+    a = abs(delta)
+    y = delta / omega
+    sat = y if -1.0 <= y <= 1.0 else math.copysign(1.0, y)  # eq. (21)
+    return -(K1 * delta + K2 * a**gamma / (alpha + (1 - alpha) * math.exp(-beta * a)) * sat)
+
+
 def sliding_surface(xi: float, lam: float, s: ControlInput) -> float:
     """Eq. (5): ``delta = xi (x' - x_r') + lambda (x - x_r)``."""
-    return xi * (s.v - s.v_r) + lam * (s.x - s.x_r)
+    return float(_surface(xi, lam, s.x, s.v, s.x_r, s.v_r))
 
 
 def equivalent_force(mp: ModelParameters, xi: float, lam: float, s: ControlInput) -> float:
     """Eq. (9): the force that makes delta' = 0 on the model."""
-    return mp.eta0 * s.v + mp.p * s.x + mp.q * s.x * s.x + s.viscoelastic + mp.m * (s.a_r - lam / xi * (s.v - s.v_r))
-
-
-def sat(y: float) -> float:
-    """Eq. (21)."""
-    return y if -1.0 <= y <= 1.0 else math.copysign(1.0, y)
+    return float(_equivalent_force(mp.m, mp.eta0, mp.p, mp.q, xi, lam, s.x, s.v, s.viscoelastic, s.v_r, s.a_r))
 
 
 @dataclass(frozen=True)
@@ -69,9 +84,7 @@ class EnhancedExponentialReachingLaw:
             raise ValueError(f"EERLSMC needs gamma < 1 for a finite reaching time (eq. 27), got {self.gamma}")
 
     def __call__(self, delta: float, Ts: float) -> float:
-        a = abs(delta)
-        gain = self.K2 * a**self.gamma / (self.alpha + (1 - self.alpha) * math.exp(-self.beta * a))
-        return -(self.K1 * delta + gain * sat(delta / self.omega))
+        return float(_eerl(delta, self.K1, self.K2, self.alpha, self.beta, self.gamma, self.omega))
 
     def boundary_gain(self) -> float:
         """Slope of U_R near delta = 0 (gamma -> 0 and e^{-beta |delta|} -> 1): K1 + K2 / omega."""
