@@ -132,4 +132,13 @@ class RheologicalObserver:
     @property
     def viscoelastic_force(self) -> float:
         """sum_i k_i z_i, N."""
-        return float(self.k @ self.z)
+        return float(_dot(self.k, self.z))
+
+
+@numba.njit(cache=True)
+def _dot(a, b):  # pragma: no cover - compiled
+    """A plain sequential dot product (the compiled closed loop sums in the same order)."""
+    acc = 0.0
+    for j in range(a.shape[0]):
+        acc += a[j] * b[j]
+    return acc

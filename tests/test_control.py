@@ -298,3 +298,41 @@ def test_tune_starts_from_table_iii_and_never_does_worse() -> None:
     assert r.objective <= r.objective_table_iii + 1e-9  # Table III is the first trial; the rig is seeded
     for k, v in r.gains.items():
         assert r.table_iii[k] / 30 <= v <= r.table_iii[k] * 30
+
+
+@pytest.mark.parametrize(
+    ("case_name", "velocity"), [("conical", "alpha_beta"), ("2dof", "backward"), ("mes", "alpha_beta")]
+)
+def test_compiled_loop_reproduces_the_hal_loop_exactly(tmp_path: Path, case_name: str, velocity: str) -> None:
+    from dea_cli.control import make_controller, reference_amplitude
+    from dea_cli.fastloop import fast_closed_loop
+    from dea_cli.observer import make_velocity
+
+    case = load_case(case=case_name, overrides=[f"control.velocity={velocity}", "plant.profile=lab"])
+    c = case.control
+    names = [a.name for a in case.axes]
+    C1, C2, _ = reference_amplitude(case, 0, 1.0)
+    t = signals.sample_times(3.0, TS)
+    xr = np.full((len(t), len(names)), c.hold_m)
+    xr[:, 0] = signals.sinusoid_reference(t, C1, C2, 1.0)
+    ref = Reference.from_samples(xr, TS)
+
+    def parts() -> tuple[list, list]:
+        return (
+            [make_controller(case, i, "eerlsmc") for i in range(len(names))],
+            [
+                RheologicalObserver(a.model.parameters(), TS, make_velocity(c.velocity, TS, c.velocity_bandwidth_hz))
+                for a in case.axes
+            ],
+        )
+
+    ctls, obs = parts()
+    with open_rig("sim", case) as rig, RunWriter(tmp_path / "hal.h5", {"channels": names}) as w:
+        run_closed_loop(rig, ctls, obs, ref, w, "s", {})
+        seg = w.read().segments[0]
+    fast = fast_closed_loop(case, *parts(), ref)
+    assert fast.completed == len(t)
+    np.testing.assert_array_equal(fast.x, seg.data["x"].reshape(len(t), -1))
+    np.testing.assert_array_equal(fast.u, seg.data["u"].reshape(len(t), -1))
+    np.testing.assert_array_equal(fast.delta, seg.data["delta"].reshape(len(t), -1))
+    assert fast.saturated.tolist() == [k.saturated for k in ctls]
