@@ -33,6 +33,46 @@ def step_cost() -> None:
     print(f"one EERLSMC + observer step from Python: {us:.1f} us (target <= 20 us)")
 
 
+def loop_speed() -> None:
+    """The compiled closed loop (tuning, benchmarks) against real time and against the HAL loop."""
+    import numpy as np
+
+    from dea_cli import signals
+    from dea_cli.closedloop import Reference, run_closed_loop
+    from dea_cli.control import reference_amplitude
+    from dea_cli.fastloop import fast_closed_loop
+    from dea_cli.rig import open_rig
+    from dea_cli.runfile import RunWriter
+
+    case = load_case(case="2dof")
+    c, Ts = case.control, case.rig.Ts
+    assert c is not None
+    C1, C2, _ = reference_amplitude(case, 0, 1.0)
+    t = signals.sample_times(20.0, Ts)
+    xr = np.full((len(t), 2), c.hold_m)
+    xr[:, 0] = signals.sinusoid_reference(t, C1, C2, 1.0)
+    ref = Reference.from_samples(xr, Ts)
+
+    def parts() -> tuple[list, list]:  # type: ignore[type-arg]
+        return (
+            [make_controller(case, i, "eerlsmc") for i in range(2)],
+            [RheologicalObserver(a.model.parameters(), Ts, make_velocity(c.velocity, Ts)) for a in case.axes],
+        )
+
+    fast_closed_loop(case, *parts(), ref)  # compile
+    t0 = time.perf_counter()
+    fast_closed_loop(case, *parts(), ref)
+    t_fast = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as d, open_rig("sim", case) as rig, RunWriter(Path(d) / "r.h5", {}) as w:
+        t0 = time.perf_counter()
+        run_closed_loop(rig, *parts(), ref, w, "s", {})
+        t_hal = time.perf_counter() - t0
+    print(
+        f"2-DOF EERLSMC closed loop, 20 s: compiled {t_fast * 1e3:.1f} ms = {20 / t_fast:.0f}x real time "
+        f"(target >= 1000x); through the HAL {t_hal:.2f} s = {20 / t_hal:.0f}x; ratio {t_hal / t_fast:.0f}x"
+    )
+
+
 def tables(cases: list[str], profile: str, tune: int) -> None:
     from dea_cli.tune import tune_axis, with_gains
 
@@ -92,6 +132,7 @@ def main() -> None:
     ap.add_argument("--tune", type=int, default=0, help="tune the gains first, with this many trials per axis")
     a = ap.parse_args()
     step_cost()
+    loop_speed()
     tables(a.cases.split(","), a.profile, a.tune)
 
 

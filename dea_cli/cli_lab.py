@@ -181,7 +181,7 @@ def control(
     analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
     model: ModelOpt = None,
     tune: Annotated[bool, typer.Option("--tune", help="tune the EERLSMC gains on the model's simulated loop")] = False,
-    tune_trials: Annotated[int, typer.Option("--tune-trials", min=1, help="optuna trials per axis")] = 30,
+    tune_trials: Annotated[int, typer.Option("--tune-trials", min=1, help="optuna trials per axis")] = 60,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from . import experiments as E
