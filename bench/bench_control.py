@@ -98,7 +98,7 @@ def tables(cases: list[str], profile: str, tune: int) -> None:
             simulated += max(c.cycles / r.frequency_hz, c.min_duration_s, 2.0 / r.frequency_hz)
         print(
             f"\n{name} ({profile}): closed and open loop simulated {simulated:.0f} s in {wall:.1f} s "
-            f"({simulated / wall:.0f}x real time; target for the closed loop >= 1000x)"
+            f"({simulated / wall:.0f}x real time through the HAL, every sample recorded)"
         )
         print(
             f"{'axis':4} {'f':>5} {'ctl':>10} {'e_m':>7} {'e_rms':>7} {'paper':>7} {'C_m um':>7} {'paper':>6}  target"
