@@ -141,6 +141,31 @@ def analyze(case: CaseConfig) -> list[dict[str, Any]]:
     return rows
 
 
+def make_observers(case: CaseConfig) -> list[RheologicalObserver]:
+    """One rheological observer per axis, on the config's models and velocity estimator."""
+    c, Ts = _section(case), case.rig.Ts
+    return [
+        RheologicalObserver(a.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz))
+        for a in case.axes
+    ]
+
+
+def tracking_reference(case: CaseConfig, axis: int, f: float, duration: float) -> tuple[Reference, float, float, float]:
+    """Eq. (34) at f on one axis (amplitude from :func:`reference_amplitude`) while the others hold ``hold_m``;
+    returns ``(reference, C1, C2, peak voltage needed)``."""
+    c, Ts = _section(case), case.rig.Ts
+    C1, C2, u_need = reference_amplitude(case, axis, f)
+    t = signals.sample_times(duration, Ts)
+    xr = np.full((len(t), len(case.axes)), c.hold_m)
+    xr[:, axis] = signals.sinusoid_reference(t, C1, C2, f)
+    return Reference.from_samples(xr, Ts), C1, C2, u_need
+
+
+def after_first_cycle(n: int, f: float, Ts: float) -> slice:
+    """The samples a metric uses: all but the first cycle (the start from rest)."""
+    return slice(min(int(round(1.0 / (f * Ts))), n - 2), n)
+
+
 def _duration(c: ControlSection, f: float) -> float:
     return max(c.cycles / f, c.min_duration_s, 2.0 / f)
 
@@ -176,10 +201,6 @@ class ControlRow:
     saturation: float = float("nan")
     chattering_v: float = float("nan")
     extra: dict[str, Any] = field(default_factory=dict)
-
-
-def _after_first_cycle(n: int, f: float, Ts: float) -> slice:
-    return slice(min(int(round(1.0 / (f * Ts))), n - 2), n)
 
 
 def run_control(
@@ -239,7 +260,7 @@ def run_control(
             x_lo, x_hi = float(x01.min()), float(x01.max())
             for f in freqs:
                 s = data[f]
-                keep = _after_first_cycle(s.n_samples, f, Ts)
+                keep = after_first_cycle(s.n_samples, f, Ts)
                 x, u = pick(s.data["x"], i)[keep], pick(s.data["u"], i)[keep]
                 xn = (x - x_lo) / (x_hi - x_lo)
                 un = (u - u.min()) / (u.max() - u.min())
@@ -252,17 +273,8 @@ def run_control(
             # closed loop
             for name, per_axis in zip(controllers, ctls):
                 for f in freqs:
-                    C1, C2, u_need = reference_amplitude(mc, i, f)
-                    t = signals.sample_times(_duration(c, f), Ts)
-                    xr = np.full((len(t), len(names)), c.hold_m)
-                    xr[:, i] = signals.sinusoid_reference(t, C1, C2, f)
-                    ref = Reference.from_samples(xr, Ts)
-                    obs = [
-                        RheologicalObserver(
-                            ax.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz)
-                        )
-                        for ax in mc.axes
-                    ]
+                    ref, C1, C2, u_need = tracking_reference(mc, i, f, _duration(c, f))
+                    obs = make_observers(mc)
                     run_closed_loop(
                         rig,
                         per_axis,
@@ -282,7 +294,7 @@ def run_control(
                         progress,
                     )
                     seg = writer.read().segments[-1]
-                    keep = _after_first_cycle(seg.n_samples, f, Ts)
+                    keep = after_first_cycle(seg.n_samples, f, Ts)
                     xs, xrs = seg.data["x"][keep], seg.data["x_r"][keep]
                     e_m, e_rms = prediction_errors(pick(xrs, i), pick(xs, i))
                     row = ControlRow(

@@ -10,10 +10,9 @@ import numpy as np
 
 from .closedloop import Reference, required_voltage, run_closed_loop
 from .config import CaseConfig
-from .control import _section, make_controller, reference_amplitude
+from .control import _section, make_controller, make_observers, reference_amplitude
 from .errors import DeaError
 from .metrics import chattering, prediction_errors
-from .observer import RheologicalObserver, make_velocity
 from .rig import open_rig
 from .runfile import RunWriter, SegmentData
 from .signals import tabulated
@@ -78,7 +77,6 @@ def run_track(
 ) -> TrackResult:
     """Track on the rig of ``case`` with the controllers built on ``model`` (default: ``case``)."""
     mc = model or case
-    c = _section(mc)
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
     x_r, n0, period = build_reference(mc, traj, x_unit)
@@ -93,10 +91,7 @@ def run_track(
                 f"{100 * over:.1f}% of the trajectory; expect saturation there"
             )
     ctls = [make_controller(mc, i, controller) for i in range(len(names))]
-    obs = [
-        RheologicalObserver(a.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz))
-        for a in mc.axes
-    ]
+    obs = make_observers(mc)
     attrs = {
         "command": command,
         "config_yaml": case.to_yaml(),

@@ -15,16 +15,12 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
 import optuna
 
-from . import signals
-from .closedloop import Reference
 from .config import CaseConfig
-from .control import _section, make_controller, reference_amplitude
+from .control import _section, after_first_cycle, make_controller, make_observers, tracking_reference
 from .fastloop import fast_closed_loop
 from .metrics import chattering, prediction_errors
-from .observer import RheologicalObserver, make_velocity
 
 __all__ = ["TuneResult", "tune_axis", "with_gains"]
 
@@ -50,26 +46,18 @@ def with_gains(case: CaseConfig, axis: str, gains: dict[str, float]) -> CaseConf
 
 
 def _objective(case: CaseConfig, axis: int, freqs: list[float], chatter_weight: float) -> float:
-    c = _section(case)
     Ts = case.rig.Ts
-    names = [a.name for a in case.axes]
     total = 0.0
     for f in freqs:
-        C1, C2, _ = reference_amplitude(case, axis, f)
-        t = signals.sample_times(max(2.0, 3.0 / f), Ts)
-        xr = np.full((len(t), len(names)), c.hold_m)
-        xr[:, axis] = signals.sinusoid_reference(t, C1, C2, f)
-        ctls = [make_controller(case, i, "eerlsmc") for i in range(len(names))]
-        obs = [
-            RheologicalObserver(a.model.parameters(), Ts, make_velocity(c.velocity, Ts, c.velocity_bandwidth_hz))
-            for a in case.axes
-        ]
-        run = fast_closed_loop(case, ctls, obs, Reference.from_samples(xr, Ts))  # type: ignore[arg-type]
-        if run.completed < len(t):  # the stroke left the sensor's range
+        ref, _, _, _ = tracking_reference(case, axis, f, max(2.0, 3.0 / f))
+        ctls = [make_controller(case, i, "eerlsmc") for i in range(len(case.axes))]
+        run = fast_closed_loop(case, ctls, make_observers(case), ref)  # type: ignore[arg-type]
+        n = len(ref.x)
+        if run.completed < n:  # the stroke left the sensor's range
             return 1e3
-        keep = slice(int(1 / (f * Ts)), None)
-        e_rms = prediction_errors(xr[keep, axis], run.x[keep, axis])[1]
-        total += e_rms + chatter_weight * 1e3 * chattering(run.u[keep, axis]) + 100 * run.saturated[axis] / len(t)
+        keep = after_first_cycle(n, f, Ts)
+        e_rms = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
+        total += e_rms + chatter_weight * 1e3 * chattering(run.u[keep, axis]) + 100 * run.saturated[axis] / n
     return total / len(freqs)
 
 
