@@ -121,6 +121,8 @@ class AxisIdentification:
     interrupted: bool = False
     seconds: float = 0.0
     sampler_seed: int = 0
+    predictions: list[np.ndarray] = field(default_factory=list)  # identified model, (1, N_j) per record
+    search_predictions: list[np.ndarray] = field(default_factory=list)  # the search's best
 
     @property
     def free_values(self) -> np.ndarray:
@@ -247,6 +249,8 @@ def identify_axis(
         interrupted=interrupted,
         seconds=time.perf_counter() - t0,
         sampler_seed=sd,
+        predictions=preds,
+        search_predictions=search_preds,
     )
 
 

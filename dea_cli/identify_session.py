@@ -144,11 +144,7 @@ def run_identify(
 def _write_results(
     writer: RunWriter, res: AxisIdentification, exps: list[Experiment], segment_of: dict[str, str]
 ) -> None:
-    from .fitting import predictions
-
-    preds = predictions(res.space, exps, res.free_values)
-    search = predictions(res.space, exps, res.search_values)
-    for ex, p, ps, err in zip(exps, preds, search, res.errors):
+    for ex, p, ps, err in zip(exps, res.predictions, res.search_predictions, res.errors):
         writer.add_to_segment(
             segment_of[ex.name],
             {
@@ -188,14 +184,13 @@ def _write_results(
 def identify_figures(report: IdentifyReport) -> list[Path]:
     """PNGs next to the run file: measured vs predicted per axis (Fig. 8), forces near 1 Hz (Fig. 9)."""
     from . import plots
-    from .fitting import predictions
     from .model import force_decomposition
-    from .simulate import simulate
+    from .replay import replay_states
 
     written = []
     for res in report.results:
         exps = report.experiments[res.axis]
-        preds = predictions(res.space, exps, res.free_values)
+        preds = res.predictions
         recs = [
             (ex.name.split("/", 1)[-1], np.arange(len(ex.x)) * ex.Ts, ex.x, p[0], ex.role, ex.frequency_hz)
             for ex, p in zip(exps, preds)
@@ -211,7 +206,7 @@ def identify_figures(report: IdentifyReport) -> list[Path]:
         sins = [ex for ex in exps if ex.frequency_hz is not None]
         if sins:
             ex = min(sins, key=lambda e: abs(np.log(e.frequency_hz)))  # nearest to 1 Hz
-            st = simulate(res.model, ex.u, ex.Ts)[:-1]
+            st = replay_states(res.model, ex.u, ex.Ts)
             fd = force_decomposition(res.model, st[:, 0], st[:, 1], st[:, 2:], ex.u)
             written.append(
                 plots.plot_forces(

@@ -14,21 +14,12 @@ import numpy as np
 
 from ..config import CaseConfig
 from ..plant import PlantArrays, Stepper
-from ..sections import Converter, Unmodeled
+from ..sections import Unmodeled
 from .base import Channel, Reading, Rig
 
-__all__ = ["NoiseSource", "SimRig", "open_sim_rig", "plant_arrays", "quantize", "rig_params"]
+__all__ = ["NoiseSource", "SimRig", "open_sim_rig", "plant_arrays", "rig_params"]
 
 _NOISE_BLOCK = 4096
-
-
-def quantize(v: np.ndarray, conv: Converter, *, toward_zero: bool = False) -> np.ndarray:
-    """Analog values (V) to the converter's codes, saturating at its range; nearest code, or the code
-    nearer zero with ``toward_zero`` (so the output never exceeds the request in magnitude)."""
-    lo, hi = conv.range_v
-    lsb = (hi - lo) / 2**conv.bits
-    v = np.asarray(v, dtype=float)
-    return np.array([_quantize(float(x), lo, lsb, 2.0**conv.bits - 1, toward_zero) for x in v.ravel()]).reshape(v.shape)
 
 
 @numba.njit(cache=True)
