@@ -31,19 +31,20 @@ from .console import console, err_console, progress_bar
 from .errors import DeaError
 
 
-def _tuned(mc: CaseConfig, trials: int, path: Path) -> CaseConfig:
-    """Tune every axis (dea control --tune), print the gains beside Table III, save them, return the config."""
+def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path) -> CaseConfig:
+    """Tune every axis (dea control --tune), print the gains beside Table III, save them, return the config
+    with them selected as ``control.retuned``."""
     import yaml
     from rich.table import Table
 
     from .console import TrialsBars
-    from .tune import tune_axis, with_gains
+    from .tune import tune_axis, with_retuned
 
-    bars = TrialsBars()
+    bars = TrialsBars("tune")
     results = []
     try:
         for i in range(len(mc.axes)):
-            results.append(tune_axis(mc, i, trials=trials, progress=bars(mc.axes[i].name)))
+            results.append(tune_axis(mc, i, trials=trials, ensemble=ensemble, progress=bars(mc.axes[i].name)))
     finally:
         bars.close()
     t = Table(title="EERLSMC gains: Table III (the paper's, by trial and error) and tuned here")
@@ -53,13 +54,20 @@ def _tuned(mc: CaseConfig, trials: int, path: Path) -> CaseConfig:
         for k in r.gains:
             t.add_row(r.axis, k, f"{r.table_iii[k]:.4g}", f"{r.gains[k]:.4g}")
         t.add_row(r.axis, "objective", f"{r.objective_table_iii:.3g}", f"{r.objective:.3g}")
-        mc = with_gains(mc, r.axis, r.gains)
-    t.caption = "objective: mean e_rms (%) over the control frequencies + chattering and saturation penalties"
+    r0 = results[0]
+    t.caption = (
+        f"objective: mean e_rms (%) over the control frequencies and {r0.ensemble} plants (the model's twin and "
+        f"{r0.ensemble - 1} with parameters scaled by exp({r0.spread:g} N(0,1))) + chattering and clamp penalties"
+    )
     console.print(t)
+    source = f"{_command()} ({r0.trials} trials, ensemble {r0.ensemble}, spread {r0.spread:g})"
+    mc = with_retuned(mc, {r.axis: r.gains for r in results}, source)
+    assert mc.control is not None
     gains_path = path.with_suffix(".gains.yaml")
     gains_path.parent.mkdir(parents=True, exist_ok=True)
-    gains_path.write_text(yaml.safe_dump({"control": {"eerlsmc": {r.axis: r.gains for r in results}}}))
-    console.print(f"tuned gains: {gains_path}")
+    retuned = {n: g.model_dump() for n, g in mc.control.retuned.items()}
+    gains_path.write_text(yaml.safe_dump({"control": {"gains": "retuned", "retuned": retuned}}, sort_keys=False))
+    console.print(f"tuned gains: {gains_path} (paste under the config's `control`)")
     return mc
 
 
@@ -170,7 +178,12 @@ def control(
     config: ConfigArg = None,
     case: CaseOpt = None,
     controller: Annotated[
-        list[str] | None, typer.Option("--controller", help="eerlsmc (default), pid, smc, supertwisting; repeatable")
+        list[str] | None,
+        typer.Option(
+            "--controller",
+            help="eerlsmc (the selected gains; eerlsmc:table_iii or eerlsmc:retuned for one set), pid, smc, "
+            "supertwisting; repeatable (default: EERLSMC with each shipped gain set)",
+        ),
     ] = None,
     freq: Annotated[list[float] | None, typer.Option("--freq", help="frequency, Hz (repeatable)")] = None,
     set_: SetOpt = None,
@@ -182,6 +195,9 @@ def control(
     model: ModelOpt = None,
     tune: Annotated[bool, typer.Option("--tune", help="tune the EERLSMC gains on the model's simulated loop")] = False,
     tune_trials: Annotated[int, typer.Option("--tune-trials", min=1, help="optuna trials per axis")] = 60,
+    tune_ensemble: Annotated[
+        int, typer.Option("--tune-ensemble", min=1, help="plants tuned on: the model's twin + perturbed ones")
+    ] = 6,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from . import experiments as E
@@ -203,12 +219,12 @@ def control(
         return
     path = E.default_run_path(out, "control", c)
     if tune:
-        mc = _tuned(mc, tune_trials, path)
+        mc = _tuned(mc, tune_trials, tune_ensemble, path)
     with cut_short_kept(path), progress_bar(0, f"control {c.name}") as advance:
         rows = run_control(
             c,
             path,
-            controllers=controller or ["eerlsmc"],
+            controllers=controller or None,
             frequencies=freq,
             backend=backend,
             command=_command(),

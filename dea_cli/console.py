@@ -227,7 +227,8 @@ def identify_tables(report: Any) -> list[Table]:
 class TrialsBars:
     """One progress bar per axis over the optimizer's trials, showing the best loss so far."""
 
-    def __init__(self) -> None:
+    def __init__(self, what: str = "identify") -> None:
+        self._what = what
         self._p: Progress | None = None
         self._tasks: dict[str, Any] = {}
 
@@ -248,7 +249,7 @@ class TrialsBars:
                 self._tasks[axis],
                 completed=done,
                 total=total,
-                description=f"identify axis {axis}: best loss {best:.3g}",
+                description=f"{self._what} axis {axis}: best {best:.3g}",
             )
 
         return update
@@ -272,7 +273,7 @@ def control_table(rows: list[Any], case_name: str) -> Table:
         t.add_column(h, justify="right")
     for r in rows:
         ref = paper_tracking(r.key).get(r.frequency_hz, {})
-        col = "open_loop" if r.controller == "open loop" else "eerlsmc" if r.controller == "eerlsmc" else ""
+        col = "open_loop" if r.controller == "open loop" else "eerlsmc" if r.controller.startswith("eerlsmc") else ""
         cells = [
             r.axis,
             f"{r.frequency_hz:g}",

@@ -30,12 +30,13 @@ from .model import static_equilibrium
 from .observer import RheologicalObserver, make_velocity
 from .rig import open_rig
 from .runfile import RunWriter
-from .sections import ControlSection
+from .sections import GAIN_SETS, ControlSection
 
 __all__ = [
     "CONTROLLERS",
     "ControlRow",
     "analyze",
+    "default_controllers",
     "gain_warnings",
     "make_controller",
     "reference_amplitude",
@@ -47,6 +48,11 @@ DISCRETE_GAIN_LIMIT = 1.5  # g Ts of the boundary layer above which a 1 kHz loop
 CONTROLLERS = ("eerlsmc", "pid", "smc", "supertwisting")
 
 
+def default_controllers(case: CaseConfig) -> list[str]:
+    """What `dea control` runs without --controller: EERLSMC with Table III and, where shipped, retuned gains."""
+    return ["eerlsmc:table_iii", "eerlsmc:retuned"] if _section(case).retuned else ["eerlsmc"]
+
+
 def _section(case: CaseConfig) -> ControlSection:
     if case.control is None:
         raise DeaError(f"case {case.name}: the config has no `control` section")
@@ -54,8 +60,9 @@ def _section(case: CaseConfig) -> ControlSection:
 
 
 def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
-    """A controller of one axis, by name, from the config's gains (SMC and super-twisting reuse Table III's
-    surface and K1/K2: the same loop, only the reaching law differs)."""
+    """A controller of one axis, by name, from the config's gains. ``eerlsmc`` uses the set ``control.gains``
+    selects, ``eerlsmc:table_iii`` / ``eerlsmc:retuned`` a given one; SMC and super-twisting reuse the selected
+    set's surface and K1/K2 (the same loop, only the reaching law differs)."""
     c = _section(case)
     a = case.axes[axis]
     mp, Ts, umax = a.model.parameters(), case.rig.Ts, a.voltage_limit_kv
@@ -66,7 +73,12 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
         return PID(g.kp, g.ki, g.kd, umax, Ts)
     if a.name not in c.eerlsmc:
         raise DeaError(f"control.eerlsmc has no gains for axis {a.name}")
-    e = c.eerlsmc[a.name]
+    name, _, which = name.partition(":")
+    if which and (name != "eerlsmc" or which not in GAIN_SETS):
+        raise DeaError(f"--controller {name}:{which}: a gain set is eerlsmc:{' or eerlsmc:'.join(GAIN_SETS)}")
+    if which == "retuned" and a.name not in c.retuned:
+        raise DeaError(f"--controller eerlsmc:retuned: control.retuned has no gains for axis {a.name}")
+    e = c.gain_set(a.name, which or None)
     if name == "eerlsmc":
         return EERLSMC(
             mp,
@@ -100,7 +112,7 @@ def gain_warnings(case: CaseConfig) -> list[str]:
         assert isinstance(ctl, SlidingModeController)
         gts = ctl.discrete_gain()
         if gts > DISCRETE_GAIN_LIMIT:
-            e = _section(case).eerlsmc[a.name]
+            e = _section(case).gain_set(a.name)
             scale = case.rig.Ts * (e.xi / a.model.m if e.form == "printed" else 1.0)
             target = 1.0
             omega = e.K2 / (target / scale - e.K1) if target / scale > e.K1 else float("inf")
@@ -123,7 +135,7 @@ def analyze(case: CaseConfig) -> list[dict[str, Any]]:
 
     rows = []
     for i, a in enumerate(case.axes):
-        e = _section(case).eerlsmc[a.name]
+        e = _section(case).gain_set(a.name)
         C1, _, _ = reference_amplitude(case, i, 0.1)
         delta0 = e.lam * 2 * C1
         g = e.K1 + e.K2 / e.omega
@@ -207,7 +219,7 @@ def run_control(
     case: CaseConfig,
     path: Path,
     *,
-    controllers: Sequence[str] = ("eerlsmc",),
+    controllers: Sequence[str] | None = None,
     frequencies: Sequence[float] | None = None,
     backend: str = "sim",
     command: str = "",
@@ -220,6 +232,7 @@ def run_control(
     the rig is always ``case`` (for the simulated rig, its plant)."""
     mc = model or case
     c = _section(mc)
+    controllers = list(controllers or default_controllers(mc))
     freqs = list(frequencies or c.frequencies_hz)
     names = [a.name for a in case.axes]
     ctls = [[make_controller(mc, i, n) for i in range(len(names))] for n in controllers]  # fail early

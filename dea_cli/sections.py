@@ -287,6 +287,19 @@ class EerlsmcGains(_Strict):
     )
 
 
+class RetunedGains(_Strict):
+    """EERLSMC gains retuned by `dea control --tune` (the rest of the set stays Table III's)."""
+
+    lam: Pos
+    K1: Pos
+    K2: Pos
+    omega: Pos
+    source: str = Field("", description="how they were tuned (command, ensemble, seed)")
+
+
+GAIN_SETS = ("table_iii", "retuned")
+
+
 class PidGains(_Strict):
     kp: float = Field(description="kV^2 per m of error")
     ki: float = Field(description="kV^2 per m s")
@@ -309,4 +322,30 @@ class ControlSection(_Strict):
     )
     track_period_s: Pos = Field(10.0, description="period of `dea track` trajectories, s")
     eerlsmc: dict[str, EerlsmcGains] = Field(description="per axis name: Table III gains")
+    retuned: dict[str, RetunedGains] = Field(
+        default_factory=dict, description="per axis name: lambda, K1, K2, omega retuned for a 1 ms loop"
+    )
+    gains: Literal["table_iii", "retuned"] = Field(
+        "table_iii", description="the EERLSMC gain set `--controller eerlsmc` uses"
+    )
     pid: dict[str, PidGains] = Field(default_factory=dict, description="per axis name: PID baseline gains")
+
+    @model_validator(mode="after")
+    def _gain_sets(self) -> ControlSection:
+        for name in self.retuned:
+            if name not in self.eerlsmc:
+                raise FieldProblem(f"retuned.{name}", f"no axis {name!r} under control.eerlsmc")
+        if self.gains == "retuned":
+            missing = [n for n in self.eerlsmc if n not in self.retuned]
+            if missing:
+                raise FieldProblem("gains", f"'retuned' needs control.retuned for axis {', '.join(missing)}")
+        return self
+
+    def gain_set(self, axis: str, which: str | None = None) -> EerlsmcGains:
+        """The EERLSMC gains of an axis: Table III, or Table III with the retuned lambda, K1, K2, omega."""
+        which = which or self.gains
+        e = self.eerlsmc[axis]
+        if which == "table_iii":
+            return e
+        r = self.retuned[axis]
+        return e.model_copy(update={"lam": r.lam, "K1": r.K1, "K2": r.K2, "omega": r.omega})

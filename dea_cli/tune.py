@@ -1,12 +1,17 @@
 """`dea control --tune`: EERLSMC gains tuned with optuna on the simulated closed loop built from the model.
 
 The paper tuned Table III by trial and error. Here lambda, K1, K2 and omega of each axis are searched (log
-scale, within decades around Table III) on the simulated rig whose plant *is* the controller's model (the
-identified one with ``--model``), with the rig's noise, quantization and limits; xi, beta, gamma, alpha and
-the form stay as configured. Each trial runs the compiled loop of :mod:`dea_cli.fastloop` (the same
-samples as the HAL loop). Objective per trial: the mean e_rms (%) over the control frequencies (two
-cycles each, at least 2 s, after the first cycle) plus ``chatter_weight`` times the chattering of the applied
-voltage (V) plus 100 times the fraction of clamped samples.
+scale, within decades around Table III) on simulated rigs built from the controller's model (the identified
+one with ``--model``), with the rig's noise, quantization and limits; xi, beta, gamma, alpha and the form stay
+as configured. Each trial runs the compiled loop of :mod:`dea_cli.fastloop` (the same samples as the HAL loop).
+
+Tuning on the model's exact twin overfits it: gains that exploit a perfect model ring on a real actuator.
+So the loop is run on an *ensemble*: the twin plus ``ensemble - 1`` plants whose every parameter is the
+model's times ``exp(spread N(0, 1))`` (seeded, and each with its own sensor noise), while the controller and
+observer keep the nominal model. Objective per trial: over the ensemble, the mean of the per-plant mean
+e_rms (%) over the control frequencies (two cycles each, at least 2 s, after the first cycle) plus
+``chatter_weight`` times the chattering of the applied voltage (V) plus ``clamp_weight`` times the fraction
+of clamped samples.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
 import optuna
 
 from .config import CaseConfig
@@ -22,9 +28,10 @@ from .control import _section, after_first_cycle, make_controller, make_observer
 from .fastloop import fast_closed_loop
 from .metrics import chattering, prediction_errors
 
-__all__ = ["TuneResult", "tune_axis", "with_gains"]
+__all__ = ["TuneResult", "perturbed_plants", "tune_axis", "with_gains", "with_retuned"]
 
 TUNED = ("lam", "K1", "K2", "omega")
+PERTURBED = ("m", "eta0", "p", "q", "a", "b", "c", "k", "eta")
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
@@ -36,29 +43,75 @@ class TuneResult:
     objective: float
     objective_table_iii: float
     trials: int
+    ensemble: int
+    spread: float
 
 
 def with_gains(case: CaseConfig, axis: str, gains: dict[str, float]) -> CaseConfig:
-    """The config with an axis's EERLSMC gains replaced."""
+    """The config with an axis's Table III slot (``control.eerlsmc``) replaced."""
     data = case.model_dump(mode="json")
     data["control"]["eerlsmc"][axis].update(gains)
     return CaseConfig.model_validate(data)
 
 
-def _objective(case: CaseConfig, axis: int, freqs: list[float], chatter_weight: float) -> float:
-    Ts = case.rig.Ts
+def with_retuned(case: CaseConfig, gains: dict[str, dict[str, float]], source: str = "") -> CaseConfig:
+    """The config with retuned gains for the given axes (the others keep theirs, or Table III's), selected."""
+    data = case.model_dump(mode="json")
+    c = data["control"]
+    for name, e in c["eerlsmc"].items():
+        if name in gains:
+            c["retuned"][name] = {**{k: float(gains[name][k]) for k in TUNED}, "source": source}
+        elif name not in c["retuned"]:
+            c["retuned"][name] = {**{k: e[k] for k in TUNED}, "source": "Table III"}
+    c["gains"] = "retuned"
+    return CaseConfig.model_validate(data)
+
+
+def _selected(case: CaseConfig) -> CaseConfig:
+    """The config with every axis's selected gain set written into the Table III slot (what trials vary)."""
+    data = case.model_dump(mode="json")
+    c = _section(case)
+    for name in c.eerlsmc:
+        data["control"]["eerlsmc"][name] = c.gain_set(name).model_dump(mode="json")
+    data["control"].update(retuned={}, gains="table_iii")
+    return CaseConfig.model_validate(data)
+
+
+def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> list[CaseConfig]:
+    """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1))."""
+    data = case.model_dump(mode="json")
+    data["plant"]["profile"] = "twin"
+    out = [CaseConfig.model_validate(data)]
+    rng = np.random.default_rng(seed)
+    for j in range(1, count):
+        d = case.model_dump(mode="json")
+        d["plant"]["profile"] = "twin"
+        d["plant"]["seed"] = int(case.plant.seed) + j
+        for ax in d["axes"]:
+            for key in PERTURBED:
+                v = np.asarray(ax["model"][key], dtype=float)
+                ax["model"][key] = (v * np.exp(spread * rng.standard_normal(v.shape))).tolist()
+        out.append(CaseConfig.model_validate(d))
+    return out
+
+
+def _objective(
+    model: CaseConfig, plants: list[CaseConfig], axis: int, freqs: list[float], weights: tuple[float, float]
+) -> float:
+    Ts = model.rig.Ts
     total = 0.0
-    for f in freqs:
-        ref, _, _, _ = tracking_reference(case, axis, f, max(2.0, 3.0 / f))
-        ctls = [make_controller(case, i, "eerlsmc") for i in range(len(case.axes))]
-        run = fast_closed_loop(case, ctls, make_observers(case), ref)  # type: ignore[arg-type]
-        n = len(ref.x)
-        if run.completed < n:  # the stroke left the sensor's range
-            return 1e3
-        keep = after_first_cycle(n, f, Ts)
-        e_rms = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
-        total += e_rms + chatter_weight * 1e3 * chattering(run.u[keep, axis]) + 100 * run.saturated[axis] / n
-    return total / len(freqs)
+    refs = [tracking_reference(model, axis, f, max(2.0, 3.0 / f))[0] for f in freqs]
+    for plant in plants:
+        for f, ref in zip(freqs, refs):
+            ctls = [make_controller(model, i, "eerlsmc") for i in range(len(model.axes))]
+            run = fast_closed_loop(plant, ctls, make_observers(model), ref)  # type: ignore[arg-type]
+            n = len(ref.x)
+            if run.completed < n:  # the stroke left the sensor's range
+                return 1e3
+            keep = after_first_cycle(n, f, Ts)
+            e_rms = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
+            total += e_rms + weights[0] * 1e3 * chattering(run.u[keep, axis]) + weights[1] * run.saturated[axis] / n
+    return total / (len(freqs) * len(plants))
 
 
 def tune_axis(
@@ -67,27 +120,34 @@ def tune_axis(
     *,
     trials: int = 40,
     seed: int = 0,
-    chatter_weight: float = 0.05,
+    chatter_weight: float = 0.02,
+    clamp_weight: float = 10.0,
+    ensemble: int = 6,
+    spread: float = 0.05,
     progress: Callable[[int, int, float], None] | None = None,
 ) -> TuneResult:
-    """Tune one axis's EERLSMC on the twin of ``case``'s model (profile twin: the plant is the model)."""
-    data = case.model_dump(mode="json")
-    data["plant"]["profile"] = "twin"
-    twin = CaseConfig.model_validate(data)
-    c = _section(twin)
-    name = twin.axes[axis].name
+    """Tune one axis's EERLSMC on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin)."""
+    model = _selected(perturbed_plants(case, 1, 0.0, seed)[0])
+    plants = perturbed_plants(case, ensemble, spread, seed)
+    c = _section(case)
+    name = model.axes[axis].name
     base = {k: float(getattr(c.eerlsmc[name], k)) for k in TUNED}
     freqs = list(c.frequencies_hz)
+    weights = (chatter_weight, clamp_weight)
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
-    ref_obj = _objective(twin, axis, freqs, chatter_weight)
-    study.enqueue_trial(base)  # Table III itself is the first candidate
+    ref_obj = _objective(with_gains(model, name, base), plants, axis, freqs, weights)
+    study.enqueue_trial(base)  # Table III itself is the first candidate, then any shipped retuned set
+    if name in c.retuned:
+        study.enqueue_trial({k: float(getattr(c.retuned[name], k)) for k in TUNED})
     for k in range(trials):
         tr = study.ask({n: optuna.distributions.FloatDistribution(base[n] / 30, base[n] * 30, log=True) for n in TUNED})
         try:
-            value = _objective(with_gains(twin, name, dict(tr.params)), axis, freqs, chatter_weight)
+            value = _objective(with_gains(model, name, dict(tr.params)), plants, axis, freqs, weights)
         except Exception:  # gains the config rejects (e.g. a reference the model cannot reach)
             value = 1e3
         study.tell(tr, value if math.isfinite(value) else 1e3)
         if progress is not None:
             progress(k + 1, trials, study.best_value)
-    return TuneResult(name, dict(study.best_params), base, float(study.best_value), float(ref_obj), trials)
+    return TuneResult(
+        name, dict(study.best_params), base, float(study.best_value), float(ref_obj), trials, ensemble, spread
+    )
