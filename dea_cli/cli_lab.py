@@ -38,13 +38,12 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path) -> CaseConfig
     from rich.table import Table
 
     from .console import TrialsBars
-    from .tune import tune_axis, with_retuned
+    from .tune import tune_case
 
     bars = TrialsBars("tune")
-    results = []
+    source = f"{_command()} ({trials} trials, ensemble {ensemble})"
     try:
-        for i in range(len(mc.axes)):
-            results.append(tune_axis(mc, i, trials=trials, ensemble=ensemble, progress=bars(mc.axes[i].name)))
+        tuned, results = tune_case(mc, trials=trials, ensemble=ensemble, source=source, progress=bars)
     finally:
         bars.close()
     t = Table(title="EERLSMC gains: Table III (the paper's, by trial and error) and tuned here")
@@ -56,12 +55,12 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path) -> CaseConfig
         t.add_row(r.axis, "objective", f"{r.objective_table_iii:.3g}", f"{r.objective:.3g}")
     r0 = results[0]
     t.caption = (
-        f"objective: mean e_rms (%) over the control frequencies and {r0.ensemble} plants (the model's twin and "
-        f"{r0.ensemble - 1} with parameters scaled by exp({r0.spread:g} N(0,1))) + chattering and clamp penalties"
+        f"objective: mean e_rms (%) (+ C_rms of held axes) over axes, frequencies and {r0.ensemble} plants (the "
+        f"model's twin, {r0.ensemble - 1} with parameters scaled by exp({r0.spread:g} N(0,1)), every second one "
+        "with a sample of sensor lag) + chattering and clamp penalties"
     )
     console.print(t)
-    source = f"{_command()} ({r0.trials} trials, ensemble {r0.ensemble}, spread {r0.spread:g})"
-    mc = with_retuned(mc, {r.axis: r.gains for r in results}, source)
+    mc = tuned
     assert mc.control is not None
     gains_path = path.with_suffix(".gains.yaml")
     gains_path.parent.mkdir(parents=True, exist_ok=True)

@@ -8,10 +8,11 @@ as configured. Each trial runs the compiled loop of :mod:`dea_cli.fastloop` (the
 Tuning on the model's exact twin overfits it: gains that exploit a perfect model ring on a real actuator.
 So the loop is run on an *ensemble*: the twin plus ``ensemble - 1`` plants whose every parameter is the
 model's times ``exp(spread N(0, 1))`` (seeded, and each with its own sensor noise), while the controller and
-observer keep the nominal model. Objective per trial: over the ensemble, the mean of the per-plant mean
-e_rms (%) over the control frequencies (two cycles each, at least 2 s, after the first cycle) plus
-``chatter_weight`` times the chattering of the applied voltage (V) plus ``clamp_weight`` times the fraction
-of clamped samples.
+observer keep the nominal model; every second perturbed plant also gets one sample of sensor lag. Objective
+per trial: the mean over the ensemble, the axes and the control frequencies (two cycles each, at least 2 s,
+after the first cycle) of the tracking axis's e_rms (%), the holding axes' C_rms (in % of the reference span),
+``chatter_weight`` times the chattering of every axis's applied voltage (V) and ``clamp_weight`` times its
+fraction of clamped samples.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from .control import _section, after_first_cycle, make_controller, make_observer
 from .fastloop import fast_closed_loop
 from .metrics import chattering, prediction_errors
 
-__all__ = ["TuneResult", "perturbed_plants", "tune_axis", "with_gains", "with_retuned"]
+__all__ = ["TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
 
 TUNED = ("lam", "K1", "K2", "omega")
 PERTURBED = ("m", "eta0", "p", "q", "a", "b", "c", "k", "eta")
@@ -78,15 +79,20 @@ def _selected(case: CaseConfig) -> CaseConfig:
 
 
 def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> list[CaseConfig]:
-    """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1))."""
+    """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
+    every second perturbed plant also has one sample of sensor lag (the latency a model never has)."""
     data = case.model_dump(mode="json")
-    data["plant"]["profile"] = "twin"
+    data["plant"].update(profile="twin", lab={})
     out = [CaseConfig.model_validate(data)]
     rng = np.random.default_rng(seed)
     for j in range(1, count):
         d = case.model_dump(mode="json")
-        d["plant"]["profile"] = "twin"
-        d["plant"]["seed"] = int(case.plant.seed) + j
+        lag = case.rig.Ts if j % 2 == 0 else 0.0
+        d["plant"].update(
+            seed=int(case.plant.seed) + j,
+            profile="lab" if lag else "twin",
+            lab={a["name"]: {"sensor_lag_s": lag} for a in d["axes"]} if lag else {},
+        )
         for ax in d["axes"]:
             for key in PERTURBED:
                 v = np.asarray(ax["model"][key], dtype=float)
@@ -95,23 +101,30 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> 
     return out
 
 
-def _objective(
-    model: CaseConfig, plants: list[CaseConfig], axis: int, freqs: list[float], weights: tuple[float, float]
-) -> float:
-    Ts = model.rig.Ts
-    total = 0.0
-    refs = [tracking_reference(model, axis, f, max(2.0, 3.0 / f))[0] for f in freqs]
-    for plant in plants:
-        for f, ref in zip(freqs, refs):
-            ctls = [make_controller(model, i, "eerlsmc") for i in range(len(model.axes))]
-            run = fast_closed_loop(plant, ctls, make_observers(model), ref)  # type: ignore[arg-type]
-            n = len(ref.x)
-            if run.completed < n:  # the stroke left the sensor's range
-                return 1e3
-            keep = after_first_cycle(n, f, Ts)
-            e_rms = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
-            total += e_rms + weights[0] * 1e3 * chattering(run.u[keep, axis]) + weights[1] * run.saturated[axis] / n
-    return total / (len(freqs) * len(plants))
+def _objective(model: CaseConfig, plants: list[CaseConfig], freqs: list[float], weights: tuple[float, float]) -> float:
+    """Mean over plants and over every axis tracking at every frequency (the others holding) of e_rms of the
+    tracking axis, plus C_rms of the holding axes in % of the reference span, plus the penalties (all axes)."""
+    Ts, na = model.rig.Ts, len(model.axes)
+    hold = _section(model).hold_m
+    total, count = 0.0, 0
+    for axis in range(na):
+        refs = [tracking_reference(model, axis, f, max(2.0, 3.0 / f)) for f in freqs]
+        for plant in plants:
+            for f, (ref, C1, _, _) in zip(freqs, refs):
+                ctls = [make_controller(model, i, "eerlsmc") for i in range(na)]
+                run = fast_closed_loop(plant, ctls, make_observers(model), ref)  # type: ignore[arg-type]
+                n = len(ref.x)
+                if run.completed < n:  # the stroke left the sensor's range
+                    return 1e3
+                keep = after_first_cycle(n, f, Ts)
+                value = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
+                for i in range(na):
+                    if i != axis:
+                        value += 100 * float(np.sqrt(np.mean((run.x[keep, i] - hold) ** 2))) / (2 * C1)
+                    value += weights[0] * 1e3 * chattering(run.u[keep, i]) + weights[1] * run.saturated[i] / n
+                total += value
+                count += 1
+    return total / count
 
 
 def tune_axis(
@@ -126,7 +139,8 @@ def tune_axis(
     spread: float = 0.05,
     progress: Callable[[int, int, float], None] | None = None,
 ) -> TuneResult:
-    """Tune one axis's EERLSMC on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin)."""
+    """Tune one axis's EERLSMC on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the
+    other axes keep their selected gains (tune them in turn, passing the result on: :func:`tune_case`)."""
     model = _selected(perturbed_plants(case, 1, 0.0, seed)[0])
     plants = perturbed_plants(case, ensemble, spread, seed)
     c = _section(case)
@@ -135,14 +149,14 @@ def tune_axis(
     freqs = list(c.frequencies_hz)
     weights = (chatter_weight, clamp_weight)
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
-    ref_obj = _objective(with_gains(model, name, base), plants, axis, freqs, weights)
+    ref_obj = _objective(with_gains(model, name, base), plants, freqs, weights)
     study.enqueue_trial(base)  # Table III itself is the first candidate, then any shipped retuned set
     if name in c.retuned:
         study.enqueue_trial({k: float(getattr(c.retuned[name], k)) for k in TUNED})
     for k in range(trials):
         tr = study.ask({n: optuna.distributions.FloatDistribution(base[n] / 30, base[n] * 30, log=True) for n in TUNED})
         try:
-            value = _objective(with_gains(model, name, dict(tr.params)), plants, axis, freqs, weights)
+            value = _objective(with_gains(model, name, dict(tr.params)), plants, freqs, weights)
         except Exception:  # gains the config rejects (e.g. a reference the model cannot reach)
             value = 1e3
         study.tell(tr, value if math.isfinite(value) else 1e3)
@@ -151,3 +165,23 @@ def tune_axis(
     return TuneResult(
         name, dict(study.best_params), base, float(study.best_value), float(ref_obj), trials, ensemble, spread
     )
+
+
+def tune_case(
+    case: CaseConfig,
+    *,
+    trials: int = 60,
+    ensemble: int = 6,
+    seed: int = 0,
+    source: str = "",
+    progress: Callable[[str], Callable[[int, int, float], None]] | None = None,
+) -> tuple[CaseConfig, list[TuneResult]]:
+    """Tune every axis in turn (each on the gains already tuned for the ones before it); returns the config
+    with the tuned gains as its selected ``control.retuned`` set, and the per-axis results."""
+    results = []
+    for i, a in enumerate(case.axes):
+        bar = progress(a.name) if progress is not None else None
+        r = tune_axis(case, i, trials=trials, ensemble=ensemble, seed=seed, progress=bar)
+        results.append(r)
+        case = with_retuned(case, {r.axis: r.gains}, source)
+    return case, results

@@ -1,0 +1,113 @@
+"""EERLSMC gain sets: Table III and retuned ones in the config, the robust `--tune` ensemble, and the
+`dea control --tune` round trip (the saved gains load back as the config's retuned set)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from dea_cli.cli import app
+from dea_cli.config import load_case
+from dea_cli.control import default_controllers, make_controller
+from dea_cli.errors import DeaError
+from dea_cli.tune import PERTURBED, TUNED, perturbed_plants, tune_axis, with_retuned
+
+RETUNED = {"lam": 5.0, "K1": 0.8, "K2": 0.3, "omega": 3e-4}
+
+
+def _flat(case, axis: int = 0) -> np.ndarray:  # type: ignore[no-untyped-def]
+    m = case.axes[axis].model
+    return np.concatenate([np.atleast_1d(np.asarray(getattr(m, k), dtype=float)) for k in PERTURBED])
+
+
+def test_ensemble_is_the_twin_plus_seeded_perturbations() -> None:
+    case = load_case(case="conical", overrides=["plant.profile=lab"])
+    plants = perturbed_plants(case, 40, 0.05, seed=3)
+    assert all(p.plant.profile == "twin" for p in plants)
+    assert np.array_equal(_flat(plants[0]), _flat(case))  # member 0 is the model's exact twin
+    logs = np.concatenate([np.log(_flat(p)[_flat(case) != 0] / _flat(case)[_flat(case) != 0]) for p in plants[1:]])
+    assert 0.04 < logs.std() < 0.06 and abs(logs.mean()) < 0.01
+    assert len({p.plant.seed for p in plants}) == 40  # each member has its own sensor noise
+    again = perturbed_plants(case, 40, 0.05, seed=3)
+    assert all(np.array_equal(_flat(a), _flat(b)) for a, b in zip(plants, again))
+
+
+def test_retuned_gains_are_selected_and_reported_beside_table_iii() -> None:
+    case = with_retuned(load_case(case="conical"), {"x": RETUNED}, "by hand")
+    assert case.control is not None and case.control.gains == "retuned"
+    assert make_controller(case, 0, "eerlsmc").lam == RETUNED["lam"]  # type: ignore[attr-defined]
+    assert make_controller(case, 0, "eerlsmc:table_iii").lam == 2.0  # type: ignore[attr-defined]
+    assert RETUNED["K1"] == make_controller(case, 0, "eerlsmc:retuned").law.K1  # type: ignore[attr-defined]
+    assert default_controllers(case) == ["eerlsmc:table_iii", "eerlsmc:retuned"]
+    assert default_controllers(load_case(case="conical", overrides=["control.retuned={}"])) == ["eerlsmc"]
+    with pytest.raises(DeaError, match="gain set"):
+        make_controller(case, 0, "eerlsmc:bogus")
+
+
+def test_selecting_retuned_gains_that_are_not_there_is_a_config_error(tmp_path: Path) -> None:
+    res = CliRunner().invoke(
+        app,
+        [
+            "control",
+            "--case",
+            "conical",
+            "--set",
+            "control.retuned={}",
+            "--set",
+            "control.gains=retuned",
+            "--out",
+            str(tmp_path),
+        ],
+    )
+    assert res.exit_code == 2
+    flat = "".join(res.output.split())
+    assert "control.gains" in flat and "control.retunedforaxisx" in flat
+    assert not list(tmp_path.iterdir())
+
+
+def test_robust_tuning_starts_from_table_iii_and_never_does_worse() -> None:
+    case = load_case(case="planar", overrides=["control.frequencies_hz=[1.0]"])
+    r = tune_axis(case, 0, trials=3, seed=1, ensemble=3)
+    assert set(r.gains) == set(TUNED) and (r.ensemble, r.spread) == (3, 0.05)
+    assert r.objective <= r.objective_table_iii + 1e-9  # Table III is the first trial; every rig is seeded
+    for k, v in r.gains.items():
+        assert r.table_iii[k] / 30 <= v <= r.table_iii[k] * 30
+
+
+def test_cli_tune_saves_gains_that_load_back_as_the_retuned_set(tmp_path: Path) -> None:
+    res = CliRunner().invoke(
+        app,
+        [
+            "control",
+            "--case",
+            "conical",
+            "--freq",
+            "1",
+            "--set",
+            "control.cycles=2",
+            "--set",
+            "control.retuned={}",
+            "--tune",
+            "--tune-trials",
+            "2",
+            "--tune-ensemble",
+            "2",
+            "--out",
+            str(tmp_path),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "eerlsmc:table_iii" in res.output and "eerlsmc:retuned" in res.output
+    saved = yaml.safe_load(next(tmp_path.glob("*.gains.yaml")).read_text())["control"]
+    assert saved["gains"] == "retuned" and set(saved["retuned"]["x"]) == {*TUNED, "source"}
+    assert "(2 trials, ensemble 2, spread 0.05)" in saved["retuned"]["x"]["source"]
+    data = load_case(case="conical").model_dump(mode="json")
+    data["control"].update(saved)
+    cfg = tmp_path / "tuned.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    tuned = load_case(cfg)
+    assert tuned.control is not None and tuned.control.gain_set("x").lam == pytest.approx(saved["retuned"]["x"]["lam"])
