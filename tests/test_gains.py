@@ -27,7 +27,11 @@ def _flat(case, axis: int = 0) -> np.ndarray:  # type: ignore[no-untyped-def]
 def test_ensemble_is_the_twin_plus_seeded_perturbations() -> None:
     case = load_case(case="conical", overrides=["plant.profile=lab"])
     plants = perturbed_plants(case, 40, 0.05, seed=3)
-    assert all(p.plant.profile == "twin" for p in plants)
+    assert plants[0].plant.profile == "twin"  # no unmodeled effect: not the lab profile's (unknown to a user)
+    for j, p in enumerate(plants[1:], 1):  # every second one: only a sample of sensor lag
+        lag = [u.sensor_lag_s for u in p.plant.lab.values()] if p.plant.profile == "lab" else [0.0]
+        assert lag == ([case.rig.Ts] if j % 2 == 0 else [0.0])
+        assert all(not u.extra_units and u.cubic == 0 and u.second_mode is None for u in p.plant.lab.values())
     assert np.array_equal(_flat(plants[0]), _flat(case))  # member 0 is the model's exact twin
     logs = np.concatenate([np.log(_flat(p)[_flat(case) != 0] / _flat(case)[_flat(case) != 0]) for p in plants[1:]])
     assert 0.04 < logs.std() < 0.06 and abs(logs.mean()) < 0.01
