@@ -41,9 +41,9 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path) -> CaseConfig
     from .tune import tune_case
 
     bars = TrialsBars("tune")
-    source = f"{_command()} ({trials} trials, ensemble {ensemble})"
+    source = f"{_command()} ({trials} trials, ensemble {ensemble}, spread 0.05)"
     try:
-        tuned, results = tune_case(mc, trials=trials, ensemble=ensemble, source=source, progress=bars)
+        tuned, results = tune_case(mc, trials=trials, ensemble=ensemble, spread=0.05, source=source, progress=bars)
     finally:
         bars.close()
     t = Table(title="EERLSMC gains: Table III (the paper's, by trial and error) and tuned here")

@@ -172,6 +172,7 @@ def tune_case(
     *,
     trials: int = 60,
     ensemble: int = 6,
+    spread: float = 0.05,
     seed: int = 0,
     source: str = "",
     progress: Callable[[str], Callable[[int, int, float], None]] | None = None,
@@ -181,7 +182,7 @@ def tune_case(
     results = []
     for i, a in enumerate(case.axes):
         bar = progress(a.name) if progress is not None else None
-        r = tune_axis(case, i, trials=trials, ensemble=ensemble, seed=seed, progress=bar)
+        r = tune_axis(case, i, trials=trials, ensemble=ensemble, spread=spread, seed=seed, progress=bar)
         results.append(r)
         case = with_retuned(case, {r.axis: r.gains}, source)
     return case, results
