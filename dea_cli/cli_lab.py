@@ -190,6 +190,7 @@ def control(
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
     out: OutOpt = Path("runs"),
+    plot: PlotOpt = True,
     analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
     model: ModelOpt = None,
     tune: Annotated[bool, typer.Option("--tune", help="tune the EERLSMC gains on the model's simulated loop")] = False,
@@ -232,6 +233,12 @@ def control(
         )
     console.print(control_table(rows, c.name))
     console.print(f"run file: {path}")
+    if plot:
+        from .plots import plot_control
+        from .runfile import read_run
+
+        for fig in plot_control(read_run(path), path):
+            console.print(f"figure:   {fig}")
 
 
 @app.command()
@@ -297,18 +304,8 @@ def track(
         s = r.segment
         x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
         names = [a.name for a in c.axes]
-        figs = [
-            plots.plot_tracking(
-                s.data["t"],
-                xr,
-                x,
-                u,
-                names,
-                r.start,
-                f"{c.name}: {controller}, {traj} (Figs. 10, 11)",
-                path.with_suffix(".png"),
-            )
-        ]
+        rows = [(f"axis {n}", s.data["t"], xr[:, i], x[:, i], u[:, i], r.start) for i, n in enumerate(names)]
+        figs = [plots.plot_tracking(rows, f"{c.name}: {controller}, {traj} (Figs. 10, 11)", path.with_suffix(".png"))]
         if len(names) == 2:
             figs.append(
                 plots.plot_drawing(xr, x, r.start, f"{c.name}: {traj} (Fig. 13)", path.with_name(f"{path.stem}_xy.png"))

@@ -14,7 +14,15 @@ import numpy as np
 from .analysis import cycle_bounds
 from .runfile import RunData
 
-__all__ = ["plot_drawing", "plot_forces", "plot_identification", "plot_sinusoid", "plot_sweep", "plot_tracking"]
+__all__ = [
+    "plot_control",
+    "plot_drawing",
+    "plot_forces",
+    "plot_identification",
+    "plot_sinusoid",
+    "plot_sweep",
+    "plot_tracking",
+]
 
 MM = 1e3
 
@@ -140,35 +148,30 @@ def plot_identification(
 
 
 def plot_tracking(
-    t: np.ndarray,
-    x_r: np.ndarray,
-    x: np.ndarray,
-    u: np.ndarray,
-    axes_names: list[str],
-    start: int,
-    title: str,
-    path: Path,
+    rows: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]], title: str, path: Path
 ) -> Path:
-    """Per axis (Figs. 10, 11): x and x_r against time, x against x_r, the applied voltage, and the normalized
-    x_r-U-x relation (the controller's inverse hysteresis). Arrays (N, axes); ``start`` ends the lead-in."""
-    n = len(axes_names)
-    fig, axs = plt.subplots(n, 4, figsize=(17, 3.2 * n), squeeze=False, gridspec_kw={"width_ratios": [2.2, 1, 1.6, 1]})
+    """Figs. 10, 11, one row per ``(label, t, x_r, x, u, start)`` (an axis, or a frequency): x and x_r against
+    time, x against x_r, the applied voltage, and the normalized x_r-U-x relation (the controller's inverse
+    hysteresis); 1-D arrays, ``start`` ends the lead-in (or the first cycle)."""
+    fig, axs = plt.subplots(
+        len(rows), 4, figsize=(17, 3.2 * len(rows)), squeeze=False, gridspec_kw={"width_ratios": [2.2, 1, 1.6, 1]}
+    )
 
     def norm(a: np.ndarray) -> np.ndarray:
         return (a - a.min()) / max(a.max() - a.min(), 1e-300)
 
-    for i, (row, name) in enumerate(zip(axs, axes_names)):
-        row[0].plot(t, x_r[:, i] * MM, lw=1.0, color="0.3", ls="--", label="reference x_r")
-        row[0].plot(t, x[:, i] * MM, lw=0.8, color="C0", label="measured x")
+    for row, (label, t, x_r, x, u, start) in zip(axs, rows):
+        row[0].plot(t, x_r * MM, lw=1.0, color="0.3", ls="--", label="reference x_r")
+        row[0].plot(t, x * MM, lw=0.8, color="C0", label="measured x")
         row[0].axvline(t[start], color="0.7", lw=0.8)
-        row[0].set_ylabel(f"x_{name} (mm)")
+        row[0].set_ylabel(f"x (mm), {label}")
         row[0].legend(fontsize=7)
-        row[1].plot(x_r[start:, i] * MM, x[start:, i] * MM, lw=0.6)
+        row[1].plot(x_r[start:] * MM, x[start:] * MM, lw=0.6)
         row[1].set_xlabel("x_r (mm)")
         row[1].set_ylabel("x (mm)")
-        row[2].plot(t, u[:, i], lw=0.6, color="C1")
-        row[2].set_ylabel(f"U_{name} (kV)")
-        xr_n, u_n, x_n = norm(x_r[start:, i]), norm(u[start:, i]), norm(x[start:, i])
+        row[2].plot(t, u, lw=0.6, color="C1")
+        row[2].set_ylabel("U (kV)")
+        xr_n, u_n, x_n = norm(x_r[start:]), norm(u[start:]), norm(x[start:])
         row[3].plot(xr_n, u_n, lw=0.6, color="C1", label="U")
         row[3].plot(xr_n, x_n, lw=0.6, color="C0", label="x")
         row[3].set_xlabel("normalized x_r")
@@ -194,3 +197,27 @@ def plot_drawing(x_r: np.ndarray, x: np.ndarray, start: int, title: str, path: P
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     return _save(fig, path)
+
+
+def plot_control(run: RunData, path: Path) -> list[Path]:
+    """Figs. 10, 11 of a `dea control` run: per axis and controller, one row per tracking frequency."""
+    names = list(run.attrs.get("channels", []))
+    Ts = float(run.attrs["Ts"])
+    groups: dict[tuple[str, str], list[Any]] = {}
+    for s in run.segments:
+        if s.attrs.get("kind") == "tracking":
+            groups.setdefault((str(s.attrs["axis"]), str(s.attrs["controller"])), []).append(s)
+    out = []
+    for (axis, ctl), segs in groups.items():
+        i = names.index(axis)
+        rows = []
+        for s in sorted(segs, key=lambda s: float(s.attrs["frequency_hz"])):
+            f = float(s.attrs["frequency_hz"])
+            x, xr, u = (s.data[k].reshape(s.n_samples, -1)[:, i] for k in ("x", "x_r", "u"))
+            start = min(int(round(1.0 / (f * Ts))), s.n_samples - 2)
+            rows.append((f"{f:g} Hz", s.data["t"], xr, x, u, start))
+        name = f"{path.stem}_{ctl.replace(':', '-')}_{axis}.png"
+        out.append(
+            plot_tracking(rows, f"{run.attrs.get('case', '')} axis {axis}: {ctl} (Figs. 10, 11)", path.with_name(name))
+        )
+    return out

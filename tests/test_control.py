@@ -178,6 +178,8 @@ def test_cli_control_end_to_end(tmp_path: Path) -> None:
         assert key in seg.data
     err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
     assert err < 0.01  # EERLSMC on the twin conical DEA at 1 Hz: well under 1 % e_rms
+    figs = sorted(p.name for p in tmp_path.glob("*.png"))  # Figs. 10, 11: one per axis and controller
+    assert len(figs) == 2 and figs[0].endswith("_eerlsmc_x.png") and figs[1].endswith("_pid_x.png")
 
 
 @pytest.mark.parametrize(
