@@ -152,4 +152,4 @@ if __name__ == "__main__":
     main()
 
 
-from . import cli_lab  # noqa: E402,F401  (registers identify, control, track)
+from . import cli_batch, cli_lab  # noqa: E402,F401  (register reproduce; identify, control, track)

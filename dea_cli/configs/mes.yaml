@@ -63,6 +63,9 @@ control:                    # dea control / dea track (Section IV-B iii)
   track_period_s: 10.0
   eerlsmc:                  # Table III of the paper; form: see README (printed | delta_rate)
     x: {lam: 12, K1: 2, K2: 0.34, beta: 20, omega: 0.0045, xi: 1, gamma: 0.01, alpha: 2, form: delta_rate}
+  gains: retuned            # the set `--controller eerlsmc` uses (table_iii | retuned); Table III cannot meet Table IV on a 1 ms loop here (README): the retuned set is selected
+  retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
+    x: {lam: 124.1, K1: 28.7, K2: 9.645, omega: 0.04132, source: "dea control configs/mes.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 1320, ki: 1.32e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it

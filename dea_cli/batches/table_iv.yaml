@@ -1,0 +1,12 @@
+# dea reproduce: Tables III and IV of the paper (Section IV-C): eq. (34) tracking of the one-DOF DEAs,
+# open loop ("No controller") against EERLSMC built on the model identified in the previous step.
+name: table_iv
+title: "Tables III and IV: controller gains and tracking errors of the planar, conical and DEA-MES actuators"
+tables: [III, IV]
+figures: [10, 11]
+cases: [planar, conical, mes]
+identify: true
+control:
+  tune: true              # Table III as the paper gives it, and gains tuned on the identified model (robust)
+  tune_trials: 60
+  tune_ensemble: 6

@@ -1,0 +1,67 @@
+"""`dea reproduce`: Tables I-V and Figs. 6-13 over the batch files of ``experiments/``."""
+
+from __future__ import annotations
+
+import datetime as dt
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.markup import escape
+
+from .cli_common import ProfileOpt, app, reports_errors
+from .console import console, err_console
+from .errors import ConfigError
+
+
+def _batch_paths(paths: list[Path]) -> list[Path]:
+    from .batch import packaged_batches
+
+    if not paths:
+        return packaged_batches()
+    out: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            import yaml
+
+            found = [f for f in sorted(p.glob("*.yaml")) if "cases" in (yaml.safe_load(f.read_text()) or {})]
+            if not found:
+                raise ConfigError(f"{p}: no batch files (YAML with `cases`) in this directory")
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
+@app.command()
+@reports_errors
+def reproduce(
+    batches: Annotated[
+        list[Path] | None, typer.Argument(help="batch files or directories (default: every batch of experiments/)")
+    ] = None,
+    quick: Annotated[bool, typer.Option("--quick", help="fewer trials and shorter records (CI)")] = False,
+    profile: ProfileOpt = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="seed of the sensor noise and the identification")] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="report directory (default reports/<date>)")] = None,
+) -> None:
+    """The whole framework in a lab's order (sweep -> identify -> tune -> control -> track), report.md beside
+    the paper's values; exits 1 when a table cell is missing or a qualitative result of the paper fails."""
+    from .batch import load_batches
+    from .report import write_report
+    from .reproduce import run_reproduce
+
+    if profile is not None and profile not in ("twin", "lab"):
+        raise ConfigError(f"--profile {profile!r}: allowed are twin, lab")
+    bs = load_batches(_batch_paths(list(batches or [])))
+    out = out or Path("reports") / dt.date.today().isoformat()
+    rep = run_reproduce(bs, out, profile=profile, quick=quick, seed=seed, say=lambda m: err_console.print(escape(m)))
+    path, checks = write_report(rep)
+    failed = [c for c in checks if not c.ok]
+    console.print(f"report: {path} ({rep.wall_s:.0f} s); checks: {len(checks) - len(failed)} of {len(checks)} hold")
+    for c in failed:
+        err_console.print(f"[red]FAIL[/red] {escape(c.what)}: {escape(c.detail)}", soft_wrap=True)
+    if rep.interrupted:
+        err_console.print(f"[yellow]cut short[/yellow]: {rep.interrupted}; what ran is in {escape(str(out))}")
+        raise typer.Exit(130)
+    if failed:
+        raise typer.Exit(1)

@@ -1,0 +1,179 @@
+"""`dea reproduce`: the whole framework over the batch files, in the order a lab runs it.
+
+Per case: the eq. (31) sweep (Fig. 6) -> eq. (32) records and identification (Tables I, II, Figs. 7-9) ->
+EERLSMC gains tuned on the *identified* model (Table III) -> eq. (34) tracking, open loop against EERLSMC
+with Table III and with the tuned gains (Tables IV, V, Figs. 10, 11) -> trajectories (Figs. 12, 13). Every
+step writes its HDF5 run under ``<out>/runs`` and its figures under ``<out>/figures``; the report is
+written by :mod:`dea_cli.report`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import experiments as E
+from .batch import BatchFile, Plan, merge_plan
+from .config import CaseConfig, load_case
+from .control import ControlRow, run_control
+from .identify_session import IdentifyReport, identify_figures, run_identify
+from .track import TrackResult, run_track
+from .tune import TuneResult, tune_case
+
+__all__ = ["CaseOutcome", "Reproduction", "case_overrides", "run_reproduce"]
+
+Say = Callable[[str], None]
+
+
+@dataclass
+class CaseOutcome:
+    """What one case produced; a step that did not run leaves its field empty."""
+
+    plan: Plan
+    config: CaseConfig
+    sweep_rows: list[dict[str, Any]] = field(default_factory=list)
+    identify: IdentifyReport | None = None
+    identified: CaseConfig | None = None
+    tuned: list[TuneResult] = field(default_factory=list)
+    control_rows: list[ControlRow] = field(default_factory=list)
+    tracks: list[TrackResult] = field(default_factory=list)
+    figures: dict[int, list[Path]] = field(default_factory=dict)
+    runs: list[Path] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def add_figures(self, number: int, paths: Sequence[Path]) -> None:
+        self.figures.setdefault(number, []).extend(paths)
+
+
+@dataclass
+class Reproduction:
+    outcomes: list[CaseOutcome]
+    batches: list[BatchFile]
+    out: Path
+    profile: str | None
+    quick: bool
+    seed: int | None
+    wall_s: float = 0.0
+    interrupted: str = ""
+
+
+def case_overrides(plan: Plan, profile: str | None, quick: bool, seed: int | None) -> list[str]:
+    """The ``--set`` overrides of one case: the plant profile, the seed and, with ``quick``, shorter records."""
+    out = [f"plant.profile={profile}"] if profile else []
+    if seed is not None:
+        out += [f"plant.seed={seed}", f"identify.seed={seed}"]
+    if quick:
+        q = plan.quick
+        out += [
+            f"experiments.sinusoid.cycles={q.sinusoid_cycles}",
+            f"experiments.sinusoid.min_duration_s={q.sinusoid_min_duration_s}",
+            f"experiments.sweep.T={q.sweep_T}",
+            f"control.cycles={q.control_cycles}",
+            f"control.min_duration_s={q.control_min_duration_s}",
+            f"control.track_period_s={q.track_period_s}",
+            "identify.refine_starts=1",
+        ]
+    return out
+
+
+def _timed(outcome: CaseOutcome, step: str, fn: Callable[[], Any]) -> Any:
+    t0 = time.perf_counter()
+    try:
+        return fn()
+    finally:
+        outcome.seconds[step] = outcome.seconds.get(step, 0.0) + time.perf_counter() - t0
+
+
+def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
+    from . import plots
+    from .runfile import read_run
+
+    c, plan, quick = o.config, o.plan, rep.quick
+    runs, figs = rep.out / "runs", rep.out / "figures"
+    name = c.name
+    if plan.sweep:
+        say(f"{name}: eq. (31) sweep")
+        path = runs / f"sweep-{name}.h5"
+        _timed(o, "sweep", lambda: E.record(c, "sweep", E.sweep_plan(c), path, command="dea reproduce"))
+        run = read_run(path)
+        o.sweep_rows = E.sweep_summary(run)
+        o.runs.append(path)
+        o.add_figures(6, [plots.plot_sweep(run, o.sweep_rows, figs / f"fig6-sweep-{name}.png")])
+    trials = plan.quick.identify_trials if quick else plan.identify_trials
+    say(f"{name}: eq. (32) records and identification ({trials or 'config'} trials per axis)")
+    path = runs / f"identify-{name}.h5"
+    report = _timed(o, "identify", lambda: run_identify(c, path, trials=trials, command="dea reproduce"))
+    o.identify, o.identified = report, report.identified
+    o.runs.append(path)
+    o.add_figures(7, [plots.plot_sinusoid(read_run(path), figs / f"fig7-sinusoids-{name}.png")])
+    for p in identify_figures(report):  # next to the run file: move them to figures/
+        target = figs / (("fig8-" if "_fit_" in p.name else "fig9-") + p.name.replace(path.stem, name))
+        p.replace(target)
+        o.add_figures(8 if "_fit_" in p.name else 9, [target])
+    if report.interrupted:
+        raise KeyboardInterrupt
+    mc = report.identified
+    if plan.control is not None:
+        if plan.control.tune:
+            n = plan.quick.tune_trials if quick else plan.control.tune_trials
+            ens = plan.quick.tune_ensemble if quick else plan.control.tune_ensemble
+            say(f"{name}: tuning EERLSMC on the identified model ({n} trials, ensemble {ens})")
+            mc, o.tuned = _timed(
+                o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)")
+            )
+            o.identified = mc
+        say(f"{name}: eq. (34) tracking, open loop and EERLSMC")
+        path = runs / f"control-{name}.h5"
+        o.control_rows = _timed(o, "control", lambda: run_control(c, path, command="dea reproduce", model=mc))
+        o.runs.append(path)
+        o.add_figures(10, plots.plot_control(read_run(path), figs / f"fig10-control-{name}.png"))
+    for traj in plan.track:
+        say(f"{name}: tracking {traj}")
+        path = runs / f"track-{name}-{traj}.h5"
+        r = _timed(o, "track", lambda t=traj, p=path: run_track(c, t, p, command="dea reproduce", model=mc))  # type: ignore[misc]
+        o.tracks.append(r)
+        o.runs.append(path)
+        s = r.segment
+        x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
+        rows = [(f"axis {a.name}", s.data["t"], xr[:, i], x[:, i], u[:, i], r.start) for i, a in enumerate(c.axes)]
+        number = 13 if len(c.axes) == 2 else 12
+        paths = [
+            plots.plot_tracking(
+                rows, f"{name}: EERLSMC, {traj} (Fig. {number})", figs / f"fig{number}-{name}-{traj}.png"
+            )
+        ]
+        if len(c.axes) == 2:
+            paths.append(
+                plots.plot_drawing(xr, x, r.start, f"{name}: {traj} (Fig. 13)", figs / f"fig13-{name}-{traj}-xy.png")
+            )
+        o.add_figures(number, paths)
+
+
+def run_reproduce(
+    batches: Sequence[BatchFile],
+    out: Path,
+    *,
+    profile: str | None = None,
+    quick: bool = False,
+    seed: int | None = None,
+    say: Say = lambda _m: None,
+) -> Reproduction:
+    """Run every case of the batches (merged: each step once per case); Ctrl-C stops after saving what ran."""
+    t0 = time.perf_counter()
+    plans = merge_plan(batches)
+    configs = [load_case(case=p.case, overrides=case_overrides(p, profile, quick, seed)) for p in plans]  # fail early
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    rep = Reproduction([], list(batches), out, profile, quick, seed)
+    try:
+        for plan, c in zip(plans, configs):
+            o = CaseOutcome(plan, c)
+            rep.outcomes.append(o)
+            _run_case(o, rep, say)
+    except KeyboardInterrupt:
+        rep.interrupted = "interrupted by the user (Ctrl-C)"
+    rep.wall_s = time.perf_counter() - t0
+    return rep

@@ -1,0 +1,1 @@
+../dea_cli/batches/table_iv.yaml

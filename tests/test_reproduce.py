@@ -1,0 +1,126 @@
+"""`dea reproduce`: batch files (validation, merging), the report's checks, and a small batch end to end."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from dea_cli.batch import BatchFile, load_batches, merge_plan, packaged_batches
+from dea_cli.cli import app
+from dea_cli.config import load_case
+from dea_cli.control import ControlRow
+from dea_cli.errors import ConfigError
+from dea_cli.report import checks
+from dea_cli.reproduce import CaseOutcome, Reproduction
+
+TINY = {
+    "name": "tiny",
+    "title": "one case, few trials",
+    "tables": ["I", "II", "III", "IV"],
+    "figures": [8, 10],
+    "cases": ["conical"],
+    "identify_trials": 24,
+    "control": {"tune": True, "tune_trials": 2, "tune_ensemble": 1},
+    "track": {"conical": ["triangle"]},
+    "quick": {"identify_trials": 24, "tune_trials": 2, "tune_ensemble": 1, "sinusoid_cycles": 1.0},
+}
+
+
+def _flat(text: str) -> str:
+    return "".join(text.split())
+
+
+def test_packaged_batches_cover_every_table_and_case() -> None:
+    batches = load_batches(packaged_batches())
+    assert {b.name for b in batches} == {"table_ii", "table_iv", "table_v", "figures"}
+    assert {t for b in batches for t in b.tables} == {"I", "II", "III", "IV", "V"}
+    plans = merge_plan(batches)
+    assert [p.case for p in plans] == ["planar", "conical", "mes", "2dof"]  # each case once, every step merged
+    conical = plans[1]
+    assert conical.sweep and conical.control is not None and conical.control.tune and conical.track == ["triangle"]
+    assert set(conical.tables) == {"I", "II", "III", "IV"} and 6 in conical.figures
+    assert (Path(__file__).parents[1] / "experiments" / "table_iv.yaml").resolve() == next(
+        p for p in packaged_batches() if p.stem == "table_iv"
+    )
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [({"cases": ["conical", "hexapod"]}, "cases.1"), ({"track": {"conical": ["spiral"]}}, "track.conical")],
+)
+def test_bad_batch_file_names_the_file_and_field(tmp_path: Path, change: dict, field: str) -> None:  # type: ignore[type-arg]
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump({**TINY, **change}))
+    res = CliRunner().invoke(app, ["reproduce", str(p), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2
+    assert "bad.yaml" in _flat(res.output) and field in _flat(res.output) and "allowed" in res.output
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(ConfigError, match="no such batch file"):
+        load_batches([tmp_path / "missing.yaml"])
+
+
+def _row(axis: str, f: float, ctl: str, e_rms: float, c: float = float("nan")) -> ControlRow:
+    return ControlRow(axis, "2dof_" + axis, f, ctl, 2 * e_rms, e_rms, c_m=c, c_rms=c / 2)
+
+
+def test_checks_flag_a_controller_worse_than_open_loop_and_missing_cells() -> None:
+    case = load_case(case="2dof")
+    plan = merge_plan([BatchFile.model_validate({**TINY, "cases": ["2dof"], "track": {}, "tables": ["V"]})])[0]
+    o = CaseOutcome(plan, case)
+    for f in (0.1, 0.5, 1.0):  # 2.0 Hz left out: a missing cell
+        for axis in "xy":
+            o.control_rows += [_row(axis, f, "open loop", 10.0, 40e-6), _row(axis, f, "eerlsmc:retuned", 1.0, 10e-6)]
+    o.control_rows[-1] = _row("y", 1.0, "eerlsmc:retuned", 12.0, 30e-6)  # worse than open loop, coupling not halved
+    failed = {c.what for c in checks(Reproduction([o], [], Path("."), None, True, None)) if not c.ok}
+    assert "2dof y 1 Hz: EERLSMC better than open loop" in failed
+    assert "2dof y 1 Hz: cross-coupling reduced by more than half" in failed
+    assert {"2dof x 2 Hz: tracking cells present", "2dof y 2 Hz: tracking cells present"} <= failed
+    assert "2dof: identified-model e_rms below 10%" in failed  # nothing was identified: NaN is not below 10
+    assert not any("0.1 Hz" in w or "0.5 Hz" in w for w in failed)
+
+
+def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> None:
+    batch = tmp_path / "tiny.yaml"
+    batch.write_text(yaml.safe_dump(TINY))
+    out = tmp_path / "report"
+    res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick", "--out", str(out)])
+    assert res.exit_code in (0, 1), res.output
+    text = (out / "report.md").read_text()
+    for heading in ("## Checks", "## Table I:", "## Table II:", "## Table III:", "## Table IV:", "## Figures"):
+        assert heading in text
+    assert "Plant profile: twin" in text and "simulated* rig, not the authors' hardware" in text
+    assert "| conical | 1 | 9.08 |" in text  # the paper's Table II e_m at 1 Hz, in its own column
+    runs = [
+        out / line.removeprefix("- ") for line in text.split("## Runs (HDF5)")[1].split("\n") if line.startswith("- ")
+    ]
+    assert {p.name for p in runs} == {"identify-conical.h5", "control-conical.h5", "track-conical-triangle.h5"}
+    assert all(p.is_file() for p in runs)
+    figs = sorted(p.name for p in (out / "figures").iterdir())
+    assert any(n.startswith("fig8-") for n in figs) and any(n.startswith("fig10-") for n in figs)
+    assert any(n.startswith("fig12-conical-triangle") for n in figs)
+    table_iv = text.split("## Table IV:")[1].split("##")[0]
+    rows = [r.split("|") for r in table_iv.splitlines() if r.startswith("| conical |")]
+    assert len(rows) == 4 * 3  # open loop, Table III and tuned gains at each Table IV frequency
+    assert all(math.isfinite(float(r[7])) for r in rows)  # e_rms of every cell
+    passed = res.exit_code == 0
+    assert ("FAIL" in res.output) != passed
+
+
+def test_interrupted_reproduce_keeps_what_ran_and_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import dea_cli.reproduce as R
+
+    def stop(*_a: object, **_k: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(R, "run_control", stop)
+    batch = tmp_path / "tiny.yaml"
+    batch.write_text(yaml.safe_dump({**TINY, "control": {"tune": False}, "track": {}}))
+    res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick", "--out", str(tmp_path / "r")])
+    assert res.exit_code == 130
+    assert "cut short" in res.output
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "Cut short" in text and "identify-conical.h5" in text and "## Table II:" in text
