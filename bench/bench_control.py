@@ -2,6 +2,7 @@
 Tables IV / V runs of every case beside the paper's values with the issue's targets.
 
 Run: python bench/bench_control.py [--cases planar,conical,mes,2dof] [--profile twin|lab] [--tune TRIALS]
+     python bench/bench_control.py --profile lab --framework 300 --tune 60   # the framework as a user runs it
 """
 
 from __future__ import annotations
@@ -73,56 +74,74 @@ def loop_speed() -> None:
     )
 
 
-def tables(cases: list[str], profile: str, tune: int) -> None:
-    from dea_cli.tune import tune_axis, with_gains
+def tables(cases: list[str], profile: str, tune: int, framework: int) -> None:
+    """Tables IV / V per case. ``framework``: identify on the rig first (that many trials per axis) and build the
+    controllers on the identified model; ``tune``: tune the gains first (on the identified model if any)."""
+    from dea_cli.identify_session import run_identify
+    from dea_cli.tune import tune_case
 
     ok = True
     for name in cases:
         case = load_case(case=name, overrides=[f"plant.profile={profile}"])
-        if tune:
-            for i, a in enumerate(case.axes):
-                r = tune_axis(case, i, trials=tune)
-                print(
-                    f"{name} axis {a.name}: tuned {r.gains} (Table III {r.table_iii}); objective "
-                    f"{r.objective_table_iii:.3g} -> {r.objective:.3g}"
-                )
-                case = with_gains(case, a.name, r.gains)
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
-            rows = run_control(case, Path(d) / "c.h5")
+            mc = run_identify(case, Path(d) / "i.h5", trials=framework).identified if framework else case
+            if framework:
+                print(
+                    f"\n{name} ({profile}): identified in {time.perf_counter() - t0:.1f} s, {framework} trials per axis"
+                )
+            if tune:
+                t0 = time.perf_counter()
+                mc, results = tune_case(mc, trials=tune)
+                for r in results:
+                    print(
+                        f"{name} axis {r.axis}: tuned {r.gains} (Table III {r.table_iii}); objective "
+                        f"{r.objective_table_iii:.3g} -> {r.objective:.3g} in {time.perf_counter() - t0:.0f} s"
+                    )
+            t0 = time.perf_counter()
+            rows = run_control(case, Path(d) / "c.h5", model=mc)
             wall = time.perf_counter() - t0
-        simulated = 0.0
-        for r in rows:
-            c = case.control
-            assert c is not None
-            simulated += max(c.cycles / r.frequency_hz, c.min_duration_s, 2.0 / r.frequency_hz)
+        c = case.control
+        assert c is not None
+        simulated = sum(max(c.cycles / r.frequency_hz, c.min_duration_s, 2.0 / r.frequency_hz) for r in rows)
         print(
-            f"\n{name} ({profile}): closed and open loop simulated {simulated:.0f} s in {wall:.1f} s "
-            f"({simulated / wall:.0f}x real time through the HAL, every sample recorded)"
+            f"\n{name} ({profile}{', identified model' if framework else ''}): closed and open loop simulated "
+            f"{simulated:.0f} s in {wall:.1f} s ({simulated / wall:.0f}x real time through the HAL)"
         )
         print(
-            f"{'axis':4} {'f':>5} {'ctl':>10} {'e_m':>7} {'e_rms':>7} {'paper':>7} {'C_m um':>7} {'paper':>6}  target"
+            f"{'axis':4} {'f':>5} {'ctl':>17} {'e_m':>7} {'e_rms':>7} {'paper':>7} {'C_m um':>7} {'paper':>6}  target"
         )
         by = {(r.axis, r.frequency_hz, r.controller): r for r in rows}
         for r in rows:
             ref = paper_tracking(r.key).get(r.frequency_hz, {})
             col = "open_loop" if r.controller == "open loop" else "eerlsmc"
             verdict = ""
-            if r.controller == "eerlsmc":
+            if r.controller.startswith("eerlsmc"):
                 p = ref.get("eerlsmc_e_rms", float("nan"))
-                good = r.e_rms <= p and (r.frequency_hz > 1.0 or r.e_rms <= p / 5)
+                # twin: <= paper, <= paper / 5 up to 1 Hz, C halved; framework (identified model): <= paper
+                good = r.e_rms <= p and (framework or r.frequency_hz > 1.0 or r.e_rms <= p / 5)
                 if r.c_m == r.c_m:
                     ol = by[(r.axis, r.frequency_hz, "open loop")]
                     good = good and r.c_m < ol.c_m / 2 and r.c_rms < ol.c_rms / 2
                 verdict = "PASS" if good else "FAIL"
-                ok = ok and good
+                ok = ok and (good or r.controller != _result(rows))
             cm = f"{r.c_m * 1e6:7.1f}" if r.c_m == r.c_m else f"{'-':>7}"
             pcm = ref.get(f"{col}_C_m", float("nan")) * 1e6
             print(
-                f"{r.axis:4} {r.frequency_hz:5g} {r.controller:>10} {r.e_m:7.2f} {r.e_rms:7.2f} "
+                f"{r.axis:4} {r.frequency_hz:5g} {r.controller:>17} {r.e_m:7.2f} {r.e_rms:7.2f} "
                 f"{ref.get(f'{col}_e_rms', float('nan')):7.2f} {cm} {pcm:6.0f}  {verdict}"
             )
-    print("\ntargets (e_rms <= paper, <= paper/5 up to 1 Hz, C_m and C_rms halved):", "all PASS" if ok else "some FAIL")
+    print(
+        "\ntargets of the selected gain set (twin: e_rms <= paper, <= paper/5 up to 1 Hz, C_m and C_rms halved; "
+        "framework: e_rms <= paper):",
+        "all PASS" if ok else "some FAIL",
+    )
+
+
+def _result(rows: list) -> str:  # type: ignore[type-arg]
+    """The gain set a case's result stands on: the tuned / retuned one when there is one."""
+    names = {r.controller for r in rows}
+    return "eerlsmc:retuned" if "eerlsmc:retuned" in names else "eerlsmc"
 
 
 def main() -> None:
@@ -130,10 +149,13 @@ def main() -> None:
     ap.add_argument("--cases", default="planar,conical,mes,2dof")
     ap.add_argument("--profile", default="twin", choices=["twin", "lab"])
     ap.add_argument("--tune", type=int, default=0, help="tune the gains first, with this many trials per axis")
+    ap.add_argument(
+        "--framework", type=int, default=0, help="identify first (this many trials per axis); control on that model"
+    )
     a = ap.parse_args()
     step_cost()
     loop_speed()
-    tables(a.cases.split(","), a.profile, a.tune)
+    tables(a.cases.split(","), a.profile, a.tune, a.framework)
 
 
 if __name__ == "__main__":

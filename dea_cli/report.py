@@ -43,7 +43,7 @@ def _ratio(mine: float, paper: float) -> tuple[str, str]:
     if not (math.isfinite(mine) and math.isfinite(paper)) or paper == 0:
         return "-", "missing"
     r = mine / paper
-    return f"{r:.2f}", "better" if r < 0.9 else "close" if r <= 1.1 else "worse"
+    return f"{r:.2g}", "better" if r < 0.9 else "close" if r <= 1.1 else "worse"
 
 
 def _fidelity(mine: float, paper: float) -> tuple[str, str]:
@@ -51,7 +51,7 @@ def _fidelity(mine: float, paper: float) -> tuple[str, str]:
     if not (math.isfinite(mine) and math.isfinite(paper)) or paper == 0:
         return "-", "missing"
     r = mine / paper
-    return f"{r:.2f}", "near" if 1 / 1.5 <= r <= 1.5 else "far"
+    return f"{r:.2g}", "near" if 1 / 1.5 <= r <= 1.5 else "far"
 
 
 def _table(head: list[str], rows: list[list[str]]) -> list[str]:
@@ -298,16 +298,23 @@ def _resonances(o: CaseOutcome) -> list[str]:
     out = []
     for r in o.sweep_rows:
         found = ", ".join(f"{f:.2f}" for f in r["resonances_hz"]) or "none"
-        out.append(
+        line = (
             f"- {o.config.name} axis {r['axis']}: resonances of the eq. (31) sweep at {found} Hz "
             f"(peak {r['peak_freq_hz']:.2f} Hz)"
-            + (
-                f"; paper (Fig. 6B): about {', '.join(f'{f:g}' for f in paper)} Hz"
-                if o.config.name == "conical"
+        )
+        if o.config.name == "conical":
+            line += f"; paper (Fig. 6B): about {', '.join(f'{f:g}' for f in paper)} Hz" + (
+                ". Eq. (4) has one mass, so one resonance: the `twin` plant cannot show two; the `lab` profile adds "
+                "a second mode near 3 Hz"
+                if o.config.plant.profile == "twin"
                 else ""
             )
-        )
+        out.append(line)
     return out
+
+
+DRAWINGS = ("circle", "butterfly", "flower")
+FIGURE_LABELS = {10: "Figs. 10, 11", 12: "Fig. 12", 13: "Fig. 13"}
 
 
 def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
@@ -360,14 +367,17 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
                 o.config.name,
                 t.name,
                 ", ".join(f"{a} {_f(m)} / {_f(r)}" for a, m, r in t.errors),
-                "-" if t.closure is None else f"{100 * t.closure:.2f}%",
+                f"{100 * t.closure:.2f}%" if t.closure is not None and t.name in DRAWINGS else "-",
             ]
             for o, t in tracks
         ]
         lines += [
             "## Complex trajectories (Figs. 12, 13)",
             "",
-            f"Paper (Fig. 12A, triangles): e_m <= {bound['e_m']}%, e_rms <= {bound['e_rms']}%.",
+            f"Paper (Fig. 12A, triangles): e_m <= {bound['e_m']}%, e_rms <= {bound['e_rms']}%. After a 2 s"
+            " lead-in, in % of each axis's reference range; a step's e_m includes the jump itself."
+            " Closure: the gap between the "
+            "ends of the last period of a drawing, in % of its size.",
             "",
         ]
         lines += [*_table(["case", "trajectory", "e_m / e_rms (%) per axis", "closure (2-D)"], rows), ""]
@@ -377,7 +387,10 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
         for n, ps in o.figures.items():
             figs.setdefault(n, []).extend(ps)
     for n in sorted(figs):
-        lines += [f"- Fig. {n}: " + ", ".join(f"[{p.name}]({p.relative_to(rep.out).as_posix()})" for p in figs[n])]
+        lines += [
+            f"- {FIGURE_LABELS.get(n, f'Fig. {n}')}: "
+            + ", ".join(f"[{p.name}]({p.relative_to(rep.out).as_posix()})" for p in figs[n])
+        ]
     runs = [p for o in rep.outcomes for p in o.runs]
     lines += ["", "## Runs (HDF5)", "", *[f"- {p.relative_to(rep.out).as_posix()}" for p in runs], ""]
     path = rep.out / "report.md"
