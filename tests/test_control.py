@@ -282,10 +282,12 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
     )
     assert res.exit_code == 0, res.output
     run = read_run(next((tmp_path / "o").glob("*.h5")))
-    seg = next(s for s in run.segments if s.attrs.get("controller") == "eerlsmc")
-    err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
-    # still tracks with a 20 % stiffness error (measured 4.6 % e_rms; open loop is ~10 %), within the limit
-    assert err < 0.07 and np.all(seg.data["u_sent"] <= 5.0)
+    segs = [s for s in run.segments if str(s.attrs.get("controller", "")).startswith("eerlsmc")]
+    assert {s.attrs["controller"] for s in segs} == {"eerlsmc:table_iii", "eerlsmc:retuned"}
+    for seg in segs:
+        err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
+        # still tracks with a 20 % stiffness error (measured 4.6 % e_rms with Table III; open loop is ~10 %)
+        assert err < 0.07 and np.all(seg.data["u_sent"] <= 5.0) and np.all(seg.data["u_sent"] >= 0.0)
     src.write_text(yaml.safe_dump({"axes": [{"name": "y", "model": m}]}))
     with pytest.raises(DataError, match="no model for axis x"):
         case_with_models(case, src)
