@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -31,7 +31,7 @@ class QuickSettings(_Strict):
     """What `--quick` trims (CI): fewer trials and shorter records; every table and case still runs."""
 
     identify_trials: int = Field(48, ge=1)
-    tune_trials: int = Field(10, ge=1)
+    tune_trials: int = Field(24, ge=1)
     tune_ensemble: int = Field(2, ge=1)
     sinusoid_cycles: float = Field(2.0, gt=0)
     sinusoid_min_duration_s: float = Field(5.0, gt=0)
@@ -53,10 +53,11 @@ class BatchFile(_Strict):
     name: str
     title: str
     tables: list[Literal["I", "II", "III", "IV", "V"]] = Field(default_factory=list, description="report tables")
-    figures: list[int] = Field(default_factory=list, description="the paper's figures reproduced (6-13)")
+    figures: list[Annotated[int, Field(ge=6, le=13)]] = Field(
+        default_factory=list, description="the paper's figures reproduced (6-13)"
+    )
     cases: list[str] = Field(min_length=1, description=f"packaged cases: {', '.join(CASES)}")
     sweep: bool = Field(False, description="record the eq. (31) sweep (Fig. 6)")
-    identify: bool = Field(True, description="record eq. (32) on the rig and identify (Tables I, II)")
     identify_trials: int | None = Field(None, ge=1, description="optuna trials per axis (default: the config's)")
     control: ControlStep | None = Field(None, description="eq. (34) tracking (Tables III-V)")
     track: dict[str, list[str]] = Field(default_factory=dict, description="per case: trajectories (Figs. 12, 13)")
@@ -73,8 +74,14 @@ class BatchFile(_Strict):
             for t in trajs:
                 if t not in TRAJECTORIES:
                     raise FieldProblem(f"track.{c}", f"unknown trajectory {t!r}; allowed: {', '.join(TRAJECTORIES)}")
-        if (self.control is not None or self.track) and not self.identify:
-            raise FieldProblem("identify", "control and track use the identified model: must be true")
+        if self.control is None and {"III", "IV", "V"} & set(self.tables):
+            raise FieldProblem("control", "tables III, IV and V need a control step (e.g. control: {tune: true})")
+        if 6 in self.figures and not self.sweep:
+            raise FieldProblem("sweep", "figure 6 is the eq. (31) sweep: must be true")
+        if {12, 13} & set(self.figures) and not self.track:
+            raise FieldProblem("track", "figures 12 and 13 are trajectories: list some per case")
+        if {10, 11} & set(self.figures) and self.control is None:
+            raise FieldProblem("control", "figures 10 and 11 are the eq. (34) tracking runs: add a control step")
         return self
 
 
@@ -115,7 +122,8 @@ class Plan(_Strict):
 
 
 def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
-    """Per case in first-seen order: the union of what the batches ask for."""
+    """Per case in first-seen order: the union of what the batches ask for; where two batches set the same
+    number (trials, ensemble, quick settings) the larger wins, and tuning is on if any batch tunes."""
     plans: dict[str, Plan] = {}
     for b in batches:
         for c in b.cases:
@@ -124,7 +132,16 @@ def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
             if b.identify_trials is not None:
                 p.identify_trials = max(p.identify_trials or 0, b.identify_trials)
             if b.control is not None:
-                p.control = b.control if p.control is None or b.control.tune else p.control
+                if p.control is None:
+                    p.control = b.control.model_copy()
+                else:
+                    p.control = ControlStep(
+                        tune=p.control.tune or b.control.tune,
+                        tune_trials=max(p.control.tune_trials, b.control.tune_trials),
+                        tune_ensemble=max(p.control.tune_ensemble, b.control.tune_ensemble),
+                    )
+            q, bq = p.quick.model_dump(), b.quick.model_dump()
+            p.quick = QuickSettings(**{k: max(v, bq[k]) for k, v in q.items()})
             p.track += [t for t in b.track.get(c, []) if t not in p.track]
             p.tables += [t for t in b.tables if t not in p.tables]
             p.figures = sorted({*p.figures, *b.figures})

@@ -13,6 +13,8 @@ from .cli_common import ProfileOpt, app, reports_errors
 from .console import console, err_console
 from .errors import ConfigError
 
+NOT_BATCHES = ("paper_values.yaml",)  # experiments/ also holds the paper's tables (for comparison)
+
 
 def _batch_paths(paths: list[Path]) -> list[Path]:
     from .batch import packaged_batches
@@ -22,11 +24,9 @@ def _batch_paths(paths: list[Path]) -> list[Path]:
     out: list[Path] = []
     for p in paths:
         if p.is_dir():
-            import yaml
-
-            found = [f for f in sorted(p.glob("*.yaml")) if "cases" in (yaml.safe_load(f.read_text()) or {})]
+            found = [f for f in sorted(p.glob("*.yaml")) if f.name not in NOT_BATCHES]
             if not found:
-                raise ConfigError(f"{p}: no batch files (YAML with `cases`) in this directory")
+                raise ConfigError(f"{p}: no batch files (*.yaml) in this directory")
             out += found
         else:
             out.append(p)
@@ -61,7 +61,9 @@ def reproduce(
     for c in failed:
         err_console.print(f"[red]FAIL[/red] {escape(c.what)}: {escape(c.detail)}", soft_wrap=True)
     if rep.interrupted:
-        err_console.print(f"[yellow]cut short[/yellow]: {rep.interrupted}; what ran is in {escape(str(out))}")
-        raise typer.Exit(130)
+        err_console.print(
+            f"[yellow]cut short[/yellow]: {escape(rep.interrupted)}; what ran is in {escape(str(out))}", soft_wrap=True
+        )
+        raise typer.Exit(130 if rep.interrupted.startswith("interrupted") else 2)
     if failed:
         raise typer.Exit(1)

@@ -50,7 +50,9 @@ CONTROLLERS = ("eerlsmc", "pid", "smc", "supertwisting")
 
 def default_controllers(case: CaseConfig) -> list[str]:
     """What `dea control` runs without --controller: EERLSMC with Table III and, where shipped, retuned gains."""
-    return ["eerlsmc:table_iii", "eerlsmc:retuned"] if _section(case).retuned else ["eerlsmc"]
+    c = _section(case)
+    both = c.retuned and all(a.name in c.retuned for a in case.axes)
+    return ["eerlsmc:table_iii", "eerlsmc:retuned"] if both else ["eerlsmc"]
 
 
 def _section(case: CaseConfig) -> ControlSection:
@@ -73,8 +75,8 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
         return PID(g.kp, g.ki, g.kd, umax, Ts)
     if a.name not in c.eerlsmc:
         raise DeaError(f"control.eerlsmc has no gains for axis {a.name}")
-    name, _, which = name.partition(":")
-    if which and (name != "eerlsmc" or which not in GAIN_SETS):
+    name, colon, which = name.partition(":")
+    if colon and (name != "eerlsmc" or which not in GAIN_SETS):
         raise DeaError(f"--controller {name}:{which}: a gain set is eerlsmc:{' or eerlsmc:'.join(GAIN_SETS)}")
     if which == "retuned" and a.name not in c.retuned:
         raise DeaError(f"--controller eerlsmc:retuned: control.retuned has no gains for axis {a.name}")

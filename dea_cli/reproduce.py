@@ -19,11 +19,12 @@ from . import experiments as E
 from .batch import BatchFile, Plan, merge_plan
 from .config import CaseConfig, load_case
 from .control import ControlRow, run_control
+from .errors import DeaError
 from .identify_session import IdentifyReport, identify_figures, run_identify
 from .track import TrackResult, run_track
 from .tune import TuneResult, tune_case
 
-__all__ = ["CaseOutcome", "Reproduction", "case_overrides", "run_reproduce"]
+__all__ = ["CaseOutcome", "Reproduction", "case_overrides", "check_out", "run_reproduce"]
 
 Say = Callable[[str], None]
 
@@ -56,6 +57,7 @@ class Reproduction:
     profile: str | None
     quick: bool
     seed: int | None
+    planned: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     interrupted: str = ""
 
@@ -87,6 +89,23 @@ def _timed(outcome: CaseOutcome, step: str, fn: Callable[[], Any]) -> Any:
         outcome.seconds[step] = outcome.seconds.get(step, 0.0) + time.perf_counter() - t0
 
 
+def _table_iii_only(case: CaseConfig) -> CaseConfig:
+    """The config with its shipped retuned gains dropped: those were tuned on the Table I model, which is the
+    simulated plant itself; a reproduction must not start from knowledge of the plant it identifies."""
+    data = case.model_dump(mode="json")
+    if data.get("control"):
+        data["control"].update(retuned={}, gains="table_iii")
+    return CaseConfig.model_validate(data)
+
+
+def check_out(out: Path) -> None:
+    """Refuse an ``out`` that is a file or already holds a reproduction (nothing is overwritten)."""
+    if out.exists() and not out.is_dir():
+        raise DeaError(f"--out {out}: is a file; give a directory")
+    if (out / "report.md").exists() or any((out / "runs").glob("*.h5")):
+        raise DeaError(f"--out {out}: already holds a reproduction; choose another directory (--out DIR)")
+
+
 def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     from . import plots
     from .runfile import read_run
@@ -97,17 +116,17 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     if plan.sweep:
         say(f"{name}: eq. (31) sweep")
         path = runs / f"sweep-{name}.h5"
+        o.runs.append(path)
         _timed(o, "sweep", lambda: E.record(c, "sweep", E.sweep_plan(c), path, command="dea reproduce"))
         run = read_run(path)
         o.sweep_rows = E.sweep_summary(run)
-        o.runs.append(path)
         o.add_figures(6, [plots.plot_sweep(run, o.sweep_rows, figs / f"fig6-sweep-{name}.png")])
     trials = plan.quick.identify_trials if quick else plan.identify_trials
-    say(f"{name}: eq. (32) records and identification ({trials or 'config'} trials per axis)")
+    say(f"{name}: eq. (32) records and identification ({trials or c.identify.trials} trials per axis)")  # type: ignore[union-attr]
     path = runs / f"identify-{name}.h5"
-    report = _timed(o, "identify", lambda: run_identify(c, path, trials=trials, command="dea reproduce"))
-    o.identify, o.identified = report, report.identified
     o.runs.append(path)
+    report = _timed(o, "identify", lambda: run_identify(c, path, trials=trials, command="dea reproduce"))
+    o.identify = report
     o.add_figures(7, [plots.plot_sinusoid(read_run(path), figs / f"fig7-sinusoids-{name}.png")])
     for p in identify_figures(report):  # next to the run file: move them to figures/
         target = figs / (("fig8-" if "_fit_" in p.name else "fig9-") + p.name.replace(path.stem, name))
@@ -115,7 +134,7 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
         o.add_figures(8 if "_fit_" in p.name else 9, [target])
     if report.interrupted:
         raise KeyboardInterrupt
-    mc = report.identified
+    mc = o.identified = _table_iii_only(report.identified)  # gains come from Table III and this run's tuning only
     if plan.control is not None:
         if plan.control.tune:
             n = plan.quick.tune_trials if quick else plan.control.tune_trials
@@ -127,15 +146,15 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
             o.identified = mc
         say(f"{name}: eq. (34) tracking, open loop and EERLSMC")
         path = runs / f"control-{name}.h5"
-        o.control_rows = _timed(o, "control", lambda: run_control(c, path, command="dea reproduce", model=mc))
         o.runs.append(path)
+        o.control_rows = _timed(o, "control", lambda: run_control(c, path, command="dea reproduce", model=mc))
         o.add_figures(10, plots.plot_control(read_run(path), figs / f"fig10-control-{name}.png"))
     for traj in plan.track:
         say(f"{name}: tracking {traj}")
         path = runs / f"track-{name}-{traj}.h5"
+        o.runs.append(path)
         r = _timed(o, "track", lambda t=traj, p=path: run_track(c, t, p, command="dea reproduce", model=mc))  # type: ignore[misc]
         o.tracks.append(r)
-        o.runs.append(path)
         s = r.segment
         x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
         rows = [(f"axis {a.name}", s.data["t"], xr[:, i], x[:, i], u[:, i], r.start) for i, a in enumerate(c.axes)]
@@ -165,9 +184,10 @@ def run_reproduce(
     t0 = time.perf_counter()
     plans = merge_plan(batches)
     configs = [load_case(case=p.case, overrides=case_overrides(p, profile, quick, seed)) for p in plans]  # fail early
+    check_out(out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     (out / "figures").mkdir(parents=True, exist_ok=True)
-    rep = Reproduction([], list(batches), out, profile, quick, seed)
+    rep = Reproduction([], list(batches), out, profile, quick, seed, planned=[p.case for p in plans])
     try:
         for plan, c in zip(plans, configs):
             o = CaseOutcome(plan, c)
@@ -175,5 +195,7 @@ def run_reproduce(
             _run_case(o, rep, say)
     except KeyboardInterrupt:
         rep.interrupted = "interrupted by the user (Ctrl-C)"
+    except DeaError as e:  # e.g. a safety stop on a hardware rig: report what ran, then fail
+        rep.interrupted = f"stopped by an error: {e}"
     rep.wall_s = time.perf_counter() - t0
     return rep

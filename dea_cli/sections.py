@@ -345,6 +345,8 @@ class ControlSection(_Strict):
         """The EERLSMC gains of an axis: Table III, or Table III with the retuned lambda, K1, K2, omega."""
         which = which or self.gains
         e = self.eerlsmc[axis]
+        if which not in GAIN_SETS:
+            raise ValueError(f"gain set {which!r}: allowed are {', '.join(GAIN_SETS)}")
         if which == "table_iii":
             return e
         r = self.retuned[axis]

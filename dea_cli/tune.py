@@ -23,15 +23,19 @@ from dataclasses import dataclass
 
 import numpy as np
 import optuna
+from optuna.distributions import FloatDistribution
+from pydantic import ValidationError
 
 from .config import CaseConfig
 from .control import _section, after_first_cycle, make_controller, make_observers, tracking_reference
+from .errors import DeaError
 from .fastloop import fast_closed_loop
 from .metrics import chattering, prediction_errors
 
-__all__ = ["TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
+__all__ = ["SPAN", "TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
 
 TUNED = ("lam", "K1", "K2", "omega")
+SPAN = {"lam": (1 / 30, 300.0), "K1": (1 / 30, 30.0), "K2": (1 / 30, 30.0), "omega": (1 / 30, 30.0)}  # x Table III
 PERTURBED = ("m", "eta0", "p", "q", "a", "b", "c", "k", "eta")
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
@@ -46,6 +50,7 @@ class TuneResult:
     trials: int
     ensemble: int
     spread: float
+    from_start: bool = False  # no search trial beat a starting set (Table III or the config's retuned one)
 
 
 def with_gains(case: CaseConfig, axis: str, gains: dict[str, float]) -> CaseConfig:
@@ -149,21 +154,34 @@ def tune_axis(
     freqs = list(c.frequencies_hz)
     weights = (chatter_weight, clamp_weight)
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
-    ref_obj = _objective(with_gains(model, name, base), plants, freqs, weights)
-    study.enqueue_trial(base)  # Table III itself is the first candidate, then any shipped retuned set
-    if name in c.retuned:
-        study.enqueue_trial({k: float(getattr(c.retuned[name], k)) for k in TUNED})
-    for k in range(trials):
-        tr = study.ask({n: optuna.distributions.FloatDistribution(base[n] / 30, base[n] * 30, log=True) for n in TUNED})
+    starts = [base]  # Table III itself is the first candidate, then any retuned set the config has
+    if name in c.retuned and any(getattr(c.retuned[name], k) != base[k] for k in TUNED):
+        starts.append({k: float(getattr(c.retuned[name], k)) for k in TUNED})
+    for s in starts:
+        study.enqueue_trial(s)
+    values = []
+    for k in range(max(trials, len(starts))):
+        tr = study.ask({n: FloatDistribution(base[n] * SPAN[n][0], base[n] * SPAN[n][1], log=True) for n in TUNED})
         try:
             value = _objective(with_gains(model, name, dict(tr.params)), plants, freqs, weights)
-        except Exception:  # gains the config rejects (e.g. a reference the model cannot reach)
+        except (DeaError, ValidationError):  # gains the config rejects, or a reference the model cannot reach
             value = 1e3
-        study.tell(tr, value if math.isfinite(value) else 1e3)
+        value = value if math.isfinite(value) else 1e3
+        values.append(value)
+        study.tell(tr, value)
         if progress is not None:
             progress(k + 1, trials, study.best_value)
+    best = study.best_trial
     return TuneResult(
-        name, dict(study.best_params), base, float(study.best_value), float(ref_obj), trials, ensemble, spread
+        name,
+        dict(best.params),
+        base,
+        float(best.value),
+        values[0],
+        len(values),
+        ensemble,
+        spread,
+        best.number < len(starts),
     )
 
 

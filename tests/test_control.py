@@ -293,17 +293,6 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
         case_with_models(case, src)
 
 
-def test_tune_starts_from_table_iii_and_never_does_worse() -> None:
-    from dea_cli.tune import TUNED, tune_axis
-
-    case = load_case(case="conical", overrides=["control.frequencies_hz=[1.0]"])
-    r = tune_axis(case, 0, trials=3, seed=1)
-    assert set(r.gains) == set(TUNED) and r.trials == 3
-    assert r.objective <= r.objective_table_iii + 1e-9  # Table III is the first trial; the rig is seeded
-    for k, v in r.gains.items():
-        assert r.table_iii[k] / 30 <= v <= r.table_iii[k] * 30
-
-
 @pytest.mark.parametrize(
     ("case_name", "velocity"), [("conical", "alpha_beta"), ("2dof", "backward"), ("mes", "alpha_beta")]
 )

@@ -14,7 +14,7 @@ from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.control import default_controllers, make_controller
 from dea_cli.errors import DeaError
-from dea_cli.tune import PERTURBED, TUNED, perturbed_plants, tune_axis, with_retuned
+from dea_cli.tune import PERTURBED, SPAN, TUNED, perturbed_plants, tune_axis, with_retuned
 
 RETUNED = {"lam": 5.0, "K1": 0.8, "K2": 0.3, "omega": 3e-4}
 
@@ -48,8 +48,14 @@ def test_retuned_gains_are_selected_and_reported_beside_table_iii() -> None:
     assert RETUNED["K1"] == make_controller(case, 0, "eerlsmc:retuned").law.K1  # type: ignore[attr-defined]
     assert default_controllers(case) == ["eerlsmc:table_iii", "eerlsmc:retuned"]
     assert default_controllers(load_case(case="conical", overrides=["control.retuned={}"])) == ["eerlsmc"]
-    with pytest.raises(DeaError, match="gain set"):
-        make_controller(case, 0, "eerlsmc:bogus")
+    partial = load_case(
+        case="2dof",
+        overrides=["control.gains=table_iii", "control.retuned={x: {lam: 5, K1: 1, K2: 0.3, omega: 0.001}}"],
+    )
+    assert default_controllers(partial) == ["eerlsmc"]  # a set missing an axis is not run by default
+    for bad in ("eerlsmc:bogus", "eerlsmc:", "pid:retuned"):
+        with pytest.raises(DeaError, match="gain set"):
+            make_controller(case, 0, bad)
 
 
 def test_selecting_retuned_gains_that_are_not_there_is_a_config_error(tmp_path: Path) -> None:
@@ -74,12 +80,15 @@ def test_selecting_retuned_gains_that_are_not_there_is_a_config_error(tmp_path: 
 
 
 def test_robust_tuning_starts_from_table_iii_and_never_does_worse() -> None:
-    case = load_case(case="planar", overrides=["control.frequencies_hz=[1.0]"])
-    r = tune_axis(case, 0, trials=3, seed=1, ensemble=3)
-    assert set(r.gains) == set(TUNED) and (r.ensemble, r.spread) == (3, 0.05)
+    case = load_case(
+        case="planar", overrides=["control.frequencies_hz=[1.0]", "control.retuned={}", "control.gains=table_iii"]
+    )
+    r = tune_axis(case, 0, trials=16, seed=1, ensemble=3)
+    assert set(r.gains) == set(TUNED) and (r.ensemble, r.spread, r.trials) == (3, 0.05, 16)
     assert r.objective <= r.objective_table_iii + 1e-9  # Table III is the first trial; every rig is seeded
+    assert r.objective < 0.5 * r.objective_table_iii and not r.from_start  # planar: the search finds better
     for k, v in r.gains.items():
-        assert r.table_iii[k] / 30 <= v <= r.table_iii[k] * 30
+        assert r.table_iii[k] * SPAN[k][0] <= v <= r.table_iii[k] * SPAN[k][1]
 
 
 def test_cli_tune_saves_gains_that_load_back_as_the_retuned_set(tmp_path: Path) -> None:

@@ -50,17 +50,51 @@ def test_packaged_batches_cover_every_table_and_case() -> None:
 
 @pytest.mark.parametrize(
     ("change", "field"),
-    [({"cases": ["conical", "hexapod"]}, "cases.1"), ({"track": {"conical": ["spiral"]}}, "track.conical")],
+    [
+        ({"cases": ["conical", "hexapod"]}, "cases.1"),
+        ({"track": {"conical": ["spiral"]}}, "track.conical"),
+        ({"control": None}, "control"),  # tables III / IV need a control step
+        ({"figures": [99]}, "figures.0"),
+        ({"figures": [6]}, "sweep"),  # Fig. 6 is the sweep
+    ],
 )
 def test_bad_batch_file_names_the_file_and_field(tmp_path: Path, change: dict, field: str) -> None:  # type: ignore[type-arg]
     p = tmp_path / "bad.yaml"
     p.write_text(yaml.safe_dump({**TINY, **change}))
     res = CliRunner().invoke(app, ["reproduce", str(p), "--out", str(tmp_path / "out")])
     assert res.exit_code == 2
-    assert "bad.yaml" in _flat(res.output) and field in _flat(res.output) and "allowed" in res.output
+    assert "bad.yaml" in _flat(res.output) and field in _flat(res.output)
     assert not (tmp_path / "out").exists()
     with pytest.raises(ConfigError, match="no such batch file"):
         load_batches([tmp_path / "missing.yaml"])
+
+
+def test_directory_of_batches_and_refused_outputs(tmp_path: Path) -> None:
+    (tmp_path / "a.yaml").write_text(yaml.safe_dump(TINY))
+    (tmp_path / "b.yaml").write_text("name: [unclosed\n")
+    (tmp_path / "paper_values.yaml").write_text("table_I: {}\n")  # experiments/ also holds the paper's tables
+    res = CliRunner().invoke(app, ["reproduce", str(tmp_path), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "b.yaml" in _flat(res.output) and "notvalidYAML" in _flat(res.output)
+    (tmp_path / "b.yaml").unlink()
+    (tmp_path / "out").write_text("a file")
+    res = CliRunner().invoke(app, ["reproduce", str(tmp_path), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "isafile" in _flat(res.output)
+    done = tmp_path / "done"
+    (done / "runs").mkdir(parents=True)
+    (done / "runs" / "identify-conical.h5").write_bytes(b"")
+    res = CliRunner().invoke(app, ["reproduce", str(tmp_path), "--out", str(done)])
+    assert res.exit_code == 2 and "alreadyholdsareproduction" in _flat(res.output)
+
+
+def test_merging_takes_the_larger_settings() -> None:
+    a = BatchFile.model_validate({**TINY, "control": {"tune": False, "tune_trials": 5}, "track": {}})
+    b = BatchFile.model_validate(
+        {**TINY, "tables": ["V"], "control": {"tune": True, "tune_trials": 3, "tune_ensemble": 4}, "quick": {}}
+    )
+    (p,) = merge_plan([a, b])
+    assert p.control is not None and (p.control.tune, p.control.tune_trials, p.control.tune_ensemble) == (True, 5, 6)
+    assert p.quick.identify_trials == 48 and p.quick.tune_trials == 24  # field by field, the larger
+    assert p.tables == ["I", "II", "III", "IV", "V"] and p.track == ["triangle"]
 
 
 def _row(axis: str, f: float, ctl: str, e_rms: float, c: float = float("nan")) -> ControlRow:
@@ -88,12 +122,20 @@ def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> 
     batch.write_text(yaml.safe_dump(TINY))
     out = tmp_path / "report"
     res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick", "--out", str(out)])
-    assert res.exit_code in (0, 1), res.output
+    assert res.exit_code == 0, res.output  # conical: every check of the paper holds even with few trials
     text = (out / "report.md").read_text()
     for heading in ("## Checks", "## Table I:", "## Table II:", "## Table III:", "## Table IV:", "## Figures"):
         assert heading in text
     assert "Plant profile: twin" in text and "simulated* rig, not the authors' hardware" in text
     assert "| conical | 1 | 9.08 |" in text  # the paper's Table II e_m at 1 Hz, in its own column
+    table_i = {
+        r.split("|")[1].strip(): r.split("|")
+        for r in text.split("## Table I:")[1].split("##")[0].splitlines()
+        if r.startswith("| ")
+    }
+    assert table_i["eta0"][2:4] == [" 0.041 ", " 0.041 "]  # paper and the simulation's true value (twin)
+    assert abs(float(table_i["p"][4]) / 325.64 - 1) < 0.1  # 24 trials: p within 10 % (it trades with the units)
+    assert "tuned on the identified model" in text and "no trial beat Table III" in text  # 2 trials: kept
     runs = [
         out / line.removeprefix("- ") for line in text.split("## Runs (HDF5)")[1].split("\n") if line.startswith("- ")
     ]
@@ -106,21 +148,24 @@ def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> 
     rows = [r.split("|") for r in table_iv.splitlines() if r.startswith("| conical |")]
     assert len(rows) == 4 * 3  # open loop, Table III and tuned gains at each Table IV frequency
     assert all(math.isfinite(float(r[7])) for r in rows)  # e_rms of every cell
-    passed = res.exit_code == 0
-    assert ("FAIL" in res.output) != passed
+    assert "FAIL" not in res.output and "checks: " in res.output
 
 
 def test_interrupted_reproduce_keeps_what_ran_and_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    import dea_cli.reproduce as R
+    import dea_cli.control as C
+    from dea_cli.runfile import read_run
 
-    def stop(*_a: object, **_k: object) -> None:
+    def ctrl_c(*_a: object, **_k: object) -> None:  # Ctrl-C once the open loop is recorded, in the closed loop
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(R, "run_control", stop)
+    monkeypatch.setattr(C, "run_closed_loop", ctrl_c)
     batch = tmp_path / "tiny.yaml"
-    batch.write_text(yaml.safe_dump({**TINY, "control": {"tune": False}, "track": {}}))
+    batch.write_text(yaml.safe_dump({**TINY, "cases": ["conical", "mes"], "control": {"tune": False}, "track": {}}))
     res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick", "--out", str(tmp_path / "r")])
     assert res.exit_code == 130
     assert "cut short" in res.output
     text = (tmp_path / "r" / "report.md").read_text()
-    assert "Cut short" in text and "identify-conical.h5" in text and "## Table II:" in text
+    assert "Cut short" in text and "never started: mes" in text and "## Table II:" in text
+    assert "runs/control-conical.h5" in text  # the run cut short is listed, and kept as aborted
+    run = read_run(tmp_path / "r" / "runs" / "control-conical.h5")
+    assert run.attrs["status"] == "aborted" and any(s.attrs.get("kind") == "open_loop" for s in run.segments)

@@ -6,4 +6,3 @@ title: "Tables I and II: identified parameters and model prediction errors"
 tables: [I, II]
 figures: [7, 8, 9]
 cases: [planar, conical, mes, 2dof]
-identify: true            # trials: each config's identify.trials (300); quick: quick.identify_trials

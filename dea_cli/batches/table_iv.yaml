@@ -5,7 +5,6 @@ title: "Tables III and IV: controller gains and tracking errors of the planar, c
 tables: [III, IV]
 figures: [10, 11]
 cases: [planar, conical, mes]
-identify: true
 control:
   tune: true              # Table III as the paper gives it, and gains tuned on the identified model (robust)
   tune_trials: 60

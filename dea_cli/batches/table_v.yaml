@@ -5,7 +5,6 @@ title: "Table V: tracking and cross-coupling errors of the 2-DOF DEA"
 tables: [III, V]
 figures: [10]
 cases: [2dof]
-identify: true
 control:
   tune: true
   tune_trials: 60
