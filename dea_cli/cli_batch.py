@@ -42,7 +42,9 @@ def reproduce(
     quick: Annotated[bool, typer.Option("--quick", help="fewer trials and shorter records (CI)")] = False,
     profile: ProfileOpt = None,
     seed: Annotated[int | None, typer.Option("--seed", help="seed of the sensor noise and the identification")] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="report directory (default reports/<date>)")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="report directory (default reports/<date>, never overwritten)")
+    ] = None,
 ) -> None:
     """The whole framework in a lab's order (sweep -> identify -> tune -> control -> track), report.md beside
     the paper's values; exits 1 when a table cell is missing or a qualitative result of the paper fails."""
@@ -53,7 +55,11 @@ def reproduce(
     if profile is not None and profile not in ("twin", "lab"):
         raise ConfigError(f"--profile {profile!r}: allowed are twin, lab")
     bs = load_batches(_batch_paths(list(batches or [])))
-    out = out or Path("reports") / dt.date.today().isoformat()
+    if out is None:  # reports/<date>, or reports/<date>-2, ... when that already holds a reproduction
+        base = Path("reports") / dt.date.today().isoformat()
+        out, n = base, 2
+        while (out / "report.md").exists() or (out / "runs").exists():
+            out, n = base.with_name(f"{base.name}-{n}"), n + 1
     rep = run_reproduce(bs, out, profile=profile, quick=quick, seed=seed, say=lambda m: err_console.print(escape(m)))
     path, checks = write_report(rep)
     failed = [c for c in checks if not c.ok]

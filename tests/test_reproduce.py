@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 from pathlib import Path
 
@@ -159,13 +160,19 @@ def test_interrupted_reproduce_keeps_what_ran_and_says_so(tmp_path: Path, monkey
         raise KeyboardInterrupt
 
     monkeypatch.setattr(C, "run_closed_loop", ctrl_c)
+    monkeypatch.chdir(tmp_path)
+    earlier = tmp_path / "reports" / dt.date.today().isoformat()
+    earlier.mkdir(parents=True)
+    (earlier / "report.md").write_text("an earlier reproduction")
     batch = tmp_path / "tiny.yaml"
     batch.write_text(yaml.safe_dump({**TINY, "cases": ["conical", "mes"], "control": {"tune": False}, "track": {}}))
-    res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick", "--out", str(tmp_path / "r")])
+    res = CliRunner().invoke(app, ["reproduce", str(batch), "--quick"])  # default --out: never overwritten
     assert res.exit_code == 130
     assert "cut short" in res.output
-    text = (tmp_path / "r" / "report.md").read_text()
+    assert (earlier / "report.md").read_text() == "an earlier reproduction"
+    out = earlier.with_name(earlier.name + "-2")
+    text = (out / "report.md").read_text()
     assert "Cut short" in text and "never started: mes" in text and "## Table II:" in text
     assert "runs/control-conical.h5" in text  # the run cut short is listed, and kept as aborted
-    run = read_run(tmp_path / "r" / "runs" / "control-conical.h5")
+    run = read_run(out / "runs" / "control-conical.h5")
     assert run.attrs["status"] == "aborted" and any(s.attrs.get("kind") == "open_loop" for s in run.segments)
