@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import lfilter
 
 from .controllers import ControlInput, Controller
 from .model import ModelParameters
@@ -47,12 +48,9 @@ def required_voltage(
     """
     tau = model.time_constants
     decay, gain = np.exp(-Ts / tau), tau * (1 - np.exp(-Ts / tau))
-    z = np.zeros(model.rheological_units)
-    visco = np.empty(len(x_r))
-    k = np.asarray(model.k)
-    for i, v in enumerate(v_r):
-        z = decay * z + gain * v
-        visco[i] = k @ z
+    visco = np.zeros(len(x_r))
+    for k, d, g in zip(model.k, decay, gain):  # z[n] = d z[n-1] + g v[n], from rest
+        visco += k * lfilter([g], [1.0, -d], v_r)
     force = model.m * a_r + model.eta0 * v_r + model.p * x_r + model.q * x_r**2 + visco
     return force / (model.a * x_r**2 + model.b * x_r + model.c)
 

@@ -26,6 +26,7 @@ import optuna
 from optuna.distributions import FloatDistribution
 from pydantic import ValidationError
 
+from .closedloop import Reference
 from .config import CaseConfig
 from .control import _section, after_first_cycle, make_controller, make_observers, tracking_reference
 from .errors import DeaError
@@ -106,16 +107,27 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> 
     return out
 
 
-def _objective(model: CaseConfig, plants: list[CaseConfig], freqs: list[float], weights: tuple[float, float]) -> float:
+Refs = list[list[tuple[float, Reference, float]]]  # per tracking axis, per frequency: (f, reference, C1)
+
+
+def _references(model: CaseConfig, freqs: list[float]) -> Refs:
+    """Eq. (34) on each axis in turn at each frequency (two cycles, at least 2 s); they depend on the model
+    only, not on the gains, so a tuning computes them once."""
+    return [
+        [(f, *tracking_reference(model, axis, f, max(2.0, 3.0 / f))[:2]) for f in freqs]
+        for axis in range(len(model.axes))
+    ]
+
+
+def _objective(model: CaseConfig, plants: list[CaseConfig], refs: Refs, weights: tuple[float, float]) -> float:
     """Mean over plants and over every axis tracking at every frequency (the others holding) of e_rms of the
     tracking axis, plus C_rms of the holding axes in % of the reference span, plus the penalties (all axes)."""
     Ts, na = model.rig.Ts, len(model.axes)
     hold = _section(model).hold_m
     total, count = 0.0, 0
-    for axis in range(na):
-        refs = [tracking_reference(model, axis, f, max(2.0, 3.0 / f)) for f in freqs]
+    for axis, per_f in enumerate(refs):
         for plant in plants:
-            for f, (ref, C1, _, _) in zip(freqs, refs):
+            for f, ref, C1 in per_f:
                 ctls = [make_controller(model, i, "eerlsmc") for i in range(na)]
                 run = fast_closed_loop(plant, ctls, make_observers(model), ref)  # type: ignore[arg-type]
                 n = len(ref.x)
@@ -151,7 +163,7 @@ def tune_axis(
     c = _section(case)
     name = model.axes[axis].name
     base = {k: float(getattr(c.eerlsmc[name], k)) for k in TUNED}
-    freqs = list(c.frequencies_hz)
+    refs = _references(model, list(c.frequencies_hz))
     weights = (chatter_weight, clamp_weight)
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
     starts = [base]  # Table III itself is the first candidate, then any retuned set the config has
@@ -163,7 +175,7 @@ def tune_axis(
     for k in range(max(trials, len(starts))):
         tr = study.ask({n: FloatDistribution(base[n] * SPAN[n][0], base[n] * SPAN[n][1], log=True) for n in TUNED})
         try:
-            value = _objective(with_gains(model, name, dict(tr.params)), plants, freqs, weights)
+            value = _objective(with_gains(model, name, dict(tr.params)), plants, refs, weights)
         except (DeaError, ValidationError):  # gains the config rejects, or a reference the model cannot reach
             value = 1e3
         value = value if math.isfinite(value) else 1e3

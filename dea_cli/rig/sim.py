@@ -110,7 +110,18 @@ class NoiseSource:
         return self._block[self._i - 1]
 
     def take(self, rows: int) -> np.ndarray:
-        return np.array([self.next() for _ in range(rows)]).reshape(rows, self.n)
+        """The next ``rows`` draws at once (the same sequence as ``rows`` calls of :meth:`next`)."""
+        out = np.empty((rows, self.n))
+        done = 0
+        while done < rows:
+            if self._i >= len(self._block):
+                self._block = self.rng.normal(0.0, 1.0, (_NOISE_BLOCK, self.n)) * self.std
+                self._i = 0
+            k = min(rows - done, len(self._block) - self._i)
+            out[done : done + k] = self._block[self._i : self._i + k]
+            self._i += k
+            done += k
+        return out
 
 
 def plant_arrays(case: CaseConfig) -> PlantArrays:
