@@ -78,8 +78,8 @@ control:                    # dea control / dea track (Section IV-B iii)
     y: {lam: 1.6, K1: 130, K2: 0.5, beta: 1.5, omega: 0.00065, xi: 0.1, gamma: 0.09, alpha: 0.5, form: delta_rate}
   gains: retuned            # the set `--controller eerlsmc` uses (table_iii | retuned); Table III cannot meet Table V on a 1 ms loop here (README): the retuned set is selected
   retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
-    x: {lam: 14.71, K1: 9.024, K2: 1.139, omega: 0.002868, source: "dea control configs/2dof.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
-    y: {lam: 20.7, K1: 125.6, K2: 0.02365, omega: 0.001837, source: "dea control configs/2dof.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
+    x: {lam: 17.07, K1: 7.116, K2: 1.169, omega: 0.003278, source: "dea control configs/2dof.yaml --tune --tune-trials 150 (ensemble 6, spread 0.05)"}
+    y: {lam: 16.9, K1: 152.3, K2: 0.07196, omega: 0.002238, source: "dea control configs/2dof.yaml --tune --tune-trials 150 (ensemble 6, spread 0.05)"}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 3313, ki: 3.313e+04, kd: 0.0}
     y: {kp: 3367, ki: 3.367e+04, kd: 0.0}
