@@ -36,7 +36,7 @@ from .metrics import chattering, prediction_errors
 __all__ = ["SPAN", "TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
 
 TUNED = ("lam", "K1", "K2", "omega")
-SPAN = {"lam": (1 / 30, 300.0), "K1": (1 / 30, 30.0), "K2": (1 / 30, 30.0), "omega": (1 / 30, 30.0)}  # x Table III
+SPAN = {"lam": (1 / 30, 30.0), "K1": (1 / 30, 30.0), "K2": (1 / 30, 30.0), "omega": (1 / 30, 30.0)}  # x Table III
 PERTURBED = ("m", "eta0", "p", "q", "a", "b", "c", "k", "eta")
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
