@@ -301,14 +301,13 @@ def track(
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
     console.print(f"run file: {path}")
     if plot:
-        s = r.segment
-        x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
-        names = [a.name for a in c.axes]
-        rows = [(f"axis {n}", s.data["t"], xr[:, i], x[:, i], u[:, i], r.start) for i, n in enumerate(names)]
-        figs = [plots.plot_tracking(rows, f"{c.name}: {controller}, {traj} (Figs. 10, 11)", path.with_suffix(".png"))]
-        if len(names) == 2:
-            figs.append(
-                plots.plot_drawing(xr, x, r.start, f"{c.name}: {traj} (Fig. 13)", path.with_name(f"{path.stem}_xy.png"))
-            )
+        figs = plots.plot_track(
+            r.segment,
+            r.start,
+            [a.name for a in c.axes],
+            f"{c.name}: {controller}, {traj} (Figs. 10, 11)",
+            path.with_suffix(".png"),
+            path.with_name(f"{path.stem}_xy.png"),
+        )
         for f in figs:
             console.print(f"figure:   {f}")

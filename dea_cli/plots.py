@@ -21,6 +21,7 @@ __all__ = [
     "plot_identification",
     "plot_sinusoid",
     "plot_sweep",
+    "plot_track",
     "plot_tracking",
 ]
 
@@ -197,6 +198,17 @@ def plot_drawing(x_r: np.ndarray, x: np.ndarray, start: int, title: str, path: P
     ax.legend(fontsize=8)
     ax.set_title(title, fontsize=10)
     return _save(fig, path)
+
+
+def plot_track(segment: Any, start: int, names: list[str], title: str, path: Path, xy_path: Path) -> list[Path]:
+    """A `dea track` segment: Figs. 10/11 per axis at ``path`` and, for two axes, the x-y drawing (Fig. 13)."""
+    x, xr, u = (segment.data[k].reshape(segment.n_samples, -1) for k in ("x", "x_r", "u"))
+    t = segment.data["t"]
+    rows = [(f"axis {n}", t, xr[:, i], x[:, i], u[:, i], start) for i, n in enumerate(names)]
+    out = [plot_tracking(rows, title, path)]
+    if len(names) == 2:
+        out.append(plot_drawing(xr, x, start, title.split(" (")[0] + " (Fig. 13)", xy_path))
+    return out
 
 
 def plot_control(run: RunData, path: Path) -> list[Path]:

@@ -155,19 +155,15 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
         o.runs.append(path)
         r = _timed(o, "track", lambda t=traj, p=path: run_track(c, t, p, command="dea reproduce", model=mc))  # type: ignore[misc]
         o.tracks.append(r)
-        s = r.segment
-        x, xr, u = (s.data[k].reshape(s.n_samples, -1) for k in ("x", "x_r", "u"))
-        rows = [(f"axis {a.name}", s.data["t"], xr[:, i], x[:, i], u[:, i], r.start) for i, a in enumerate(c.axes)]
         number = 13 if len(c.axes) == 2 else 12
-        paths = [
-            plots.plot_tracking(
-                rows, f"{name}: EERLSMC, {traj} (Fig. {number})", figs / f"fig{number}-{name}-{traj}.png"
-            )
-        ]
-        if len(c.axes) == 2:
-            paths.append(
-                plots.plot_drawing(xr, x, r.start, f"{name}: {traj} (Fig. 13)", figs / f"fig13-{name}-{traj}-xy.png")
-            )
+        paths = plots.plot_track(
+            r.segment,
+            r.start,
+            [a.name for a in c.axes],
+            f"{name}: EERLSMC, {traj} (Fig. {number})",
+            figs / f"fig{number}-{name}-{traj}.png",
+            figs / f"fig13-{name}-{traj}-xy.png",
+        )
         o.add_figures(number, paths)
 
 
