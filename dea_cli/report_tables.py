@@ -61,7 +61,8 @@ def _units(k: list[float], eta: list[float]) -> list[tuple[float, float, float]]
 
 def table_i(o: CaseOutcome) -> list[str]:
     """Per axis: the paper's Table I, the simulation's true parameters and the identified ones with 95% CIs;
-    rheological units matched by relaxation time (each column ordered by tau)."""
+    rheological units matched by relaxation time (the paper's and the true ones ordered by tau, the identified
+    ones in the order of their search ranges, which the CIs follow)."""
     t = paper_values()["table_I_model_parameters"]
     nan = float("nan")
     out: list[str] = []
@@ -71,7 +72,9 @@ def table_i(o: CaseOutcome) -> list[str]:
         ci = dict(zip(res.unc.names, zip(res.unc.low95, res.unc.high95))) if res.unc else {}
         n = max(len(ident.k), len(true.k))
         paper_u = _units([t[f"k{i + 1}"][col] for i in range(4)], [t[f"eta{i + 1}"][col] for i in range(4)])
-        true_u, ident_u = _units(list(true.k), list(true.eta)), _units(list(ident.k), list(ident.eta))
+        true_u = _units(list(true.k), list(true.eta))
+        # identified units stay in the search's order (its tau ranges rise by decades), which the CIs follow
+        ident_u = [(ki, ei, ei / ki) for ki, ei in zip(ident.k, ident.eta)]
 
         def ci_of(name: str, ci: dict[str, tuple[float, float]] = ci) -> str:
             lo, hi = ci.get(name, (nan, nan))
@@ -84,7 +87,11 @@ def table_i(o: CaseOutcome) -> list[str]:
                 rows.append(
                     [f"{sym}{i + 1}" + (" (s)" if sym == "tau" else ""), *map(fmt_g, cells), ci_of(f"{sym}{i + 1}")]
                 )
-        out += [f"**{res.key}** (identified in {res.seconds:.1f} s; units ordered by relaxation time tau)", ""]
+        out += [
+            f"**{res.key}** (identified in {res.seconds:.1f} s; paper and true units ordered by relaxation time tau, "
+            "identified ones by their search range, rising by decades)",
+            "",
+        ]
         out += [*md_table(["parameter", "paper (Table I)", "simulation's true", "identified", "95% CI"], rows), ""]
     return out
 
