@@ -20,6 +20,8 @@ from .sections import FieldProblem
 
 __all__ = ["BatchFile", "Plan", "QuickSettings", "load_batches", "merge_plan", "packaged_batches"]
 
+TWO_AXIS = ("circle", "butterfly", "flower", "xsine-ytriangle", "xstep-ysine")
+TWO_AXIS_CASES = ("2dof",)
 TRAJECTORIES = ("sine", "triangle", "chirp", "step", "circle", "butterfly", "flower", "xsine-ytriangle", "xstep-ysine")
 
 
@@ -74,6 +76,10 @@ class BatchFile(_Strict):
             for t in trajs:
                 if t not in TRAJECTORIES:
                     raise FieldProblem(f"track.{c}", f"unknown trajectory {t!r}; allowed: {', '.join(TRAJECTORIES)}")
+                if t in TWO_AXIS and c not in TWO_AXIS_CASES:
+                    raise FieldProblem(
+                        f"track.{c}", f"{t!r} needs two axes; allowed for {c}: sine, triangle, chirp, step"
+                    )
         if self.control is None and {"III", "IV", "V"} & set(self.tables):
             raise FieldProblem("control", "tables III, IV and V need a control step (e.g. control: {tune: true})")
         if 6 in self.figures and not self.sweep:
@@ -131,12 +137,12 @@ def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
             p.sweep = p.sweep or b.sweep
             if b.identify_trials is not None:
                 p.identify_trials = max(p.identify_trials or 0, b.identify_trials)
-            if b.control is not None:
-                if p.control is None:
-                    p.control = b.control.model_copy()
-                else:
+            if b.control is not None:  # the tuning size comes from the batches that tune
+                if p.control is None or not p.control.tune:
+                    p.control = b.control.model_copy() if b.control.tune or p.control is None else p.control
+                elif b.control.tune:
                     p.control = ControlStep(
-                        tune=p.control.tune or b.control.tune,
+                        tune=True,
                         tune_trials=max(p.control.tune_trials, b.control.tune_trials),
                         tune_ensemble=max(p.control.tune_ensemble, b.control.tune_ensemble),
                     )

@@ -66,6 +66,8 @@ def reproduce(
     console.print(f"report: {path} ({rep.wall_s:.0f} s); checks: {len(checks) - len(failed)} of {len(checks)} hold")
     for c in failed:
         err_console.print(f"[red]FAIL[/red] {escape(c.what)}: {escape(c.detail)}", soft_wrap=True)
+    if rep.traceback:
+        err_console.print(escape(rep.traceback), highlight=False)
     if rep.interrupted:
         err_console.print(
             f"[yellow]cut short[/yellow]: {escape(rep.interrupted)}; what ran is in {escape(str(out))}", soft_wrap=True

@@ -228,7 +228,7 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
             f"- {FIGURE_LABELS.get(n, f'Fig. {n}')}: "
             + ", ".join(f"[{p.name}]({p.relative_to(rep.out).as_posix()})" for p in figs[n])
         ]
-    runs = [p for o in rep.outcomes for p in o.runs]
+    runs = [p for o in rep.outcomes for p in o.runs if p.exists()]  # a step that failed early wrote none
     lines += ["", "## Runs (HDF5)", "", *[f"- {p.relative_to(rep.out).as_posix()}" for p in runs], ""]
     path = rep.out / "report.md"
     path.write_text("\n".join(lines))

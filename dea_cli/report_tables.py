@@ -54,15 +54,14 @@ def table_ii_cells(o: CaseOutcome) -> list[tuple[str, str, float, float, float]]
     return out
 
 
-def _units(k: list[float], eta: list[float]) -> list[tuple[float, float, float]]:
-    """``(k, eta, tau)`` of each rheological unit, ordered by relaxation time tau = eta / k."""
-    return sorted(((ki, ei, ei / ki) for ki, ei in zip(k, eta)), key=lambda u: u[2])
+def _units(k: list[float], eta: list[float]) -> list[tuple[float, float, float, int]]:
+    """``(k, eta, tau, index)`` of each rheological unit, ordered by relaxation time tau = eta / k."""
+    return sorted(((ki, ei, ei / ki, i) for i, (ki, ei) in enumerate(zip(k, eta))), key=lambda u: u[2])
 
 
 def table_i(o: CaseOutcome) -> list[str]:
     """Per axis: the paper's Table I, the simulation's true parameters and the identified ones with 95% CIs;
-    rheological units matched by relaxation time (the paper's and the true ones ordered by tau, the identified
-    ones in the order of their search ranges, which the CIs follow)."""
+    rheological units matched by relaxation time (every column ranked by tau; each CI is its own unit's)."""
     t = paper_values()["table_I_model_parameters"]
     nan = float("nan")
     out: list[str] = []
@@ -72,9 +71,7 @@ def table_i(o: CaseOutcome) -> list[str]:
         ci = dict(zip(res.unc.names, zip(res.unc.low95, res.unc.high95))) if res.unc else {}
         n = max(len(ident.k), len(true.k))
         paper_u = _units([t[f"k{i + 1}"][col] for i in range(4)], [t[f"eta{i + 1}"][col] for i in range(4)])
-        true_u = _units(list(true.k), list(true.eta))
-        # identified units stay in the search's order (its tau ranges rise by decades), which the CIs follow
-        ident_u = [(ki, ei, ei / ki) for ki, ei in zip(ident.k, ident.eta)]
+        true_u, ident_u = _units(list(true.k), list(true.eta)), _units(list(ident.k), list(ident.eta))
 
         def ci_of(name: str, ci: dict[str, tuple[float, float]] = ci) -> str:
             lo, hi = ci.get(name, (nan, nan))
@@ -82,17 +79,23 @@ def table_i(o: CaseOutcome) -> list[str]:
 
         rows = [[p, fmt_g(t[p][col]), fmt_g(getattr(true, p)), fmt_g(getattr(ident, p)), ci_of(p)] for p in SCALARS]
         for j, sym in ((0, "k"), (1, "eta"), (2, "tau")):
-            for i in range(n):
-                cells = [u[i][j] if i < len(u) else nan for u in (paper_u, true_u, ident_u)]
-                rows.append(
-                    [f"{sym}{i + 1}" + (" (s)" if sym == "tau" else ""), *map(fmt_g, cells), ci_of(f"{sym}{i + 1}")]
+            for r in range(n):
+                cells = [u[r][j] if r < len(u) else nan for u in (paper_u, true_u, ident_u)]
+                names = [f"{sym}{u[r][3] + 1}" if r < len(u) else "-" for u in (paper_u, true_u, ident_u)]
+                label = f"{sym}, unit {r + 1} by tau" + (" (s)" if sym == "tau" else "") + f" ({' / '.join(names)})"
+                ci_name = (
+                    f"{'k' if sym == 'k' else 'tau'}{ident_u[r][3] + 1}" if r < len(ident_u) and sym != "eta" else ""
                 )
+                rows.append([label, *map(fmt_g, cells), ci_of(ci_name)])
         out += [
-            f"**{res.key}** (identified in {res.seconds:.1f} s; paper and true units ordered by relaxation time tau, "
-            "identified ones by their search range, rising by decades)",
+            f"**{res.key}** (identified in {res.seconds:.1f} s; the units of every column ranked by relaxation time "
+            "tau, each row naming the paper's / true / identified unit it shows)",
             "",
         ]
-        out += [*md_table(["parameter", "paper (Table I)", "simulation's true", "identified", "95% CI"], rows), ""]
+        true_head = "simulation's true" + (
+            " (its eq. (4) part; lab adds more)" if o.config.plant.profile == "lab" else ""
+        )
+        out += [*md_table(["parameter", "paper (Table I)", true_head, "identified", "95% CI"], rows), ""]
     return out
 
 

@@ -10,6 +10,7 @@ written by :mod:`dea_cli.report`.
 from __future__ import annotations
 
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,6 +61,7 @@ class Reproduction:
     planned: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     interrupted: str = ""
+    traceback: str = ""
 
 
 def case_overrides(plan: Plan, profile: str | None, quick: bool, seed: int | None) -> list[str]:
@@ -181,8 +183,11 @@ def run_reproduce(
     plans = merge_plan(batches)
     configs = [load_case(case=p.case, overrides=case_overrides(p, profile, quick, seed)) for p in plans]  # fail early
     check_out(out)
-    (out / "runs").mkdir(parents=True, exist_ok=True)
-    (out / "figures").mkdir(parents=True, exist_ok=True)
+    try:
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise DeaError(f"--out {out}: cannot create the report directories ({e})") from None
     rep = Reproduction([], list(batches), out, profile, quick, seed, planned=[p.case for p in plans])
     try:
         for plan, c in zip(plans, configs):
@@ -193,5 +198,8 @@ def run_reproduce(
         rep.interrupted = "interrupted by the user (Ctrl-C)"
     except DeaError as e:  # e.g. a safety stop on a hardware rig: report what ran, then fail
         rep.interrupted = f"stopped by an error: {e}"
+    except Exception as e:  # a bug: still report what ran; the CLI prints the traceback
+        rep.interrupted = f"stopped by an unexpected error: {type(e).__name__}: {e}"
+        rep.traceback = traceback.format_exc()
     rep.wall_s = time.perf_counter() - t0
     return rep

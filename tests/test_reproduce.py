@@ -57,6 +57,7 @@ def test_packaged_batches_cover_every_table_and_case() -> None:
         ({"control": None}, "control"),  # tables III / IV need a control step
         ({"figures": [99]}, "figures.0"),
         ({"figures": [6]}, "sweep"),  # Fig. 6 is the sweep
+        ({"track": {"conical": ["circle"]}}, "track.conical"),  # a drawing needs two axes
     ],
 )
 def test_bad_batch_file_names_the_file_and_field(tmp_path: Path, change: dict, field: str) -> None:  # type: ignore[type-arg]
@@ -93,7 +94,8 @@ def test_merging_takes_the_larger_settings() -> None:
         {**TINY, "tables": ["V"], "control": {"tune": True, "tune_trials": 3, "tune_ensemble": 4}, "quick": {}}
     )
     (p,) = merge_plan([a, b])
-    assert p.control is not None and (p.control.tune, p.control.tune_trials, p.control.tune_ensemble) == (True, 5, 6)
+    # the tuning size comes from the batch that tunes (a tune: false batch's defaults do not count)
+    assert p.control is not None and (p.control.tune, p.control.tune_trials, p.control.tune_ensemble) == (True, 3, 4)
     assert p.quick.identify_trials == 48 and p.quick.tune_trials == 24  # field by field, the larger
     assert p.tables == ["I", "II", "III", "IV", "V"] and p.track == ["triangle"]
 
@@ -135,6 +137,12 @@ def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> 
         if r.startswith("| ")
     }
     assert table_i["eta0"][2:4] == [" 0.041 ", " 0.041 "]  # paper and the simulation's true value (twin)
+    with_ci = [r for r in table_i.values() if r[5].strip().startswith("[")]
+    assert len(with_ci) >= 10  # the free scalars, k and tau of every unit
+    for r in with_ci:  # each CI is its own row's parameter: it holds the identified value
+        lo, hi = (float(v) for v in r[5].strip(" []").split(","))
+        assert lo <= float(r[4]) <= hi, r
+    assert any(k.startswith("tau, unit 1 by tau") for k in table_i)
     assert abs(float(table_i["p"][4]) / 325.64 - 1) < 0.1  # 24 trials: p within 10 % (it trades with the units)
     assert "tuned on the identified model" in text and "no trial beat Table III" in text  # 2 trials: kept
     runs = [
