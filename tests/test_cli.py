@@ -140,11 +140,14 @@ def test_schema_and_backends() -> None:
     assert "sim" in _run("backends").output
 
 
+SINUSOID_300S = ["sinusoid", "--case", "conical", "--freq", "0.1", "--set", "experiments.sinusoid.cycles=30"]
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     dea = Path(sys.executable).with_name("dea")
     proc = subprocess.Popen(
-        [str(dea), "sinusoid", "--case", "conical", "--freq", "0.1", "--no-plot", "--out", str(tmp_path)],
+        [str(dea), *SINUSOID_300S, "--no-plot", "--out", str(tmp_path)],  # still running when the signal lands
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -160,9 +163,13 @@ def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
             break
         time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:  # Python can drop a SIGINT that lands inside a finalizer ("Exception ignored"): then send another
+        _, err = proc.communicate(timeout=5)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "kept" in err
     run = read_run(files[0])
     assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
-    assert 0 < run.segments[0].n_samples < 30000
+    assert 0 < run.segments[0].n_samples < 300000
