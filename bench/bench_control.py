@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from dea_cli.config import load_case
-from dea_cli.control import make_controller, run_control
+from dea_cli.control import make_controller, result_controller, run_control
 from dea_cli.controllers import ControlInput
 from dea_cli.observer import RheologicalObserver, make_velocity
 from dea_cli.reference import paper_tracking
@@ -124,7 +124,7 @@ def tables(cases: list[str], profile: str, tune: int, framework: int) -> None:
                     ol = by[(r.axis, r.frequency_hz, "open loop")]
                     good = good and r.c_m < ol.c_m / 2 and r.c_rms < ol.c_rms / 2
                 verdict = "PASS" if good else "FAIL"
-                ok = ok and (good or r.controller != _result(rows))
+                ok = ok and (good or r.controller != result_controller(rows))
             cm = f"{r.c_m * 1e6:7.1f}" if r.c_m == r.c_m else f"{'-':>7}"
             pcm = ref.get(f"{col}_C_m", float("nan")) * 1e6
             print(
@@ -136,12 +136,6 @@ def tables(cases: list[str], profile: str, tune: int, framework: int) -> None:
         "framework: e_rms <= paper):",
         "all PASS" if ok else "some FAIL",
     )
-
-
-def _result(rows: list) -> str:  # type: ignore[type-arg]
-    """The gain set a case's result stands on: the tuned / retuned one when there is one."""
-    names = {r.controller for r in rows}
-    return "eerlsmc:retuned" if "eerlsmc:retuned" in names else "eerlsmc"
 
 
 def main() -> None:

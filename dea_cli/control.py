@@ -40,6 +40,7 @@ __all__ = [
     "gain_warnings",
     "make_controller",
     "reference_amplitude",
+    "result_controller",
     "run_control",
 ]
 
@@ -329,6 +330,12 @@ def run_control(
                     rows.append(row)
         writer.set_attrs(rows_yaml=_rows_yaml(rows))
     return rows
+
+
+def result_controller(rows: Sequence[ControlRow]) -> str:
+    """The EERLSMC set a run's result stands on: the retuned one when it ran, else Table III's."""
+    names = {r.controller for r in rows}
+    return next((n for n in ("eerlsmc:retuned", "eerlsmc:table_iii") if n in names), "eerlsmc")
 
 
 def _rows_yaml(rows: list[ControlRow]) -> str:

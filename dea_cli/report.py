@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
-from .control import ControlRow
+from .control import result_controller
 from .reference import paper_table_ii, paper_tracking, paper_values
 from .report_tables import (
     fmt,
@@ -36,17 +36,6 @@ class Check:
     what: str
     ok: bool
     detail: str
-
-
-def _result_controller(rows: list[ControlRow]) -> str:
-    names = {r.controller for r in rows}
-    return (
-        "eerlsmc:retuned"
-        if "eerlsmc:retuned" in names
-        else "eerlsmc:table_iii"
-        if "eerlsmc:table_iii" in names
-        else "eerlsmc"
-    )
 
 
 def checks(rep: Reproduction) -> list[Check]:
@@ -71,7 +60,7 @@ def checks(rep: Reproduction) -> list[Check]:
         out.append(Check(f"{name}: identified-model e_rms below 10%", worst < 10, f"worst {fmt(worst)}%"))
         if o.plan.control is None:
             continue
-        rows, ctl = o.control_rows, _result_controller(o.control_rows)
+        rows, ctl = o.control_rows, result_controller(o.control_rows)
         by = {(r.axis, r.frequency_hz, r.controller): r for r in rows}
         for a in o.config.axes:
             paper = paper_tracking(o.config.axis_key(a))

@@ -158,8 +158,8 @@ def tune_axis(
 ) -> TuneResult:
     """Tune one axis's EERLSMC on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the
     other axes keep their selected gains (tune them in turn, passing the result on: :func:`tune_case`)."""
-    model = _selected(perturbed_plants(case, 1, 0.0, seed)[0])
     plants = perturbed_plants(case, ensemble, spread, seed)
+    model = _selected(plants[0])  # the controller's model: the twin, with the selected gains as trial slot
     c = _section(case)
     name = model.axes[axis].name
     base = {k: float(getattr(c.eerlsmc[name], k)) for k in TUNED}
