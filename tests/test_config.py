@@ -186,7 +186,7 @@ FIELD_ERRORS = [
         ["must be at least B1", "voltage stays >= 0"],
     ),
     ("conical", {"experiments.sweep.T": 0}, "experiments.sweep.T", ["greater than 0"]),
-    ("conical", {"plant.profile": "bench"}, "plant.profile", ["'twin' or 'lab'", "(got 'bench')"]),
+    ("conical", {"plant.profile": "bench"}, "plant.profile", ["'twin', 'lab' or 'paper'", "(got 'bench')"]),
     ("conical", {"plant.seed": -1}, "plant.seed", ["greater than or equal to 0"]),
     ("conical", {"plant.sensor.noise_std": -1e-7}, "plant.sensor.noise_std", ["greater than or equal to 0"]),
     ("conical", {"plant.lab.x.extra_units": [{"k": 0, "eta": 1.0}]}, "plant.lab.x.extra_units.0.k", ["greater than 0"]),

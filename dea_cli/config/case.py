@@ -19,6 +19,7 @@ from pydantic import Field, ValidationError, model_validator
 from ..control.controllers import CONTROLLERS
 from ..errors import ConfigError
 from ..limits import MAX_RECORD_SAMPLES, MAX_SUBSTEPS
+from ..model.plant import HYSTERESIS_MAX_SPEED
 from ..validated import FieldProblem, Strict
 from .control import ControlSection
 from .identify import IdentifySection
@@ -112,14 +113,17 @@ class CaseConfig(Strict):
         for i, a in enumerate(self.axes):
             rate, (name, other) = a.model.parameters().fastest_mode()
             modes.append((rate, f"axes.{i}.model.{name}", f"with {other}"))
-            lab = self.plant.lab.get(a.name) if self.plant.profile == "lab" else None
-            for j, u in enumerate(lab.extra_units if lab else []):
-                modes.append((u.k / u.eta, f"plant.lab.{a.name}.extra_units.{j}.eta", "with k"))
-            if lab and lab.second_mode:
-                s = lab.second_mode
+            e, where = self.plant.effects(a.name), f"plant.{self.plant.profile}.{a.name}"
+            for j, u in enumerate(e.extra_units):
+                modes.append((u.k / u.eta, f"{where}.extra_units.{j}.eta", "with k"))
+            if e.second_mode:
+                s = e.second_mode
                 w = 2 * np.pi * s.frequency_hz * np.sqrt(1 + s.mass_ratio)
-                field = f"plant.lab.{a.name}.second_mode.frequency_hz"
-                modes.append((w * (1 + 2 * s.damping_ratio), field, "with mass_ratio"))
+                modes.append((w * (1 + 2 * s.damping_ratio), f"{where}.second_mode.frequency_hz", "with mass_ratio"))
+            if e.hysteresis:
+                modes.append((HYSTERESIS_MAX_SPEED / e.hysteresis.yield_m, f"{where}.hysteresis.yield_m", "at 0.3 m/s"))
+            if e.drift:
+                modes.append((1 / e.drift.time_constant_s, f"{where}.drift.time_constant_s", "as a rate"))
         for rate, field, other in modes:
             if not np.isfinite(rate):
                 raise FieldProblem(field, f"{other}, makes eq. (4) overflow; check the value")
@@ -174,9 +178,10 @@ class CaseConfig(Strict):
                 raise FieldProblem(
                     "plant.coupling", "must have zeros on its diagonal (an axis does not couple to itself)"
                 )
-        for name in self.plant.lab:
-            if name not in names:
-                raise FieldProblem(f"plant.lab.{name}", f"names no axis; the axes are {names}")
+        for profile in ("lab", "paper"):
+            for name in getattr(self.plant, profile):
+                if name not in names:
+                    raise FieldProblem(f"plant.{profile}.{name}", f"names no axis; the axes are {names}")
 
     def _check_identify(self, nyq: float) -> None:
         assert self.identify is not None

@@ -27,7 +27,7 @@ __all__ = [
     "check_range",
 ]
 
-PROFILES = ("twin", "lab")
+PROFILES = ("twin", "lab", "paper")
 """Profiles of the simulated plant (`--profile`)."""
 
 
@@ -172,6 +172,24 @@ class ExtraUnit(Strict):
     eta: Pos = Field(description="N s/m")
 
 
+class Hysteresis(Strict):
+    """Rate-independent hysteresis: a Bouc-Wen spring (n = 1, A = 1, beta = gamma = 1 / (2 yield_m)) in parallel
+    with eq. (4)'s: stiffness ``stiffness`` after each reversal, saturating at the force ``stiffness * yield_m``."""
+
+    stiffness: Pos = Field(description="N/m")
+    yield_m: float = Field(ge=1e-6, description="displacement over which it saturates, m (at least 1 um)")
+
+
+class Drift(Strict):
+    """Slow drift of the actuation force with use (the film warms and softens): the level d follows
+    ``(U / voltage_kv)^2`` with the lag ``time_constant_s`` and is kept between records; the force is scaled by
+    ``1 + gain * d``."""
+
+    gain: float = Field(ge=-0.9, le=10.0, description="fractional change of the actuation force at d = 1")
+    time_constant_s: Pos = Field(description="s")
+    voltage_kv: Pos = Field(description="voltage that, held, drives d to 1, kV")
+
+
 class Unmodeled(Strict):
     """Effects a real actuator has and eq. (4) does not; used by the simulated plant only."""
 
@@ -180,6 +198,8 @@ class Unmodeled(Strict):
     )
     cubic: float = Field(0.0, description="cubic stiffening: extra spring force cubic * x^3, N/m^3")
     second_mode: SecondMode | None = None
+    hysteresis: Hysteresis | None = None
+    drift: Drift | None = None
     sensor_lag_s: NonNeg = Field(0.0, description="first-order lag of the displacement sensor, s")
 
 
@@ -187,7 +207,9 @@ class PlantSection(Strict):
     """The simulated plant behind the `sim` backend (ignored by hardware backends)."""
 
     profile: Literal[PROFILES] = Field(  # type: ignore[valid-type]
-        "twin", description="twin: the model exactly (plus rig and coupling); lab: also the effects under `lab`"
+        "twin",
+        description="twin: the model exactly (plus rig and coupling); lab, paper: also the effects under `lab` "
+        "or `paper`",
     )
     seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of the sensor noise")
     amplifier: PlantAmplifier = PlantAmplifier()
@@ -196,3 +218,10 @@ class PlantSection(Strict):
         None, max_length=8, description="coupling[i][j]: fraction of axis j's actuation force acting on axis i"
     )
     lab: dict[str, Unmodeled] = Field(default_factory=dict, description="per axis name: effects of profile lab")
+    paper: dict[str, Unmodeled] = Field(
+        default_factory=dict, description="per axis name: effects of profile paper (calibrated to Tables II, IV, V)"
+    )
+
+    def effects(self, axis: str) -> Unmodeled:
+        """The unmodeled effects of ``axis`` under the chosen profile (none for twin)."""
+        return {"lab": self.lab, "paper": self.paper}.get(self.profile, {}).get(axis, Unmodeled())

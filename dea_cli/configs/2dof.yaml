@@ -84,7 +84,7 @@ control:                    # dea control / dea track (Section IV-B iii)
     x: {kp: 3313, ki: 3.313e+04, kd: 0.0}
     y: {kp: 3367, ki: 3.367e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
-  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab, paper: also the effects under `lab`, `paper`
   seed: 0
   amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
   sensor: {noise_std: 5.0e-7}       # m (0.5 um)
@@ -104,3 +104,22 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 1.4e+06
       second_mode: {frequency_hz: 25.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.048)
+  paper:
+    x:
+      hysteresis: {stiffness: 127.5, yield_m: 0.0002655}
+      extra_units:
+        - {k: 15.62, eta: 291.5}
+      cubic: 2.881e+06
+      second_mode: {frequency_hz: 28.62, damping_ratio: 0.06385, mass_ratio: 0.1122}
+      sensor_lag_s: 0.00534
+      drift: {gain: 0.1904, time_constant_s: 164.9, voltage_kv: 4}
+    y:
+      hysteresis: {stiffness: 114.3, yield_m: 0.0002625}
+      extra_units:
+        - {k: 14.01, eta: 261.4}
+      cubic: 2.643e+06
+      second_mode: {frequency_hz: 28.62, damping_ratio: 0.06385, mass_ratio: 0.1122}
+      sensor_lag_s: 0.00534
+      drift: {gain: 0.1904, time_constant_s: 164.9, voltage_kv: 4}
+  # paper profile: end

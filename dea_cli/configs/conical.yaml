@@ -69,7 +69,7 @@ control:                    # dea control / dea track (Section IV-B iii)
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 5088, ki: 5.088e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
-  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab, paper: also the effects under `lab`, `paper`
   seed: 0
   amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
   sensor: {noise_std: 5.0e-7}       # m (0.5 um)
@@ -81,3 +81,14 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 2.83e+06
       second_mode: {frequency_hz: 3.0, damping_ratio: 0.05, mass_ratio: 0.2}
       sensor_lag_s: 0.0005
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.530)
+  paper:
+    x:
+      hysteresis: {stiffness: 152.3, yield_m: 0.0002925}
+      extra_units:
+        - {k: 23.44, eta: 918.5}
+      cubic: 3.812e+06
+      second_mode: {frequency_hz: 3.031, damping_ratio: 0.05841, mass_ratio: 0.1429}
+      sensor_lag_s: 0.00722
+      drift: {gain: 0.07523, time_constant_s: 95, voltage_kv: 5}
+  # paper profile: end

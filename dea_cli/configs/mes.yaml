@@ -69,7 +69,7 @@ control:                    # dea control / dea track (Section IV-B iii)
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 1320, ki: 1.32e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
-  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab, paper: also the effects under `lab`, `paper`
   seed: 0
   amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
   sensor: {noise_std: 5.0e-7}       # m (0.5 um)
@@ -81,3 +81,14 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 6.4e+04
       second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 0.494)
+  paper:
+    x:
+      hysteresis: {stiffness: 202.5, yield_m: 0.0007543}
+      extra_units:
+        - {k: 31.44, eta: 579.2}
+      cubic: 188100
+      second_mode: {frequency_hz: 16.04, damping_ratio: 0.02696, mass_ratio: 0.4704}
+      sensor_lag_s: 0.00192
+      drift: {gain: 0.02507, time_constant_s: 433.1, voltage_kv: 5}
+  # paper profile: end

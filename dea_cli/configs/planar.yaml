@@ -69,7 +69,7 @@ control:                    # dea control / dea track (Section IV-B iii)
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 2.034e+04, ki: 2.034e+05, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it
-  profile: twin             # twin: eq. (4) exactly plus the rig; lab: also the effects under `lab`
+  profile: twin             # twin: eq. (4) exactly plus the rig; lab, paper: also the effects under `lab`, `paper`
   seed: 0
   amplifier: {bandwidth_hz: 2000.0, slew_rate_kv_per_s: 500.0}
   sensor: {noise_std: 5.0e-7}       # m (0.5 um)
@@ -81,3 +81,14 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 5.99e+07
       second_mode: {frequency_hz: 40.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 0.327)
+  paper:
+    x:
+      hysteresis: {stiffness: 728.5, yield_m: 2.432e-05}
+      extra_units:
+        - {k: 21.31, eta: 1372}
+      cubic: 6.378e+07
+      second_mode: {frequency_hz: 20.17, damping_ratio: 0.03001, mass_ratio: 0.1376}
+      sensor_lag_s: 0.003372
+      drift: {gain: 0.06901, time_constant_s: 34.05, voltage_kv: 5}
+  # paper profile: end

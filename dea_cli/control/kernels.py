@@ -112,7 +112,7 @@ def closed_loop(
     difference, 1: alpha-beta with ``vab``), eq. (12) with the controller's U^2 clamp, the safety layer's
     clamp to ``limits``, then DAC, amplifier, plant and sensor. Returns (x, u, delta, clamped, samples run)."""
     n, na = xr.shape
-    ns = 4 + k.shape[1]
+    ns = 6 + k.shape[1]  # the plant's state layout (dea_cli.model.kernels)
     state = np.zeros((na, ns))
     w = np.zeros((6, na, ns))  # RK4 work arrays (the layout plant_advance takes)
     amp, filt, xm = np.zeros(na), np.zeros(na), np.zeros(na)

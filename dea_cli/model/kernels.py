@@ -1,8 +1,9 @@
 """Compiled kernels of the simulated actuator (numba): the plant's right-hand side and its RK4 step.
 
 The plant's scalar parameters are the columns of ``PlantArrays.scal``, named by :class:`PlantSlot`; the
-state of an axis is ``[x, v, z_1 .. z_nz, y2, w2]`` (y2, w2: the second-mode mass). Every kernel is pinned
-against an independent integrator by ``tests/test_simulate.py``.
+state of an axis is ``[x, v, z_1 .. z_nz, y2, w2, h, d]`` (y2, w2: the second-mode mass; h: the Bouc-Wen
+hysteretic displacement; d: the drift level, 0 .. about 1). Every kernel is pinned against an independent
+integrator by ``tests/test_simulate.py``.
 """
 
 from __future__ import annotations
@@ -29,6 +30,11 @@ class PlantSlot(IntEnum):
     M2 = 8  # second-mode mass, kg (0: none)
     K2 = 9  # its spring, N/m
     C2 = 10  # its damper, N s/m
+    BW_K = 11  # Bouc-Wen hysteresis: stiffness of the hysteretic spring, N/m (0: none)
+    BW_X = 12  # its yield displacement (|h| <= BW_X), m
+    DRIFT = 13  # slow drift: fractional rise of the actuation force at drift level d = 1 (0: none)
+    DRIFT_TAU = 14  # time constant of the drift level, s
+    DRIFT_U = 15  # voltage that drives the drift level to 1 when held, kV
 
 
 S = PlantSlot
@@ -48,6 +54,14 @@ def plant_derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - comp
     for i in range(n_axes):
         x = s[i, 0]
         fa[i] = u[i] * u[i] * actuation_gain(scal[i, S.A], scal[i, S.B], scal[i, S.C], x)
+        dg = scal[i, S.DRIFT]
+        if dg != 0.0:  # the actuator softens (or heats) with use: d follows (U / U_d)^2 with lag DRIFT_TAU
+            d = s[i, 5 + nz]
+            fa[i] *= 1.0 + dg * d
+            r = u[i] / scal[i, S.DRIFT_U]
+            out[i, 5 + nz] = (r * r - d) / scal[i, S.DRIFT_TAU]
+        else:
+            out[i, 5 + nz] = 0.0
     for i in range(n_axes):
         x = s[i, 0]
         v = s[i, 1]
@@ -70,6 +84,14 @@ def plant_derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - comp
         else:
             out[i, 2 + nz] = 0.0
             out[i, 3 + nz] = 0.0
+        bk = scal[i, S.BW_K]
+        if bk > 0.0:  # Bouc-Wen (n = 1, A = 1, beta = gamma = 1 / (2 BW_X)): dh = v - beta (|v| h + v |h|)
+            hb = s[i, 4 + nz]
+            beta = 0.5 / scal[i, S.BW_X]
+            f -= bk * hb
+            out[i, 4 + nz] = v - beta * (abs(v) * hb + v * abs(hb))
+        else:
+            out[i, 4 + nz] = 0.0
         out[i, 0] = v
         out[i, 1] = f / scal[i, S.M]
 

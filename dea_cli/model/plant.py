@@ -12,7 +12,7 @@ mechanical mode, extra rheological units, cross-coupling of the actuation forces
 those set to zero it is eq. (4) exactly. The simulated rig steps it one sample at a time
 (:class:`Stepper`); the model alone, for replay and identification, has the faster exponential
 integrator of :mod:`dea_cli.model.simulate`.
-State layout per axis: ``[x, v, z_1 .. z_nz, y2, w2]`` (y2, w2: the second-mode mass).
+State layout per axis: ``[x, v, z_1 .. z_nz, y2, w2, h, d]`` (y2, w2: the second-mode mass; h: Bouc-Wen; d: drift).
 """
 
 from __future__ import annotations
@@ -31,13 +31,16 @@ __all__ = ["PlantArrays", "Stepper", "simulate_plant", "substeps_for"]
 SCAL = tuple(s.name.lower() for s in PlantSlot)
 """Columns of PlantArrays.scal (the slots of :class:`PlantSlot`)."""
 _RK4_STABLE_MARGIN = 1.5
+HYSTERESIS_MAX_SPEED = 0.3
+"""Fastest stroke speed the Bouc-Wen sub-step allows for, m/s (a 3 mm stroke at 15 Hz is 0.28 m/s)."""
 
 
 @dataclass(frozen=True)
 class PlantArrays:
     """Packed parameters of one or several coupled axes.
 
-    scal:  (axes, 11) columns ``m, eta0, p, q, a, b, c, cubic, m2, k2, c2``
+    scal:  (axes, 16) columns ``m, eta0, p, q, a, b, c, cubic, m2, k2, c2, bw_k, bw_x, drift, drift_tau, drift_u``
+           (the slots of :class:`PlantSlot`)
     k, eta: (axes, nz) rheological units (a unit with k = 0 does nothing)
     kappa: (axes, axes) fraction of axis j's actuation force that acts on axis i (diagonal 0)
     """
@@ -57,7 +60,7 @@ class PlantArrays:
 
     @property
     def n_states(self) -> int:
-        return 4 + self.n_units
+        return 6 + self.n_units
 
     @classmethod
     def from_models(
@@ -68,10 +71,14 @@ class PlantArrays:
         second_mode: Sequence[tuple[float, float, float]] | None = None,
         extra_units: Sequence[Sequence[tuple[float, float]]] | None = None,
         kappa: np.ndarray | None = None,
+        hysteresis: Sequence[tuple[float, float]] | None = None,
+        drift: Sequence[tuple[float, float, float]] | None = None,
     ) -> PlantArrays:
         """Pack models (one per axis) and optional unmodeled effects.
 
-        second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``.
+        second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``; hysteresis: per
+        axis the Bouc-Wen ``(stiffness N/m, yield displacement m)``; drift: per axis ``(fractional rise of the
+        actuation force, time constant s, voltage kV that drives it fully)``. Zeros switch an effect off.
         """
         n = len(models)
         units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in enumerate(models)]
@@ -86,6 +93,10 @@ class PlantArrays:
             scal[i, PlantSlot.CUBIC] = cubic[i] if cubic else 0.0
             if second_mode and second_mode[i] is not None:
                 scal[i, PlantSlot.M2 : PlantSlot.C2 + 1] = second_mode[i]
+            if hysteresis and hysteresis[i][0] > 0:
+                scal[i, PlantSlot.BW_K : PlantSlot.BW_X + 1] = hysteresis[i]
+            if drift and drift[i][0] != 0:
+                scal[i, PlantSlot.DRIFT : PlantSlot.DRIFT_U + 1] = drift[i]
         kap = np.zeros((n, n)) if kappa is None else np.asarray(kappa, dtype=float).reshape(n, n)
         return cls(scal, k, eta, kap)
 
@@ -101,6 +112,11 @@ class PlantArrays:
             if m2 > 0:
                 mu = 1.0 / m2 + 1.0 / m
                 rate = max(rate, math.sqrt(k2 * mu) + c2 * mu)
+            bk, bx = self.scal[i, PlantSlot.BW_K], self.scal[i, PlantSlot.BW_X]
+            if bk > 0:  # the hysteretic spring, and h's own rate 2 beta |v| at the fastest stroke
+                rate = max(rate, math.sqrt((p + bk) / m), HYSTERESIS_MAX_SPEED / bx)
+            if self.scal[i, PlantSlot.DRIFT] != 0:
+                rate = max(rate, 1.0 / self.scal[i, PlantSlot.DRIFT_TAU])
         return rate
 
 
@@ -165,7 +181,8 @@ class Stepper:
         self._u = np.zeros(plant.n_axes)
 
     def reset(self) -> None:
-        self.state[:] = 0.0
+        """Back to rest at 0 kV; the drift level (the actuator's slow history) is kept."""
+        self.state[:, :-1] = 0.0
 
     def step(self, u_kv: np.ndarray) -> np.ndarray:
         """Hold ``u_kv`` (axes,) over one sample; return the new state (a view, do not keep)."""

@@ -16,8 +16,12 @@ from pathlib import Path
 
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..workflows.control import result_controller
+from .calibration import Check as TargetCheck
+from .calibration import calibration_checks
 from .reproduce import Reproduction
 from .tables import (
+    calibration,
+    calibration_cells,
     fmt,
     md_table,
     resonances,
@@ -86,7 +90,53 @@ def checks(rep: Reproduction) -> list[Check]:
                             f"C_rms {fmt(cl.c_rms * 1e6, 1)} vs {fmt(ol.c_rms * 1e6, 1)} µm",
                         )
                     )
+    if _gates_calibration(rep):
+        out += [Check(c.name, c.ok, c.detail) for c in _calibration_checks(rep)]
     return out
+
+
+def _gates_calibration(rep: Reproduction) -> bool:
+    """The `paper` profile's calibration targets are checks of a full run on it (quick records are shorter)."""
+    return not rep.quick and all(o.config.plant.profile == "paper" for o in rep.outcomes) and bool(rep.outcomes)
+
+
+def _calibration_checks(rep: Reproduction) -> list[TargetCheck]:
+    cells = [c for o in rep.outcomes for c in calibration_cells(o)]
+    conical = [r["resonances_hz"] for o in rep.outcomes if o.config.name == "conical" for r in o.sweep_rows]
+    return calibration_checks(cells, conical[0] if conical else None)
+
+
+def _calibration(rep: Reproduction) -> list[str]:
+    """How far the simulated actuator is from eq. (4), against the paper's actuators (issue 11)."""
+    lines = [
+        "## Calibration: how hard the simulated actuator is",
+        "",
+        "Two errors are properties of the actuator, not of a controller: the identified eq. (4) model's prediction "
+        "error (Table II) and the open-loop error (Tables IV, V). Their ratios to the paper's say how close the "
+        "simulated actuator is to the authors' real ones; the `paper` profile is calibrated to bring them into the "
+        "target bands (bench/calibrate_paper.py). Below 1: the simulated actuator is easier than the paper's, so a "
+        "controller result better than the paper's says less.",
+        "",
+    ]
+    for o in rep.outcomes:
+        cells = calibration_cells(o)
+        if cells:
+            lines += [f"**{o.config.name}** (profile {o.config.plant.profile})", "", *calibration(cells), ""]
+    res = _calibration_checks(rep)
+    gate = "checks of this run" if _gates_calibration(rep) else "targets of a full run on profile `paper`; shown only"
+    lines += [f"Targets ({gate}):", ""]
+    lines += [f"- {'ok' if c.ok else 'miss'}: {c.name} ({c.detail})" for c in res]
+    return [*lines, ""]
+
+
+PROFILE_TEXT = {
+    "twin": "`twin`: the simulated actuator is eq. (4) with the paper's Table I parameters, plus the rig's DAC, "
+    "amplifier, sensor noise and quantization",
+    "lab": "`lab`: Table I plus effects eq. (4) does not have: extra rheological units, cubic stiffening, a second "
+    "mode, sensor lag; see the README",
+    "paper": "`paper`: Table I plus hysteresis, slow creep, stiffening, a second mode, sensor lag and drift, with "
+    "magnitudes calibrated so that the actuator is as far from eq. (4) as the paper's; see the README",
+}
 
 
 def _header(rep: Reproduction) -> list[str]:
@@ -102,14 +152,7 @@ def _header(rep: Reproduction) -> list[str]:
         "",
         f"- Batches: {', '.join(b.name for b in rep.batches)}; mode: "
         + ("quick (CI: fewer trials, shorter records)" if rep.quick else "full"),
-        f"- Plant profile: {', '.join(sorted(prof))} "
-        + (
-            "(`twin`: the simulated actuator is eq. (4) with the paper's Table I parameters, plus the rig's DAC, "
-            "amplifier, sensor noise and quantization)"
-            if prof == {"twin"}
-            else "(`lab`: Table I plus effects eq. (4) does not have: extra rheological units, cubic stiffening, "
-            "a second mode, sensor lag; see the README)"
-        ),
+        f"- Plant profile: {', '.join(sorted(prof))} (" + "; ".join(PROFILE_TEXT[p] for p in sorted(prof)) + ")",
         f"- Seeds: {seeds}; EERLSMC tuning seed 0",
         f"- Versions: {vers}; Python {platform.python_version()} on {platform.machine()}, {os.cpu_count()} cores",
         f"- Wall time: {rep.wall_s:.0f} s"
@@ -119,7 +162,8 @@ def _header(rep: Reproduction) -> list[str]:
         "",
         "This is a *simulated* rig, not the authors' hardware: identification and control run exactly as they "
         "would on a rig, but the actuator is eq. (4) with the paper's Table I parameters (`twin`), or that with "
-        "deliberate, documented imperfections (`lab`); the controllers start from the paper's Table III gains and "
+        "deliberate, documented imperfections (`lab`, and `paper`, calibrated to the paper's errors); "
+        "the controllers start from the paper's Table III gains and "
         "are tuned on the model identified here. The paper's tables (`paper_values.yaml`) are never read as "
         "input: they appear only in the `paper` columns. Where the reproduction is better than the paper, it is "
         "mostly because the simulated actuator is closer to eq. (4) than a real elastomer; the open-loop rows "
@@ -225,6 +269,7 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
         *[f"- {'FAIL' if not c.ok else 'ok'}: {c.what} ({c.detail})" for c in (failed or res)],
         "",
         *_tables(rep),
+        *_calibration(rep),
         "## Fidelity of the simulated rig",
         "",
         "- Open loop ('No controller' rows of Tables IV and V): ratio to the paper per cell, `near` within x1.5.",

@@ -8,9 +8,21 @@ import math
 from ..control.controllers import EerlsmcGains
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..model import SCALAR_NAMES
+from .calibration import CalibrationCell, identified_cells, open_loop_cells
 from .reproduce import CaseOutcome
 
-__all__ = ["fmt", "md_table", "resonances", "table_i", "table_ii", "table_ii_cells", "table_iii", "tracking"]
+__all__ = [
+    "calibration",
+    "calibration_cells",
+    "fmt",
+    "md_table",
+    "resonances",
+    "table_i",
+    "table_ii",
+    "table_ii_cells",
+    "table_iii",
+    "tracking",
+]
 
 TABLE_III_NAMES = tuple(n for n in EerlsmcGains.model_fields if n != "form")  # Table III's columns, in order
 
@@ -97,9 +109,8 @@ def table_i(o: CaseOutcome) -> list[str]:
             "tau, each row naming the paper's / true / identified unit it shows)",
             "",
         ]
-        true_head = "simulation's true" + (
-            " (its eq. (4) part; lab adds more)" if o.config.plant.profile == "lab" else ""
-        )
+        prof = o.config.plant.profile
+        true_head = "simulation's true" + (f" (its eq. (4) part; {prof} adds more)" if prof != "twin" else "")
         out += [*md_table(["parameter", "paper (Table I)", true_head, "identified", "95% CI"], rows), ""]
     return out
 
@@ -152,6 +163,7 @@ def tracking(o: CaseOutcome) -> list[str]:
     by = {(r.axis, r.frequency_hz, r.controller): r for r in o.control_rows}
     ctls = sorted({r.controller for r in o.control_rows if r.controller != "open loop"})
     head = ["axis", "f (Hz)", "controller", "paper e_m", "e_m", "paper e_rms", "e_rms", "ratio", "vs paper"]
+    head.append("actuator: open loop / paper")
     if multi:
         head += ["paper C_m", "C_m", "paper C_rms", "C_rms"]
     rows = []
@@ -173,6 +185,7 @@ def tracking(o: CaseOutcome) -> list[str]:
                     fmt(mine),
                     r_rms,
                     verdict,
+                    _open_loop_ratio(by.get((a.name, f, "open loop")), p["open_loop_e_rms"]),
                 ]
                 if multi:
                     row += [
@@ -183,6 +196,44 @@ def tracking(o: CaseOutcome) -> list[str]:
                     ]
                 rows.append(row)
     return md_table(head, rows)
+
+
+def _open_loop_ratio(r: object, paper: float) -> str:
+    """The actuator's hardness at this frequency: its open-loop e_rms over the paper's (issue 11's calibration)."""
+    mine = getattr(r, "e_rms", float("nan"))
+    return f"{mine / paper:.2f}x" if math.isfinite(mine) and paper > 0 else "-"
+
+
+def calibration_cells(o: CaseOutcome) -> list[CalibrationCell]:
+    """The cells that say how hard the simulated actuator is: Table II (identified model) and the open loop."""
+    ident: dict[str, dict[float, float]] = {}
+    for _axis, key, f, _e_m, e_rms in table_ii_cells(o):
+        ident.setdefault(key, {})[f] = e_rms
+    ol: dict[str, dict[float, float]] = {}
+    for r in o.control_rows:
+        if r.controller == "open loop":
+            ol.setdefault(r.key, {})[r.frequency_hz] = r.e_rms
+    return [c for k, d in ident.items() for c in identified_cells(k, d)] + [
+        c for k, d in ol.items() for c in open_loop_cells(k, d)
+    ]
+
+
+def calibration(cells: list[CalibrationCell]) -> list[str]:
+    """Per cell: e_rms beside the paper's, the ratio and whether it is in the `paper` profile's target band."""
+    rows = [
+        [
+            c.key,
+            c.kind,
+            f"{c.frequency_hz:g}",
+            fmt(c.paper_e_rms),
+            fmt(c.e_rms),
+            f"{c.ratio:.2f}x" if math.isfinite(c.ratio) else "-",
+            f"{c.band[0]:g}-{c.band[1]:g}x",
+            "in" if c.in_band else "out",
+        ]
+        for c in cells
+    ]
+    return md_table(["axis", "error of", "f (Hz)", "paper e_rms", "e_rms", "ratio", "target", "band"], rows)
 
 
 def resonances(o: CaseOutcome) -> list[str]:
@@ -197,8 +248,8 @@ def resonances(o: CaseOutcome) -> list[str]:
         )
         if o.config.name == "conical":
             line += f"; paper (Fig. 6B): about {', '.join(f'{f:g}' for f in paper)} Hz" + (
-                ". Eq. (4) has one mass, so one resonance: the `twin` plant cannot show two; the `lab` profile adds "
-                "a second mode near 3 Hz"
+                ". Eq. (4) has one mass, so one resonance: the `twin` plant cannot show two; the `lab` and `paper` "
+                "profiles add a second mode near 3 Hz"
                 if o.config.plant.profile == "twin"
                 else ""
             )

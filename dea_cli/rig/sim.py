@@ -12,7 +12,6 @@ from typing import ClassVar
 import numpy as np
 
 from ..config.case import CaseConfig
-from ..config.sections import Unmodeled
 from ..errors import ConfigError
 from ..limits import MAX_SUBSTEPS
 from ..model.plant import PlantArrays, Stepper, substeps_for
@@ -74,9 +73,8 @@ class NoiseSource:
 
 
 def plant_arrays(case: CaseConfig) -> PlantArrays:
-    """The simulated actuator: the config's models, its cross-coupling and, for profile lab, the effects."""
-    lab = case.plant.profile == "lab"
-    eff = [case.plant.lab.get(a.name, Unmodeled()) if lab else Unmodeled() for a in case.axes]
+    """The simulated actuator: the config's models, its cross-coupling and the effects of its profile."""
+    eff = [case.plant.effects(a.name) for a in case.axes]
     second = []
     for a, e in zip(case.axes, eff):
         if e.second_mode is None:
@@ -91,19 +89,21 @@ def plant_arrays(case: CaseConfig) -> PlantArrays:
         second_mode=second,
         extra_units=[[(u.k, u.eta) for u in e.extra_units] for e in eff],
         kappa=np.array(case.plant.coupling) if case.plant.coupling is not None else None,
+        hysteresis=[(h.stiffness, h.yield_m) if (h := e.hysteresis) else (0.0, 0.0) for e in eff],
+        drift=[(d.gain, d.time_constant_s, d.voltage_kv) if (d := e.drift) else (0.0, 0.0, 0.0) for e in eff],
     )
 
 
-def _substeps(plant: PlantArrays, Ts: float) -> int:
+def _substeps(plant: PlantArrays, Ts: float, profile: str) -> int:
     """The plant's RK4 sub-steps per sample, refused above the limit (the models are checked by the config:
-    what is left is the lab profile's effects)."""
+    what is left is the profile's effects)."""
     try:
         n = substeps_for(plant, Ts)
     except ValueError as e:
-        raise ConfigError(f"plant.lab: {e}") from None
+        raise ConfigError(f"plant.{profile}: {e}") from None
     if n > MAX_SUBSTEPS:
         raise ConfigError(
-            f"plant.lab: the lab profile's effects (extra_units, second_mode) need {n} RK4 sub-steps per sample "
+            f"plant.{profile}: the {profile} profile's effects need {n} RK4 sub-steps per sample "
             f"of the simulated plant, at most {MAX_SUBSTEPS} are allowed; make their time constants longer"
         )
     return n
@@ -123,13 +123,10 @@ class SimRig(Rig):
         self._channels = tuple(Channel(a.name, a.voltage_limit_kv) for a in case.axes)
         self._Ts = rig.Ts
         self.plant = plant_arrays(case)
-        self.stepper = Stepper(self.plant, rig.Ts, _substeps(self.plant, rig.Ts))
+        self.stepper = Stepper(self.plant, rig.Ts, _substeps(self.plant, rig.Ts, case.plant.profile))
         self.rp = rig_params(case)
         self.amp_out = np.zeros(n)
-        lab = case.plant.profile == "lab"
-        lags = np.array(
-            [case.plant.lab[a.name].sensor_lag_s if lab and a.name in case.plant.lab else 0.0 for a in case.axes]
-        )
+        lags = np.array([case.plant.effects(a.name).sensor_lag_s for a in case.axes])
         self.beta = np.where(lags > 0, 1.0 - np.exp(-rig.Ts / np.maximum(lags, 1e-300)), 1.0)
         self.filtered = np.zeros(n)
         self.noise = NoiseSource(np.random.default_rng(self.seed), n, case.plant.sensor.noise_std)

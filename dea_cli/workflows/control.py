@@ -67,7 +67,10 @@ class ControlResult:
 def _open_loop_rows(
     case: CaseConfig, c: ControlSection, rig: SafeRig, run: Run, i: int, freqs: list[float]
 ) -> list[ControlRow]:
-    """Eq. (32) on axis ``i`` at 0.1 Hz (the normalization) and every frequency: the paper's 'No controller'."""
+    """Eq. (32) on axis ``i`` at 0.1 Hz (the normalization) and every frequency: the paper's 'No controller'.
+
+    x is normalized by its range at 0.1 Hz and U by its own range, both after the first cycle (the start from
+    rest is not part of the steady response the paper normalizes by), then compared by eq. (35)."""
     a, Ts, si = case.axes[i], case.rig.Ts, case.experiments.sinusoid
     plans = []
     for f in sorted({0.1, *freqs}):
@@ -77,7 +80,8 @@ def _open_loop_rows(
         plans.append(SegmentPlan(f"open_{a.name}_{f:g}Hz", u, {"kind": "open_loop", "axis": a.name, "frequency_hz": f}))
     run_segments(rig, plans, run)
     data = {s.attrs["frequency_hz"]: s for s in run.of_kind("open_loop", a.name)}
-    x01 = data[0.1]["x"][:, i]
+    s01 = data[0.1]
+    x01 = s01["x"][after_first_cycle(s01.n, 0.1, Ts), i]
     x_lo, x_hi = float(x01.min()), float(x01.max())
     rows = []
     for f in freqs:
@@ -86,7 +90,7 @@ def _open_loop_rows(
         x, u = s["x"][keep, i], s["u"][keep, i]
         xn = (x - x_lo) / (x_hi - x_lo)
         un = (u - u.min()) / (u.max() - u.min())
-        e_m, e_rms = (100 * float(np.max(np.abs(xn - un))), 100 * float(np.sqrt(np.mean((xn - un) ** 2))))
+        e_m, e_rms = prediction_errors(un, xn)
         row = ControlRow(a.name, case.axis_key(a), f, "open loop", e_m, e_rms, chattering_v=1e3 * chattering(u))
         if len(case.axes) > 1:
             row.c_m, row.c_rms = cross_coupling_errors(np.delete(s["x"][keep], i, axis=1), 0.0)
@@ -138,7 +142,7 @@ def run_control(
     case : CaseConfig
         The rig's case (for the simulated rig, its plant is the actuator).
     controllers : sequence of str, optional
-        Registered controllers (default: the EERLSMC with each shipped gain set).
+        Registered controllers (default: the EERLSMC with each shipped gain set; none: the open loop only).
     frequencies : sequence of float, optional
         Eq. (34) frequencies, Hz (default: ``control.frequencies_hz``).
     model : CaseConfig, optional
@@ -154,7 +158,7 @@ def run_control(
     """
     mc = model or case
     c = control_section(mc)
-    controllers = list(controllers or default_controllers(mc))
+    controllers = list(default_controllers(mc) if controllers is None else controllers)
     freqs = list(frequencies or c.frequencies_hz)
     ctls = [[make_controller(mc, i, n) for i in range(len(case.axes))] for n in controllers]  # fail early
     rows: list[ControlRow] = []

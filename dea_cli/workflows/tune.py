@@ -99,7 +99,7 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> 
     """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
     every second perturbed plant also has one sample of sensor lag (the latency a model never has)."""
     data = case.model_dump(mode="json")
-    data["plant"].update(profile="twin", lab={})
+    data["plant"].update(profile="twin", lab={}, paper={})
     out = [CaseConfig.model_validate(data)]
     rng = np.random.default_rng(seed)
     for j in range(1, count):
@@ -109,6 +109,7 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> 
             seed=int(case.plant.seed) + j,
             profile="lab" if lag else "twin",
             lab={a["name"]: {"sensor_lag_s": lag} for a in d["axes"]} if lag else {},
+            paper={},
         )
         for ax in d["axes"]:
             for key in PERTURBED:

@@ -1,0 +1,334 @@
+"""Calibrate the `paper` plant profile (issue 11): search the magnitudes of the effects eq. (4) lacks so that the
+simulated actuators are as far from eq. (4) as the paper's real ones, then verify with `dea`'s own pipeline.
+
+Per case an optuna study (TPE, seeded) searches relative magnitudes, shared by the axes of a case:
+  hysteresis  Bouc-Wen spring of stiffness ``hk * p`` saturating over ``hy * stroke`` (rate-independent loops,
+              e.g. Hau, Rizzello & Seelecke, Smart Mater. Struct. 2018; Gu et al., IEEE TMECH 2017)
+  creep       one slow relaxation unit ``k = ck * p`` with ``tau`` s (viscoelastic creep over tens of seconds,
+              e.g. Wissler & Mazza 2007; Jiang et al. 2019)
+  cubic       stiffening ``cubic * p / stroke^2`` beyond q x^2 (strain stiffening of VHB, Gent's model)
+  sensor lag  first-order lag of the laser sensor / its filter, s
+  drift       the actuation force rising by ``drift`` over ``drift_tau`` s of use (heating, Mullins-like
+              softening; e.g. Plante & Dubowsky 2006)
+  conical only: the second mode near 3 Hz of Fig. 6B (frequency, damping, mass ratio).
+stroke is eq. (4)'s static displacement at the sinusoid's peak voltage, p the axis's linear stiffness.
+
+Objective (a fast proxy of the identification): the records `dea identify` fits, recorded on the candidate
+plant; eq. (4) refined by least squares from the config's model (the pipeline's own refinement); Table II
+e_rms of that fit and the open loop of `dea control` (Tables IV / V), as squared log-ratios to the paper's
+over their target band's half-width; for the conical DEA also the sweep's resonances against Fig. 6B.
+
+Verification (always, for the written or packaged magnitudes): the full `dea identify` (Bayesian search
+and refinement, packaged settings), `dea control`'s open loop and the eq. (31) sweep, with the targets of
+dea_cli.report.calibration printed.
+
+Run:  python bench/calibrate_paper.py                    # verify the packaged `plant.paper` magnitudes
+      python bench/calibrate_paper.py --search --trials 80 --write   # search, write into dea_cli/configs
+      python bench/calibrate_paper.py --search --local --cases mes --trials 40 --write  # refine the packaged
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import multiprocessing as mp
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+
+from dea_cli.config import CaseConfig, load_case
+from dea_cli.identify.fitting import predictions, refine
+from dea_cli.io.sources import experiments_from_run
+from dea_cli.model.equations import static_equilibrium
+from dea_cli.report.calibration import (
+    BANDS,
+    CalibrationCell,
+    calibration_checks,
+    identified_cells,
+    open_loop_cells,
+)
+from dea_cli.signals.metrics import prediction_errors
+from dea_cli.workflows import characterize as E
+from dea_cli.workflows.control import run_control
+from dea_cli.workflows.identify import identify_plans, parameter_space, run_identify
+
+CASES = ("planar", "conical", "mes", "2dof")
+CONFIGS = Path(__file__).resolve().parent.parent / "dea_cli" / "configs"
+BEGIN, END = "  # paper profile: begin", "  # paper profile: end"
+ABOUT = (
+    "  # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,\n"
+    "  # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'"
+)
+PROXY_SWEEP_T = 60.0  # s: the conical proxy's sweep (the packaged one is 150 s)
+
+
+def _stroke(case: CaseConfig, i: int) -> float:
+    si, a = case.experiments.sinusoid, case.axes[i]
+    return static_equilibrium(a.model.parameters(), min(si.B1 + si.B2, a.voltage_limit_kv))
+
+
+def effects(case: CaseConfig, th: dict[str, float]) -> dict[str, dict[str, Any]]:
+    """The `plant.paper` section of ``case`` for the relative magnitudes ``th`` (4 significant digits)."""
+
+    def g(v: float) -> float:
+        return float(f"{v:.4g}")
+
+    out: dict[str, dict[str, Any]] = {}
+    si = case.experiments.sinusoid
+    for i, a in enumerate(case.axes):
+        p, s = a.model.p, _stroke(case, i)
+        e: dict[str, Any] = {
+            "hysteresis": {"stiffness": g(th["hk"] * p), "yield_m": g(th["hy"] * s)},
+            "extra_units": [{"k": g(th["ck"] * p), "eta": g(th["ck"] * p * th["tau"])}],
+            "cubic": g(th["cubic"] * p / s**2),
+            "sensor_lag_s": g(th["lag"]),
+            "drift": {"gain": g(th["drift"]), "time_constant_s": g(th["drift_tau"]), "voltage_kv": si.B1 + si.B2},
+        }
+        if th["m2"] > 0:
+            e["second_mode"] = {"frequency_hz": g(th["f2"]), "damping_ratio": g(th["z2"]), "mass_ratio": g(th["m2"])}
+        out[a.name] = e
+    return out
+
+
+def packaged_theta(case: CaseConfig) -> dict[str, float] | None:
+    """The relative magnitudes of the packaged `plant.paper` (first axis), to start a new search from."""
+    e = case.plant.paper.get(case.axes[0].name)
+    if e is None or not (e.hysteresis and e.drift and e.extra_units and e.second_mode):
+        return None
+    p, s, u = case.axes[0].model.p, _stroke(case, 0), e.extra_units[0]
+    return {
+        "hk": e.hysteresis.stiffness / p,
+        "hy": e.hysteresis.yield_m / s,
+        "ck": u.k / p,
+        "tau": u.eta / u.k,
+        "cubic": e.cubic * s**2 / p,
+        "lag": e.sensor_lag_s,
+        "drift": e.drift.gain,
+        "drift_tau": e.drift.time_constant_s,
+        "f2": e.second_mode.frequency_hz,
+        "z2": e.second_mode.damping_ratio,
+        "m2": e.second_mode.mass_ratio,
+    }
+
+
+def with_paper(case: CaseConfig, paper: dict[str, dict[str, Any]]) -> CaseConfig:
+    data = case.model_dump(mode="json")
+    data["plant"].update(profile="paper", paper=paper)
+    return CaseConfig.model_validate(data)
+
+
+def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[float] | None]:
+    """Table II cells of eq. (4) refined from the config's model, open-loop cells, and the sweep's resonances."""
+    plans = [p for p in identify_plans(case) if p.attrs.get("role") == "fit"]
+    exps = experiments_from_run(E.record(case, "identify", plans), case)
+    cells: list[CalibrationCell] = []
+    for i, a in enumerate(case.axes):
+        recs = [r for r in exps[a.name] if r.role == "fit"]
+        space = parameter_space(case, i)
+        fit = refine(space, recs, space.free_values_of(a.model.parameters()), max_nfev=60)
+        preds = predictions(space, recs, fit.free_values[None])
+        t2 = {float(r.frequency_hz): prediction_errors(r.x, pr[0])[1] for r, pr in zip(recs, preds)}
+        cells += identified_cells(case.axis_key(a), t2)
+    cells += _open_loop(case)
+    res = None
+    if sweep:
+        data = case.model_dump(mode="json")
+        data["experiments"]["sweep"]["T"] = PROXY_SWEEP_T
+        c = CaseConfig.model_validate(data)
+        res = E.sweep_summary(E.record(c, "sweep", E.sweep_plan(c)))[0]["resonances_hz"]
+    return cells, res
+
+
+def _open_loop(case: CaseConfig) -> list[CalibrationCell]:
+    rows = run_control(case, controllers=[]).rows
+    keys = {r.key for r in rows}
+    return [c for k in sorted(keys) for c in open_loop_cells(k, {r.frequency_hz: r.e_rms for r in rows if r.key == k})]
+
+
+def loss(cells: list[CalibrationCell], resonances: list[float] | None, targets: list[float]) -> float:
+    """Squared log-ratios over the band's half-width, and ten times that again outside the band."""
+    total = 0.0
+    for c in cells:
+        lo, hi = BANDS[c.kind]
+        r = c.ratio if c.ratio > 0 and math.isfinite(c.ratio) else 1e-3
+        hw = 0.5 * math.log(hi / lo)
+        outside = max(0.0, math.log(lo) - math.log(r), math.log(r) - math.log(hi))
+        total += (math.log(r) / hw) ** 2 + 10 * (outside / hw) ** 2
+    if resonances is not None:
+        for t in targets:
+            near = min((abs(math.log(f / t)) for f in resonances), default=1.0)
+            total += 4 * (near / math.log(1.15)) ** 2 + 40 * (max(0.0, near - math.log(1.12)) / math.log(1.15)) ** 2
+    return total / len(cells)
+
+
+def _suggest(trial: optuna.Trial, conical: bool) -> dict[str, float]:
+    th = {
+        "hk": trial.suggest_float("hk", 0.05, 3.0, log=True),
+        "hy": trial.suggest_float("hy", 0.003, 0.3, log=True),
+        "ck": trial.suggest_float("ck", 0.02, 1.0, log=True),
+        "tau": trial.suggest_float("tau", 3.0, 100.0, log=True),
+        "cubic": trial.suggest_float("cubic", 0.0, 1.0),
+        "lag": trial.suggest_float("lag", 0.0, 8e-3),
+        "drift": trial.suggest_float("drift", 0.0, 0.3),
+        "drift_tau": trial.suggest_float("drift_tau", 30.0, 600.0, log=True),
+    }
+    lo, hi = (2.5, 3.5) if conical else (8.0, 40.0)  # conical: Fig. 6B's mode near 3 Hz; others: a higher mode
+    th["f2"] = trial.suggest_float("f2", lo, hi, log=True)
+    th["z2"] = trial.suggest_float("z2", 0.02, 0.3, log=True)
+    th["m2"] = trial.suggest_float("m2", 0.02, 0.5, log=True)
+    return th
+
+
+START = {"hk": 0.9, "hy": 0.05, "ck": 0.2, "tau": 20.0, "cubic": 0.0, "lag": 5e-4, "drift": 0.05, "drift_tau": 120.0}
+START_SECOND = {"f2": 15.0, "z2": 0.05, "m2": 0.1}
+START_CONICAL = {"f2": 3.0, "z2": 0.05, "m2": 0.2}
+
+
+def search(name: str, trials: int, seed: int, local: bool) -> tuple[str, dict[str, dict[str, Any]], float, int]:
+    """Search one case's magnitudes (``local``: CMA-ES around the packaged ones, else TPE from a generic start);
+    returns (case, plant.paper section, best loss, trials)."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    base = load_case(case=name)
+    conical = name == "conical"
+    from dea_cli.io.paper import paper_values
+
+    targets = paper_values()["text_figures"]["conical_resonances_hz"]
+
+    def objective(trial: optuna.Trial) -> float:
+        case = with_paper(base, effects(base, _suggest(trial, conical)))
+        cells, res = proxy(case, sweep=conical)
+        trial.set_user_attr("ratios", [round(c.ratio, 3) for c in cells])
+        return loss(cells, res, targets)
+
+    packaged = packaged_theta(base)
+    if local and packaged is None:
+        raise SystemExit(f"{name}: --local needs packaged plant.paper magnitudes to start from")
+    if local:  # sigma0 in the unit cube of the (log-)transformed space
+        sampler: optuna.samplers.BaseSampler = optuna.samplers.CmaEsSampler(x0=packaged, sigma0=0.08, seed=seed)
+    else:
+        sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=max(10, trials // 5))
+    study = optuna.create_study(sampler=sampler)
+    study.enqueue_trial(packaged if local else {**START, **(START_CONICAL if conical else START_SECOND)})
+    t0 = time.perf_counter()
+
+    def progress(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
+        if (trial.number + 1) % 10 == 0:
+            print(f"{name}: {trial.number + 1} trials, best loss {study.best_value:.3f}", flush=True)
+
+    study.optimize(objective, n_trials=trials, catch=(Exception,), callbacks=[progress])
+    best = study.best_trial
+    print(
+        f"{name}: best proxy loss {best.value:.3f} after {trials} trials ({time.perf_counter() - t0:.0f} s); "
+        f"ratios {best.user_attrs['ratios']}",
+        flush=True,
+    )
+    th = {k: v for k, v in best.params.items()}
+    return name, effects(base, th), float(best.value), trials
+
+
+def _yaml_block(paper: dict[str, dict[str, Any]], note: str) -> str:
+    lines = [BEGIN + f" (written by bench/calibrate_paper.py: {note})", ABOUT, "  paper:"]
+    for axis, e in paper.items():
+        lines.append(f"    {axis}:")
+        h, d = e["hysteresis"], e["drift"]
+        lines.append(f"      hysteresis: {{stiffness: {h['stiffness']:g}, yield_m: {h['yield_m']:g}}}")
+        lines.append("      extra_units:")
+        lines += [f"        - {{k: {u['k']:g}, eta: {u['eta']:g}}}" for u in e["extra_units"]]
+        lines.append(f"      cubic: {e['cubic']:g}")
+        if "second_mode" in e:
+            s = e["second_mode"]
+            lines.append(
+                f"      second_mode: {{frequency_hz: {s['frequency_hz']:g}, damping_ratio: {s['damping_ratio']:g}, "
+                f"mass_ratio: {s['mass_ratio']:g}}}"
+            )
+        lines.append(f"      sensor_lag_s: {e['sensor_lag_s']:g}")
+        lines.append(
+            f"      drift: {{gain: {d['gain']:g}, time_constant_s: {d['time_constant_s']:g}, "
+            f"voltage_kv: {d['voltage_kv']:g}}}"
+        )
+    return "\n".join([*lines, END])
+
+
+def write_config(name: str, paper: dict[str, dict[str, Any]], note: str) -> None:
+    """Replace (or append to the plant section, which ends each packaged config) the `plant.paper` block."""
+    path = CONFIGS / f"{name}.yaml"
+    text = path.read_text()
+    block = _yaml_block(paper, note)
+    pat = re.compile(re.escape(BEGIN) + r".*?" + re.escape(END), re.S)
+    text = pat.sub(lambda _m: block, text) if pat.search(text) else text.rstrip("\n") + "\n" + block + "\n"
+    path.write_text(text)
+    load_case(path)  # the written file must load
+
+
+def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, float]:
+    """The packaged config on profile paper through `dea`'s own identification, open loop and sweep."""
+    t0 = time.perf_counter()
+    case = load_case(case=name, overrides=["plant.profile=paper"])
+    rep = run_identify(case)
+    cells = []
+    for res in rep.results:
+        t2 = {
+            float(ex.frequency_hz): float(err["e_rms"])
+            for ex, err in zip(rep.experiments[res.axis], res.errors)
+            if ex.role == "fit" and ex.frequency_hz is not None
+        }
+        cells += identified_cells(res.key, t2)
+    cells += _open_loop(case)
+    res_hz = E.sweep_summary(E.run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
+    return name, cells, res_hz, time.perf_counter() - t0
+
+
+def report(cells: list[CalibrationCell], resonances: list[float] | None) -> bool:
+    print(f"{'axis':8} {'kind':17} {'f (Hz)':>6} {'e_rms %':>8} {'paper %':>8} {'ratio':>6}  target")
+    for c in cells:
+        lo, hi = c.band
+        print(
+            f"{c.key:8} {c.kind:17} {c.frequency_hz:6g} {c.e_rms:8.2f} {c.paper_e_rms:8.2f} {c.ratio:6.2f}  "
+            f"{lo:g}-{hi:g}x {'ok' if c.in_band else 'MISS'}"
+        )
+    ok = True
+    for chk in calibration_checks(cells, resonances):
+        ok &= chk.ok
+        print(f"[{'pass' if chk.ok else 'FAIL'}] {chk.name}: {chk.detail}")
+    return ok
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", nargs="*", default=list(CASES), choices=CASES)
+    ap.add_argument("--search", action="store_true", help="search the magnitudes (otherwise verify the packaged)")
+    ap.add_argument("--trials", type=int, default=80)
+    ap.add_argument("--local", action="store_true", help="search around the packaged magnitudes (CMA-ES)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--write", action="store_true", help="write the searched magnitudes into dea_cli/configs")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    with mp.get_context("spawn").Pool(args.jobs) as pool:
+        if args.search:
+            found = pool.starmap(search, [(n, args.trials, args.seed, args.local) for n in args.cases])
+            for name, paper, best, n in found:
+                print(f"{name}: plant.paper = {paper}")
+                if args.write:
+                    write_config(name, paper, f"optuna TPE, {n} trials, seed {args.seed}, proxy loss {best:.3f}")
+            if not args.write:
+                return
+        verified = pool.map(verify, args.cases)
+    cells: list[CalibrationCell] = []
+    resonances = None
+    for name, c, res, secs in verified:
+        print(f"{name}: verified in {secs:.0f} s")
+        cells += c
+        resonances = res if res is not None else resonances
+    print()
+    ok = report(cells, resonances)
+    print(f"\n{'all targets hold' if ok else 'some targets miss'}; {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    main()

@@ -1,0 +1,118 @@
+"""The simulated plant's effects beyond eq. (4) (the `lab` and `paper` profiles) against an independent
+solve_ivp integration of the same equations written out here, and their defining properties."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from dea_cli import signals
+from dea_cli.config import load_case
+from dea_cli.model import ModelParameters
+from dea_cli.model.plant import PlantArrays, Stepper, simulate_plant
+
+TS = 1e-3
+EXTRA = [(40.0, 0.09), (20.0, 600.0)]  # (k, eta) per extra unit
+CUBIC = 6e7
+SECOND = (0.002, 30.0, 0.02)  # m2, k2, c2
+HYST = (150.0, 1e-4)  # stiffness, yield displacement
+DRIFT = (0.3, 2.0, 5.0)  # gain, time constant, voltage
+
+
+def _plant_rhs(t: float, y: np.ndarray, mps: list[ModelParameters], u: np.ndarray, kappa: np.ndarray) -> np.ndarray:
+    """Every effect written out again: per axis [x, v, z (model's, then extra), y2, w2, h, d]."""
+    n = len(mps)
+    nz = len(mps[0].k) + len(EXTRA)
+    ys = y.reshape(n, 6 + nz)
+    dy = np.zeros_like(ys)
+    fa = np.zeros(n)
+    for i, mp in enumerate(mps):
+        x, d = ys[i, 0], ys[i, 5 + nz]
+        fa[i] = u[i] ** 2 * (mp.a * x * x + mp.b * x + mp.c) * (1 + DRIFT[0] * d)
+        dy[i, 5 + nz] = ((u[i] / DRIFT[2]) ** 2 - d) / DRIFT[1]
+    for i, mp in enumerate(mps):
+        x, v = ys[i, 0], ys[i, 1]
+        k = np.array([*mp.k, *(e[0] for e in EXTRA)])
+        eta = np.array([*mp.eta, *(e[1] for e in EXTRA)])
+        z = ys[i, 2 : 2 + nz]
+        y2, w2, h = ys[i, 2 + nz], ys[i, 3 + nz], ys[i, 4 + nz]
+        spring2 = SECOND[1] * (x - y2) + SECOND[2] * (v - w2)
+        force = fa[i] + kappa[i] @ fa - mp.eta0 * v - mp.p * x - mp.q * x * x - CUBIC * x**3 - k @ z
+        force -= spring2 + HYST[0] * h
+        beta = 1 / (2 * HYST[1])
+        dy[i, 0], dy[i, 1] = v, force / mp.m
+        dy[i, 2 : 2 + nz] = v - k / eta * z
+        dy[i, 2 + nz], dy[i, 3 + nz] = w2, spring2 / SECOND[0]
+        dy[i, 4 + nz] = v - beta * (abs(v) * h + v * abs(h))
+    return dy.ravel()
+
+
+def _plant(mps: list[ModelParameters], kappa: np.ndarray) -> PlantArrays:
+    n = len(mps)
+    return PlantArrays.from_models(
+        mps,
+        cubic=[CUBIC] * n,
+        second_mode=[SECOND] * n,
+        extra_units=[EXTRA] * n,
+        kappa=kappa,
+        hysteresis=[HYST] * n,
+        drift=[DRIFT] * n,
+    )
+
+
+def test_every_effect_matches_an_independent_integration() -> None:
+    case = load_case(case="2dof")
+    mps = [a.model.parameters() for a in case.axes]
+    kappa = np.array([[0.0, 0.02], [0.03, 0.0]])
+    t = signals.sample_times(1.5, TS)
+    u = np.column_stack([signals.sinusoid_voltage(t, 1.5, 2.5, f) for f in (2.0, 3.0)])
+    plant = _plant(mps, kappa)
+    got = simulate_plant(plant, u, TS)
+    y = np.zeros(plant.n_axes * plant.n_states)
+    ref = [y.reshape(plant.n_axes, -1).copy()]
+    for uk in u:
+        sol = solve_ivp(_plant_rhs, (0, TS), y, method="Radau", rtol=1e-9, atol=1e-14, args=(mps, uk, kappa))
+        y = sol.y[:, -1]
+        ref.append(y.reshape(plant.n_axes, -1).copy())
+    ref_x = np.array(ref)[:, :, 0]
+    stroke = np.ptp(ref_x, axis=0)
+    assert np.all(np.max(np.abs(got[:, :, 0] - ref_x), axis=0) < 1e-3 * stroke)
+    np.testing.assert_allclose(got[-1, :, -1], np.array(ref)[-1, :, -1], rtol=1e-6)  # the drift level
+
+
+def test_hysteresis_saturates_at_its_yield_and_is_rate_independent() -> None:
+    mp = load_case(case="planar").axes[0].model.parameters()
+    quasi = ModelParameters(mp.m, 0.0, mp.p, 0.0, 0.0, 0.0, mp.c, [], [])  # no viscous part: only Bouc-Wen is lossy
+    plant = PlantArrays.from_models([quasi], hysteresis=[HYST])
+    areas = []
+    for f in (0.05, 0.2):
+        t = signals.sample_times(3 / f, TS)
+        u = signals.sinusoid_voltage(t, 2.0, 3.0, f)
+        s = simulate_plant(plant, u, TS)[1:, 0]
+        assert np.max(np.abs(s[:, -2])) <= HYST[1] * (1 + 1e-9)  # |h| <= yield
+        last = t >= 2 / f
+        x, force = s[last, 0], HYST[0] * s[last, -2]
+        areas.append(abs(np.trapezoid(force, x)))  # energy lost per cycle in the hysteretic spring
+    assert areas[0] > 0 and abs(areas[1] / areas[0] - 1) < 0.02
+
+
+def test_the_drift_level_is_kept_when_the_actuator_is_brought_to_rest() -> None:
+    mp = load_case(case="planar").axes[0].model.parameters()
+    st = Stepper(PlantArrays.from_models([mp], drift=[DRIFT]), TS)
+    for _ in range(2000):  # 2 s at 5 kV: d -> 1 - exp(-1)
+        st.step(np.array([5.0]))
+    d = float(st.state[0, -1])
+    assert abs(d - (1 - np.exp(-1))) < 1e-3
+    st.reset()
+    assert st.state[0, -1] == d and not st.state[0, :-1].any()
+
+
+def test_twin_and_lab_plants_are_unchanged_by_the_new_effects() -> None:
+    """Effects left at zero cost nothing: the plant of every case equals eq. (4)'s own (twin) or the lab's."""
+    for name in ("planar", "2dof"):
+        case = load_case(case=name)
+        mps = [a.model.parameters() for a in case.axes]
+        u = np.full((300, len(mps)), 3.0)
+        base = simulate_plant(PlantArrays.from_models(mps), u, TS)
+        off = PlantArrays.from_models(mps, hysteresis=[(0.0, 0.0)] * len(mps), drift=[(0.0, 0.0, 0.0)] * len(mps))
+        np.testing.assert_array_equal(simulate_plant(off, u, TS), base)
