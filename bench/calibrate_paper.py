@@ -176,7 +176,7 @@ def _suggest(trial: optuna.Trial, conical: bool) -> dict[str, float]:
         "drift": trial.suggest_float("drift", 0.0, 0.3),
         "drift_tau": trial.suggest_float("drift_tau", 30.0, 600.0, log=True),
     }
-    lo, hi = (2.5, 3.5) if conical else (8.0, 40.0)  # conical: Fig. 6B's mode near 3 Hz; others: a higher mode
+    lo, hi = (2.5, 3.5) if conical else (1.5, 40.0)  # conical: Fig. 6B's mode near 3 Hz; others: anywhere
     th["f2"] = trial.suggest_float("f2", lo, hi, log=True)
     th["z2"] = trial.suggest_float("z2", 0.02, 0.3, log=True)
     th["m2"] = trial.suggest_float("m2", 0.02, 0.5, log=True)
@@ -213,6 +213,8 @@ def search(name: str, trials: int, seed: int, local: bool) -> tuple[str, dict[st
         sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=max(10, trials // 5))
     study = optuna.create_study(sampler=sampler)
     study.enqueue_trial(packaged if local else {**START, **(START_CONICAL if conical else START_SECOND)})
+    if packaged is not None and not local:  # a new search also tries what the configs hold
+        study.enqueue_trial(packaged)
     t0 = time.perf_counter()
 
     def progress(study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
@@ -228,6 +230,10 @@ def search(name: str, trials: int, seed: int, local: bool) -> tuple[str, dict[st
     )
     th = {k: v for k, v in best.params.items()}
     return name, effects(base, th), float(best.value), trials
+
+
+def _search(job: tuple[str, int, int, bool]) -> tuple[str, dict[str, dict[str, Any]], float, int]:
+    return search(*job)
 
 
 def _yaml_block(paper: dict[str, dict[str, Any]], note: str) -> str:
@@ -310,11 +316,12 @@ def main() -> None:
     t0 = time.perf_counter()
     with mp.get_context("spawn").Pool(args.jobs) as pool:
         if args.search:
-            found = pool.starmap(search, [(n, args.trials, args.seed, args.local) for n in args.cases])
-            for name, paper, best, n in found:
-                print(f"{name}: plant.paper = {paper}")
+            method = "CMA-ES around the packaged magnitudes" if args.local else "TPE"
+            jobs = [(n, args.trials, args.seed, args.local) for n in args.cases]
+            for name, paper, best, n in pool.imap_unordered(_search, jobs):  # each case written as it ends
+                print(f"{name}: plant.paper = {paper}", flush=True)
                 if args.write:
-                    write_config(name, paper, f"optuna TPE, {n} trials, seed {args.seed}, proxy loss {best:.3f}")
+                    write_config(name, paper, f"optuna {method}, {n} trials, seed {args.seed}, proxy loss {best:.3f}")
             if not args.write:
                 return
         verified = pool.map(verify, args.cases)

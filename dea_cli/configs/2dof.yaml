@@ -104,7 +104,9 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 1.4e+06
       second_mode: {frequency_hz: 25.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.048)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.048; CMA-ES and a second TPE search scored lower by their loss but had fewer cells in band)
+  # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
+  # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   paper:
     x:
       hysteresis: {stiffness: 127.5, yield_m: 0.0002655}

@@ -81,14 +81,16 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 2.83e+06
       second_mode: {frequency_hz: 3.0, damping_ratio: 0.05, mass_ratio: 0.2}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.530)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna CMA-ES around the TPE result (50 trials), 40 trials, seed 0, proxy loss 1.764)
+  # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
+  # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   paper:
     x:
-      hysteresis: {stiffness: 152.3, yield_m: 0.0002925}
+      hysteresis: {stiffness: 181.9, yield_m: 0.0003194}
       extra_units:
-        - {k: 23.44, eta: 918.5}
-      cubic: 3.812e+06
-      second_mode: {frequency_hz: 3.031, damping_ratio: 0.05841, mass_ratio: 0.1429}
-      sensor_lag_s: 0.00722
-      drift: {gain: 0.07523, time_constant_s: 95, voltage_kv: 5}
+        - {k: 20.67, eta: 972}
+      cubic: 9950
+      second_mode: {frequency_hz: 3.156, damping_ratio: 0.07412, mass_ratio: 0.2226}
+      sensor_lag_s: 0.00682
+      drift: {gain: 0.06145, time_constant_s: 71.31, voltage_kv: 5}
   # paper profile: end

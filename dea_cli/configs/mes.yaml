@@ -81,7 +81,9 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 6.4e+04
       second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 0.494)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0; kept by a second TPE search, 40 trials, seed 1, hinge loss 0.900)
+  # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
+  # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   paper:
     x:
       hysteresis: {stiffness: 202.5, yield_m: 0.0007543}

@@ -86,7 +86,8 @@ class ParameterSpace:
 
     def from_theta(self, theta: np.ndarray) -> np.ndarray:
         t = np.asarray(theta, dtype=float)
-        return np.where(self.log, np.exp(np.where(self.log, t, 0.0)), t)
+        with np.errstate(over="ignore"):  # a wide interval's end beyond float range is +inf, which is what it means
+            return np.where(self.log, np.exp(np.where(self.log, t, 0.0)), t)
 
     @property
     def theta_bounds(self) -> tuple[np.ndarray, np.ndarray]:
