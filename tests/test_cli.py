@@ -140,14 +140,15 @@ def test_schema_and_backends() -> None:
     assert "sim" in _run("backends").output
 
 
-SINUSOID_300S = ["sinusoid", "--case", "conical", "--freq", "0.1", "--set", "experiments.sinusoid.cycles=30"]
+SINUSOID_LONG = ["sinusoid", "--case", "conical", "--freq", "0.1", "--set", "experiments.sinusoid.cycles=300"]
+"""A 3000 s record: a minute or more of simulation on an idle machine, so a signal always lands while it runs."""
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     dea = Path(sys.executable).with_name("dea")
     proc = subprocess.Popen(
-        [str(dea), *SINUSOID_300S, "--no-plot", "--out", str(tmp_path)],  # still running when the signal lands
+        [str(dea), *SINUSOID_LONG, "--no-plot", "--out", str(tmp_path)],  # still running when the signal lands
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -162,6 +163,7 @@ def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
         if segments and segments[0].attrs.get("n_samples", 0) > 0:
             break
         time.sleep(0.1)
+    assert proc.poll() is None, "the record ended before the signal could be sent"
     proc.send_signal(signal.SIGINT)
     try:  # Python can drop a SIGINT that lands inside a finalizer ("Exception ignored"): then send another
         _, err = proc.communicate(timeout=5)
@@ -172,7 +174,7 @@ def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     assert "interrupted" in err and "kept" in err
     run = read_run(files[0])
     assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
-    assert 0 < run.segments[0].n_samples < 300000
+    assert 0 < run.segments[0].n_samples < 3_000_000
 
 
 def test_every_command_has_an_example_and_dea_has_a_version() -> None:
