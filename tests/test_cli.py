@@ -231,3 +231,22 @@ def test_show_results_several_runs_and_plot_again(tmp_path: Path) -> None:
     _run("plot", str(tmp_path / "i.h5"), "--dpi", "60")
     assert {p.name for p in tmp_path.glob("i_*.png")} == {"i_fit_x.png", "i_forces_x.png"}
     assert "identified model" in res.output
+
+
+def test_an_interrupt_swallowed_by_a_finalizer_is_raised_again() -> None:
+    """Python drops an exception raised in __del__ or a weakref callback ("Exception ignored in ..."); a Ctrl-C or
+    SIGTERM landing there must still stop the command."""
+    from dea_cli.cli.common import termination_as_interrupt
+
+    class Finalizer:
+        def __del__(self) -> None:
+            raise KeyboardInterrupt  # as if the signal had arrived while this ran
+
+    reached_end = False
+    with pytest.raises(KeyboardInterrupt), termination_as_interrupt():
+        Finalizer()  # collected at once: Python would print the exception and carry on
+        deadline = time.time() + 2.0
+        while time.time() < deadline:
+            time.sleep(0.01)
+        reached_end = True
+    assert not reached_end

@@ -73,7 +73,11 @@ ModelOpt = Annotated[
 def termination_as_interrupt() -> Iterator[list[int]]:
     """While a command runs, SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt), so they take
     the one shutdown path of Ctrl-C: voltage to 0 through the safety layer, the run file closed as aborted
-    with the reason, then the exit code. Yields the list of signals received."""
+    with the reason, then the exit code. Yields the list of signals received.
+
+    An interrupt that lands inside a finalizer (a weakref callback of h5py, say) is printed and dropped by
+    Python ("Exception ignored in ..."); :func:`_redeliver_lost` raises it again a moment later, in ordinary
+    code, so no signal is lost."""
     received: list[int] = []
 
     def handler(signum: int, _frame: object) -> None:
@@ -87,10 +91,39 @@ def termination_as_interrupt() -> Iterator[list[int]]:
         return
     previous = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        yield received
+        with _redeliver_lost():
+            yield received
     finally:
         for s, h in previous.items():
             signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def _redeliver_lost() -> Iterator[None]:
+    """Catch a KeyboardInterrupt (Ctrl-C, or Terminated) that Python swallowed in a finalizer and raise it
+    again 1 ms later from the main thread's ordinary code (SIGALRM)."""
+    lost: list[BaseException] = []
+    hook = sys.unraisablehook
+
+    def on_unraisable(u: Any) -> None:
+        if u.exc_type is not None and issubclass(u.exc_type, KeyboardInterrupt):
+            lost.append(u.exc_value if u.exc_value is not None else u.exc_type())
+            signal.setitimer(signal.ITIMER_REAL, 0.001)
+            return
+        hook(u)
+
+    def on_alarm(_signum: int, _frame: object) -> None:
+        if lost:
+            raise lost.pop()
+
+    alarm = signal.signal(signal.SIGALRM, on_alarm)
+    sys.unraisablehook = on_unraisable
+    try:
+        yield
+    finally:
+        sys.unraisablehook = hook
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, alarm)
 
 
 def reports_errors(fn: F) -> F:
