@@ -152,6 +152,9 @@ def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a test run started in the background of a script inherits SIGINT ignored (POSIX shells do that to `&`
+        # jobs), and dea rightly keeps it ignored; this test is about a terminal's Ctrl-C, so it restores it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.time() + 60
     while time.time() < deadline:
