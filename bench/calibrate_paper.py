@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 import optuna
+import yaml
 
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.identify.fitting import predictions, refine
@@ -47,9 +48,9 @@ from dea_cli.model.equations import static_equilibrium
 from dea_cli.report.calibration import (
     BANDS,
     CalibrationCell,
+    calibration_cells,
     calibration_checks,
     identified_cells,
-    open_loop_cells,
 )
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
@@ -133,7 +134,7 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         preds = predictions(space, recs, fit.free_values[None])
         t2 = {float(r.frequency_hz): prediction_errors(r.x, pr[0])[1] for r, pr in zip(recs, preds)}
         cells += identified_cells(case.axis_key(a), t2)
-    cells += _open_loop(case)
+    cells += calibration_cells(None, run_control(case, controllers=[]).rows)
     res = None
     if sweep:
         data = case.model_dump(mode="json")
@@ -141,12 +142,6 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         c = CaseConfig.model_validate(data)
         res = E.sweep_summary(E.record(c, "sweep", E.sweep_plan(c)))[0]["resonances_hz"]
     return cells, res
-
-
-def _open_loop(case: CaseConfig) -> list[CalibrationCell]:
-    rows = run_control(case, controllers=[]).rows
-    keys = {r.key for r in rows}
-    return [c for k in sorted(keys) for c in open_loop_cells(k, {r.frequency_hz: r.e_rms for r in rows if r.key == k})]
 
 
 def loss(cells: list[CalibrationCell], resonances: list[float] | None, targets: list[float]) -> float:
@@ -237,25 +232,9 @@ def _search(job: tuple[str, int, int, bool]) -> tuple[str, dict[str, dict[str, A
 
 
 def _yaml_block(paper: dict[str, dict[str, Any]], note: str) -> str:
-    lines = [BEGIN + f" (written by bench/calibrate_paper.py: {note})", ABOUT, "  paper:"]
-    for axis, e in paper.items():
-        lines.append(f"    {axis}:")
-        h, d = e["hysteresis"], e["drift"]
-        lines.append(f"      hysteresis: {{stiffness: {h['stiffness']:g}, yield_m: {h['yield_m']:g}}}")
-        lines.append("      extra_units:")
-        lines += [f"        - {{k: {u['k']:g}, eta: {u['eta']:g}}}" for u in e["extra_units"]]
-        lines.append(f"      cubic: {e['cubic']:g}")
-        if "second_mode" in e:
-            s = e["second_mode"]
-            lines.append(
-                f"      second_mode: {{frequency_hz: {s['frequency_hz']:g}, damping_ratio: {s['damping_ratio']:g}, "
-                f"mass_ratio: {s['mass_ratio']:g}}}"
-            )
-        lines.append(f"      sensor_lag_s: {e['sensor_lag_s']:g}")
-        lines.append(
-            f"      drift: {{gain: {d['gain']:g}, time_constant_s: {d['time_constant_s']:g}, "
-            f"voltage_kv: {d['voltage_kv']:g}}}"
-        )
+    """The `plant.paper` block, indented as a key of `plant`, between the marker comments."""
+    body = yaml.safe_dump({"paper": paper}, default_flow_style=None, sort_keys=False)
+    lines = [BEGIN + f" (written by bench/calibrate_paper.py: {note})", ABOUT, *("  " + ln for ln in body.splitlines())]
     return "\n".join([*lines, END])
 
 
@@ -274,16 +253,7 @@ def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, f
     """The packaged config on profile paper through `dea`'s own identification, open loop and sweep."""
     t0 = time.perf_counter()
     case = load_case(case=name, overrides=["plant.profile=paper"])
-    rep = run_identify(case)
-    cells = []
-    for res in rep.results:
-        t2 = {
-            float(ex.frequency_hz): float(err["e_rms"])
-            for ex, err in zip(rep.experiments[res.axis], res.errors)
-            if ex.role == "fit" and ex.frequency_hz is not None
-        }
-        cells += identified_cells(res.key, t2)
-    cells += _open_loop(case)
+    cells = calibration_cells(run_identify(case), run_control(case, controllers=[]).rows)
     res_hz = E.sweep_summary(E.run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
     return name, cells, res_hz, time.perf_counter() - t0
 
@@ -299,7 +269,7 @@ def report(cells: list[CalibrationCell], resonances: list[float] | None) -> bool
     ok = True
     for chk in calibration_checks(cells, resonances):
         ok &= chk.ok
-        print(f"[{'pass' if chk.ok else 'FAIL'}] {chk.name}: {chk.detail}")
+        print(f"[{'pass' if chk.ok else 'FAIL'}] {chk.what}: {chk.detail}")
     return ok
 
 

@@ -69,7 +69,7 @@ def _cells(ratios: list[float], kind: str = IDENTIFIED) -> list[CalibrationCell]
 
 def test_calibration_targets_count_cells_in_their_bands() -> None:
     ok = _cells([1.0] * 16 + [0.6, 1.9, 0.55, 1.45]) + _cells([0.8, 1.25, 1.0], OPEN_LOOP)
-    res = {c.name.split(" ")[0] + c.name.split(" ")[1]: c for c in calibration_checks(ok, [2.9, 6.3])}
+    res = {c.what: c for c in calibration_checks(ok, [2.9, 6.3])}
     assert all(c.ok for c in res.values()), res
     bad = _cells([1.0] * 15 + [0.6, 1.9, 0.55, 1.45, 2.1]) + _cells([0.79, 1.0], OPEN_LOOP)
     out = calibration_checks(bad, [6.4])

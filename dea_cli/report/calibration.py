@@ -14,13 +14,17 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
+from ..workflows.control import ControlRow
+from ..workflows.identify import IdentifyReport
+from .reproduce import Check
 
 __all__ = [
     "IDENTIFIED",
     "OPEN_LOOP",
     "CalibrationCell",
-    "Check",
+    "calibration_cells",
     "calibration_checks",
+    "fitted_errors",
     "identified_cells",
     "open_loop_cells",
     "resonance_check",
@@ -63,13 +67,6 @@ class CalibrationCell:
         return lo <= self.ratio <= hi
 
 
-@dataclass(frozen=True)
-class Check:
-    name: str
-    ok: bool
-    detail: str
-
-
 def identified_cells(key: str, e_rms: Mapping[float, float]) -> list[CalibrationCell]:
     """Table II cells: the identified model's e_rms per fitted frequency (those the paper has)."""
     paper = paper_table_ii(key)
@@ -83,6 +80,31 @@ def open_loop_cells(key: str, e_rms: Mapping[float, float]) -> list[CalibrationC
         CalibrationCell(key, OPEN_LOOP, f, e, paper[f]["open_loop_e_rms"])
         for f, e in sorted(e_rms.items())
         if f in paper
+    ]
+
+
+def fitted_errors(report: IdentifyReport | None) -> list[tuple[str, str, float, float, float]]:
+    """``(axis, key, f, e_m, e_rms)`` of every fitted eq. (32) record of an identification (Table II)."""
+    out = []
+    for res in report.results if report is not None else []:
+        for ex, err in zip(report.experiments[res.axis], res.errors):
+            if ex.role == "fit" and ex.frequency_hz is not None:
+                out.append((res.axis, res.key, float(ex.frequency_hz), float(err["e_m"]), float(err["e_rms"])))
+    return out
+
+
+def calibration_cells(report: IdentifyReport | None, control_rows: Sequence[ControlRow]) -> list[CalibrationCell]:
+    """The cells that say how hard the actuator is: the identified model's (Table II, from ``report``) and the
+    open loop's (Tables IV / V, from the ``open loop`` rows of ``control_rows``)."""
+    ident: dict[str, dict[float, float]] = {}
+    for _axis, key, f, _e_m, e_rms in fitted_errors(report):
+        ident.setdefault(key, {})[f] = e_rms
+    ol: dict[str, dict[float, float]] = {}
+    for r in control_rows:
+        if r.controller == "open loop":
+            ol.setdefault(r.key, {})[r.frequency_hz] = r.e_rms
+    return [c for k, d in ident.items() for c in identified_cells(k, d)] + [
+        c for k, d in ol.items() for c in open_loop_cells(k, d)
     ]
 
 

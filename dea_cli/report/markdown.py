@@ -10,18 +10,15 @@ from __future__ import annotations
 import math
 import os
 import platform
-from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..workflows.control import result_controller
-from .calibration import Check as TargetCheck
-from .calibration import calibration_checks
-from .reproduce import Reproduction
+from .calibration import calibration_cells, calibration_checks
+from .reproduce import Check, Reproduction
 from .tables import (
     calibration,
-    calibration_cells,
     fmt,
     md_table,
     resonances,
@@ -33,13 +30,6 @@ from .tables import (
 )
 
 __all__ = ["Check", "checks", "write_report"]
-
-
-@dataclass
-class Check:
-    what: str
-    ok: bool
-    detail: str
 
 
 def checks(rep: Reproduction) -> list[Check]:
@@ -91,7 +81,7 @@ def checks(rep: Reproduction) -> list[Check]:
                         )
                     )
     if _gates_calibration(rep):
-        out += [Check(c.name, c.ok, c.detail) for c in _calibration_checks(rep)]
+        out += _calibration_checks(rep)
     return out
 
 
@@ -100,8 +90,8 @@ def _gates_calibration(rep: Reproduction) -> bool:
     return not rep.quick and all(o.config.plant.profile == "paper" for o in rep.outcomes) and bool(rep.outcomes)
 
 
-def _calibration_checks(rep: Reproduction) -> list[TargetCheck]:
-    cells = [c for o in rep.outcomes for c in calibration_cells(o)]
+def _calibration_checks(rep: Reproduction) -> list[Check]:
+    cells = [c for o in rep.outcomes for c in calibration_cells(o.identify, o.control_rows)]
     conical = [r["resonances_hz"] for o in rep.outcomes if o.config.name == "conical" for r in o.sweep_rows]
     return calibration_checks(cells, conical[0] if conical else None)
 
@@ -119,13 +109,13 @@ def _calibration(rep: Reproduction) -> list[str]:
         "",
     ]
     for o in rep.outcomes:
-        cells = calibration_cells(o)
+        cells = calibration_cells(o.identify, o.control_rows)
         if cells:
             lines += [f"**{o.config.name}** (profile {o.config.plant.profile})", "", *calibration(cells), ""]
     res = _calibration_checks(rep)
     gate = "checks of this run" if _gates_calibration(rep) else "targets of a full run on profile `paper`; shown only"
     lines += [f"Targets ({gate}):", ""]
-    lines += [f"- {'ok' if c.ok else 'miss'}: {c.name} ({c.detail})" for c in res]
+    lines += [f"- {'ok' if c.ok else 'miss'}: {c.what} ({c.detail})" for c in res]
     return [*lines, ""]
 
 

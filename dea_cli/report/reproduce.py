@@ -25,9 +25,18 @@ from ..workflows.track import TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
 from .batch import BatchFile, Plan, merge_plan
 
-__all__ = ["CaseOutcome", "Reproduction", "case_overrides", "check_out", "run_reproduce"]
+__all__ = ["CaseOutcome", "Check", "Reproduction", "case_overrides", "check_out", "run_reproduce"]
 
 Say = Callable[[str], None]
+
+
+@dataclass
+class Check:
+    """One check of the report: what is checked, whether it holds, and the numbers behind it."""
+
+    what: str
+    ok: bool
+    detail: str
 
 
 @dataclass

@@ -8,12 +8,11 @@ import math
 from ..control.controllers import EerlsmcGains
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..model import SCALAR_NAMES
-from .calibration import CalibrationCell, identified_cells, open_loop_cells
+from .calibration import CalibrationCell, fitted_errors
 from .reproduce import CaseOutcome
 
 __all__ = [
     "calibration",
-    "calibration_cells",
     "fmt",
     "md_table",
     "resonances",
@@ -59,14 +58,7 @@ def md_table(head: list[str], rows: list[list[str]]) -> list[str]:
 
 def table_ii_cells(o: CaseOutcome) -> list[tuple[str, str, float, float, float]]:
     """``(axis, key, f, e_m, e_rms)`` of every fitted eq. (32) record."""
-    out = []
-    if o.identify is None:
-        return out
-    for res in o.identify.results:
-        for ex, err in zip(o.identify.experiments[res.axis], res.errors):
-            if ex.role == "fit" and ex.frequency_hz is not None:
-                out.append((res.axis, res.key, float(ex.frequency_hz), float(err["e_m"]), float(err["e_rms"])))
-    return out
+    return fitted_errors(o.identify)
 
 
 def _units(k: list[float], eta: list[float]) -> list[tuple[float, float, float, int]]:
@@ -202,20 +194,6 @@ def _open_loop_ratio(r: object, paper: float) -> str:
     """The actuator's hardness at this frequency: its open-loop e_rms over the paper's (issue 11's calibration)."""
     mine = getattr(r, "e_rms", float("nan"))
     return f"{mine / paper:.2f}x" if math.isfinite(mine) and paper > 0 else "-"
-
-
-def calibration_cells(o: CaseOutcome) -> list[CalibrationCell]:
-    """The cells that say how hard the simulated actuator is: Table II (identified model) and the open loop."""
-    ident: dict[str, dict[float, float]] = {}
-    for _axis, key, f, _e_m, e_rms in table_ii_cells(o):
-        ident.setdefault(key, {})[f] = e_rms
-    ol: dict[str, dict[float, float]] = {}
-    for r in o.control_rows:
-        if r.controller == "open loop":
-            ol.setdefault(r.key, {})[r.frequency_hz] = r.e_rms
-    return [c for k, d in ident.items() for c in identified_cells(k, d)] + [
-        c for k, d in ol.items() for c in open_loop_cells(k, d)
-    ]
 
 
 def calibration(cells: list[CalibrationCell]) -> list[str]:
