@@ -131,6 +131,21 @@ class Segment:
         if self.n - self._emitted >= (self.run.chunk if self.run is not None else CHUNK):
             self.flush()
 
+    def extend(self, **rows: np.ndarray) -> None:
+        """Record several samples at once (each dataset's rows along the first axis)."""
+        n, k = self.n, len(next(iter(rows.values())))
+        size = len(next(iter(self._arrays.values())))
+        if n + k > size:
+            grow = max(n + k, 2 * size)
+            self._arrays = {
+                key: np.concatenate([a, np.zeros((grow - size, *a.shape[1:]))]) for key, a in self._arrays.items()
+            }
+        for key, a in self._arrays.items():
+            a[n : n + k] = rows[key]
+        self.n = n + k
+        if self.n - self._emitted >= (self.run.chunk if self.run is not None else CHUNK):
+            self.flush()
+
     def flush(self) -> None:
         """Tell the subscribers of the rows not yet announced."""
         if self.n > self._emitted and self.run is not None:

@@ -228,3 +228,54 @@ def test_backend_registry() -> None:
     assert "sim" in available_backends()
     with pytest.raises(BackendError, match="unknown backend"):
         open_rig(load_case(case="planar"), "nosuch")
+
+
+def test_a_block_plays_as_the_same_samples_one_at_a_time() -> None:
+    """play_block (one compiled loop) gives the readings, noise and true states of one make_step per row, on the
+    profile with every effect (the paper's: hysteresis, drift, a second mode, sensor lag)."""
+    case = load_case(case="2dof", overrides=["plant.profile=paper"])
+    u = np.random.default_rng(3).uniform(0, 4, (2500, 2))
+    one, blk = open_rig(case), open_rig(case)
+    one.arm(), blk.arm()
+    steps = [one.make_step(row) for row in u]
+    b = blk.play_block(u[:1200])
+    b2 = blk.play_block(u[1200:])  # a second block continues where the first ended
+    for name in ("x", "u"):
+        ref = np.array([getattr(r, name) for r in steps])
+        np.testing.assert_allclose(np.concatenate([getattr(b, name), getattr(b2, name)]), ref, rtol=1e-12, atol=1e-15)
+    for name in ("x_true", "z_true"):
+        ref = np.array([r.extras[name] for r in steps])
+        np.testing.assert_allclose(np.concatenate([b.extras[name], b2.extras[name]]), ref, rtol=1e-12, atol=1e-15)
+    assert b.in_range.all() and b2.in_range.all()
+
+
+def test_a_block_is_checked_whole_before_any_of_it_is_sent() -> None:
+    back = RecordingBackend([5.0, 4.0])
+    rig = SafeRig(back)
+    rig.arm()
+    u = np.random.default_rng(1).normal(0, 20, (400, 2))
+    rig.play_block(u)  # the default play_block: one make_step per row
+    sent = np.array(back.received)
+    assert len(sent) == 400 and sent.min() >= 0 and sent[:, 0].max() <= 5.0 and sent[:, 1].max() <= 4.0
+    assert rig.clamped.tolist() == np.sum((u < 0) | (u > [5.0, 4.0]), axis=0).tolist()
+    bad = np.ones((300, 2))
+    bad[250, 1] = np.nan
+    with pytest.raises(SafetyStop, match=r"non-finite voltage command .* at t = 0\.650 s"):
+        rig.play_block(bad)
+    assert len(back.received) == 400 and rig.last_sent.tolist() == [0.0, 0.0]  # nothing of the block was sent
+    with pytest.raises(SafetyStop, match="stopped"):
+        rig.play_block(np.ones((3, 2)))
+    with pytest.raises(SafetyStop, match="shape"):
+        SafeRig(RecordingBackend([5.0, 4.0])).play_block(np.ones((3, 3)))
+
+
+def test_a_block_stops_at_the_first_reading_out_of_range_and_keeps_the_rows_before() -> None:
+    case = load_case(case="conical", overrides=["rig.sensor.range_m=[-0.0005, 0.0005]"])
+    rig = open_rig(case)
+    rig.arm()
+    with pytest.raises(SafetyStop, match="axis x reads") as e:
+        rig.play_block(np.full((5000, 1), 5.0))
+    played = e.value.block  # type: ignore[attr-defined]
+    assert 0 < played.rows < 5000 and np.all(np.abs(played.x) <= 0.0005) and played.in_range.all()
+    assert rig.backend.amp_out[0] == 0.0 and rig.last_sent[0] == 0.0
+    assert f"t = {(played.rows + 1) * case.rig.Ts:.3f} s" in str(e.value)

@@ -177,7 +177,8 @@ class Stepper:
         self.nsub = substeps_for(plant, Ts) if substeps is None else int(substeps)
         self.h = Ts / self.nsub
         self.state = np.zeros((plant.n_axes, plant.n_states))
-        self._w = _work(plant.n_axes, plant.n_states)
+        self.work = _work(plant.n_axes, plant.n_states)
+        """RK4 work arrays (the layout plant_advance takes)."""
         self._u = np.zeros(plant.n_axes)
 
     def reset(self) -> None:
@@ -188,5 +189,5 @@ class Stepper:
         """Hold ``u_kv`` (axes,) over one sample; return the new state (a view, do not keep)."""
         self._u[:] = u_kv
         p = self.plant
-        plant_advance(self.state, self._u, p.scal, p.k, p.eta, p.kappa, self.h, self.nsub, self._w)
+        plant_advance(self.state, self._u, p.scal, p.k, p.eta, p.kappa, self.h, self.nsub, self.work)
         return self.state

@@ -13,10 +13,10 @@ from typing import Any
 
 from ..errors import BackendError, DeaError
 from ..limits import check_seed
-from .base import Channel, Reading, Rig
+from .base import Block, Channel, Reading, Rig
 from .safety import SafeRig
 
-__all__ = ["Channel", "Reading", "Rig", "SafeRig", "available_backends", "open_rig", "register_backend"]
+__all__ = ["Block", "Channel", "Reading", "Rig", "SafeRig", "available_backends", "open_rig", "register_backend"]
 
 GROUP = "dea_cli.backends"
 _BUILTIN = {"sim": "dea_cli.rig.sim:open_sim_rig"}

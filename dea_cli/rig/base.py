@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["Channel", "Reading", "Rig"]
+__all__ = ["Block", "Channel", "Reading", "Rig"]
 
 
 @dataclass(frozen=True)
@@ -40,11 +40,48 @@ class Reading:
     extras: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Block:
+    """The readings of a block of samples (:meth:`Rig.play_block`): row i is the reading at the end of sample i.
+
+    x, u, in_range: (rows, channels), as in :class:`Reading`; extras: per name (rows, ...). ``rows`` may be fewer
+    than the block's samples when the rig stopped at an invalid reading (then the last row is that reading).
+    """
+
+    x: np.ndarray
+    u: np.ndarray
+    in_range: np.ndarray
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def rows(self) -> int:
+        return len(self.x)
+
+    @classmethod
+    def of_readings(cls, readings: list[Reading], channels: int) -> Block:
+        """The readings of :meth:`Rig.make_step`, stacked."""
+        if not readings:
+            e = np.zeros((0, channels))
+            return cls(e, e.copy(), np.zeros((0, channels), dtype=bool))
+        extras = {k: np.array([r.extras[k] for r in readings]) for k in readings[0].extras}
+        stack = [np.array([getattr(r, a) for r in readings]) for a in ("x", "u", "in_range")]
+        return cls(stack[0], stack[1], stack[2].astype(bool), extras)
+
+    def head(self, rows: int) -> Block:
+        """The first ``rows`` rows."""
+        return Block(self.x[:rows], self.u[:rows], self.in_range[:rows], {k: v[:rows] for k, v in self.extras.items()})
+
+    def reading(self, i: int) -> Reading:
+        """Row ``i`` as a :class:`Reading`."""
+        return Reading(self.x[i], self.u[i], self.in_range[i], {k: v[i] for k, v in self.extras.items()})
+
+
 class Rig(ABC):
     """A DEA rig: ``arm()`` once per segment, then ``make_step(u)`` every ``Ts``, ``safe_stop()`` at the end.
 
     ``make_step(u_kv)`` commands the voltages ``u_kv`` (kV, one per channel) for the next sample
-    and returns the reading at the end of that sample.
+    and returns the reading at the end of that sample. ``play_block(u_kv)`` plays a whole buffered block of
+    commands, one row per sample (an open-loop record, as a DAQ's hardware-timed buffered output plays it).
     """
 
     #: backend name, as registered in the entry-point group ``dea_cli.backends``
@@ -71,6 +108,21 @@ class Rig(ABC):
     @abstractmethod
     def safe_stop(self) -> None:
         """Set every output to 0 kV at once. Must be safe to call at any time, more than once."""
+
+    def play_block(self, u_kv: np.ndarray) -> Block:
+        """Apply ``u_kv`` (samples, channels), one row per sample at ``Ts``; the readings at the end of each.
+
+        A backend stops at the first reading that is out of range or not finite and returns the rows up to
+        and including it. This default plays the rows one :meth:`make_step` at a time; a backend with buffered,
+        hardware-timed I/O overrides it.
+        """
+        readings = []
+        for u in u_kv:
+            r = self.make_step(u)
+            readings.append(r)
+            if not (np.all(r.in_range) and np.all(np.isfinite(r.x))):
+                break
+        return Block.of_readings(readings, len(self.channels))
 
     def info(self) -> dict[str, str | float | int]:
         """Facts recorded in the run file (model numbers, serials, plant profile)."""

@@ -13,7 +13,9 @@ from enum import IntEnum
 import numba
 import numpy as np
 
-__all__ = ["RigSlot", "drive", "quantize", "sense"]
+from ..model.kernels import plant_advance
+
+__all__ = ["RigSlot", "drive", "play_open_loop", "quantize", "sense"]
 
 
 class RigSlot(IntEnum):
@@ -69,3 +71,33 @@ def sense(x_true, rp, beta, filtered, noise, x_out, in_range):  # pragma: no cov
         volts = alo + (x - lo) * (ahi - alo) / (hi - lo)
         volts = quantize(min(max(volts, alo), ahi), rp[R.ADC_LO], rp[R.ADC_LSB], rp[R.ADC_NMAX], False)
         x_out[i] = lo + (volts - alo) * (hi - lo) / (ahi - alo)
+
+
+@numba.njit(cache=True)
+def play_open_loop(
+    u_cmd, rp, beta, filtered, amp, state, scal, k, eta, kappa, h, nsub, w, noise, x_out, u_out, in_range, xt, vt, zt
+):  # pragma: no cover - compiled
+    """A block of commands (samples, axes) through DAC, amplifier, plant and sensor, as per-sample steps would
+    play it; per row the reading at the end of the sample into the ``*_out``/true-state arrays. Returns the
+    rows played: all of them, or up to and including the first reading out of range or not finite."""
+    n, na = u_cmd.shape
+    nz = k.shape[1]
+    xm = np.zeros(na)
+    inr = np.zeros(na, dtype=np.bool_)
+    for t in range(n):
+        drive(u_cmd[t], rp, amp)
+        plant_advance(state, amp, scal, k, eta, kappa, h, nsub, w)
+        sense(state[:, 0].copy(), rp, beta, filtered, noise[t], xm, inr)
+        ok = True
+        for i in range(na):
+            x_out[t, i] = xm[i]
+            u_out[t, i] = amp[i]
+            in_range[t, i] = inr[i]
+            xt[t, i] = state[i, 0]
+            vt[t, i] = state[i, 1]
+            for j in range(nz):
+                zt[t, i, j] = state[i, 2 + j]
+            ok = ok and inr[i] and math.isfinite(xm[i])
+        if not ok:
+            return t + 1
+    return n

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import BackendError, SafetyStop
-from .base import Channel, Reading, Rig
+from .base import Block, Channel, Reading, Rig
 
 __all__ = ["SafeRig"]
 
@@ -68,12 +68,18 @@ class SafeRig(Rig):
         except Exception as e:
             raise self._stop(f"backend {self.name!r} failed in {what}: {type(e).__name__}: {e}", BackendError) from e
 
+    @staticmethod
+    def _invalid(x: np.ndarray, in_range: np.ndarray) -> np.ndarray:
+        return ~np.isfinite(np.asarray(x, dtype=float)) | ~np.asarray(in_range, dtype=bool)
+
+    def _bad_reading(self, x: np.ndarray, bad: np.ndarray) -> Exception:
+        what = ", ".join(f"axis {c.name} reads {v * 1e3:.4g} mm" for c, v, b in zip(self.channels, x, bad) if b)
+        return self._stop(f"sensor reading out of range or invalid at t = {self._k * self.Ts:.3f} s ({what})")
+
     def _checked(self, r: Reading) -> Reading:
-        x = np.asarray(r.x, dtype=float)
-        bad = ~np.isfinite(x) | ~np.asarray(r.in_range, dtype=bool)
+        bad = self._invalid(r.x, r.in_range)
         if bad.any():
-            what = ", ".join(f"axis {c.name} reads {v * 1e3:.4g} mm" for c, v, b in zip(self.channels, x, bad) if b)
-            raise self._stop(f"sensor reading out of range or invalid at t = {self._k * self.Ts:.3f} s ({what})")
+            raise self._bad_reading(np.asarray(r.x, dtype=float), bad)
         return r
 
     def clamp(self, u_kv: np.ndarray) -> np.ndarray:
@@ -100,6 +106,43 @@ class SafeRig(Rig):
         self.last_sent[:] = safe
         self._k += 1
         return self._checked(self._call("make_step", self.backend.make_step, safe))
+
+    def play_block(self, u_kv: np.ndarray) -> Block:
+        """Play a block of commands (samples, channels) through the backend's buffered I/O.
+
+        The whole block is checked before any of it is sent (a non-finite value or a wrong shape: nothing is
+        played, the outputs go to 0 kV); every command is clamped to ``[0, limit]``. At the first invalid reading
+        the outputs go to 0 kV and :class:`SafetyStop` is raised with the rows played before it as its
+        ``block`` attribute, so the caller can record them.
+        """
+        if self._stopped is not None:
+            raise SafetyStop(f"the rig was stopped ({self._stopped}); arm() it again before commanding")
+        u = np.asarray(u_kv, dtype=float)
+        if u.ndim != 2 or u.shape[1] != self._limits.size:
+            raise self._stop(f"command block of shape {u.shape} for {self._limits.size} channels")
+        finite = np.isfinite(u).all(axis=1)
+        if not finite.all():
+            j = int(np.argmin(finite))
+            raise self._stop(f"non-finite voltage command {u[j].tolist()} at t = {(self._k + j) * self.Ts:.3f} s")
+        safe = np.minimum(np.maximum(u, 0.0), self._limits)
+        b = self._call("play_block", self.backend.play_block, safe)
+        bad = self._invalid(b.x, b.in_range).any(axis=1) if b.rows else np.zeros(0, dtype=bool)
+        played = int(np.argmax(bad)) + 1 if bad.any() else b.rows
+        self.clamped += np.sum(safe[:played] != u[:played], axis=0)
+        self._k += played
+        if played:
+            self.last_sent[:] = safe[played - 1]
+        if bad.any():
+            err = self._bad_reading(b.x[played - 1], self._invalid(b.x[played - 1], b.in_range[played - 1]))
+            err.block = b.head(played - 1)  # type: ignore[attr-defined]
+            raise err
+        if b.rows != len(safe):
+            err = self._stop(
+                f"backend {self.name!r} returned {b.rows} readings for a block of {len(safe)} samples", BackendError
+            )
+            err.block = b.head(min(b.rows, len(safe)))  # type: ignore[attr-defined]
+            raise err
+        return b
 
     def safe_stop(self) -> None:
         self.last_sent[:] = 0.0

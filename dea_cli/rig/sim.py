@@ -15,8 +15,8 @@ from ..config.case import CaseConfig
 from ..errors import ConfigError
 from ..limits import MAX_SUBSTEPS
 from ..model.plant import PlantArrays, Stepper, substeps_for
-from .base import Channel, Reading, Rig
-from .kernels import RigSlot, drive, sense
+from .base import Block, Channel, Reading, Rig
+from .kernels import RigSlot, drive, play_open_loop, sense
 
 __all__ = ["NoiseSource", "SimRig", "open_sim_rig", "plant_arrays", "rig_params"]
 
@@ -171,6 +171,23 @@ class SimRig(Rig):
         drive(np.asarray(u_kv, dtype=float), self.rp, self.amp_out)
         self.stepper.step(self.amp_out)
         return self._reading(self.amp_out)
+
+    def play_block(self, u_kv: np.ndarray) -> Block:
+        """The block in one compiled loop: the same samples, noise and state as one make_step per row."""
+        u = np.ascontiguousarray(u_kv, dtype=float)
+        n, na = u.shape
+        if n == 0:
+            return Block.of_readings([], na)
+        st, p = self.stepper, self.plant
+        x, ua, zt = np.empty((n, na)), np.empty((n, na)), np.empty((n, na, self._nz))
+        ok, xt, vt = np.empty((n, na), dtype=np.bool_), np.empty((n, na)), np.empty((n, na))
+        noise = self.noise.take(n)
+        rows = play_open_loop(
+            u, self.rp, self.beta, self.filtered, self.amp_out, st.state, p.scal, p.k, p.eta, p.kappa,
+            st.h, st.nsub, st.work, noise, x, ua, ok, xt, vt, zt,
+        )  # fmt: skip
+        self._x[:], self._ok[:] = x[rows - 1], ok[rows - 1]
+        return Block(x, ua, ok, {"x_true": xt, "v_true": vt, "z_true": zt}).head(rows)
 
     def safe_stop(self) -> None:
         self.amp_out[:] = 0.0

@@ -18,10 +18,13 @@ from ..config.case import CaseConfig
 from ..errors import DeaError
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
-from ..rig import Reading, SafeRig, open_rig
+from ..rig import Block, Reading, SafeRig, open_rig
 from ..signals import analysis
 from ..signals import excitation as signals
 from .recording import Recording, recording_subscribers
+
+BLOCK_SAMPLES = 1000
+"""Samples per buffered block of an open-loop record (1 s at 1 kHz): how often a Ctrl-C is seen and rows saved."""
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -163,7 +166,8 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
     """Play each segment from rest and record it in ``run``; the rig is stopped safely however this ends.
 
     Row k of a segment holds t_k, the command and the applied voltage over [t_k, t_k + Ts), and the
-    reading at t_k, so the model replays a record as ``x[k+1] = step(x[k], u[k])`` from rest.
+    reading at t_k, so the model replays a record as ``x[k+1] = step(x[k], u[k])`` from rest. The commands
+    go to the rig in buffered blocks of ``BLOCK_SAMPLES`` (:meth:`Rig.play_block`), each recorded as it returns.
     """
     cols = None
     Ts = rig.Ts
@@ -173,19 +177,34 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
             cols = cols or recorded_columns(rig, r)
             attrs = {**plan.attrs, "Ts": Ts, "planned_samples": len(plan.u_cmd)}
             seg = run.begin_segment(plan.name, attrs, cols, len(plan.u_cmd))
-            for k, u in enumerate(plan.u_cmd):
+            for k in range(0, len(plan.u_cmd), BLOCK_SAMPLES):
+                cmd = plan.u_cmd[k : k + BLOCK_SAMPLES]
                 try:
-                    nxt = rig.make_step(u)
-                except DeaError:  # a safety stop: the last row records the 0 kV the layer set instead
-                    seg.append(t=k * Ts, u_cmd=u, u_sent=rig.last_sent, u=np.zeros_like(r.u), x=r.x, **r.extras)
+                    block = rig.play_block(cmd)
+                except DeaError as e:  # a safety stop: the rows played, then one with the 0 kV the layer set
+                    played = getattr(e, "block", None)
+                    j = k + (played.rows if played is not None else 0)
+                    if j > k:
+                        r = _record_block(seg, k, cmd, played, r, rig)
+                    u0 = np.zeros_like(r.u)
+                    seg.append(t=j * Ts, u_cmd=plan.u_cmd[j], u_sent=rig.last_sent, u=u0, x=r.x, **r.extras)
                     raise
-                seg.append(t=k * Ts, u_cmd=u, u_sent=rig.last_sent, u=nxt.u, x=r.x, **r.extras)
-                r = nxt
+                r = _record_block(seg, k, cmd, block, r, rig)
             rig.safe_stop()
             seg.close()
     finally:
         rig.safe_stop()
         run.set_attrs(clamped_samples=rig.clamped.tolist(), voltage_at_stop_kv=rig.last_sent.tolist())
+
+
+def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: Reading, rig: SafeRig) -> Reading:
+    """Rows k.. of a segment from a played block (each row: the reading at its start); the last reading."""
+    n = block.rows
+    x = np.concatenate([np.asarray(before.x)[None], block.x[: n - 1]])
+    extras = {k_: np.concatenate([np.asarray(v)[None], block.extras[k_][: n - 1]]) for k_, v in before.extras.items()}
+    sent = np.minimum(np.maximum(cmd[:n], 0.0), rig.limits_kv)
+    seg.extend(t=(k + np.arange(n)) * rig.Ts, u_cmd=cmd[:n], u_sent=sent, u=block.u, x=x, **extras)
+    return block.reading(n - 1)
 
 
 def record(case: CaseConfig, kind: str, plans: Sequence[SegmentPlan], **recording: Unpack[Recording]) -> Run:
