@@ -63,8 +63,8 @@ def _run_until(args: list[str], out: Path, samples: int, timeout: float = 90) ->
 @pytest.mark.parametrize(
     ("sig", "code", "args"),
     [
-        (signal.SIGTERM, 143, ["sinusoid", "--case", "conical", "--freq", "0.01", "--no-plot"]),
-        (signal.SIGHUP, 129, ["sinusoid", "--case", "2dof", "--freq", "0.01", "--no-plot"]),
+        (signal.SIGTERM, 143, ["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"]),
+        (signal.SIGHUP, 129, ["sinusoid", "--case", "2dof", "--freq", "0.001", "--no-plot"]),
         (signal.SIGTERM, 143, ["track", "--traj", "sine", "--set", "control.track_period_s=150", "--no-plot"]),
         (signal.SIGTERM, 143, ["identify", "--case", "planar", "--set", "identify.frequencies_hz=[0.01]", "--no-plot"]),
     ],
@@ -115,7 +115,7 @@ def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: 
 
 
 def test_sigkill_leaves_a_readable_file_that_says_it_is_incomplete(tmp_path: Path) -> None:
-    proc, path = _run_until(["sinusoid", "--case", "conical", "--freq", "0.01", "--no-plot"], tmp_path, 3000)
+    proc, path = _run_until(["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"], tmp_path, 3000)
     proc.kill()
     proc.communicate(timeout=30)
     res = runner.invoke(app, ["show", str(path)])

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from dea_cli.cli import app
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import ConfigError
-from dea_cli.identify.fitting import Record, loss
+from dea_cli.identify.fitting import Record, coarsened, loss
 from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import simulate_states
@@ -108,6 +108,34 @@ def test_recovers_a_plant_that_differs_from_table_i(tmp_path: Path) -> None:
         assert g["trial_loss"].shape == (64,) and g["trial_params"].shape == (64, len(res.space.free))
         seg = f["segments"][sorted(f["segments"])[0]]
         assert seg.attrs["role"] == "fit" and "x_pred" in seg and seg["x_pred"].attrs["units"] == "m"
+
+
+def test_coarsened_records_keep_the_force_and_the_sample_instants() -> None:
+    u = np.random.default_rng(0).uniform(0, 5, 1003)
+    x = np.arange(1003) * 1e-6
+    c = coarsened(Record("r", u, x, 1e-3, "fit", "sinusoid", 2.0), 4)
+    assert len(c.u) == len(c.x) == 250 and c.Ts == pytest.approx(4e-3) and c.frequency_hz == 2.0
+    np.testing.assert_allclose(c.u**2, (u[:1000] ** 2).reshape(250, 4).mean(axis=1))  # eq. (3) goes with U^2
+    np.testing.assert_array_equal(c.x, x[:1000:4])  # x at the start of each held interval
+
+
+def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(tmp_path: Path) -> None:
+    """With `patience`, the search ends when its best stops improving (well before 5000 trials); every step after
+    it is announced to `stage`, and each stage's time is reported."""
+    case = load_case(case="planar", overrides=[*QUICK, "identify.patience=32", "identify.refine_starts=2"])
+    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]))
+    exps = experiments_from_run(run, case)["x"]
+    ident = case.identify.model_copy(update={"trials": 5000})
+    case = case.model_copy(update={"identify": ident})
+    stages: list[str] = []
+    res = identify_axis(case, 0, exps, stage=stages.append)
+    assert 32 < len(res.trial_losses) < 5000 and not res.interrupted
+    assert stages[:2] == ["refining start 1 of 2", "refining start 2 of 2"]
+    assert stages[-2:] == ["refining on every sample", "intervals"]
+    assert stages[2:-2] in ([], ["refining the best start (1)"], ["refining the best start (2)"])
+    assert set(res.stage_seconds) == {"search", "refinement", "intervals"} and res.fit is not None
+    every = identify_axis(case, 0, exps, trials=150)  # trials asked for explicitly: all of them, no plateau stop
+    assert len(every.trial_losses) >= 140
 
 
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -80,28 +82,30 @@ def test_single_axis_shapes_and_round_trip(tmp_path: Path) -> None:
 
 
 def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Ctrl-C at the 1500th sample: the rows since the last flush are written when the run is aborted."""
+    """Ctrl-C (a real SIGINT) while the rig plays the second segment's first block: that block, which the actuator
+    played, is recorded, then the run stops and the file says it was cut short."""
     from dea_cli.rig.sim import SimRig
 
     case = _case("planar")
     calls = {"n": 0}
-    step = SimRig.make_step
+    play = SimRig.play_block
 
-    def make_step(self: SimRig, u: np.ndarray) -> object:
+    def play_block(self: SimRig, u: np.ndarray) -> object:
         calls["n"] += 1
-        if calls["n"] > 1500:
-            raise KeyboardInterrupt
-        return step(self, u)
+        if calls["n"] == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+        return play(self, u)
 
-    monkeypatch.setattr(SimRig, "make_step", make_step)
-    plans = E.sinusoid_plan(case, [1.0, 0.5, 2.0])  # 1000, 2000 and 500 samples
+    monkeypatch.setattr(SimRig, "play_block", play_block)
+    plans = E.sinusoid_plan(case, [1.0, 0.5, 2.0])  # 1000, 2000 and 500 samples: blocks of 1000
     with pytest.raises(KeyboardInterrupt):
         E.record(case, "sinusoid", plans, path=tmp_path / "r.h5")
     run = read_run(tmp_path / "r.h5")
     assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
     assert run.attrs["finished_utc"]
     assert [s.attrs["complete"] for s in run.segments] == [True, False]
-    assert [s.n_samples for s in run.segments] == [1000, 500]  # everything up to the interrupt is kept
+    assert [s.n_samples for s in run.segments] == [1000, 1000]  # everything played up to the interrupt is kept
+    assert calls["n"] == 2
 
 
 def test_a_subscriber_sees_the_run_as_it_is_recorded(tmp_path: Path) -> None:

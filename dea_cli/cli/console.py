@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from rich.console import Console
@@ -80,6 +81,15 @@ class TrialsBars:
             )
 
         return update
+
+    def stage(self, axis: str) -> Callable[[str], None]:
+        """The callback told of each step after the search (the refinement's stages): shown on the axis's bar."""
+
+        def show(text: str) -> None:
+            if self._p is not None and axis in self._tasks:
+                self._p.update(self._tasks[axis], description=f"{self._what} axis {axis}: {text}")
+
+        return show
 
     def close(self) -> None:
         if self._p is not None:

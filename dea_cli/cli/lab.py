@@ -104,7 +104,7 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
         console.print(
             f"axis {r.axis}: study {r.study_name!r}: {r.new_trials} trials run now, "
             f"{len(r.trial_losses)} complete in the study, "
-            f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s"
+            f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s ({_stages(r.stage_seconds)})"
         )
         poor = r.unc.poorly_constrained(5e-7) if r.unc else []
         if poor:
@@ -121,6 +121,10 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
     if write_config is not None:
         write_new(write_config, report.identified.to_yaml())
         console.print(f"config:   {write_config}")
+
+
+def _stages(seconds: dict[str, float]) -> str:
+    return ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items() if v >= 0.05) or "-"
 
 
 # long: the signature is the command's 20 options; the body is 30 lines
@@ -140,7 +144,10 @@ def identify(
     validate: Annotated[list[Path] | None, typer.Option("--validate", help="held-out records (repeatable)")] = None,
     x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in CSV files: m or mm")] = "m",
     u_unit: Annotated[str, typer.Option("--u-unit", help="unit of u in CSV files: kV or V")] = "kV",
-    trials: Annotated[int | None, typer.Option("--trials", min=1, help="optimizer trials per axis")] = None,
+    trials: Annotated[
+        int | None,
+        typer.Option("--trials", min=1, help="optimizer trials per axis, all of them (no stop at a plateau)"),
+    ] = None,
     sampler: Annotated[
         str | None, typer.Option("--sampler", help=f"optuna sampler: {', '.join(SAMPLER_NAMES)} (gp needs PyTorch)")
     ] = None,
@@ -193,6 +200,7 @@ def identify(
             command=_command(),
             subscribers=[writer, bar],
             trials_progress=bars,
+            stage_progress=bars.stage,
         )
     path = writer.path
     _report_identify(report, path, write_config)

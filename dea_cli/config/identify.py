@@ -80,6 +80,13 @@ class IdentifySection(Strict):
     batch: int = Field(16, ge=1, le=1024, description="trials proposed and simulated together")
     sampler: Literal[SAMPLER_NAMES] = Field("tpe", description="optuna sampler")  # type: ignore[valid-type]
     seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of the sampler")
+    patience: int | None = Field(
+        None,
+        ge=1,
+        le=100_000,
+        description="stop the search early when its best loss has improved by less than 1% over this many trials "
+        "(null: run every trial)",
+    )
     refine_starts: int = Field(2, ge=0, le=20, description="least-squares refinements from the best distinct trials")
     refine_max_nfev: int = Field(200, ge=1, description="residual evaluations per refinement")
 

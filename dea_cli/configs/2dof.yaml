@@ -57,6 +57,7 @@ identify:                   # dea identify (Section IV-B ii): the same generic b
   frequencies_hz: [0.1, 1.0, 5.0, 10.0]   # eq. (32) records fitted (Table II)
   validation: {sweep: true, frequencies_hz: [2.0]}   # held out: the eq. (31) sweep and 2 Hz
   trials: 300
+  patience: 60              # stop the search once 60 trials have improved its best by less than 1%
   batch: 16
   sampler: tpe              # tpe | gp | cmaes (optuna)
   seed: 0

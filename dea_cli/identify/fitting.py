@@ -224,25 +224,60 @@ def _jacobian(space: ParameterSpace, experiments: Sequence[Record], theta: np.nd
     return ((r[1:] - r[0]) / h[:, None]).T
 
 
-def refine(space: ParameterSpace, experiments: Sequence[Record], start: np.ndarray, max_nfev: int = 200) -> Fit:
-    """Least-squares refinement (scipy trf, within the bounds, in theta) of the loss from ``start``."""
+COARSE_FACTOR = 4
+"""Refinements race on the records resampled 4 times coarser (250 Hz of a 1 kHz record, 25 samples per period at the
+paper's highest 10 Hz; see :func:`coarsened`), then the best goes on with the records as they are."""
+RACE_NFEV = 30
+"""Evaluations each start gets before the race keeps the best."""
+COARSE_FTOL = 1e-4
+"""A coarse refinement stops when an iteration lowers the loss by less than this fraction."""
+FINE_NFEV = 20
+"""Most residual evaluations of the last stage, on the records themselves, from the best coarse optimum."""
+FINE_FTOL = 1e-6
+"""The last stage stops when an iteration lowers the loss by less than this fraction (for 60 000 samples, a change
+of chi^2 by 0.06 noise variances: nothing the data can tell apart)."""
+
+
+def coarsened(ex: Record, factor: int) -> Record:
+    """``ex`` sampled ``factor`` times coarser: the voltage held over each group of samples with the same mean U^2
+    (the actuation force of eq. (3) goes with U^2), x at the start of each group."""
+    n = len(ex.u) // factor
+    if factor <= 1 or n < 2:
+        return ex
+    u2 = np.asarray(ex.u[: n * factor], dtype=float).reshape(n, factor) ** 2
+    x = ex.x[: n * factor : factor]
+    return Record(ex.name, np.sqrt(u2.mean(axis=1)), x, ex.Ts * factor, ex.role, ex.kind, ex.frequency_hz)
+
+
+def refine(
+    space: ParameterSpace,
+    experiments: Sequence[Record],
+    start: np.ndarray,
+    max_nfev: int = 200,
+    *,
+    factor: int = 1,
+    ftol: float = 1e-10,
+) -> Fit:
+    """Least-squares refinement (scipy trf, within the bounds, in theta) of the loss from ``start``, on the records
+    sampled ``factor`` times coarser (:func:`coarsened`; the Fit's loss, Jacobian and residual are theirs)."""
+    exps = [coarsened(ex, factor) for ex in experiments]
     lo, hi = space.theta_bounds
     th0 = np.clip(space.to_theta(start), lo, hi)
 
     def fun(th: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
-            r = residuals(space, experiments, space.from_theta(th)[None])[0]
+            r = residuals(space, exps, space.from_theta(th)[None])[0]
         return np.where(np.isfinite(r), r, 1e3)
 
     r0 = fun(th0)
     res = least_squares(
         fun,
         th0,
-        jac=lambda th: _jacobian(space, experiments, th),
+        jac=lambda th: _jacobian(space, exps, th),
         bounds=(lo, hi),
         x_scale="jac",
         max_nfev=max_nfev,
-        ftol=1e-10,
+        ftol=ftol,
         xtol=1e-10,
         gtol=1e-10,
     )

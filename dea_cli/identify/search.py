@@ -24,12 +24,26 @@ from typing import Any
 import numpy as np
 import optuna
 from optuna.storages._heartbeat import is_heartbeat_enabled
-from threadpoolctl import threadpool_limits
 
 from ..errors import DeaError, interruption
 from ..model import ModelParameters
+from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
-from .fitting import Fit, ParameterSpace, Record, Uncertainty, loss, predictions, refine, uncertainty
+from .fitting import (
+    COARSE_FACTOR,
+    COARSE_FTOL,
+    FINE_FTOL,
+    FINE_NFEV,
+    RACE_NFEV,
+    Fit,
+    ParameterSpace,
+    Record,
+    Uncertainty,
+    loss,
+    predictions,
+    refine,
+    uncertainty,
+)
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
@@ -48,6 +62,7 @@ class SearchOptions:
     batch: int = 16  # trials proposed and simulated together
     sampler: str = "tpe"  # tpe | gp | cmaes
     seed: int = 0  # seed of the sampler
+    patience: int | None = None  # stop when the best loss has not improved by 1 % over this many trials
     refine_starts: int = 2  # least-squares refinements from the best distinct trials
     refine_max_nfev: int = 200  # residual evaluations per refinement
     storage: str | None = None  # optuna storage URL (sqlite:///f.db, postgresql://..., journal:PATH)
@@ -72,6 +87,7 @@ class Identification:
     errors: list[dict[str, Any]] = field(default_factory=list)  # per record: e_m, e_rms (identified and search)
     interrupted: str = ""  # why the search stopped early (a Ctrl-C, a signal), if it did
     seconds: float = 0.0
+    stage_seconds: dict[str, float] = field(default_factory=dict)  # search, refinement, intervals
     sampler_seed: int = 0
     predictions: list[np.ndarray] = field(default_factory=list)  # identified model, (1, N_j) per record
     search_predictions: list[np.ndarray] = field(default_factory=list)  # the search's best
@@ -101,9 +117,11 @@ def _search(
     target: int,
     batch: int,
     progress: TrialsProgress | None,
+    patience: int | None = None,
 ) -> tuple[int, str]:
-    """Ask/tell batches until the study holds ``target`` complete trials; returns (new trials, why it was
-    interrupted or "").
+    """Ask/tell batches until the study holds ``target`` complete trials, or (``patience``) until its best loss
+    has not improved by more than ``PLATEAU_GAIN`` over the last ``patience`` trials; returns (new trials, why it
+    was interrupted or "").
 
     Before each batch the running trials of dead workers are failed (and queued again); the trials of a batch
     record heartbeats while they are evaluated, and are failed if the search stops (Ctrl-C, an error).
@@ -134,6 +152,10 @@ def _search(
             new += len(pending)
             pending = []
             done = len(study.get_trials(deepcopy=False, states=complete))  # other workers count too
+            if patience and _plateaued(study, patience):
+                if progress is not None:
+                    progress(target, target, study.best_value)
+                break
             if progress is not None:
                 progress(min(done, target), target, study.best_value)
     except KeyboardInterrupt as e:
@@ -143,6 +165,20 @@ def _search(
             with contextlib.suppress(Exception):  # the storage itself may be what failed
                 study.tell(t, state=optuna.trial.TrialState.FAIL, skip_if_finished=True)
     return new, ""
+
+
+PLATEAU_GAIN = 0.01
+"""The search has plateaued when ``patience`` trials have lowered the best loss by less than this fraction."""
+
+
+def _plateaued(study: optuna.Study, patience: int) -> bool:
+    """Whether the last ``patience`` complete trials (by number) improved the best loss by less than 1 %."""
+    done = sorted(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)), key=lambda t: t.number)
+    if len(done) <= patience:
+        return False
+    before = min(t.value for t in done[:-patience])
+    now = min(before, min(t.value for t in done[-patience:]))
+    return bool(now >= before * (1 - PLATEAU_GAIN))
 
 
 class _WorkerTagging(optuna.samplers.BaseSampler):
@@ -245,30 +281,35 @@ def identify_records(
     options: SearchOptions = SearchOptions(),
     *,
     progress: TrialsProgress | None = None,
+    stage: Callable[[str], None] | None = None,
 ) -> Identification:
-    """Identify eq. (4) in ``space`` from the records with ``role == 'fit'``; the others are only predicted."""
+    """Identify eq. (4) in ``space`` from the records with ``role == 'fit'``; the others are only predicted.
+
+    ``progress(done, total, best)`` hears of the search after each batch, ``stage(text)`` of each step after it
+    (the refinement's stages, the intervals); ``Identification.stage_seconds`` says how long each took.
+    """
     t0 = time.perf_counter()
     fit_exps = [e for e in records if e.role == "fit"]
     if not fit_exps:
         raise DeaError("no records to fit (give records with role 'fit': sinusoid segments or CSV files)")
-    study = optuna.create_study(
-        storage=open_storage(options.storage),
-        study_name=options.study_name,
-        load_if_exists=True,
-        sampler=_WorkerTagging(make_sampler(options.sampler, options.seed, max(options.batch, 16))),
-    )
-    with threadpool_limits(1, "blas"):  # tiny matrices: BLAS threads would fight numba's
-        new, interrupted = _search(space, fit_exps, study, options.trials, options.batch, progress)
+    study = _study(options)
+    with one_blas_thread():  # tiny matrices: BLAS threads would fight numba's
+        new, interrupted = _search(space, fit_exps, study, options.trials, options.batch, progress, options.patience)
         done = sorted(
             study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)), key=lambda t: t.value
         )
         if not done:
             raise DeaError(f"study {options.study_name!r}: no complete trial to start from")
         params = np.array([[t.params[n] for n in space.free] for t in done])
-        fit, interrupted = _refined(space, fit_exps, params, options, interrupted)
+        t1 = time.perf_counter()
+        fit, interrupted = _refined(space, fit_exps, params, options, interrupted, stage)
         _record_refined(study, space, fit)
+        t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
+        if stage and fit is not None:
+            stage("intervals")
         unc = uncertainty(space, fit_exps, fit) if fit is not None else None
+        t3 = time.perf_counter()
         preds = predictions(space, records, values)
         search_preds = predictions(space, records, params[0])
     return Identification(
@@ -286,27 +327,61 @@ def identify_records(
         errors=_errors(records, preds, search_preds),
         interrupted=interrupted,
         seconds=time.perf_counter() - t0,
+        stage_seconds={"search": t1 - t0, "refinement": t2 - t1, "intervals": t3 - t2},
         sampler_seed=options.seed,
         predictions=preds,
         search_predictions=search_preds,
     )
 
 
+def _study(options: SearchOptions) -> optuna.Study:
+    """The study of ``options`` (new, or resumed from its storage), its trials tagged by worker."""
+    return optuna.create_study(
+        storage=open_storage(options.storage),
+        study_name=options.study_name,
+        load_if_exists=True,
+        sampler=_WorkerTagging(make_sampler(options.sampler, options.seed, max(options.batch, 16))),
+    )
+
+
 def _refined(
-    space: ParameterSpace, exps: Sequence[Record], params: np.ndarray, options: SearchOptions, interrupted: str
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    params: np.ndarray,
+    options: SearchOptions,
+    interrupted: str,
+    stage: Callable[[str], None] | None = None,
 ) -> tuple[Fit | None, str]:
-    """The best least-squares refinement from the ``refine_starts`` best trials (none after a Ctrl-C)."""
-    fit = None
-    if interrupted:
+    """The best least-squares refinement from the ``refine_starts`` best trials, coarse to fine (none after a
+    Ctrl-C), a race in three stages on the records sampled ``COARSE_FACTOR`` times coarser, then on them as they
+    are: every start refined for ``RACE_NFEV`` evaluations; the best of them on until an iteration gains less
+    than ``COARSE_FTOL``; that, on the records themselves, until one gains less than ``FINE_FTOL`` (at most
+    ``FINE_NFEV`` evaluations). ``stage(text)`` hears of each step."""
+    if interrupted or options.refine_starts == 0:
         return None, interrupted
+    starts = params[: options.refine_starts]
+    budget = options.refine_max_nfev
+    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
     try:
-        for start in params[: options.refine_starts]:
-            f = refine(space, exps, start, max_nfev=options.refine_max_nfev)
-            if fit is None or f.loss < fit.loss:
-                fit = f
+        race: list[Fit] = []
+        for i, start in enumerate(starts):
+            if stage:
+                stage(f"refining start {i + 1} of {len(starts)}")
+            race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
+        j = int(np.argmin([f.loss for f in race]))
+        best, nfev = race[j], sum(f.nfev for f in race)
+        if len(starts) > 1 and best.nfev >= RACE_NFEV and budget > RACE_NFEV:
+            if stage:
+                stage(f"refining the best start ({j + 1})")
+            best = refine(space, exps, best.free_values, budget - RACE_NFEV, **coarse)
+            nfev += best.nfev
+        if stage:
+            stage("refining on every sample")
+        fine = refine(space, exps, best.free_values, FINE_NFEV, ftol=FINE_FTOL)
     except KeyboardInterrupt as e:
-        return fit, interruption(e)
-    return fit, ""
+        return None, interruption(e)
+    loss0 = float(loss(space, exps, starts[j][None])[0])
+    return Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev + fine.nfev), ""
 
 
 def _record_refined(study: optuna.Study, space: ParameterSpace, fit: Fit | None) -> None:

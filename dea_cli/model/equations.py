@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from .parameters import ModelParameters
 
@@ -94,6 +93,8 @@ def required_voltage(
     The rheological states follow from v_r through the exact one-sample update of the observer.
     Negative values mean the reference asks the actuator to pull, which a DEA cannot.
     """
+    from scipy.signal import lfilter  # here: importing scipy.signal costs every command 0.6 s at start
+
     decay, gain = model.unit_coefficients(Ts)
     visco = np.zeros(len(x_r))
     for k, d, g in zip(model.k, decay, gain):  # z[n] = d z[n-1] + g v[n], from rest

@@ -15,20 +15,29 @@ matrix (the phi-functions ``phi_k(hA) B`` of Al-Mohy & Higham).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from contextlib import AbstractContextManager
+from functools import cache
+from typing import Any
 
 import numba
 import numpy as np
 from scipy.linalg import expm
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from .parameters import ModelParameters
 
 __all__ = ["batch_coefficients", "etd_coefficients", "simulate_batch", "simulate_records", "simulate_states"]
 
 
-def _one_blas_thread() -> threadpool_limits:
+@cache
+def _blas() -> ThreadpoolController:
+    """The process's BLAS libraries, found once (finding them costs about 2 ms, more than the work it limits)."""
+    return ThreadpoolController()
+
+
+def one_blas_thread() -> AbstractContextManager[Any]:
     """expm of these tiny matrices is 10-20x slower when BLAS threads compete with numba's worker threads."""
-    return threadpool_limits(1, "blas")
+    return _blas().limit(limits=1, user_api="blas")
 
 
 def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -148,7 +157,7 @@ def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarr
     units = {mp.rheological_units for mp in models}
     if len(units) != 1:
         raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
-    with _one_blas_thread():
+    with one_blas_thread():
         return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
 
 
@@ -175,7 +184,7 @@ def simulate_states(
     ns = 2 + params.rheological_units
     y0 = np.zeros(ns) if state0 is None else np.asarray(state0, dtype=float).reshape(ns)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    with _one_blas_thread():
+    with one_blas_thread():
         co = etd_coefficients(params, Ts)
     return _simulate(co, u, y0)
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
-from scipy.signal import find_peaks
 
 __all__ = ["amplitude_frequency", "creep_drift", "cycle_bounds", "hysteresis_loop_area", "resonances", "stroke"]
 
@@ -41,6 +40,8 @@ def resonances(freq: np.ndarray, amp: np.ndarray, prominence: float = 0.05) -> n
     """Frequencies of the response's peaks standing out by ``prominence`` of its largest amplitude."""
     if len(amp) < 3:
         return np.array([])
+    from scipy.signal import find_peaks  # here: importing scipy.signal costs every command 0.6 s at start
+
     peaks, _ = find_peaks(amp, prominence=prominence * float(np.max(amp)))
     return np.asarray(freq)[peaks]
 

@@ -7,7 +7,10 @@ subscribers (the run-file writer, a progress bar) follow as it is recorded.
 
 from __future__ import annotations
 
+import contextlib
 import re
+import signal
+import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -23,6 +26,7 @@ from ..signals import analysis
 from ..signals import excitation as signals
 from .recording import Recording, recording_subscribers
 
+_HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 BLOCK_SAMPLES = 1000
 """Samples per buffered block of an open-loop record (1 s at 1 kHz): how often a Ctrl-C is seen and rows saved."""
 
@@ -180,7 +184,9 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
             for k in range(0, len(plan.u_cmd), BLOCK_SAMPLES):
                 cmd = plan.u_cmd[k : k + BLOCK_SAMPLES]
                 try:
-                    block = rig.play_block(cmd)
+                    with _signals_held():  # a block the actuator played is recorded before a Ctrl-C stops the run
+                        block = rig.play_block(cmd)
+                        r = _record_block(seg, k, cmd, block, r, rig)
                 except DeaError as e:  # a safety stop: the rows played, then one with the 0 kV the layer set
                     played = getattr(e, "block", None)
                     j = k + (played.rows if played is not None else 0)
@@ -189,12 +195,34 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
                     u0 = np.zeros_like(r.u)
                     seg.append(t=j * Ts, u_cmd=plan.u_cmd[j], u_sent=rig.last_sent, u=u0, x=r.x, **r.extras)
                     raise
-                r = _record_block(seg, k, cmd, block, r, rig)
             rig.safe_stop()
             seg.close()
     finally:
         rig.safe_stop()
         run.set_attrs(clamped_samples=rig.clamped.tolist(), voltage_at_stop_kv=rig.last_sent.tolist())
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP held for a while (a block played and recorded), then delivered to their
+    handlers: Ctrl-C then stops the run as it would have, with nothing the actuator did missing from it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[tuple[int, Any]] = []
+    previous = {s: signal.signal(s, lambda n, f: held.append((n, f))) for s in _HELD}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+        if held:
+            signum, frame = held[0]
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, frame)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
 
 
 def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: Reading, rig: SafeRig) -> Reading:

@@ -105,6 +105,7 @@ def identify_axis(
     storage: str | None = None,
     study_name: str | None = None,
     progress: TrialsProgress | None = None,
+    stage: Callable[[str], None] | None = None,
 ) -> Identification:
     """Identify one axis of ``case`` (its bounds and options, overridden by the arguments) from its records."""
     ident = _section(case)
@@ -117,13 +118,14 @@ def identify_axis(
         batch=ident.batch,
         sampler=sampler or ident.sampler,
         seed=(ident.seed if seed is None else seed) + axis,
+        patience=None if trials else ident.patience,  # trials asked for explicitly are all run
         refine_starts=ident.refine_starts,
         refine_max_nfev=ident.refine_max_nfev,
         storage=storage,
         study_name=name,
     )
     try:
-        res = identify_records(parameter_space(case, axis), records, options, progress=progress)
+        res = identify_records(parameter_space(case, axis), records, options, progress=progress, stage=stage)
     except DeaError as e:
         raise DeaError(f"axis {a.name}: {e}") from None
     res.axis, res.key = a.name, case.axis_key(a)
@@ -178,6 +180,7 @@ def run_identify(
     storage: str | None = None,
     study_name: str | None = None,
     trials_progress: Callable[[str], Callable[[int, int, float], None]] | None = None,
+    stage_progress: Callable[[str], Callable[[str], None]] | None = None,
     **recording: Unpack[Recording],
 ) -> IdentifyReport:
     """Identify every axis of ``case`` from eq. (32) records made on the rig or read from files (`dea identify`).
@@ -191,11 +194,14 @@ def run_identify(
     x_unit, u_unit : str
         Units of x (m or mm) and u (kV or V) in CSV files.
     trials, sampler, sampler_seed : int, str, int
-        Override the config's trials per axis, optuna sampler and its seed.
+        Override the config's trials per axis (then all are run: no stop at a plateau), optuna sampler and its seed.
     storage, study_name : str, optional
         An optuna storage URL (resumable, shared by several processes) and the study's name.
     trials_progress : callable, optional
         ``trials_progress(axis)`` returns the callback ``(done, total, best_loss)`` of that axis's search.
+    stage_progress : callable, optional
+        ``stage_progress(axis)`` returns the callback ``(text)`` told of each step after the search (the
+        refinement's stages, the intervals).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -235,7 +241,7 @@ def run_identify(
         exps = experiments_from_run(run, case)
         search = {"trials": trials, "sampler": sampler, "seed": sampler_seed, "storage": storage}
         search["study_name"] = study_name
-        results = _identify_axes(case, run, exps, search, trials_progress)
+        results = _identify_axes(case, run, exps, search, trials_progress, stage_progress)
         identified = identified_case(case, results)
         model_yaml = yaml.safe_dump(
             {"axes": [{"name": r.axis, "model": model_section(r.model)} for r in results]}, sort_keys=False
@@ -253,6 +259,7 @@ def _identify_axes(
     exps: dict[str, list[Record]],
     search: dict[str, Any],
     trials_progress: Callable[[str], Callable[[int, int, float], None]] | None,
+    stage_progress: Callable[[str], Callable[[str], None]] | None = None,
 ) -> list[Identification]:
     """Identify each axis in turn from its records and add the results to the run (stops at a Ctrl-C)."""
     segment_of = {ex.name: ex.name.split("/", 1)[1] for lst in exps.values() for ex in lst}
@@ -261,7 +268,8 @@ def _identify_axes(
         if not exps[a.name]:
             raise DataError(f"no records for axis {a.name} in the data given")
         progress = trials_progress(a.name) if trials_progress else None
-        res = identify_axis(case, i, exps[a.name], **search, progress=progress)
+        stage = stage_progress(a.name) if stage_progress else None
+        res = identify_axis(case, i, exps[a.name], **search, progress=progress, stage=stage)
         results.append(res)
         _add_results(run, res, exps[a.name], segment_of)
         if res.interrupted:

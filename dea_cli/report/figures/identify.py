@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 
 from ...model import ModelParameters, force_decomposition, simulate_states
 from ...results import Run
-from .style import MM, UM, legend_above, new_figure
+from .style import MM, UM, envelope, legend_above, new_figure
 
 __all__ = ["FitRecord", "fit_figure", "fit_records", "forces_figure", "identify_figures"]
 
@@ -50,12 +50,12 @@ def fit_figure(records: Sequence[FitRecord], title: str, label: str = "") -> Fig
     for ax, (name, t, x, xp, role, f) in zip(axes[:, 0], recs):
         keep = t >= t[-1] - max(3.0, 2.0 / f) if f else np.ones(len(t), dtype=bool)  # last two cycles, or all
         err = ax.twinx()
-        err.plot(t[keep], (x[keep] - xp[keep]) * UM, lw=0.5, color="0.75")
+        err.plot(*envelope(t[keep], (x[keep] - xp[keep]) * UM), lw=0.5, color="0.75")
         err.set_ylabel("error (µm)", color="0.5", fontsize=8)
         ax.set_zorder(err.get_zorder() + 1)
         ax.patch.set_visible(False)
-        ax.plot(t[keep], x[keep] * MM, lw=1.2, color="C0", label="measured")
-        ax.plot(t[keep], xp[keep] * MM, lw=1.0, ls="--", color="C3", label="model")
+        ax.plot(*envelope(t[keep], x[keep] * MM), lw=1.2, color="C0", label="measured")
+        ax.plot(*envelope(t[keep], xp[keep] * MM), lw=1.0, ls="--", color="C3", label="model")
         ax.set_ylabel("x (mm)")
         what = f"{f:g} Hz" if f is not None else "record"
         ax.set_title(f"{name}: {what} ({role})", fontsize=9, loc="right")

@@ -6,10 +6,11 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib.pyplot as plt
+import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-__all__ = ["MM", "UM", "legend_above", "new_figure", "save_figure"]
+__all__ = ["MM", "UM", "envelope", "legend_above", "new_figure", "save_figure"]
 
 MM = 1e3  # m -> mm
 UM = 1e6  # m -> µm
@@ -35,6 +36,19 @@ def legend_above(ax: Axes, **kw: Any) -> None:
             borderaxespad=0.2,
             **kw,
         )
+
+
+def envelope(t: np.ndarray, y: np.ndarray, points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+    """A long line thinned for drawing to about ``points`` points: per bin its minimum and its maximum, in time
+    order, so no peak is lost (a 20 Hz sweep sampled at 1 kHz keeps its envelope); short lines as they are."""
+    k = 2 * len(y) // points
+    if k < 2:
+        return t, y
+    nb = len(y) // k
+    yb = y[: nb * k].reshape(nb, k)
+    idx = np.sort(np.stack([np.argmin(yb, axis=1), np.argmax(yb, axis=1)], axis=1), axis=1) + k * np.arange(nb)[:, None]
+    idx = np.concatenate([idx.ravel(), np.arange(nb * k, len(y))])
+    return t[idx], y[idx]
 
 
 def save_figure(fig: Figure, path: Path, *, fmt: str | None = None, dpi: float = 110, close: bool = True) -> Path:
