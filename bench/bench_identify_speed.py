@@ -90,7 +90,8 @@ def in_process(case_name: str) -> None:
         now = identify_records(space, recs, opts)
         now_err = held_out(space, recs, now.free_values)
         rows.append((a.name, before, now.stage_seconds, best, now, before_err, now_err, len(base.trial_losses)))
-    print(f"{case_name}: in one process, on the same records ({sum(len(r.u) for r in exps[case.axes[0].name])} samples)")
+    samples = sum(len(r.u) for r in exps[case.axes[0].name])
+    print(f"{case_name}: in one process, on the same records ({samples} samples)")
     print(f"  {'stage':<12} {'before (s)':>11} {'now (s)':>9} {'ratio':>7}")
     print(f"  {'recording':<12} {rec_before:>11.2f} {rec_now:>9.2f} {rec_before / rec_now:>7.1f}")
     for axis, before, now_s, best, now, be, ne, trials in rows:
