@@ -88,7 +88,7 @@ def accuracy(profile: str, cases: list[str], trials: int | None) -> list[str]:
             refined = res.fit.loss if res.fit is not None else np.nan
             u = res.unc
             at_bound = [n for n, b in zip(res.space.free, u.at_bound) if b] if u else []
-            poor = u.poorly_constrained(5e-7) if u else []
+            poor = u.not_determined if u else []
             notes.append(
                 f"  {res.key:8} optuna best loss {res.search_loss:.4g} ({len(res.trial_losses)} trials) -> "
                 f"refined {refined:.4g} ({res.search_loss / refined:.3g}x lower, "

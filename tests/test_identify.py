@@ -131,8 +131,8 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(t
     res = identify_axis(case, 0, exps, stage=stages.append)
     assert 32 < len(res.trial_losses) < 5000 and not res.interrupted
     assert stages[:2] == ["refining start 1 of 2", "refining start 2 of 2"]
-    assert stages[-2:] == ["refining on every sample", "intervals"]
-    assert stages[2:-2] in ([], ["refining the best start (1)"], ["refining the best start (2)"])
+    assert stages[-3:-1] == ["refining on every sample", "intervals"] and stages[-1].startswith("refined loss")
+    assert stages[2:-3] in ([], ["refining the best start (1)"], ["refining the best start (2)"])
     assert set(res.stage_seconds) == {"search", "refinement", "intervals"} and res.fit is not None
     every = identify_axis(case, 0, exps, trials=150)  # trials asked for explicitly: all of them, no plateau stop
     assert len(every.trial_losses) >= 140
@@ -189,7 +189,7 @@ def test_cli_identify_from_recorded_data(tmp_path: Path) -> None:
         ],
     )
     assert res.exit_code == 0, res.output
-    assert "paper e_rms" in res.output and "m = 0.0164" in res.output and "barely constrain" in res.output
+    assert "paper e_rms" in res.output and "m = 0.0164" in res.output and "do not determine" in res.output
     identified = load_case(new)
     model = yaml.safe_load(next(out.glob("*.model.yaml")).read_text())["axes"][0]["model"]
     assert identified.axes[0].model.p == model["p"] and identified.axes[0].model.m == 0.0164

@@ -138,7 +138,8 @@ def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> 
     }
     assert table_i["eta0"][2:4] == [" 0.041 ", " 0.041 "]  # paper and the simulation's true value (twin)
     with_ci = [r for r in table_i.values() if r[5].strip().startswith("[")]
-    assert len(with_ci) >= 10  # the free scalars, k and tau of every unit
+    open_ = [r for r in table_i.values() if r[5].strip() == "not determined"]
+    assert len(with_ci) >= 5 and len(with_ci) + len(open_) >= 13  # every free parameter: an interval, or open
     for r in with_ci:  # each CI is its own row's parameter: it holds the identified value
         lo, hi = (float(v) for v in r[5].strip(" []").split(","))
         assert lo <= float(r[4]) <= hi, r

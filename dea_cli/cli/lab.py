@@ -106,11 +106,12 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
             f"{len(r.trial_losses)} complete in the study, "
             f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s ({_stages(r.stage_seconds)})"
         )
-        poor = r.unc.poorly_constrained(5e-7) if r.unc else []
-        if poor:
+        u = r.unc
+        if u is not None and u.not_determined:
+            combos = "; determined instead: " + ", ".join(c.name for c in u.combinations) if u.combinations else ""
             err_console.print(
-                f"[yellow]warning[/yellow]: axis {r.axis}: these data barely constrain {', '.join(poor)} "
-                "(a 10% change moves x by less than the 0.5 µm sensor noise, or SE > 50%)",
+                f"[yellow]note[/yellow]: axis {r.axis}: these records do not determine {', '.join(u.not_determined)} "
+                f"(their 95% interval spans more than a factor e, or they sit near a bound){combos}",
                 soft_wrap=True,
             )
     model_path = path.with_suffix(".model.yaml")

@@ -172,32 +172,41 @@ def identify_tables(report: Any) -> list[Table]:
             )
         t.caption = "paper: Table II, the identified model on the authors' real rig (reference values)"
         tables.append(t)
-        p = Table(title=f"axis {res.axis}: identified parameters (95% CI from the Jacobian)")
-        for h in ("parameter", "identified", "95% CI low", "95% CI high", "config model", "note"):
-            p.add_column(h, justify="right")
-        cfg = (
-            res.space.free_values_of(
-                report.case.axes[[a.name for a in report.case.axes].index(res.axis)].model.parameters()
-            )
-            if len(report.case.axes[0].model.k) == res.space.n_units
-            else [float("nan")] * len(res.space.free)
-        )
-        poor = set(res.unc.poorly_constrained(5e-7)) if res.unc else set()
-        for j, name in enumerate(res.space.free):
-            lo = hi = float("nan")
-            if res.unc is not None:
-                lo, hi = res.unc.low95[j], res.unc.high95[j]
-            note = "barely constrained by these data" if name in poor else ""
-            if res.unc is not None and res.unc.at_bound[j]:
-                note = (note + "; " if note else "") + "at a bound"
-            p.add_row(name, f"{res.free_values[j]:.5g}", f"{lo:.4g}", f"{hi:.4g}", f"{cfg[j]:.5g}", note)
-        for name, v in res.space.fixed.items():
-            p.add_row(name, f"{v:.5g}", "-", "-", f"{v:.5g}", "fixed (scale of eq. 4)" if name == "m" else "fixed")
-        p.caption = "tau_i = eta_i / k_i. " + (
-            "CIs include model error when the plant is not the model." if res.unc else "no refinement: no CIs"
-        )
+        p = _parameter_table(report, res)
         tables.append(p)
     return tables
+
+
+def _parameter_table(report: Any, res: Any) -> Table:
+    """The identified parameters of one axis: intervals where the records determine them, notes, combinations."""
+    p = Table(title=f"axis {res.axis}: identified parameters (95% CI where these records determine them)")
+    for h in ("parameter", "identified", "95% CI low", "95% CI high", "config model", "note"):
+        p.add_column(h, justify="right")
+    cfg = (
+        res.space.free_values_of(
+            report.case.axes[[a.name for a in report.case.axes].index(res.axis)].model.parameters()
+        )
+        if len(report.case.axes[0].model.k) == res.space.n_units
+        else [float("nan")] * len(res.space.free)
+    )
+    u = res.unc
+    for j, name in enumerate(res.space.free):
+        lo, hi, notes = "-", "-", []
+        if u is not None and u.determined[j]:
+            lo, hi = f"{u.low95[j]:.4g}", f"{u.high95[j]:.4g}"
+        elif u is not None:
+            notes.append("not determined by these records")
+        if u is not None and u.near_bound[j]:
+            notes.append("on a bound" if u.at_bound[j] else "near a bound")
+        p.add_row(name, f"{res.free_values[j]:.5g}", lo, hi, f"{cfg[j]:.5g}", "; ".join(notes))
+    for c in u.combinations if u is not None else []:
+        p.add_row(c.name, f"{c.value:.5g}", f"{c.low95:.4g}", f"{c.high95:.4g}", "-", "determined combination")
+    for name, v in res.space.fixed.items():
+        p.add_row(name, f"{v:.5g}", "-", "-", f"{v:.5g}", "fixed (scale of eq. 4)" if name == "m" else "fixed")
+    p.caption = "tau_i = eta_i / k_i. " + (
+        "CIs include model error when the plant is not the model." if res.unc else "no refinement: no CIs"
+    )
+    return p
 
 
 def control_table(rows: list[Any], case_name: str) -> Table:
@@ -265,19 +274,25 @@ def track_table(run: Run) -> Table:
 
 
 def _identified_table(run: Run, axis: str) -> Table:
-    """The parameters identified for one axis, with their 95% intervals and what the data barely constrain."""
+    """The parameters identified for one axis, with their 95% intervals where the records determine them."""
     g = run.groups.get(f"identify/{axis}")
-    t = Table(title=f"axis {axis}: identified parameters (95% CI from the Jacobian)")
+    t = Table(title=f"axis {axis}: identified parameters (95% CI where these records determine them)")
     for h in ("parameter", "identified", "95% CI low", "95% CI high", "note"):
         t.add_column(h, justify="right")
     if g is None:
         return t
     names = list(g.attrs.get("param_names", []))
     poor = set(g.attrs.get("poorly_constrained", []))
-    lo, hi = g.data.get("ci95_low"), g.data.get("ci95_high")
+    lo, hi, near = g.data.get("ci95_low"), g.data.get("ci95_high"), g.data.get("near_bound")
     for j, name in enumerate(names):
-        ci = (f"{lo[j]:.4g}", f"{hi[j]:.4g}") if lo is not None and hi is not None else ("-", "-")
-        t.add_row(name, f"{g.data['values'][j]:.5g}", *ci, "barely constrained by these data" if name in poor else "")
+        ok = lo is not None and hi is not None and np.isfinite(lo[j]) and name not in poor
+        ci = (f"{lo[j]:.4g}", f"{hi[j]:.4g}") if ok else ("-", "-")  # type: ignore[index]
+        notes = ["not determined by these records"] if name in poor else []
+        notes += ["near a bound"] if near is not None and near[j] else []
+        t.add_row(name, f"{g.data['values'][j]:.5g}", *ci, "; ".join(notes))
+    for c in g.attrs.get("determined_combinations", []):
+        if c != "(none)":
+            t.add_row(c.split(" = ")[0], c.split(" = ")[1], "", "", "determined combination (value [95% CI])")
     for name, v in (yaml.safe_load(str(g.attrs.get("fixed_yaml", "{}"))) or {}).items():
         t.add_row(name, f"{v:.5g}", "-", "-", "fixed")
     search, refined = (float(g.attrs.get(k, float("nan"))) for k in ("search_loss", "refined_loss"))

@@ -4,7 +4,8 @@ Bayesian search (optuna), the least-squares refinement and the linearized uncert
 from __future__ import annotations
 
 from .arrays import identify_model
-from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, Uncertainty, loss, refine, search_space
+from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, loss, refine, search_space
+from .intervals import Combination, Uncertainty, uncertainty
 from .samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
 from .search import Identification, SearchOptions, identify_records
 
@@ -12,6 +13,7 @@ __all__ = [
     "DEFAULT_BOUNDS",
     "SAMPLERS",
     "SAMPLER_NAMES",
+    "Combination",
     "Fit",
     "Identification",
     "ParameterSpace",
@@ -24,4 +26,5 @@ __all__ = [
     "make_sampler",
     "refine",
     "search_space",
+    "uncertainty",
 ]

@@ -1,5 +1,6 @@
-"""Parameter identification of eq. (4), the numerics: parameter space, loss eq. (33), local refinement,
-uncertainty. Pure numpy/scipy; the Bayesian search that drives it lives in :mod:`dea_cli.identify`.
+"""Parameter identification of eq. (4), the numerics: parameter space, loss eq. (33), local refinement. Pure
+numpy/scipy; the uncertainty of a fit is in :mod:`.intervals`, the Bayesian search that drives it in
+:mod:`dea_cli.identify`.
 
 Parameters are searched in the paper's terms with one change: each rheological unit is given by its
 stiffness ``k_i`` and relaxation time ``tau_i = eta_i / k_i`` (bounds on tau_i in separate decades keep
@@ -31,7 +32,6 @@ __all__ = [
     "refine",
     "residuals",
     "search_space",
-    "uncertainty",
 ]
 
 
@@ -282,43 +282,3 @@ def refine(
         gtol=1e-10,
     )
     return Fit(space.from_theta(res.x), float(r0 @ r0), float(2 * res.cost), res.jac, res.fun, int(res.nfev))
-
-
-@dataclass(frozen=True)
-class Uncertainty:
-    """Standard errors from the Jacobian at the optimum, and what the data barely constrain."""
-
-    names: tuple[str, ...]
-    value: np.ndarray
-    low95: np.ndarray
-    high95: np.ndarray
-    rel_se: np.ndarray  # standard error relative to the value (log parameters) or absolute
-    effect_m: np.ndarray  # largest change of x, m, from a 10 % change of the parameter
-    at_bound: np.ndarray
-
-    def poorly_constrained(self, noise_m: float) -> list[str]:
-        """Parameters whose 10 % change moves x by less than the noise, or with relative SE above 50 %."""
-        return [n for n, e, s in zip(self.names, self.effect_m, self.rel_se) if e < noise_m or s > 0.5]
-
-
-def uncertainty(space: ParameterSpace, experiments: Sequence[Record], fit: Fit) -> Uncertainty:
-    """Linearized confidence intervals (95 %) from ``s^2 (J^T J)^-1`` at the refined point.
-
-    The residual variance ``s^2`` includes model error, so on a plant that is not the model the
-    intervals describe the fit, not the truth.
-    """
-    J, r = fit.jacobian, fit.residual
-    dof = max(len(r) - J.shape[1], 1)
-    s2 = float(r @ r) / dof
-    cov = s2 * np.linalg.pinv(J.T @ J)
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    th = space.to_theta(fit.free_values)
-    lo, hi = space.from_theta(th - 1.96 * se), space.from_theta(th + 1.96 * se)
-    rel = np.where(space.log, se, se / np.maximum(np.abs(fit.free_values), 1e-300))
-    # effect on x of a 10 % change: J columns are d r / d theta with r = dx / (span sqrt(N))
-    scale = np.concatenate([np.full(len(ex.x), ex.span * np.sqrt(len(ex.x))) for ex in experiments])
-    dtheta = np.where(space.log, np.log(1.1), 0.1 * np.abs(fit.free_values))
-    effect = np.max(np.abs(J * scale[:, None]), axis=0) * dtheta
-    tlo, thi = space.theta_bounds
-    at_bound = (np.abs(th - tlo) < 1e-6 * (thi - tlo)) | (np.abs(th - thi) < 1e-6 * (thi - tlo))
-    return Uncertainty(space.free, fit.free_values, lo, hi, rel, effect, at_bound)

@@ -38,12 +38,11 @@ from .fitting import (
     Fit,
     ParameterSpace,
     Record,
-    Uncertainty,
     loss,
     predictions,
     refine,
-    uncertainty,
 )
+from .intervals import Uncertainty, polish, uncertainty
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
@@ -119,9 +118,9 @@ def _search(
     progress: TrialsProgress | None,
     patience: int | None = None,
 ) -> tuple[int, str]:
-    """Ask/tell batches until the study holds ``target`` complete trials, or (``patience``) until its best loss
-    has not improved by more than ``PLATEAU_GAIN`` over the last ``patience`` trials; returns (new trials, why it
-    was interrupted or "").
+    """Ask/tell batches until the study holds ``target`` complete trials, or (``patience``, once it holds half of
+    them and twice ``patience``) until its best loss has not improved by more than ``PLATEAU_GAIN`` over the last
+    ``patience`` trials; returns (new trials, why it was interrupted or "").
 
     Before each batch the running trials of dead workers are failed (and queued again); the trials of a batch
     record heartbeats while they are evaluated, and are failed if the search stops (Ctrl-C, an error).
@@ -152,7 +151,7 @@ def _search(
             new += len(pending)
             pending = []
             done = len(study.get_trials(deepcopy=False, states=complete))  # other workers count too
-            if patience and _plateaued(study, patience):
+            if patience and done >= max(2 * patience, target // 2) and _plateaued(study, patience):
                 if progress is not None:
                     progress(target, target, study.best_value)
                 break
@@ -310,6 +309,8 @@ def identify_records(
             stage("intervals")
         unc = uncertainty(space, fit_exps, fit) if fit is not None else None
         t3 = time.perf_counter()
+        if stage and fit is not None:
+            stage(f"refined loss {fit.loss:.3g}")
         preds = predictions(space, records, values)
         search_preds = predictions(space, records, params[0])
     return Identification(
@@ -356,7 +357,7 @@ def _refined(
     Ctrl-C), a race in three stages on the records sampled ``COARSE_FACTOR`` times coarser, then on them as they
     are: every start refined for ``RACE_NFEV`` evaluations; the best of them on until an iteration gains less
     than ``COARSE_FTOL``; that, on the records themselves, until one gains less than ``FINE_FTOL`` (at most
-    ``FINE_NFEV`` evaluations). ``stage(text)`` hears of each step."""
+    ``FINE_NFEV`` evaluations), then polished (:func:`.intervals.polish`). ``stage(text)`` hears of each step."""
     if interrupted or options.refine_starts == 0:
         return None, interrupted
     starts = params[: options.refine_starts]
@@ -378,6 +379,7 @@ def _refined(
         if stage:
             stage("refining on every sample")
         fine = refine(space, exps, best.free_values, FINE_NFEV, ftol=FINE_FTOL)
+        fine = polish(space, exps, fine)
     except KeyboardInterrupt as e:
         return None, interruption(e)
     loss0 = float(loss(space, exps, starts[j][None])[0])

@@ -82,7 +82,7 @@ def table_i(o: CaseOutcome) -> list[str]:
 
         def ci_of(name: str, ci: dict[str, tuple[float, float]] = ci) -> str:
             lo, hi = ci.get(name, (nan, nan))
-            return f"[{fmt_g(lo)}, {fmt_g(hi)}]" if math.isfinite(lo) else "-"
+            return f"[{fmt_g(lo)}, {fmt_g(hi)}]" if math.isfinite(lo) else "not determined" if name in ci else "-"
 
         rows = [
             [p, fmt_g(t[p][col]), fmt_g(getattr(true, p)), fmt_g(getattr(ident, p)), ci_of(p)] for p in SCALAR_NAMES

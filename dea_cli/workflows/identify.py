@@ -297,14 +297,29 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "seconds": res.seconds,
             "interrupted": res.interrupted,
             "model_yaml": yaml.safe_dump(model_section(res.model), sort_keys=False),
-            "poorly_constrained": (u.poorly_constrained(5e-7) if u else []) or ["(none)"],
+            "poorly_constrained": (u.not_determined if u else []) or ["(none)"],
+            "determined_combinations": [
+                f"{c.name} = {c.value:.6g} [{c.low95:.6g}, {c.high95:.6g}]" for c in (u.combinations if u else [])
+            ]
+            or ["(none)"],
         },
         {
             "trial_loss": res.trial_losses,
             "trial_params": res.trial_params,
             "search_values": res.search_values,
             "values": res.free_values,
-            **({"ci95_low": u.low95, "ci95_high": u.high95, "rel_se": u.rel_se, "effect_m": u.effect_m} if u else {}),
+            **(
+                {
+                    "ci95_low": u.low95,
+                    "ci95_high": u.high95,
+                    "rel_se": u.rel_se,
+                    "effect_m": u.effect_m,
+                    "determined": u.determined.astype(float),
+                    "near_bound": u.near_bound.astype(float),
+                }
+                if u
+                else {}
+            ),
         },
     )
 

@@ -1,0 +1,108 @@
+"""Do `dea identify`'s intervals tell the truth? Coverage on the twin (issue 12).
+
+Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof]
+Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
+its own sensor-noise and sampler seed. The identified units are matched to the true ones by relaxation time
+(rank of tau). Printed per case and axis:
+- coverage: of the intervals reported for parameters the records determine, the fraction that contain the true
+  value (target: at least 85 %), and the same for the determined combinations (e.g. eta0 + eta1);
+- for every parameter reported as not determined, how much it varies across the fits (max / min, or the range
+  for parameters that may be 0): target, it really varies (more than 10 %);
+- the parameters flagged near a bound, and the time per identification.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from dea_cli.config import CASES, load_case
+from dea_cli.identify.intervals import _catalogue
+from dea_cli.io.sources import experiments_from_run
+from dea_cli.model import ModelParameters
+from dea_cli.workflows import characterize as E
+from dea_cli.workflows.identify import identify_axis, identify_plans
+
+TARGET_COVERAGE, VARIES = 0.85, 1.10
+
+
+def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[str, ...]) -> dict[str, float]:
+    """The true values under the identified model's names, its units matched to the true ones by rank of tau."""
+    t_units = sorted(zip(true.k, np.divide(true.eta, true.k)), key=lambda u: u[1])
+    rank = np.argsort(np.argsort(np.divide(ident.eta, ident.k)))
+    d = {s: getattr(true, s) for s in ("m", "eta0", "p", "q", "a", "b", "c")}
+    for i, r in enumerate(rank):
+        d[f"k{i + 1}"], d[f"tau{i + 1}"] = t_units[r]
+    return {n: d[n] for n in (*names, "m")}
+
+
+def run_case(name: str, seeds: int) -> list[bool]:
+    case = load_case(case=name)
+    covered: dict[str, list[bool]] = defaultdict(list)
+    combo_cov: dict[str, list[bool]] = defaultdict(list)
+    values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    open_: dict[str, set[str]] = defaultdict(set)
+    near: dict[str, set[str]] = defaultdict(set)
+    seconds = []
+    for s in range(seeds):
+        run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
+        exps = experiments_from_run(run, case)
+        for i, a in enumerate(case.axes):
+            t0 = time.perf_counter()
+            res = identify_axis(case, i, exps[a.name], seed=s)
+            seconds.append(time.perf_counter() - t0)
+            u, key = res.unc, case.axis_key(a)
+            if u is None:
+                continue
+            truth = truth_by_rank(a.model.parameters(), res.model, u.names)
+            for j, n in enumerate(u.names):
+                values[key][n].append(float(u.value[j]))
+                if u.determined[j]:
+                    covered[key].append(bool(u.low95[j] <= truth[n] <= u.high95[j]))
+                else:
+                    open_[key].add(n)
+                if u.near_bound[j]:
+                    near[key].add(n)
+            fns = {c: f for c, _, f in _catalogue(res.space)}
+            for c in u.combinations:
+                combo_cov[f"{key}: {c.name}"].append(bool(c.low95 <= fns[c.name](truth) <= c.high95))
+    ok = []
+    for key in covered:
+        cov = np.mean(covered[key])
+        ok.append(cov >= TARGET_COVERAGE)
+        print(
+            f"{key}: determined intervals contain the truth in {cov:.0%} of {len(covered[key])} "
+            f"({'PASS' if cov >= TARGET_COVERAGE else 'FAIL'}, target {TARGET_COVERAGE:.0%}); "
+            f"{np.mean(seconds):.1f} s per identification"
+        )
+        for n in sorted(open_[key]):
+            v = np.array(values[key][n])
+            spread = v.max() / v.min() if v.min() > 0 else float("inf") if v.max() > 0 else 1.0
+            flag = "varies" if spread > VARIES else "DOES NOT VARY (determined after all?)"
+            ok.append(spread > VARIES)
+            print(f"    not determined: {n:6s} {v.min():.4g} .. {v.max():.4g} across the fits (x{spread:.3g}: {flag})")
+        for c, hits in sorted(combo_cov.items()):
+            if c.startswith(key + ":"):
+                what = c.split(": ", 1)[1]
+                print(f"    combination {what}: contains the truth in {np.mean(hits):.0%} of {len(hits)}")
+        if near[key]:
+            print(f"    near a bound in some fits: {', '.join(sorted(near[key]))}")
+    return ok
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--cases", default=",".join(CASES))
+    args = ap.parse_args()
+    ok = []
+    for name in args.cases.split(","):
+        ok += run_case(name, args.seeds)
+    print(f"{sum(ok)} of {len(ok)} checks hold")
+
+
+if __name__ == "__main__":
+    main()

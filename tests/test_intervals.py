@@ -1,0 +1,62 @@
+"""What identification says it knows: intervals only for what the records determine, the combinations they
+determine instead, bounds flagged (dea_cli.identify.intervals), on records simulated from a known model."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dea_cli import signals
+from dea_cli.identify.fitting import DEFAULT_BOUNDS, Record, refine, search_space
+from dea_cli.identify.intervals import polish, uncertainty
+from dea_cli.model import ModelParameters
+from dea_cli.model.simulate import simulate_states
+
+TS = 1e-3
+NOISE = 0.5e-6  # m, the sensor noise of the simulated rig
+
+
+def _records(mp: ModelParameters, seed: int) -> list[Record]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for f in (0.2, 1.0, 5.0):
+        t = signals.sample_times(max(3 / f, 6.0), TS)
+        u = signals.sinusoid_voltage(t, 2.0, 3.0, f)
+        x = simulate_states(mp, u, TS)[:-1, 0] + rng.normal(0, NOISE, len(u))
+        out.append(Record(f"{f:g} Hz", u, x, TS, "fit", "sinusoid", f))
+    return out
+
+
+# two units with the same relaxation time act as one: only their stiffness sum is in the data
+TWINS = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 150.0, 90.0, 15.0], [0.46, 4.5, 2.7, 13.0])
+
+
+def test_units_with_one_relaxation_time_are_reported_as_their_sum() -> None:
+    assert TWINS.eta[1] / TWINS.k[1] == pytest.approx(TWINS.eta[2] / TWINS.k[2])  # tau2 = tau3 = 0.03 s
+    bounds = {**DEFAULT_BOUNDS, "k": [(1.0, 1e4)] * 4, "tau": [(1e-4, 0.05), (5e-3, 2.0), (5e-3, 2.0), (0.05, 50.0)]}
+    space = search_space({"m": 0.3, "q": 0.0, "a": 0.0, "b": 0.0}, bounds)
+    recs = _records(TWINS, 0)
+    truth = space.free_values_of(TWINS)
+    fit = polish(space, recs, refine(space, recs, truth, 60))
+    u = uncertainty(space, recs, fit)
+    det = dict(zip(u.names, u.determined))
+    assert det["p"] and det["c"] and not det["k2"] and not det["k3"]
+    combo = {c.name: c for c in u.combinations}
+    assert "k2 + k3" in combo
+    c = combo["k2 + k3"]
+    assert c.low95 < 240.0 < c.high95 and c.high95 / c.low95 < 1.2  # the sum is known to a few percent
+    for name, lo, hi, d, t in zip(u.names, u.low95, u.high95, u.determined, truth):
+        assert (lo <= t <= hi) if d else (np.isnan(lo) and np.isnan(hi)), name  # no interval for what is open
+
+
+def test_a_parameter_on_a_bound_is_flagged_and_gets_no_interval() -> None:
+    mp = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 240.0, 15.0], [0.46, 7.2, 13.4])
+    bounds = {**DEFAULT_BOUNDS, "k": DEFAULT_BOUNDS["k"][:3], "tau": [(1e-4, 0.05), (5e-3, 2.0), (1.0, 50.0)]}
+    space = search_space({"m": 0.3, "q": 0.0, "a": 0.0, "b": 0.0}, bounds)  # tau3 (0.87 s) below its bound
+    recs = _records(mp, 1)
+    start = space.free_values_of(mp)
+    start[space.free.index("tau3")] = 1.0
+    fit = polish(space, recs, refine(space, recs, start, 60))
+    u = uncertainty(space, recs, fit)
+    j = u.names.index("tau3")
+    assert u.at_bound[j] and u.near_bound[j] and not u.determined[j] and np.isnan(u.low95[j])
