@@ -8,9 +8,7 @@ import contextlib
 import json
 import os
 import select
-import shutil
 import signal
-import socket
 import sqlite3
 import subprocess
 import sys
@@ -34,6 +32,11 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_axis
 
+sys.path.insert(0, str(Path(__file__).parent))
+from pgcluster import throwaway_cluster, why_not
+
+DEA = str(Path(sys.executable).with_name("dea"))
+
 FAST = [
     "experiments.sinusoid.min_duration_s=1",
     "experiments.sinusoid.cycles=1",
@@ -45,7 +48,6 @@ FAST = [
 RUNNING = optuna.trial.TrialState.RUNNING
 COMPLETE = optuna.trial.TrialState.COMPLETE
 FAIL = optuna.trial.TrialState.FAIL
-PG_BIN = Path("/usr/lib/postgresql/15/bin")
 NL = b"\n"
 CSV = b"t,u,x\n0,1,2\n"
 
@@ -361,30 +363,10 @@ def test_refined_result_is_recorded_in_the_study(fast_dir: Path, data: Path) -> 
 @pytest.fixture
 def postgresql() -> Iterator[str]:
     """A throwaway PostgreSQL cluster on a free 127.0.0.1 port (as the user postgres when run as root)."""
-    if not (PG_BIN / "initdb").exists():
-        pytest.skip(f"no PostgreSQL server binaries in {PG_BIN}")
-    root = Path(tempfile.mkdtemp(prefix="dea-pg-"))
-    as_user = ["runuser", "-u", "postgres", "--"] if os.geteuid() == 0 else []
-    if as_user and not shutil.which("runuser"):
-        pytest.skip("initdb refuses root, and there is no runuser to start PostgreSQL as the user postgres")
-    if as_user:
-        shutil.chown(root, "postgres")
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    opts = f"-c listen_addresses=127.0.0.1 -p {port} -k {root} -c fsync=off"
-    run = [*as_user, str(PG_BIN / "pg_ctl"), "-D", str(root / "db"), "-l", str(root / "log"), "-s"]
-    try:
-        subprocess.run([*as_user, str(PG_BIN / "initdb"), "-D", str(root / "db"), "-A", "trust", "-U", "dea", "-N"],
-                       check=True, capture_output=True, timeout=60)  # fmt: skip
-        subprocess.run([*run, "-o", opts, "-w", "-t", "30", "start"], check=True, capture_output=True, timeout=60)
-        subprocess.run(
-            [str(PG_BIN / "createdb"), "-h", "127.0.0.1", "-p", str(port), "-U", "dea", "dea"], check=True, timeout=30
-        )
-        yield f"postgresql://dea:pw@127.0.0.1:{port}/dea"
-    finally:
-        subprocess.run([*run, "-m", "immediate", "stop"], capture_output=True, timeout=60)
-        shutil.rmtree(root, ignore_errors=True)
+    if why_not():
+        pytest.skip(why_not())
+    with throwaway_cluster() as url:
+        yield url
 
 
 def test_two_workers_share_a_postgresql_study(postgresql: str, data: Path) -> None:
@@ -396,3 +378,31 @@ def test_two_workers_share_a_postgresql_study(postgresql: str, data: Path) -> No
     assert sum(json.loads(o[0].splitlines()[-1])["new"] for o in outs) == len(trials)
     assert sum(t.state == COMPLETE for t in trials) >= 16 and not any(t.state == RUNNING for t in trials)
     assert {t.user_attrs["worker"].split()[-1] for t in trials} == {str(p.pid) for p in procs}
+
+
+def test_two_dea_identify_commands_share_a_postgresql_study(postgresql: str, data: Path, tmp_path: Path) -> None:
+    """`dea identify` twice at once on one PostgreSQL study: the study ends with the trials asked for, run by
+    both, and holds the refined result of the better worker."""
+    args = ["identify", "--case", "planar", "--data", str(data), "--storage", postgresql, "--study-name", "w"]
+    sets = [s for s in FAST if not s.startswith("identify.refine_starts")]  # refine: the study keeps the result
+    args += ["--trials", "48", "--no-plot", *(a for s in sets for a in ("--set", s))]
+    procs = [
+        subprocess.Popen(
+            [DEA, *args, "--sampler-seed", str(k), "--out", str(tmp_path / str(k))],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for k in (1, 2)
+    ]
+    outs = [p.communicate(timeout=180) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1][-2000:] for o in outs]
+    study = optuna.load_study(study_name="w", storage=open_storage(postgresql))
+    trials = study.get_trials(deepcopy=False, states=(COMPLETE,))
+    searched = [t for t in trials if not t.user_attrs.get("refined")]
+    assert 48 <= len(searched) <= 48 + 2 * 8  # each stops once the study holds 48 (a batch may overshoot)
+    assert {t.user_attrs["worker"].split()[-1] for t in searched} == {str(p.pid) for p in procs}
+    runs = [read_run(next((tmp_path / str(k)).glob("*.h5"))) for k in (1, 2)]
+    refined = [float(r.groups["identify/x"].attrs["refined_loss"]) for r in runs]
+    assert study.user_attrs["refined_loss"] == pytest.approx(min(refined))
+    assert study.best_value == pytest.approx(min(refined))  # the dashboard's best is the refined result

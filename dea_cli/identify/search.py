@@ -43,6 +43,7 @@ from .fitting import (
     refine,
 )
 from .intervals import Uncertainty, polish, uncertainty
+from .refined import distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
@@ -125,10 +126,7 @@ def _search(
     Before each batch the running trials of dead workers are failed (and queued again); the trials of a batch
     record heartbeats while they are evaluated, and are failed if the search stops (Ctrl-C, an error).
     """
-    dists = {
-        n: optuna.distributions.FloatDistribution(float(lo), float(hi), log=bool(lg))
-        for n, lo, hi, lg in zip(space.free, space.lower, space.upper, space.log)
-    }
+    dists = distributions(space)
     complete = (optuna.trial.TrialState.COMPLETE,)
     done = len(study.get_trials(deepcopy=False, states=complete))
     new = 0
@@ -302,13 +300,13 @@ def identify_records(
         params = np.array([[t.params[n] for n in space.free] for t in done])
         t1 = time.perf_counter()
         fit, interrupted = _refined(space, fit_exps, params, options, interrupted, stage)
-        _record_refined(study, space, fit)
         t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
         if stage and fit is not None:
             stage("intervals")
         unc = uncertainty(space, fit_exps, fit) if fit is not None else None
         t3 = time.perf_counter()
+        record_refined(study, space, fit, unc)
         if stage and fit is not None:
             stage(f"refined loss {fit.loss:.3g}")
         preds = predictions(space, records, values)
@@ -384,15 +382,3 @@ def _refined(
         return None, interruption(e)
     loss0 = float(loss(space, exps, starts[j][None])[0])
     return Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev + fine.nfev), ""
-
-
-def _record_refined(study: optuna.Study, space: ParameterSpace, fit: Fit | None) -> None:
-    """The refined loss and parameters as user attributes of the study (``refined_loss``, ``refined_params``),
-    for optuna-dashboard: the best refinement of all the workers of the study."""
-    if fit is None or not np.isfinite(fit.loss):
-        return
-    best = study.user_attrs.get("refined_loss")
-    if isinstance(best, (int, float)) and np.isfinite(best) and best <= fit.loss:
-        return
-    study.set_user_attr("refined_loss", float(fit.loss))
-    study.set_user_attr("refined_params", {n: float(v) for n, v in zip(space.free, fit.free_values)})
