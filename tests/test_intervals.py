@@ -60,3 +60,24 @@ def test_a_parameter_on_a_bound_is_flagged_and_gets_no_interval() -> None:
     u = uncertainty(space, recs, fit)
     j = u.names.index("tau3")
     assert u.at_bound[j] and u.near_bound[j] and not u.determined[j] and np.isnan(u.low95[j])
+
+
+def test_identifiable_features_against_a_simulation() -> None:
+    """The linearized frequency response against the steady-state amplitude of the simulated model; merging of
+    units with near-equal relaxation times; a model compared with itself differs by nothing."""
+    from dea_cli.identify.compare import frequency_response, identifiable_errors, merged_units, relaxation_modulus
+
+    mp = ModelParameters(0.0164, 0.0038, 431.3, 0.0, 0.0, 0.0, 0.0106, [93.2, 29.75, 68.8], [0.684, 5.68, 12.81])
+    f = 2.0
+    t = signals.sample_times(6.0, TS)
+    u = np.sqrt(9.0 + 4.0 * np.sin(2 * np.pi * f * t))  # U^2 = 9 + 4 sin: linear in U^2 (q = a = b = 0)
+    x = simulate_states(mp, u, TS)[1:, 0]
+    last = t >= 4.0
+    amp = 0.5 * (x[last].max() - x[last].min())
+    assert amp == pytest.approx(4.0 * abs(frequency_response(mp, np.array([f]))[0]), rel=5e-3)
+    merged = merged_units(mp)  # tau 0.00734, 0.191, 0.186 s: the last two are one unit
+    assert len(merged) == 2 and merged[1][0] == pytest.approx(29.75 + 68.8)
+    assert relaxation_modulus(mp, np.array([0.0]))[0] == pytest.approx(431.3 + 93.2 + 29.75 + 68.8)
+    assert relaxation_modulus(mp, np.array([1e3]))[0] == pytest.approx(431.3)
+    same = identifiable_errors(mp, mp, (0.1, 10.0), (1e-3, 30.0))
+    assert same.static_gain == same.frequency_response == same.relaxation_modulus == 0.0 and len(same.units) == 2

@@ -4,10 +4,12 @@ Markdown lines. Ratios are reproduced / paper for errors: below 1, the reproduct
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from ..control.controllers import EerlsmcGains
+from ..identify.compare import MERGE, identifiable_errors
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
-from ..model import SCALAR_NAMES
+from ..model import SCALAR_NAMES, ModelParameters
 from .calibration import CalibrationCell, fitted_errors
 from .reproduce import CaseOutcome
 
@@ -104,7 +106,23 @@ def table_i(o: CaseOutcome) -> list[str]:
         prof = o.config.plant.profile
         true_head = "simulation's true" + (f" (its eq. (4) part; {prof} adds more)" if prof != "twin" else "")
         out += [*md_table(["parameter", "paper (Table I)", true_head, "identified", "95% CI"], rows), ""]
+        out += [_identifiable(res, true, o), ""]
     return out
+
+
+def _identifiable(res: Any, true: ModelParameters, o: CaseOutcome) -> str:
+    """One line: the identified model against the true eq. (4) part by what the records determine."""
+    freqs = [r.frequency_hz for r in res.records if r.frequency_hz]
+    span = max((len(r.x) * r.Ts for r in res.records), default=30.0)
+    e = identifiable_errors(res.model, true, (min(freqs, default=0.1), max(freqs, default=10.0)), (1e-3, span))
+    units = "; ".join(f"tau {fmt_g(t)} s: k {fmt_g(k)} -> {fmt_g(ki)}, tau -> {fmt_g(ti)}" for ki, ti, k, t in e.units)
+    return (
+        f"What the records determine, identified vs the simulation's true eq. (4) part: static gain c/p "
+        f"{e.static_gain:.2f}% off, frequency response x/U^2 ({min(freqs, default=0.1):g}-{max(freqs, default=10):g}"
+        f" Hz) at most {e.frequency_response:.2f}% off, relaxation modulus p + sum k_i exp(-t/tau_i) (1 ms-"
+        f"{span:.0f} s) at most {e.relaxation_modulus:.2f}% off; units merged within x{MERGE:g} in tau and paired by "
+        f"tau (true -> identified): {units or 'none paired'}."
+    )
 
 
 def table_ii(o: CaseOutcome) -> list[str]:

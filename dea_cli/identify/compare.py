@@ -1,0 +1,96 @@
+"""Judging an identified eq. (4) model against a known one by what records can determine (issue 12).
+
+Parameter by parameter a comparison misleads: two units with near-equal relaxation times are one unit to any
+record, a unit faster than the sampling is a damper, a unit slower than the records is a spring. What the records
+do determine is compared instead:
+
+- the **static gain** ``c / p`` (displacement per U^2 at rest, small strokes), m/kV^2;
+- the **frequency response** of the linearized model, ``x / U^2 = c / (p - m w^2 + i w (eta0 + sum_i k_i tau_i /
+  (1 + i w tau_i)))``, over the records' frequencies;
+- the **relaxation modulus** ``p + sum_i k_i exp(-t / tau_i)`` (the force per unit of a held stretch after a time
+  t), over the times the records span;
+- the **units matched after merging**: units whose relaxation times are within a factor ``MERGE`` are one unit
+  (stiffness summed, relaxation time the stiffness-weighted geometric mean), then paired by relaxation time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import ModelParameters
+
+__all__ = [
+    "MERGE",
+    "IdentifiableErrors",
+    "frequency_response",
+    "identifiable_errors",
+    "merged_units",
+    "relaxation_modulus",
+]
+
+MERGE = 1.5
+"""Units whose relaxation times are within this factor of each other are one unit to a record."""
+
+
+def frequency_response(mp: ModelParameters, f_hz: np.ndarray) -> np.ndarray:
+    """The linearized model's x / U^2 at the frequencies ``f_hz`` (complex, m/kV^2)."""
+    w = 2 * np.pi * np.asarray(f_hz, dtype=float)
+    tau = np.divide(mp.eta, mp.k)
+    visco = sum(k * t / (1 + 1j * w * t) for k, t in zip(mp.k, tau))
+    return mp.c / (mp.p - mp.m * w**2 + 1j * w * (mp.eta0 + visco))
+
+
+def relaxation_modulus(mp: ModelParameters, t_s: np.ndarray) -> np.ndarray:
+    """``p + sum_i k_i exp(-t / tau_i)`` at the times ``t_s``, N/m."""
+    t = np.asarray(t_s, dtype=float)
+    return mp.p + sum(k * np.exp(-t / (e / k)) for k, e in zip(mp.k, mp.eta))
+
+
+def merged_units(mp: ModelParameters, merge: float = MERGE) -> list[tuple[float, float]]:
+    """``(k, tau)`` of the units ordered by tau, those within a factor ``merge`` in tau merged into one."""
+    units = sorted(((k, e / k) for k, e in zip(mp.k, mp.eta)), key=lambda u: u[1])
+    out: list[list[tuple[float, float]]] = []
+    for k, t in units:
+        if out and t <= merge * out[-1][0][1]:
+            out[-1].append((k, t))
+        else:
+            out.append([(k, t)])
+    merged = []
+    for group in out:
+        ks = np.array([k for k, _ in group])
+        merged.append((float(ks.sum()), float(np.exp(np.sum(ks * np.log([t for _, t in group])) / ks.sum()))))
+    return merged
+
+
+@dataclass(frozen=True)
+class IdentifiableErrors:
+    """An identified model against a known one by what records determine (relative errors, %)."""
+
+    static_gain: float
+    frequency_response: float  # largest |G_id - G| / |G| over the frequencies
+    relaxation_modulus: float  # largest relative difference over the times
+    units: list[tuple[float, float, float, float]]  # matched (k, tau) pairs: identified k, tau, known k, tau
+
+
+def identifiable_errors(
+    identified: ModelParameters, known: ModelParameters, f_hz: tuple[float, float], t_s: tuple[float, float]
+) -> IdentifiableErrors:
+    """Compare over the frequency band ``f_hz`` and the time span ``t_s`` (log-spaced, 200 points each)."""
+    f = np.geomspace(*f_hz, 200)
+    t = np.geomspace(*t_s, 200)
+    g_id, g = frequency_response(identified, f), frequency_response(known, f)
+    r_id, r = relaxation_modulus(identified, t), relaxation_modulus(known, t)
+    a, b = merged_units(identified), merged_units(known)
+    pairs = []
+    for k, tau in b:  # each known unit with the identified unit nearest in log tau (if within a decade)
+        j = int(np.argmin([abs(np.log10(ta / tau)) for _, ta in a])) if a else -1
+        if j >= 0 and abs(np.log10(a[j][1] / tau)) <= 1.0:
+            pairs.append((a[j][0], a[j][1], k, tau))
+    return IdentifiableErrors(
+        100 * abs(identified.c / identified.p / (known.c / known.p) - 1),
+        100 * float(np.max(np.abs(g_id - g) / np.abs(g))),
+        100 * float(np.max(np.abs(r_id - r) / np.abs(r))),
+        pairs,
+    )
