@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -210,6 +212,29 @@ def test_backend_failure_mid_run_stops_and_latches(monkeypatch: pytest.MonkeyPat
     with pytest.raises(SafetyStop, match="arm"):  # latched until armed again
         rig.make_step(np.array([2.0]))
     rig.arm()
+
+
+def test_backend_failure_in_a_block_keeps_the_rows_played_before_it(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    _with_backend(monkeypatch, "flaky", f"{__name__}:FlakyBackend")
+    rig = open_rig(load_case(case="conical"), "flaky")
+    rig.arm()
+    with pytest.raises(BackendError, match="USB disconnected; voltage set to 0 kV") as e:
+        rig.play_block(np.full((10, 1), 2.0))
+    played = e.value.block  # type: ignore[attr-defined]
+    assert played.rows == 3 and rig.backend.stops >= 1 and rig.last_sent[0] == 0.0
+
+    from dea_cli.io.runfile import read_run
+    from dea_cli.workflows import characterize as E
+
+    case = load_case(case="conical")
+    path = tmp_path / "r.h5"
+    with pytest.raises(BackendError):
+        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), backend="flaky", path=path)
+    seg = read_run(path).segments[0]  # the three samples played, then the row of the stop at 0 kV
+    assert seg.n_samples == 4 and seg["u_sent"][:3, 0].tolist() == seg["u_cmd"][:3, 0].tolist()
+    assert seg["u_sent"][3, 0] == 0.0 and not seg.attrs["complete"]
 
 
 def test_sim_never_applies_more_than_the_limit() -> None:

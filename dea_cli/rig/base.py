@@ -114,14 +114,19 @@ class Rig(ABC):
 
         A backend stops at the first reading that is out of range or not finite and returns the rows up to
         and including it. This default plays the rows one :meth:`make_step` at a time; a backend with buffered,
-        hardware-timed I/O overrides it.
+        hardware-timed I/O overrides it. When a step fails, the exception carries the readings before it as its
+        ``block`` attribute, so they can be recorded.
         """
-        readings = []
-        for u in u_kv:
-            r = self.make_step(u)
-            readings.append(r)
-            if not (np.all(r.in_range) and np.all(np.isfinite(r.x))):
-                break
+        readings: list[Reading] = []
+        try:
+            for u in u_kv:
+                r = self.make_step(u)
+                readings.append(r)
+                if not (np.all(r.in_range) and np.all(np.isfinite(r.x))):
+                    break
+        except Exception as e:
+            e.block = Block.of_readings(readings, len(self.channels))  # type: ignore[attr-defined]
+            raise
         return Block.of_readings(readings, len(self.channels))
 
     def info(self) -> dict[str, str | float | int]:

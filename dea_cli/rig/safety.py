@@ -125,7 +125,15 @@ class SafeRig(Rig):
             j = int(np.argmin(finite))
             raise self._stop(f"non-finite voltage command {u[j].tolist()} at t = {(self._k + j) * self.Ts:.3f} s")
         safe = np.minimum(np.maximum(u, 0.0), self._limits)
-        b = self._call("play_block", self.backend.play_block, safe)
+        try:
+            b = self._call("play_block", self.backend.play_block, safe)
+        except BackendError as e:  # the rows the backend played before it failed are still the run's
+            played = getattr(e.__cause__, "block", None)
+            if played is not None:
+                self._k += played.rows
+                self.clamped += np.sum(safe[: played.rows] != u[: played.rows], axis=0)
+                e.block = played  # type: ignore[attr-defined]
+            raise
         bad = self._invalid(b.x, b.in_range).any(axis=1) if b.rows else np.zeros(0, dtype=bool)
         played = int(np.argmax(bad)) + 1 if bad.any() else b.rows
         self.clamped += np.sum(safe[:played] != u[:played], axis=0)
