@@ -21,7 +21,7 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import simulate_states
 from dea_cli.signals.metrics import cross_coupling_errors, prediction_errors
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import identify_axis, parameter_space
+from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_space
 
 TS = 1e-3
 QUICK = [
@@ -330,3 +330,27 @@ def test_ctrl_c_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
     with h5py.File(tmp_path / "id.h5") as f:
         assert 32 <= f["identify/x/trial_loss"].shape[0] < 64
         assert np.isfinite(f["identify/x"].attrs["search_loss"])
+
+
+def test_structure_auto_tries_1_to_6_units_and_keeps_the_best_held_out(tmp_path: Path) -> None:
+    """A plant with two rheological units: `identify.structure: auto` identifies 1 to 6 units, scores each by its
+    held-out error, and keeps the lowest score; fewer than two units predict the held-out record worse."""
+    case = load_case(
+        case="planar",
+        overrides=[
+            *QUICK,
+            "axes.0.model.k=[93.2, 29.75]",
+            "axes.0.model.eta=[0.684, 5.68]",
+            "identify.structure=auto",
+            "identify.trials=48",
+            "identify.frequencies_hz=[0.2, 1.0, 5.0]",
+            "identify.validation.frequencies_hz=[2.0]",
+        ],
+    )
+    run = E.record(case, "identify", identify_plans(case))
+    res = identify_axis(case, 0, experiments_from_run(run, case)["x"])
+    units = [int(c["units"]) for c in res.structure]
+    assert units == [1, 2, 3, 4, 5, 6] and sum(c["chosen"] for c in res.structure) == 1
+    chosen = next(c for c in res.structure if c["chosen"])
+    assert chosen["score"] == min(c["score"] for c in res.structure) and res.space.n_units == chosen["units"]
+    assert chosen["units"] >= 2 and res.structure[0]["held_out_e_rms"] > chosen["held_out_e_rms"]

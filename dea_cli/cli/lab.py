@@ -106,6 +106,10 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
             f"{len(r.trial_losses)} complete in the study, "
             f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s ({_stages(r.stage_seconds)})"
         )
+        if r.structure:
+            cands = [f"{int(c['units'])} units {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
+                     for c in r.structure]  # fmt: skip
+            console.print(f"axis {r.axis}: structure auto, held-out e_rms: {', '.join(cands)}")
         u = r.unc
         if u is not None and u.not_determined:
             combos = "; determined instead: " + ", ".join(c.name for c in u.combinations) if u.combinations else ""

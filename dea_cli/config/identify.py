@@ -76,6 +76,11 @@ class IdentifySection(Strict):
         description="eq. (32) records fitted",
     )
     validation: ValidationSection = ValidationSection()
+    structure: Literal["fixed", "auto"] = Field(
+        "fixed",
+        description="fixed: the units of `bounds`; auto: 1 to 6 units (bounds spread over the configured ranges), "
+        "chosen by the held-out error with a complexity penalty",
+    )
     trials: int = Field(300, ge=1, le=100_000, description="Bayesian-optimization trials per axis")
     batch: int = Field(16, ge=1, le=1024, description="trials proposed and simulated together")
     sampler: Literal[SAMPLER_NAMES] = Field("tpe", description="optuna sampler")  # type: ignore[valid-type]

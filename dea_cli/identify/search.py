@@ -88,6 +88,7 @@ class Identification:
     interrupted: str = ""  # why the search stopped early (a Ctrl-C, a signal), if it did
     seconds: float = 0.0
     stage_seconds: dict[str, float] = field(default_factory=dict)  # search, refinement, intervals
+    structure: list[dict[str, float]] = field(default_factory=list)  # structure: auto, per candidate
     sampler_seed: int = 0
     predictions: list[np.ndarray] = field(default_factory=list)  # identified model, (1, N_j) per record
     search_predictions: list[np.ndarray] = field(default_factory=list)  # the search's best
