@@ -81,3 +81,18 @@ def test_identifiable_features_against_a_simulation() -> None:
     assert relaxation_modulus(mp, np.array([1e3]))[0] == pytest.approx(431.3)
     same = identifiable_errors(mp, mp, (0.1, 10.0), (1e-3, 30.0))
     assert same.static_gain == same.frequency_response == same.relaxation_modulus == 0.0 and len(same.units) == 2
+
+
+def test_table_i_merges_units_one_record_cannot_tell_apart() -> None:
+    """The planar DEA's units 2 and 3 (tau 0.191 and 0.186 s) are one unit in Table I's comparison, k and eta
+    summed, paired with the identified unit nearest in tau; an identified unit far from every true one is shown
+    unpaired, not ranked against the wrong true unit."""
+    from dea_cli.report.tables import _unit_rows
+
+    true = ([93.22, 29.75, 68.81, 0.115], [0.684, 5.68, 12.81, 702.6])
+    ident = ([90.0, 98.0, 0.3], [0.66, 18.4, 0.0003])  # a merged pair found as one unit, and a spurious fast unit
+    rows = {r[0]: r for r in _unit_rows(true, true, ident, lambda n: f"CI {n}")}
+    k2 = rows["k, unit 2 by tau (k3+k2 / k3+k2 / k2)"]
+    assert k2[1:] == ["98.56", "98.56", "98", "CI k2"]
+    assert rows["k, identified unit not paired (- / - / k3)"][1:4] == ["-", "-", "0.3"]
+    assert rows["k, unit 3 by tau (k4 / k4 / -)"][3] == "-"

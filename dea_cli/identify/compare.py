@@ -10,7 +10,7 @@ do determine is compared instead:
 - the **relaxation modulus** ``p + sum_i k_i exp(-t / tau_i)`` (the force per unit of a held stretch after a time
   t), over the times the records span;
 - the **units matched after merging**: units whose relaxation times are within a factor ``MERGE`` are one unit
-  (stiffness summed, relaxation time the stiffness-weighted geometric mean), then paired by relaxation time.
+  (stiffness and viscosity summed), then paired by relaxation time.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ __all__ = [
     "IdentifiableErrors",
     "frequency_response",
     "identifiable_errors",
+    "merge_groups",
     "merged_units",
     "relaxation_modulus",
 ]
@@ -48,20 +49,27 @@ def relaxation_modulus(mp: ModelParameters, t_s: np.ndarray) -> np.ndarray:
     return mp.p + sum(k * np.exp(-t / (e / k)) for k, e in zip(mp.k, mp.eta))
 
 
-def merged_units(mp: ModelParameters, merge: float = MERGE) -> list[tuple[float, float]]:
-    """``(k, tau)`` of the units ordered by tau, those within a factor ``merge`` in tau merged into one."""
-    units = sorted(((k, e / k) for k, e in zip(mp.k, mp.eta)), key=lambda u: u[1])
-    out: list[list[tuple[float, float]]] = []
-    for k, t in units:
-        if out and t <= merge * out[-1][0][1]:
-            out[-1].append((k, t))
+def merge_groups(k: list[float], eta: list[float], merge: float = MERGE) -> list[list[int]]:
+    """The indices of the units ordered by tau = eta / k, grouped where each tau is within a factor ``merge`` of
+    the group's first."""
+    order = sorted(range(len(k)), key=lambda i: eta[i] / k[i])
+    groups: list[list[int]] = []
+    for i in order:
+        if groups and eta[i] / k[i] <= merge * eta[groups[-1][0]] / k[groups[-1][0]]:
+            groups[-1].append(i)
         else:
-            out.append([(k, t)])
-    merged = []
-    for group in out:
-        ks = np.array([k for k, _ in group])
-        merged.append((float(ks.sum()), float(np.exp(np.sum(ks * np.log([t for _, t in group])) / ks.sum()))))
-    return merged
+            groups.append([i])
+    return groups
+
+
+def merged_units(mp: ModelParameters, merge: float = MERGE) -> list[tuple[float, float]]:
+    """``(k, tau)`` of the units ordered by tau, those within a factor ``merge`` in tau merged into one (stiffness
+    and viscosity summed, so tau = sum eta / sum k)."""
+    out = []
+    for g in merge_groups(list(mp.k), list(mp.eta), merge):
+        k, e = sum(mp.k[i] for i in g), sum(mp.eta[i] for i in g)
+        out.append((float(k), float(e / k)))
+    return out
 
 
 @dataclass(frozen=True)

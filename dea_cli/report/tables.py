@@ -4,10 +4,11 @@ Markdown lines. Ratios are reproduced / paper for errors: below 1, the reproduct
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 from ..control.controllers import EerlsmcGains
-from ..identify.compare import MERGE, identifiable_errors
+from ..identify.compare import MERGE, identifiable_errors, merge_groups
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..model import SCALAR_NAMES, ModelParameters
 from .calibration import CalibrationCell, fitted_errors
@@ -63,44 +64,32 @@ def table_ii_cells(o: CaseOutcome) -> list[tuple[str, str, float, float, float]]
     return fitted_errors(o.identify)
 
 
-def _units(k: list[float], eta: list[float]) -> list[tuple[float, float, float, int]]:
-    """``(k, eta, tau, index)`` of each rheological unit, ordered by relaxation time tau = eta / k."""
-    return sorted(((ki, ei, ei / ki, i) for i, (ki, ei) in enumerate(zip(k, eta))), key=lambda u: u[2])
-
-
 def table_i(o: CaseOutcome) -> list[str]:
     """Per axis: the paper's Table I, the simulation's true parameters and the identified ones with 95% CIs;
-    rheological units matched by relaxation time (every column ranked by tau; each CI is its own unit's)."""
+    rheological units merged where their relaxation times are within a factor ``MERGE`` (a record cannot tell
+    them apart), then paired by relaxation time with the true ones; each CI is its own row's."""
     t = paper_values()["table_I_model_parameters"]
-    nan = float("nan")
     out: list[str] = []
     for res, a in zip(o.identify.results if o.identify else [], o.config.axes):
         col = t["columns"].index(res.key)
         true, ident = a.model.parameters(), res.model
         ci = dict(zip(res.unc.names, zip(res.unc.low95, res.unc.high95))) if res.unc else {}
-        n = max(len(ident.k), len(true.k))
-        paper_u = _units([t[f"k{i + 1}"][col] for i in range(4)], [t[f"eta{i + 1}"][col] for i in range(4)])
-        true_u, ident_u = _units(list(true.k), list(true.eta)), _units(list(ident.k), list(ident.eta))
+        ci.update({c.name: (c.low95, c.high95) for c in (res.unc.combinations if res.unc else [])})
 
         def ci_of(name: str, ci: dict[str, tuple[float, float]] = ci) -> str:
-            lo, hi = ci.get(name, (nan, nan))
+            lo, hi = ci.get(name, (float("nan"),) * 2)
             return f"[{fmt_g(lo)}, {fmt_g(hi)}]" if math.isfinite(lo) else "not determined" if name in ci else "-"
 
         rows = [
             [p, fmt_g(t[p][col]), fmt_g(getattr(true, p)), fmt_g(getattr(ident, p)), ci_of(p)] for p in SCALAR_NAMES
         ]
-        for j, sym in ((0, "k"), (1, "eta"), (2, "tau")):
-            for r in range(n):
-                cells = [u[r][j] if r < len(u) else nan for u in (paper_u, true_u, ident_u)]
-                names = [f"{sym}{u[r][3] + 1}" if r < len(u) else "-" for u in (paper_u, true_u, ident_u)]
-                label = f"{sym}, unit {r + 1} by tau" + (" (s)" if sym == "tau" else "") + f" ({' / '.join(names)})"
-                ci_name = (
-                    f"{'k' if sym == 'k' else 'tau'}{ident_u[r][3] + 1}" if r < len(ident_u) and sym != "eta" else ""
-                )
-                rows.append([label, *map(fmt_g, cells), ci_of(ci_name)])
+        paper_k, paper_eta = [t[f"k{i + 1}"][col] for i in range(4)], [t[f"eta{i + 1}"][col] for i in range(4)]
+        rows += _unit_rows(
+            (paper_k, paper_eta), (list(true.k), list(true.eta)), (list(ident.k), list(ident.eta)), ci_of
+        )
         out += [
-            f"**{res.key}** (identified in {res.seconds:.1f} s; the units of every column ranked by relaxation time "
-            "tau, each row naming the paper's / true / identified unit it shows)",
+            f"**{res.key}** (identified in {res.seconds:.1f} s; units within x{MERGE:g} in relaxation time merged, "
+            "their k and eta summed, and paired by tau; each row names the paper's / true / identified units it shows)",
             "",
         ]
         prof = o.config.plant.profile
@@ -108,6 +97,46 @@ def table_i(o: CaseOutcome) -> list[str]:
         out += [*md_table(["parameter", "paper (Table I)", true_head, "identified", "95% CI"], rows), ""]
         out += [_identifiable(res, true, o), ""]
     return out
+
+
+Units = tuple[list[float], list[float]]
+
+
+def _unit_rows(paper: Units, true: Units, ident: Units, ci_of: Callable[[str], str]) -> list[list[str]]:
+    """Rows k, eta, tau per merged unit: the true ones by tau, each with the paper's and the identified merged unit
+    nearest in tau (within a decade), then any identified unit left unpaired."""
+    cols = [(k, e, merge_groups(k, e)) for k, e in (paper, true, ident)]
+
+    def unit(c: int, g: list[int]) -> tuple[float, float, str]:
+        k, e, _ = cols[c]
+        return sum(k[i] for i in g), sum(e[i] for i in g), "+".join(f"{{}}{i + 1}" for i in g)
+
+    def nearest(c: int, tau: float, used: set[int]) -> int | None:
+        cand = [(abs(math.log10(unit(c, g)[1] / unit(c, g)[0] / tau)), j) for j, g in enumerate(cols[c][2])]
+        best = min((d, j) for d, j in cand if j not in used) if len(used) < len(cand) else None
+        return best[1] if best is not None and best[0] <= 1.0 else None
+
+    pairs: list[tuple[int | None, int | None, int | None]] = []
+    used_p: set[int] = set()
+    used_i: set[int] = set()
+    for j, g in enumerate(cols[1][2]):
+        k, e, _ = unit(1, g)
+        jp, ji = nearest(0, e / k, used_p), nearest(2, e / k, used_i)
+        used_p |= {jp} if jp is not None else set()
+        used_i |= {ji} if ji is not None else set()
+        pairs.append((jp, j, ji))
+    pairs += [(None, None, j) for j in range(len(cols[2][2])) if j not in used_i]
+    rows = []
+    for r, trio in enumerate(pairs):
+        units = [unit(c, cols[c][2][j]) if j is not None else None for c, j in enumerate(trio)]
+        for sym in ("k", "eta", "tau"):
+            cells = [fmt_g(u[0] if sym == "k" else u[1] if sym == "eta" else u[1] / u[0]) if u else "-" for u in units]
+            names = [u[2].format(*[sym] * u[2].count("{}")) if u else "-" for u in units]
+            head = f"{sym}, unit {r + 1} by tau" if trio[1] is not None else f"{sym}, identified unit not paired"
+            label = head + (" (s)" if sym == "tau" else "") + f" ({' / '.join(names)})"
+            ident_name = names[2].replace("+", " + ") if sym != "eta" else ""
+            rows.append([label, *cells, ci_of(ident_name) if ident_name and ident_name != "-" else "-"])
+    return rows
 
 
 def _identifiable(res: Any, true: ModelParameters, o: CaseOutcome) -> str:
