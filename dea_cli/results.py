@@ -122,27 +122,30 @@ class Segment:
 
     def append(self, **row: np.ndarray | float) -> None:
         """Record one sample; subscribers hear of it every ``CHUNK`` rows."""
-        if self.n == len(next(iter(self._arrays.values()))):
-            self._arrays = {k: np.concatenate([a, np.zeros_like(a)]) for k, a in self._arrays.items()}
+        self._room(1)
         n = self.n
         for k, a in self._arrays.items():
             a[n] = row[k]
-        self.n = n + 1
-        if self.n - self._emitted >= (self.run.chunk if self.run is not None else CHUNK):
-            self.flush()
+        self._added(1)
 
     def extend(self, **rows: np.ndarray) -> None:
         """Record several samples at once (each dataset's rows along the first axis)."""
-        n, k = self.n, len(next(iter(rows.values())))
-        size = len(next(iter(self._arrays.values())))
-        if n + k > size:
-            grow = max(n + k, 2 * size)
-            self._arrays = {
-                key: np.concatenate([a, np.zeros((grow - size, *a.shape[1:]))]) for key, a in self._arrays.items()
-            }
+        k = len(next(iter(rows.values())))
+        self._room(k)
+        n = self.n
         for key, a in self._arrays.items():
             a[n : n + k] = rows[key]
-        self.n = n + k
+        self._added(k)
+
+    def _room(self, k: int) -> None:
+        """Grow the arrays (at least doubling them) so that ``k`` more rows fit."""
+        size = len(next(iter(self._arrays.values())))
+        if self.n + k > size:
+            grow = max(self.n + k, 2 * size) - size
+            self._arrays = {key: np.concatenate([a, np.zeros((grow, *a.shape[1:]))]) for key, a in self._arrays.items()}
+
+    def _added(self, k: int) -> None:
+        self.n += k
         if self.n - self._emitted >= (self.run.chunk if self.run is not None else CHUNK):
             self.flush()
 

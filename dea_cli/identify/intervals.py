@@ -73,14 +73,24 @@ def _natural_scale(space: ParameterSpace, values: np.ndarray) -> np.ndarray:
     return np.where(space.log, 1.0, np.maximum(np.abs(values), 0.01 * (space.upper - space.lower)))
 
 
+def _scaled_svd(
+    space: ParameterSpace, v: np.ndarray, J: np.ndarray, r: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The natural scale of each parameter at ``v``, the SVD ``u, sv, vt`` of the Jacobian in natural units, and
+    the 95 % half-width along each of its directions (one natural unit or more: not determined)."""
+    scale = _natural_scale(space, v)
+    u, sv, vt = np.linalg.svd(J * scale, full_matrices=False)
+    s = np.sqrt(float(r @ r) / max(len(r) - J.shape[1], 1))
+    floor = sv[0] * 1e-14 if sv.size and sv[0] > 0 else 1e-300
+    return scale, u, sv, vt, Z95 * s / np.maximum(sv, floor)
+
+
 def uncertainty(space: ParameterSpace, experiments: Sequence[Record], fit: Fit) -> Uncertainty:
     """The uncertainty of ``fit`` (refined on ``experiments``) by the scaled Jacobian's singular values."""
-    J, r = fit.jacobian, fit.residual
+    J = fit.jacobian
     v = np.asarray(fit.free_values, dtype=float)
-    s2 = float(r @ r) / max(len(r) - J.shape[1], 1)
-    scale = _natural_scale(space, v)
-    _, sv, vt = np.linalg.svd(J * scale, full_matrices=False)
-    var_dir = s2 / np.maximum(sv, sv[0] * 1e-14 if sv.size and sv[0] > 0 else 1e-300) ** 2
+    scale, _, _, vt, hw_dir = _scaled_svd(space, v, J, fit.residual)
+    var_dir = (hw_dir / Z95) ** 2
     cov_n = (vt.T * var_dir) @ vt  # covariance in natural units
     hw = Z95 * np.sqrt(np.maximum(np.diag(cov_n), 0.0))
     th = space.to_theta(v)
@@ -94,22 +104,20 @@ def uncertainty(space: ParameterSpace, experiments: Sequence[Record], fit: Fit) 
     hi = np.where(det, space.from_theta(th + half), np.nan)
     open_dirs = [
         {n: float(x) for n, x in zip(space.free, vt[i]) if abs(x) > 0.3}
-        for i in np.flatnonzero(Z95 * np.sqrt(var_dir) > DETERMINED_WIDTH)
+        for i in np.flatnonzero(hw_dir > DETERMINED_WIDTH)
     ]
     scale_x = np.concatenate([np.full(len(ex.x), ex.span * np.sqrt(len(ex.x))) for ex in experiments])
     dtheta = np.where(space.log, np.log(1.1), 0.1 * np.abs(v))
     effect = np.max(np.abs(J * scale_x[:, None]), axis=0) * dtheta
     cov_theta = cov_n * np.outer(scale, scale)
-    combos = _informative(combinations(space, v, cov_theta), space, v, det, scale)
+    combos = _informative(_determined_combinations(space, v, cov_theta), space, det, scale)
     return Uncertainty(space.free, v, lo, hi, det, at_bound, near, hw / Z95, effect, open_dirs, combos)
 
 
 def _determined_step(space: ParameterSpace, th: np.ndarray, J: np.ndarray, r: np.ndarray) -> np.ndarray:
     """The Gauss-Newton step restricted to the directions the records determine (truncated SVD, natural units)."""
-    scale = _natural_scale(space, space.from_theta(th))
-    u, sv, vt = np.linalg.svd(J * scale, full_matrices=False)
-    s = np.sqrt(float(r @ r) / max(len(r) - len(th), 1))
-    keep = (sv > 0) & (Z95 * s <= DETERMINED_WIDTH * sv)
+    scale, u, sv, vt, hw_dir = _scaled_svd(space, space.from_theta(th), J, r)
+    keep = (sv > 0) & (hw_dir <= DETERMINED_WIDTH)
     return -(vt[keep].T @ ((u[:, keep].T @ r) / sv[keep])) * scale
 
 
@@ -134,29 +142,21 @@ def polish(space: ParameterSpace, experiments: Sequence[Record], fit: Fit, steps
 
 
 def _informative(
-    combos: list[Combination], space: ParameterSpace, v: np.ndarray, det: np.ndarray, scale: np.ndarray
+    combos: list[tuple[Combination, np.ndarray]], space: ParameterSpace, det: np.ndarray, scale: np.ndarray
 ) -> list[Combination]:
     """The combinations that say something the parameters do not: at least one part not determined, carrying
-    at least 30 % of the combination's sensitivity; the tightest one per set of such parts."""
-    open_ = {n for n, d in zip(space.free, det) if not d}
-    idx = {n: j for j, n in enumerate(space.free)}
+    at least 30 % of the combination's sensitivity (its gradient in natural units); the tightest one per set of
+    such parts."""
+    open_ = ~np.asarray(det, dtype=bool)
     out: dict[frozenset[str], Combination] = {}
-    for c in combos:  # tightest first
-        parts = [n for n in c.parts if n in idx]
-        und = frozenset(n for n in parts if n in open_)
+    for c, grad in combos:  # tightest first
+        g = grad * scale
+        und = frozenset(n for n, o, gi in zip(space.free, open_, g) if o and gi != 0.0)
         if not und or und in out:
             continue
-        g = np.array([_sensitivity(space, v, c, n) * scale[idx[n]] for n in parts])
-        share = np.linalg.norm([gi for gi, n in zip(g, parts) if n in und]) / max(np.linalg.norm(g), 1e-300)
-        if share >= 0.3:
+        if np.linalg.norm(g[open_]) >= 0.3 * np.linalg.norm(g):
             out[und] = c
     return list(out.values())
-
-
-def _sensitivity(space: ParameterSpace, v: np.ndarray, c: Combination, name: str) -> float:
-    """d c / d theta_name, relative to the combination's value."""
-    f = {n: fn for n, _, fn in _catalogue(space)}[c.name]
-    return _derivative(space, space.to_theta(v), f, space.free.index(name)) / c.value
 
 
 def _derivative(space: ParameterSpace, th: np.ndarray, f: Callable[[dict[str, float]], float], j: int) -> float:
@@ -187,6 +187,13 @@ def _catalogue(space: ParameterSpace) -> list[tuple[str, tuple[str, ...], Callab
 def combinations(space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarray) -> list[Combination]:
     """Every catalogue combination the covariance determines (95 % half-width within a factor e), with its
     interval; the tightest first."""
+    return [c for c, _ in _determined_combinations(space, values, cov_theta)]
+
+
+def _determined_combinations(
+    space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarray
+) -> list[tuple[Combination, np.ndarray]]:
+    """:func:`combinations`, each with its gradient in theta."""
     d0 = space.values(values)
     th = space.to_theta(values)
     found = []
@@ -197,5 +204,6 @@ def combinations(space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarra
         grad = np.array([_derivative(space, th, f, j) if n in parts else 0.0 for j, n in enumerate(space.free)])
         sd = float(np.sqrt(max(grad @ cov_theta @ grad, 0.0))) / f0  # relative: on a log scale
         if Z95 * sd <= DETERMINED_WIDTH:
-            found.append((sd, Combination(name, parts, f0, f0 * np.exp(-Z95 * sd), f0 * np.exp(Z95 * sd))))
-    return [c for _, c in sorted(found, key=lambda x: x[0])]
+            c = Combination(name, parts, f0, f0 * np.exp(-Z95 * sd), f0 * np.exp(Z95 * sd))
+            found.append((sd, c, grad))
+    return [(c, g) for _, c, g in sorted(found, key=lambda x: x[0])]

@@ -12,10 +12,12 @@ from .fitting import Fit, ParameterSpace
 from .intervals import Uncertainty
 from .samplers import worker_id
 
-__all__ = ["REFINED_ATTR", "distributions", "record_refined"]
+__all__ = ["REFINED_ATTR", "WORKER_ATTR", "distributions", "record_refined"]
 
 REFINED_ATTR = "refined"
 """User attribute of a trial that holds a refinement's result, not a sample of the search."""
+WORKER_ATTR = "worker"
+"""User attribute of a trial: the process evaluating it, ``"MACHINE PID"`` (see :func:`.samplers.worker_id`)."""
 
 
 def distributions(space: ParameterSpace) -> dict[str, optuna.distributions.FloatDistribution]:
@@ -46,7 +48,7 @@ def record_refined(study: optuna.Study, space: ParameterSpace, fit: Fit | None, 
         n: float(np.clip(v, lo, hi)) for n, v, lo, hi in zip(space.free, fit.free_values, space.lower, space.upper)
     }
     intervals = _intervals(space, unc)
-    attrs = {REFINED_ATTR: True, "worker": worker_id(), "intervals": intervals}
+    attrs = {REFINED_ATTR: True, WORKER_ATTR: worker_id(), "intervals": intervals}
     study.add_trial(
         optuna.trial.create_trial(params=params, distributions=distributions(space), value=fit.loss, user_attrs=attrs)
     )

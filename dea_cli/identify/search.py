@@ -43,14 +43,12 @@ from .fitting import (
     refine,
 )
 from .intervals import Uncertainty, polish, uncertainty
-from .refined import distributions, record_refined
+from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
 
 TrialsProgress = Callable[[int, int, float], None]
-WORKER_ATTR = "worker"
-"""User attribute of a trial: the process evaluating it, ``"MACHINE PID"`` (see :func:`.samplers.worker_id`)."""
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 

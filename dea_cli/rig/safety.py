@@ -89,9 +89,14 @@ class SafeRig(Rig):
             raise self._stop(f"command has {u.size} values for {self._limits.size} channels")
         if not np.all(np.isfinite(u)):
             raise self._stop(f"non-finite voltage command {u.tolist()} at t = {self._k * self.Ts:.3f} s")
-        safe = np.minimum(np.maximum(u, 0.0), self._limits)
+        safe = self.limited(u)
         self.clamped += safe != u
         return safe
+
+    def limited(self, u_kv: np.ndarray) -> np.ndarray:
+        """``u_kv`` (one row per sample, or one sample) within ``[0, limit]`` of each channel: what leaves the layer
+        for a finite request."""
+        return np.minimum(np.maximum(np.asarray(u_kv, dtype=float), 0.0), self._limits)
 
     def arm(self) -> Reading:
         self._stopped = None
@@ -124,20 +129,18 @@ class SafeRig(Rig):
         if not finite.all():
             j = int(np.argmin(finite))
             raise self._stop(f"non-finite voltage command {u[j].tolist()} at t = {(self._k + j) * self.Ts:.3f} s")
-        safe = np.minimum(np.maximum(u, 0.0), self._limits)
+        safe = self.limited(u)
         try:
             b = self._call("play_block", self.backend.play_block, safe)
         except BackendError as e:  # the rows the backend played before it failed are still the run's
-            played = getattr(e.__cause__, "block", None)
-            if played is not None:
-                self._k += played.rows
-                self.clamped += np.sum(safe[: played.rows] != u[: played.rows], axis=0)
-                e.block = played  # type: ignore[attr-defined]
+            played_block = getattr(e.__cause__, "block", None)
+            if played_block is not None:
+                self._count_played(safe, u, played_block.rows)
+                e.block = played_block  # type: ignore[attr-defined]
             raise
         bad = self._invalid(b.x, b.in_range).any(axis=1) if b.rows else np.zeros(0, dtype=bool)
         played = int(np.argmax(bad)) + 1 if bad.any() else b.rows
-        self.clamped += np.sum(safe[:played] != u[:played], axis=0)
-        self._k += played
+        self._count_played(safe, u, played)
         if played:
             self.last_sent[:] = safe[played - 1]
         if bad.any():
@@ -151,6 +154,11 @@ class SafeRig(Rig):
             err.block = b.head(min(b.rows, len(safe)))  # type: ignore[attr-defined]
             raise err
         return b
+
+    def _count_played(self, safe: np.ndarray, requested: np.ndarray, rows: int) -> None:
+        """The first ``rows`` of a block were played: advance the sample count and count their clamped commands."""
+        self._k += rows
+        self.clamped += np.sum(safe[:rows] != requested[:rows], axis=0)
 
     def safe_stop(self) -> None:
         self.last_sent[:] = 0.0

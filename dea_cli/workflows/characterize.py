@@ -230,8 +230,7 @@ def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: R
     n = block.rows
     x = np.concatenate([np.asarray(before.x)[None], block.x[: n - 1]])
     extras = {k_: np.concatenate([np.asarray(v)[None], block.extras[k_][: n - 1]]) for k_, v in before.extras.items()}
-    sent = np.minimum(np.maximum(cmd[:n], 0.0), rig.limits_kv)
-    seg.extend(t=(k + np.arange(n)) * rig.Ts, u_cmd=cmd[:n], u_sent=sent, u=block.u, x=x, **extras)
+    seg.extend(t=(k + np.arange(n)) * rig.Ts, u_cmd=cmd[:n], u_sent=rig.limited(cmd[:n]), u=block.u, x=x, **extras)
     return block.reading(n - 1)
 
 
