@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import shutil
 import statistics
 import subprocess
 import sys
@@ -113,13 +114,17 @@ def in_process(case_name: str) -> None:
         print(f"  recording + identification: {total_b:.2f} s -> {total_n:.2f} s ({total_b / total_n:.1f}x)")
 
 
+DEA = shutil.which("dea") or str(Path(sys.executable).with_name("dea"))
+"""The console script: on the PATH, or beside this interpreter (a venv not activated)."""
+
+
 def end_to_end(case_name: str, repeats: int) -> None:
     config = ROOT / "configs" / f"{case_name}.yaml"
     times = []
     with tempfile.TemporaryDirectory() as out:
         for _ in range(repeats):
             t = time.perf_counter()
-            subprocess.run(["dea", "identify", str(config), "--out", out], check=True, capture_output=True)
+            subprocess.run([DEA, "identify", str(config), "--out", out], check=True, capture_output=True)
             times.append(time.perf_counter() - t)
     med = statistics.median(times)
     verdict = "PASS" if med < TARGET_S else "FAIL"

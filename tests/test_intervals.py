@@ -96,3 +96,29 @@ def test_table_i_merges_units_one_record_cannot_tell_apart() -> None:
     assert k2[1:] == ["98.56", "98.56", "98", "CI k2"]
     assert rows["k, identified unit not paired (- / - / k3)"][1:4] == ["-", "-", "0.3"]
     assert rows["k, unit 3 by tau (k4 / k4 / -)"][3] == "-"
+
+
+def test_the_corrected_coarse_refinement_finds_the_optimum_of_the_records_themselves() -> None:
+    """At its point the corrected coarse loss is the loss on every sample; refined coarse with the correction, a
+    perturbed start ends at the records' own optimum, where the uncorrected coarse optimum lies well above it."""
+    from dea_cli.identify.fitting import coarse_corrections, coarsened, predictions, residuals
+
+    mp = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 240.0, 15.0], [0.46, 7.2, 13.4])
+    bounds = {**DEFAULT_BOUNDS, "k": DEFAULT_BOUNDS["k"][:3], "tau": DEFAULT_BOUNDS["tau"][:3]}
+    space = search_space({"m": 0.3, "q": 0.0, "a": 0.0, "b": 0.0}, bounds)
+    recs = _records(mp, 2)
+    truth = space.free_values_of(mp)
+    coarse = [coarsened(r, 4) for r in recs]
+    corr = coarse_corrections(space, recs, coarse, truth)
+    fine = predictions(space, recs, truth[None])
+    by_hand = np.concatenate(
+        [(f[0, : 4 * len(c.x) : 4] - c.x) / (c.span * np.sqrt(len(c.x))) for f, c in zip(fine, coarse)]
+    )
+    np.testing.assert_allclose(residuals(space, coarse, truth[None], corr)[0], by_hand, rtol=0, atol=1e-12)
+    best = refine(space, recs, truth, 60).loss  # the records' optimum
+    start = truth * np.where(np.arange(len(truth)) % 2 == 0, 1.15, 0.87)
+    corrected = refine(space, recs, start, 600, factor=4, ftol=1e-8)
+    plain = refine(space, coarse, start, 600, ftol=1e-8)  # the coarse records alone, as before
+    # each then as the pipeline goes on: at most 20 evaluations on every sample
+    ends = [refine(space, recs, f.free_values, 20, ftol=1e-6).loss / best for f in (corrected, plain)]
+    assert ends[0] < 1 + 1e-4 and ends[1] > 1 + 1e-3

@@ -93,7 +93,7 @@ class IdentifySection(Strict):
         "(null: run every trial)",
     )
     refine_starts: int = Field(2, ge=0, le=20, description="least-squares refinements from the best distinct trials")
-    refine_max_nfev: int = Field(200, ge=1, description="residual evaluations per refinement")
+    refine_max_nfev: int = Field(600, ge=1, description="residual evaluations per refinement")
 
     @model_validator(mode="after")
     def _fixed(self) -> IdentifySection:

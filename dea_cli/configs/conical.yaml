@@ -50,7 +50,7 @@ identify:                   # dea identify (Section IV-B ii): the same generic b
   sampler: tpe              # tpe | gp | cmaes (optuna)
   seed: 0
   refine_starts: 2
-  refine_max_nfev: 200
+  refine_max_nfev: 600
 control:                    # dea control / dea track (Section IV-B iii)
   frequencies_hz: [0.1, 1.0, 3.0, 4.0]   # eq. (34), Table IV
   cycles: 3

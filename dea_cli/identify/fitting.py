@@ -184,9 +184,17 @@ def predictions(space: ParameterSpace, experiments: Sequence[Record], free_batch
     return simulate_records(co, [ex.u for ex in experiments], space.n_units)
 
 
-def residuals(space: ParameterSpace, experiments: Sequence[Record], free_batch: np.ndarray) -> np.ndarray:
-    """Normalized output errors (sets, sum N_j): ``(x_P - x_E) / (range_j sqrt(N_j))`` of every experiment."""
+def residuals(
+    space: ParameterSpace,
+    experiments: Sequence[Record],
+    free_batch: np.ndarray,
+    corrections: Sequence[np.ndarray] | None = None,
+) -> np.ndarray:
+    """Normalized output errors (sets, sum N_j): ``(x_P - x_E) / (range_j sqrt(N_j))`` of every experiment, with
+    ``corrections[j]`` (N_j,) added to the model's x_P if given (see :func:`refine`)."""
     preds = predictions(space, experiments, free_batch)
+    if corrections is not None:
+        preds = [p + d for p, d in zip(preds, corrections)]
     return np.concatenate([_normalized(p, ex) for p, ex in zip(preds, experiments)], axis=1)
 
 
@@ -229,8 +237,9 @@ COARSE_FACTOR = 4
 paper's highest 10 Hz; see :func:`coarsened`), then the best goes on with the records as they are."""
 RACE_NFEV = 30
 """Evaluations each start gets before the race keeps the best."""
-COARSE_FTOL = 1e-4
-"""A coarse refinement stops when an iteration lowers the loss by less than this fraction."""
+COARSE_FTOL = 1e-6
+"""A coarse refinement stops when an iteration lowers the loss by less than this fraction (not sooner: along the
+valleys of a sloppy model the loss falls slowly for a long way, e.g. a slow unit trading k_i against p)."""
 FINE_NFEV = 20
 """Most residual evaluations of the last stage, on the records themselves, from the best coarse optimum."""
 FINE_FTOL = 1e-6
@@ -249,6 +258,27 @@ def coarsened(ex: Record, factor: int) -> Record:
     return Record(ex.name, np.sqrt(u2.mean(axis=1)), x, ex.Ts * factor, ex.role, ex.kind, ex.frequency_hz)
 
 
+def coarse_corrections(
+    space: ParameterSpace, experiments: Sequence[Record], coarse: Sequence[Record], values: np.ndarray
+) -> list[np.ndarray]:
+    """What the model on the coarse records misses of the model on the records, at ``values``: x_P of each record at
+    the coarse instants minus x_P of its coarse record (the full approximation scheme of multigrid). Added to the
+    coarse predictions, it makes the coarse loss the loss itself at ``values``, and its optimum the optimum of the
+    records to first order, not that of a model discretized 4 times coarser (whose discretization error is several
+    times the sensor noise)."""
+    fine = predictions(space, experiments, values[None])
+    crude = predictions(space, coarse, values[None])
+    out = []
+    for f, c, ex, cx in zip(fine, crude, experiments, coarse):
+        step = len(ex.x) // len(cx.x)
+        out.append(f[0, : len(cx.x) * step : step] - c[0])
+    return out
+
+
+CORRECTION_NFEV = 30
+"""A coarse refinement renews its :func:`coarse_corrections` after this many evaluations."""
+
+
 def refine(
     space: ParameterSpace,
     experiments: Sequence[Record],
@@ -259,21 +289,46 @@ def refine(
     ftol: float = 1e-10,
 ) -> Fit:
     """Least-squares refinement (scipy trf, within the bounds, in theta) of the loss from ``start``, on the records
-    sampled ``factor`` times coarser (:func:`coarsened`; the Fit's loss, Jacobian and residual are theirs)."""
+    sampled ``factor`` times coarser (:func:`coarsened`) with the :func:`coarse_corrections`, renewed every
+    ``CORRECTION_NFEV`` evaluations until a pass lowers the loss by less than ``ftol`` (the Fit's Jacobian and
+    residual are the coarse ones)."""
     exps = [coarsened(ex, factor) for ex in experiments]
     lo, hi = space.theta_bounds
-    th0 = np.clip(space.to_theta(start), lo, hi)
+    th = np.clip(space.to_theta(start), lo, hi)
+    loss_start, nfev = float("nan"), 0
+    while True:
+        corr = coarse_corrections(space, experiments, exps, space.from_theta(th)) if factor > 1 else None
+        budget = min(CORRECTION_NFEV, max_nfev - nfev) if factor > 1 else max_nfev
+        res, r0 = _trf(space, exps, th, corr, budget, ftol)
+        loss_start = loss_start if nfev else r0
+        nfev += int(res.nfev)
+        th = res.x
+        if factor <= 1 or nfev >= max_nfev or 2 * res.cost >= r0 * (1 - ftol):
+            break
+    return Fit(space.from_theta(th), loss_start, float(2 * res.cost), res.jac, res.fun, nfev)
+
+
+def _trf(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    th0: np.ndarray,
+    corrections: Sequence[np.ndarray] | None,
+    max_nfev: int,
+    ftol: float,
+) -> tuple[Any, float]:
+    """scipy's trf on the (corrected) residuals from ``th0``: its result and the loss at ``th0``."""
 
     def fun(th: np.ndarray) -> np.ndarray:
         with np.errstate(over="ignore", invalid="ignore"):
-            r = residuals(space, exps, space.from_theta(th)[None])[0]
+            r = residuals(space, exps, space.from_theta(th)[None], corrections)[0]
         return np.where(np.isfinite(r), r, 1e3)
 
     r0 = fun(th0)
+    lo, hi = space.theta_bounds
     res = least_squares(
         fun,
         th0,
-        jac=lambda th: _jacobian(space, exps, th),
+        jac=lambda th: _jacobian(space, exps, th),  # the corrections are constant: they leave it as it is
         bounds=(lo, hi),
         x_scale="jac",
         max_nfev=max_nfev,
@@ -281,4 +336,4 @@ def refine(
         xtol=1e-10,
         gtol=1e-10,
     )
-    return Fit(space.from_theta(res.x), float(r0 @ r0), float(2 * res.cost), res.jac, res.fun, int(res.nfev))
+    return res, float(r0 @ r0)

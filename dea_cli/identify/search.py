@@ -62,7 +62,7 @@ class SearchOptions:
     seed: int = 0  # seed of the sampler
     patience: int | None = None  # stop when the best loss has not improved by 1 % over this many trials
     refine_starts: int = 2  # least-squares refinements from the best distinct trials
-    refine_max_nfev: int = 200  # residual evaluations per refinement
+    refine_max_nfev: int = 600  # residual evaluations per refinement
     storage: str | None = None  # optuna storage URL (sqlite:///f.db, postgresql://..., journal:PATH)
     study_name: str = "dea"
 

@@ -71,7 +71,7 @@ def forces_figure(t: np.ndarray, forces: Mapping[str, np.ndarray], title: str, l
     fig, axes = new_figure(label, 1, 1, (8, 3.8))
     ax = axes[0, 0]
     for name, f in forces.items():
-        ax.plot(t, f, lw=1.0, label=name)
+        ax.plot(*envelope(t, f), lw=1.0, label=name)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("force (N)")
     ax.set_title(title, fontsize=10, loc="right")

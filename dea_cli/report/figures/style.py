@@ -38,9 +38,10 @@ def legend_above(ax: Axes, **kw: Any) -> None:
         )
 
 
-def envelope(t: np.ndarray, y: np.ndarray, points: int = 4000) -> tuple[np.ndarray, np.ndarray]:
+def envelope(t: np.ndarray, y: np.ndarray, points: int = 2000) -> tuple[np.ndarray, np.ndarray]:
     """A long line thinned for drawing to about ``points`` points: per bin its minimum and its maximum, in time
-    order, so no peak is lost (a 20 Hz sweep sampled at 1 kHz keeps its envelope); short lines as they are."""
+    order, so no peak is lost (a 20 Hz sweep sampled at 1 kHz keeps its envelope); short lines as they are. The
+    default is a minimum and a maximum per pixel column of a 9 inch panel at 110 dpi."""
     k = 2 * len(y) // points
     if k < 2:
         return t, y
