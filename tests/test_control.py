@@ -234,6 +234,31 @@ def test_cli_track_from_csv(tmp_path: Path) -> None:
     assert s.data["x_r"].max() == pytest.approx(1.6e-3, rel=1e-3)
 
 
+def test_lead_in_joins_a_csv_trajectory_smoothly_within_the_voltage_limit(tmp_path: Path) -> None:
+    """A multi-sine that starts mid-range and moving: the lead-in meets its position, velocity and acceleration,
+    so neither the model inverse nor the controller asks for more than the limit around the junction."""
+    from dea_cli.model import required_voltage
+    from dea_cli.signals.reference import Reference
+    from dea_cli.workflows.track import build_reference, run_track
+
+    t = np.arange(0, 6, 0.001)
+    x = 1.0 + 0.3 * np.sin(2 * np.pi * 0.3 * t) + 0.2 * np.sin(2 * np.pi * 1.1 * t + 0.5)  # mm
+    p = tmp_path / "multisine.csv"
+    np.savetxt(p, np.column_stack([t, x]), delimiter=",", header="t,x", comments="")
+    case = load_case(case="conical")
+    x_r, n0, _ = build_reference(case, str(p), "mm")
+    ref = Reference.from_samples(x_r, case.rig.Ts)
+    w = slice(n0 - 50, n0 + 50)
+    for d in (ref.x[:, 0], ref.v[:, 0], ref.a[:, 0]):  # continuous up to x'': no step at the junction
+        assert np.max(np.abs(np.diff(d[w]))) < 5 * np.max(np.abs(np.diff(d[n0 + 100 : n0 + 1100])))
+    u2 = required_voltage(case.axes[0].model.parameters(), ref.x[:, 0], ref.v[:, 0], ref.a[:, 0], case.rig.Ts)
+    limit = case.axes[0].voltage_limit_kv
+    assert np.all(u2[: n0 + 50] <= 0.8 * limit**2) and np.all(u2[: n0 + 50] >= 0)
+    res = run_track(case, str(p), x_unit="mm", seed=3)
+    u = res.segment["u_cmd"][:, 0]
+    assert np.max(u[n0 - 50 : n0 + 50]) < 0.8 * limit  # measured 3.6 kV; the smoothstep to a standstill asked 4.6
+
+
 def test_controller_built_on_another_model(tmp_path: Path) -> None:
     """--model: the controller and observer use the given model, the simulated rig keeps the config's plant."""
     import yaml

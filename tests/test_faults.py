@@ -276,7 +276,13 @@ def test_holding_a_constant_position_is_tracked_and_measured(tmp_path: Path) -> 
         app, ["track", "--traj", str(p), "--x-unit", "mm", "--no-plot", "--out", str(tmp_path / "t.h5")]
     )
     assert res.exit_code == 0, res.output
-    assert "max |e| (µm)" in res.output and "RMS e (µm)" in res.output
+    assert "max |e| (µm)" in res.output and "RMS e (% sensor)" in res.output
+    import yaml
+
+    from dea_cli.io.runfile import read_run
+
+    (row,) = yaml.safe_load(read_run(tmp_path / "t.h5").attrs["errors_yaml"])
+    assert 0 < row["rms_abs_m"] < 5e-6 and row["rms_sensor_pct"] == pytest.approx(100 * row["rms_abs_m"] / 0.04)
 
 
 # ---------------------------------------------------------------------------------------- data in other units

@@ -258,13 +258,15 @@ def track_table(run: Run) -> Table:
     lead = float(seg.attrs.get("lead_in_samples", 0)) * float(run.attrs.get("Ts", 0.0)) if seg is not None else 0.0
     traj, ctl = run.attrs.get("trajectory", "?"), seg.attrs.get("controller", "?") if seg is not None else "?"
     t = Table(title=f"{run.attrs.get('case', '')}: {ctl} tracking {traj} (after a {lead:g} s lead-in from rest)")
-    for h in ("axis", "e_m (%)", "e_rms (%)", "max |e| (µm)", "RMS e (µm)", "chattering (V)", "U^2 clamped"):
+    heads = ("axis", "e_m (%)", "e_rms (%)", "max |e| (µm)", "RMS e (µm)", "RMS e (% sensor)", "chattering (V)")
+    for h in (*heads, "U^2 clamped"):
         t.add_column(h, justify="right")
     n = seg.n if seg is not None else 0
     for r in yaml.safe_load(str(run.attrs.get("errors_yaml", "[]"))) or []:
         clamped = f"{100 * r['clamped'] / n:.1f}%" if n else "-"
         errors = (_f(r["e_m"], 1, 2), _f(r["e_rms"], 1, 2), _f(r.get("max_abs_m", math.nan), 1e6, 1))
-        t.add_row(r["axis"], *errors, _f(r.get("rms_abs_m", math.nan), 1e6, 1), f"{r['chattering_v']:.2f}", clamped)
+        errors += (_f(r.get("rms_abs_m", math.nan), 1e6, 1), _f(r.get("rms_sensor_pct", math.nan), 1, 3))
+        t.add_row(r["axis"], *errors, f"{r['chattering_v']:.2f}", clamped)
     if traj == "triangle":
         b = paper_values()["text_figures"]["triangle_tracking_bound_pct"]
         t.caption = (

@@ -108,11 +108,36 @@ TWO_AXES = tuple(s.name for s in TRAJECTORIES if s.axes == 2)
 
 
 def lead_in(x_r: np.ndarray, Ts: float, seconds: float = 2.0) -> tuple[np.ndarray, int]:
-    """Prepend a smoothstep from rest to the trajectory's first point; returns (reference, lead-in samples)."""
+    """Prepend a lead-in from rest to the trajectory; returns (reference, lead-in samples).
+
+    The lead-in is the quintic from rest (x, v, a = 0) to the trajectory's first position, velocity and acceleration
+    (one-sided differences of its first samples), so the reference is continuous up to its second derivative at the
+    junction and the model inverse (which takes x_r'') does not jump there. It lasts ``seconds``, or half as long
+    (down to an eighth) while it would dip below rest, as it must to arrive fast from a low start; what remains
+    below rest the feasibility check reports.
+    """
+    x_r = np.asarray(x_r, dtype=float)
+    x_r = x_r.reshape(len(x_r), -1)
+    v0, a0 = np.zeros(x_r.shape[1]), np.zeros(x_r.shape[1])
+    if len(x_r) >= 4:
+        v0 = (-3 * x_r[0] + 4 * x_r[1] - x_r[2]) / (2 * Ts)
+        a0 = (2 * x_r[0] - 5 * x_r[1] + 4 * x_r[2] - x_r[3]) / Ts**2
     n = int(round(seconds / Ts))
+    while True:
+        ramp = _quintic(n, Ts, x_r[0], v0, a0)
+        if np.min(ramp) >= -1e-9 * np.max(np.abs(x_r)) or n <= int(round(seconds / Ts / 8)):
+            return np.vstack([ramp, x_r]), n
+        n //= 2
+
+
+def _quintic(n: int, Ts: float, x0: np.ndarray, v0: np.ndarray, a0: np.ndarray) -> np.ndarray:
+    """n samples of the quintic from rest at 0 that reaches (x0, v0, a0) at ``n Ts`` (Hermite basis)."""
     s = np.linspace(0.0, 1.0, n, endpoint=False)[:, None]
-    ramp = (3 * s**2 - 2 * s**3) * x_r[:1]
-    return np.vstack([ramp, x_r]), n
+    T = n * Ts
+    h_x = 10 * s**3 - 15 * s**4 + 6 * s**5
+    h_v = -4 * s**3 + 7 * s**4 - 3 * s**5
+    h_a = 0.5 * s**3 - s**4 + 0.5 * s**5
+    return h_x * x0 + h_v * (v0 * T) + h_a * (a0 * T * T)
 
 
 def trajectory(

@@ -149,8 +149,10 @@ def run_track(
             size = float(np.max(np.ptp(xr[n0:, :2], axis=0)))
             closure = float(np.linalg.norm(p1 - p0) / size)
         chatter = [1e3 * chattering(u[n0:, i]) for i in range(len(names))]
+        sensor_span = float(np.ptp(case.rig.sensor.range_m))
         rows = [
-            {"axis": n, **m, "chattering_v": ch, "clamped": int(c.saturated)}
+            {"axis": n, **m, "rms_sensor_pct": 100 * m["rms_abs_m"] / sensor_span, "chattering_v": ch}
+            | {"clamped": int(c.saturated)}
             for n, m, ch, c in zip(names, measured, chatter, ctls)
         ]
         run.set_attrs(
