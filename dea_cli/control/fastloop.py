@@ -39,7 +39,11 @@ class FastRun:
 
 def has_compiled_twin(controller: object) -> bool:
     """Whether the compiled loop can run ``controller`` (a sliding-mode controller with the EERL law)."""
-    return isinstance(controller, SlidingModeController) and isinstance(controller.law, EnhancedExponentialReachingLaw)
+    return (
+        isinstance(controller, SlidingModeController)
+        and controller.compiled
+        and isinstance(controller.law, EnhancedExponentialReachingLaw)
+    )
 
 
 def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:

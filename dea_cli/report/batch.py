@@ -12,7 +12,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import ConfigDict, Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ..config.case import CASES, format_errors, load_case
 from ..config.yamlfile import load_yaml, read_text
@@ -46,6 +46,21 @@ class ControlStep(Strict):
     tune: bool = Field(True, description="tune the EERLSMC gains on the identified model (--tune) first")
     tune_trials: int = Field(60, ge=1)
     tune_ensemble: int = Field(6, ge=1)
+    variants: list[str] = Field(
+        default_factory=list,
+        description="controllers beyond the paper's law, run beside it (each a registered controller)",
+    )
+
+    @field_validator("variants")
+    @classmethod
+    def _registered(cls, names: list[str]) -> list[str]:
+        from ..control.controllers import CONTROLLERS
+
+        unknown = [n for n in names if n not in CONTROLLERS]
+        if unknown:
+            allowed = ", ".join(CONTROLLERS.names())
+            raise ValueError(f"{', '.join(unknown)}: not registered controllers; allowed: {allowed}")
+        return names
 
 
 class BatchFile(Strict):
@@ -144,7 +159,10 @@ def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
                         tune=True,
                         tune_trials=max(p.control.tune_trials, b.control.tune_trials),
                         tune_ensemble=max(p.control.tune_ensemble, b.control.tune_ensemble),
+                        variants=p.control.variants,
                     )
+                extra = [v for v in b.control.variants if v not in p.control.variants]
+                p.control = p.control.model_copy(update={"variants": [*p.control.variants, *extra]})
             q, bq = p.quick.model_dump(), b.quick.model_dump()
             p.quick = QuickSettings(**{k: max(v, bq[k]) for k, v in q.items()})
             p.track += [t for t in b.track.get(c, []) if t not in p.track]

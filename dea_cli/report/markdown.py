@@ -263,6 +263,8 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
         "## Fidelity of the simulated rig",
         "",
         "- Open loop ('No controller' rows of Tables IV and V): ratio to the paper per cell, `near` within x1.5.",
+        "- Rows of a controller beyond the paper (e.g. `eerlsmc_adaptive`, issue 13) stand beside the paper's law,"
+        " compared with the paper's EERLSMC values; the checks above judge the paper's law only.",
         *[line for o in rep.outcomes for line in resonances(o)],
         "",
         *_trajectories(rep),

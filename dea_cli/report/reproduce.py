@@ -20,6 +20,7 @@ from ..config.case import CaseConfig, load_case
 from ..errors import DeaError, interruption
 from ..workflows import characterize as E
 from ..workflows.control import ControlRow, run_control
+from ..workflows.controllers import default_controllers
 from ..workflows.identify import IdentifyReport, run_identify
 from ..workflows.track import TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
@@ -161,10 +162,13 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
             o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)")
         )
         o.identified = mc
-    say(f"{name}: eq. (34) tracking, open loop and EERLSMC")
+    say(f"{name}: eq. (34) tracking, open loop, EERLSMC" + "".join(f", {v}" for v in plan.control.variants))
     path = rep.out / "runs" / f"control-{name}.h5"
     o.runs.append(path)
-    result = _timed(o, "control", lambda: run_control(c, command="dea reproduce", model=mc, path=path))
+    names = [*default_controllers(mc), *plan.control.variants]
+    result = _timed(
+        o, "control", lambda: run_control(c, controllers=names, command="dea reproduce", model=mc, path=path)
+    )
     o.control_rows = result.rows
     o.add_figures(10, save_figures(control_figures(result.run), rep.out / "figures" / f"fig10-control-{name}"))
     return mc

@@ -8,7 +8,7 @@ from typing import Any
 
 from ..config.case import CaseConfig
 from ..config.control import GAIN_SETS, ControlSection
-from ..control.controllers import CONTROLLERS, Controller, ControllerSpec, SlidingModeController
+from ..control.controllers import CONTROLLERS, Controller, ControllerSpec, EerlsmcGains, SlidingModeController
 from ..control.controllers.sliding import discrete_gain, reaching_time_bound
 from ..control.observer import RheologicalObserver, make_velocity
 from ..errors import DeaError
@@ -62,14 +62,18 @@ def controller_spec(name: str) -> ControllerSpec:
 
 def controller_gains(case: CaseConfig, axis: int, name: str) -> Strict:
     """One axis's gains of controller ``name`` from the config: ``control.<section>.<axis>``; for the EERLSMC
-    family the set ``control.gains`` selects (or the one named: ``eerlsmc:table_iii``, ``eerlsmc:retuned``)."""
+    family the set ``control.gains`` selects (or the one named: ``eerlsmc:table_iii``, ``eerlsmc:retuned``), also
+    for its variants (e.g. ``eerlsmc_dob``) where their own section gives none for the axis."""
     c, a = control_section(case), case.axes[axis]
     spec, which = controller_spec(name), name.partition(":")[2]
     section = spec.gains_section
+    if section != "eerlsmc" and a.name in c.section_gains(section):
+        return c.section_gains(section)[a.name]
+    variant = issubclass(spec.gains, EerlsmcGains) and section != "eerlsmc"
+    if variant and a.name in c.section_gains("eerlsmc"):  # a variant of the paper's law: its selected gains
+        return spec.gains.model_validate(c.gain_set(a.name).model_dump())
     if a.name not in c.section_gains(section):
         raise DeaError(f"--controller {name}: control.{section} has no gains for axis {a.name}")
-    if section != "eerlsmc":
-        return c.section_gains(section)[a.name]
     if which == "retuned" and a.name not in c.retuned:
         raise DeaError(f"--controller eerlsmc:retuned: control.retuned has no gains for axis {a.name}")
     return c.gain_set(a.name, which or None)
@@ -79,7 +83,11 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     """A controller of one axis, by name, built on the axis's model with the config's gains."""
     a = case.axes[axis]
     gains = controller_gains(case, axis, name)
-    return controller_spec(name).build(a.model.parameters(), gains, a.voltage_limit_kv, case.rig.Ts)
+    spec = controller_spec(name)
+    try:
+        return spec.build(a.model.parameters(), gains, a.voltage_limit_kv, case.rig.Ts)
+    except ValueError as e:  # a stability condition checked at construction
+        raise DeaError(f"--controller {name}, axis {a.name} (control.{spec.gains_section}.{a.name}): {e}") from None
 
 
 def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller]:

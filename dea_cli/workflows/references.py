@@ -23,11 +23,13 @@ def _control(case: CaseConfig) -> ControlSection:
     return case.control
 
 
-def tracking_reference(case: CaseConfig, axis: int, f: float, duration: float) -> tuple[Reference, float, float, float]:
+def tracking_reference(
+    case: CaseConfig, axis: int, f: float, duration: float, range_m: tuple[float, float] | None = None
+) -> tuple[Reference, float, float, float]:
     """Eq. (34) at f on one axis (amplitude from :func:`reference_amplitude`) while the others hold ``hold_m``;
     returns ``(reference, C1, C2, peak voltage needed)``."""
     c, Ts = _control(case), case.rig.Ts
-    C1, C2, u_need = reference_amplitude(case, axis, f)
+    C1, C2, u_need = reference_amplitude(case, axis, f, range_m)
     t = signals.sample_times(duration, Ts)
     xr = np.full((len(t), len(case.axes)), c.hold_m)
     xr[:, axis] = signals.sinusoid_reference(t, C1, C2, f)
@@ -44,13 +46,20 @@ def record_duration(c: ControlSection, f: float) -> float:
     return max(c.cycles / f, c.min_duration_s, 2.0 / f)
 
 
-def reference_amplitude(case: CaseConfig, axis: int, f: float) -> tuple[float, float, float]:
+def reference_amplitude(
+    case: CaseConfig, axis: int, f: float, range_m: tuple[float, float] | None = None
+) -> tuple[float, float, float]:
     """``(C1, C2, peak voltage needed)`` of eq. (34) at frequency f: centred in the 0.1 Hz open-loop range,
-    as wide as ``span`` of it allows while the model inverse stays within ``u_margin`` of the limit."""
+    as wide as ``span`` of it allows while the model inverse stays within ``u_margin`` of the limit.
+
+    ``range_m``: the open-loop range (min, max of x, m) as measured on the actuator; by default the model's (its
+    static equilibria at B2 -+ B1)."""
     c = _control(case)
     a = case.axes[axis]
     mp, si, Ts = a.model.parameters(), case.experiments.sinusoid, case.rig.Ts
-    lo, hi = static_equilibrium(mp, si.B2 - si.B1), static_equilibrium(mp, si.B2 + si.B1)
+    if range_m is None:
+        range_m = (static_equilibrium(mp, si.B2 - si.B1), static_equilibrium(mp, si.B2 + si.B1))
+    lo, hi = range_m
     C2, C1 = (lo + hi) / 2, c.span * (hi - lo) / 2
     t = signals.sample_times(record_duration(c, f), Ts)
     while 0.02 * (hi - lo) < C1:

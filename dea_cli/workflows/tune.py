@@ -95,20 +95,20 @@ def _selected(case: CaseConfig) -> CaseConfig:
     return CaseConfig.model_validate(data)
 
 
-def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int) -> list[CaseConfig]:
+def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, lag: bool = True) -> list[CaseConfig]:
     """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
-    every second perturbed plant also has one sample of sensor lag (the latency a model never has)."""
+    with ``lag``, every second perturbed plant also has one sample of sensor lag (the latency a model never has)."""
     data = case.model_dump(mode="json")
     data["plant"].update(profile="twin", lab={}, paper={})
     out = [CaseConfig.model_validate(data)]
     rng = np.random.default_rng(seed)
     for j in range(1, count):
         d = case.model_dump(mode="json")
-        lag = case.rig.Ts if j % 2 == 0 else 0.0
+        lag_s = case.rig.Ts if j % 2 == 0 and lag else 0.0
         d["plant"].update(
             seed=int(case.plant.seed) + j,
-            profile="lab" if lag else "twin",
-            lab={a["name"]: {"sensor_lag_s": lag} for a in d["axes"]} if lag else {},
+            profile="lab" if lag_s else "twin",
+            lab={a["name"]: {"sensor_lag_s": lag_s} for a in d["axes"]} if lag_s else {},
             paper={},
         )
         for ax in d["axes"]:

@@ -139,6 +139,7 @@ class SlidingModeController(Controller):
     """Eq. (12) with a reaching law: ``U^2 = (F_hat + W) / (a x^2 + b x + c)``."""
 
     name = "smc"
+    compiled = True  # the compiled loop (dea_cli.control.fastloop) has a twin of it, with the EERL law
 
     def __init__(
         self,

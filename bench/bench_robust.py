@@ -1,0 +1,196 @@
+"""Do the controllers track an actuator that is not their model? (issue 13)
+
+Run: python bench/bench_robust.py [--plants 20] [--cases planar,conical,mes,2dof] [--controllers all] [--jobs 2]
+
+Per case, every controller is built on the case's stock (Table I) model and its observer, and tracks eq. (34) at the
+Table IV / V frequencies on simulated plants that are not that model:
+- ``--plants`` plants with every eq. (4) parameter multiplied by exp(0.2 N(0,1)) (all at once, seeded);
+- p alone x0.8 and x1.2, c alone x0.8 and x1.2;
+- a drifting actuator: the stock plant whose actuation force rises by 25% with use (``plant.lab.<axis>.drift``,
+  time constant 5 s), over one 20 s record at 0.1 Hz and the others after it;
+- the twin (the plant is the model), where no variant should be worse than the paper's law by more than 10%.
+References are built as a lab builds them: from the actuator's own 0.1 Hz open-loop range (a short open-loop run on
+the plant first), centred there, 80% of it, shrunk per frequency until the controller's model needs at most 90% of
+the voltage limit; one the plant itself cannot follow within [0, U_max] (checked with its own inverse) is counted as
+infeasible, not as a failure of the controllers. Printed per case and axis, the paper's law first: the fraction of
+perturbed plants where e_rms at every frequency is at most half the paper's Table IV/V value (target: 90% for the
+best variant), the worst e_rms, the worst steady offset (mean error over the last cycle, % of the reference span;
+target below 0.2%), then the single-parameter, drifting and twin plants per frequency.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from dea_cli.config import CASES, CaseConfig, load_case
+from dea_cli.control.controllers import CONTROLLERS
+from dea_cli.io.paper import paper_values
+from dea_cli.model import required_voltage
+from dea_cli.signals import excitation as signals
+from dea_cli.signals.metrics import prediction_errors
+from dea_cli.workflows import characterize as E
+from dea_cli.workflows.references import after_first_cycle, tracking_reference
+from dea_cli.workflows.tune import _loop, perturbed_plants
+
+SPREAD, HALF, OFFSET_PCT, TWIN_SLACK = 0.2, 0.5, 0.2, 1.10
+
+
+@dataclass
+class Cell:
+    """One controller at one frequency on one plant: e_rms and offset in % of the reference span (NaN: infeasible)."""
+
+    e_rms: float
+    offset: float
+
+
+def paper_e_rms(case: CaseConfig, axis: int) -> list[float]:
+    """Table IV / V e_rms of the EERLSMC for this axis (the paper's values, for comparison)."""
+    key = case.axis_key(case.axes[axis])
+    pv = paper_values()
+    table = pv["table_V_2dof_errors"] if key.startswith("2dof") else pv["table_IV_tracking_errors"]
+    return list(table[key]["eerlsmc"]["e_rms"])
+
+
+def scenarios(stock: CaseConfig, plants: int, seed: int) -> list[tuple[str, CaseConfig]]:
+    """(label, plant) for every plant of the benchmark: perturbed, one parameter off, drifting, the twin."""
+    out = [(f"perturbed {j}", p) for j, p in enumerate(perturbed_plants(stock, plants + 1, SPREAD, seed, lag=False))]
+    twin = out.pop(0)[1]
+    for key in ("p", "c"):
+        for factor in (0.8, 1.2):
+            d = twin.model_dump(mode="json")
+            for ax in d["axes"]:
+                ax["model"][key] *= factor
+            out.append((f"{key} x{factor:g}", CaseConfig.model_validate(d)))
+    d = twin.model_dump(mode="json")
+    u_d = stock.experiments.sinusoid.B1 + stock.experiments.sinusoid.B2
+    drift = {"gain": 0.25, "time_constant_s": 5.0, "voltage_kv": u_d}
+    d["plant"].update(profile="lab", lab={a["name"]: {"drift": drift} for a in d["axes"]})
+    out.append(("drifting c +25%", CaseConfig.model_validate(d)))
+    out.append(("twin", twin))
+    return out
+
+
+def open_loop_range(plant: CaseConfig, axis: int) -> tuple[float, float]:
+    """The plant's own 0.1 Hz open-loop range (eq. (32) at B1, B2), after the first cycle, as a lab measures it."""
+    si, Ts = plant.experiments.sinusoid, plant.rig.Ts
+    t = signals.sample_times(20.0, Ts)
+    u = np.zeros((len(t), len(plant.axes)))
+    u[:, axis] = signals.sinusoid_voltage(t, si.B1, si.B2, 0.1)
+    run = E.record(plant, "open_loop", [E.SegmentPlan("open_0.1Hz", u)], seed=1)
+    x = run.segments[0]["x"][after_first_cycle(len(t), 0.1, Ts), axis]
+    return float(x.min()), float(x.max())
+
+
+def run_plant(job: tuple[str, str, CaseConfig, Sequence[str]]) -> dict[tuple[int, str], list[Cell]]:
+    """Every controller on one plant: per (axis, controller) one Cell per frequency."""
+    case_name, _label, plant, controllers = job
+    stock = load_case(case=case_name)
+    freqs = stock.control.frequencies_hz
+    out: dict[tuple[int, str], list[Cell]] = {}
+    for i in range(len(plant.axes)):
+        rng_m = open_loop_range(plant, i)
+        for f in freqs:
+            duration = max(2.0 / f, 3.0)
+            try:
+                ref, C1, _, _ = tracking_reference(stock, i, f, duration, rng_m)
+            except Exception:  # no reference within the model's voltage limit at all
+                ref = None
+            feasible = ref is not None and _feasible(plant, i, ref, f)
+            for name in controllers:
+                if not feasible:
+                    out.setdefault((i, name), []).append(Cell(math.nan, math.nan))
+                    continue
+                r = _loop(plant, stock, name, ref)
+                keep = after_first_cycle(len(ref.x), f, stock.rig.Ts)
+                if r.completed < len(ref.x):  # a safety stop (the stroke left the sensor's range)
+                    out.setdefault((i, name), []).append(Cell(math.inf, math.inf))
+                    continue
+                xr, x = ref.x[keep, i], r.x[keep, i]
+                _, e_rms = prediction_errors(xr, x)
+                last = slice(len(ref.x) - int(round(1 / (f * stock.rig.Ts))), len(ref.x))
+                offset = 100 * float(np.mean(r.x[last, i] - ref.x[last, i])) / (2 * C1)
+                out.setdefault((i, name), []).append(Cell(e_rms, offset))
+    return out
+
+
+def _feasible(plant: CaseConfig, axis: int, ref: object, f: float) -> bool:
+    """Whether the plant itself can follow the reference within [0, U_max] (its own inverse, after the first cycle)."""
+    a, Ts = plant.axes[axis], plant.rig.Ts
+    x, v, acc = ref.x[:, axis], ref.v[:, axis], ref.a[:, axis]  # type: ignore[attr-defined]
+    u2 = required_voltage(a.model.parameters(), x, v, acc, Ts)[after_first_cycle(len(x), f, Ts)]
+    return bool(u2.min() >= 0 and u2.max() <= a.voltage_limit_kv**2)
+
+
+def report(case_name: str, labels: list[str], results: list[dict], controllers: Sequence[str]) -> list[bool]:
+    stock = load_case(case=case_name)
+    freqs = stock.control.frequencies_hz
+    ok = []
+    for i, a in enumerate(stock.axes):
+        half = [HALF * e for e in paper_e_rms(stock, i)]
+        key = stock.axis_key(a)
+        print(f"\n{key}: e_rms (%) on plants that are not the model; half the paper's: {half}")
+        perturbed = [r for lab, r in zip(labels, results) if lab.startswith("perturbed")]
+        best = 0.0
+        for name in controllers:
+            cells = [r[(i, name)] for r in perturbed]
+            feas = [c for c in cells if all(math.isfinite(x.e_rms) or math.isinf(x.e_rms) for x in c)]
+            within = [all(x.e_rms <= h for x, h in zip(c, half)) for c in feas]
+            worst = max((x.e_rms for c in feas for x in c), default=math.nan)
+            offset = max((abs(x.offset) for c in feas for x in c), default=math.nan)
+            infeasible = len(cells) - len(feas)
+            frac = float(np.mean(within)) if within else math.nan
+            best = max(best, frac if math.isfinite(frac) else 0.0)
+            print(
+                f"  {name:14s} within half the paper on {sum(within)}/{len(feas)} perturbed plants ({frac:.0%})"
+                f"{f', {infeasible} infeasible' if infeasible else ''}; worst e_rms {worst:.3g}%, "
+                f"worst |offset| {offset:.3g}% of the span"
+            )
+        ok.append(best >= 0.9)
+        print(f"  best variant: {best:.0%} of the perturbed plants ({'PASS' if best >= 0.9 else 'FAIL'}, target 90%)")
+        for lab, r in zip(labels, results):
+            if lab.startswith("perturbed"):
+                continue
+            print(f"  {lab}:")
+            base = r[(i, controllers[0])]
+            for name in controllers:
+                cells = r[(i, name)]
+                row = " ".join(f"{f:g} Hz {c.e_rms:6.3g}" for f, c in zip(freqs, cells))
+                flag = ""
+                if lab == "twin" and name != controllers[0]:
+                    worse = [c.e_rms > TWIN_SLACK * b.e_rms for c, b in zip(cells, base)]
+                    flag = "  (worse than the paper's law by > 10%)" if any(worse) else ""
+                elif lab != "twin":
+                    flag = "  (within half the paper)" if all(c.e_rms <= h for c, h in zip(cells, half)) else ""
+                print(f"    {name:14s} {row}{flag}")
+    return ok
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plants", type=int, default=20)
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--controllers", default="all", help="comma-separated, or all (the registry, the paper's first)")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    names = list(CONTROLLERS.names()) if args.controllers == "all" else args.controllers.split(",")
+    names = ["eerlsmc", *[n for n in names if n != "eerlsmc"]]
+    ok = []
+    for case_name in args.cases.split(","):
+        stock = load_case(case=case_name)
+        sc = scenarios(stock, args.plants, args.seed)
+        jobs = [(case_name, lab, plant, names) for lab, plant in sc]
+        with ProcessPoolExecutor(args.jobs) as pool:
+            results = list(pool.map(run_plant, jobs))
+        ok += report(case_name, [lab for lab, _ in sc], results, names)
+    print(f"\n{sum(ok)} of {len(ok)} axes reach the target")
+
+
+if __name__ == "__main__":
+    main()
