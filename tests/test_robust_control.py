@@ -94,3 +94,15 @@ def test_dob_variant_from_the_cli_and_its_stability_check(tmp_path: Path) -> Non
 
 def _sets(items: list[str]) -> list[str]:
     return [a for item in items for a in ("--set", item)]
+
+
+def test_a_variant_is_tuned_into_its_own_section() -> None:
+    """--tune on a variant: its trials vary its own gains (omega_o too), starting from the EERLSMC's it takes."""
+    from dea_cli.workflows.tune import tune_case
+
+    case = load_case(case="conical", overrides=["control.frequencies_hz=[1.0]"])
+    tuned, (r,) = tune_case(case, controller="eerlsmc_dob", trials=3, ensemble=1)
+    assert set(r.gains) == {"lam", "K1", "K2", "omega", "omega_o"} and r.trials == 3
+    own = tuned.control.eerlsmc_dob["x"]
+    assert own.omega_o == pytest.approx(r.gains["omega_o"]) and own.lam == pytest.approx(r.gains["lam"])
+    assert tuned.control.eerlsmc["x"] == case.control.eerlsmc["x"]  # the paper's law keeps its gains

@@ -37,7 +37,7 @@ from ..rig.sim import SimRig
 from ..signals.metrics import chattering, prediction_errors
 from ..signals.reference import Reference
 from .controllers import control_section as _section
-from .controllers import controller_spec, make_controller, make_observers
+from .controllers import controller_gains, controller_spec, make_controller, make_observers
 from .references import after_first_cycle, tracking_reference
 
 __all__ = ["SPAN", "TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
@@ -172,6 +172,20 @@ def _objective(
     return total / count
 
 
+def _own_section(case: CaseConfig, controller: str) -> CaseConfig:
+    """The config with the gains a variant of the EERLSMC takes from it (where its own section has none) written
+    into its own section, the slot its trials vary."""
+    section = controller_spec(controller).gains_section
+    data = case.model_dump(mode="json")
+    own = data["control"].setdefault(section, {})
+    missing = [i for i, a in enumerate(case.axes) if section != "eerlsmc" and a.name not in own]
+    if not missing:
+        return case
+    for i in missing:
+        own[case.axes[i].name] = controller_gains(case, i, controller).model_dump(mode="json")
+    return CaseConfig.model_validate(data)
+
+
 def _start_sets(case: CaseConfig, section: str, name: str, tunable: tuple[str, ...]) -> list[dict[str, float]]:
     """The first trials: the configured gains (Table III for the EERLSMC), then any retuned EERLSMC set."""
     c = _section(case)
@@ -205,6 +219,7 @@ def tune_axis(
     spec = controller_spec(controller)
     if not spec.tunable:
         raise DeaError(f"--tune: controller {controller!r} has no tunable gains (it shares the {spec.gains_section}'s)")
+    case = _own_section(case, controller)
     plants = perturbed_plants(case, ensemble, spread, seed)
     model = _selected(plants[0])  # the controller's model: the twin, with the selected gains as trial slot
     name, section = model.axes[axis].name, spec.gains_section
@@ -259,6 +274,7 @@ def tune_case(
     the tuned gains (for the EERLSMC as its selected ``control.retuned`` set, for another controller in its
     own section), and the per-axis results."""
     section = controller_spec(controller).gains_section
+    case = _own_section(case, controller)
     results = []
     for i, a in enumerate(case.axes):
         bar = progress(a.name) if progress is not None else None
