@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import batch, characterize, info, lab, runs  # noqa: F401  (each module registers its commands)
+from . import batch, characterize, deploy, info, lab, runs  # noqa: F401  (each module registers its commands)
 from .common import app
 
 __all__ = ["app", "main"]
