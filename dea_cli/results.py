@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import interruption
 
-__all__ = ["CHUNK", "Group", "Run", "Segment", "Subscriber", "utc_now"]
+__all__ = ["CHUNK", "BetweenSegments", "Group", "Run", "Segment", "Subscriber", "utc_now"]
 
 CHUNK = 1000
 """Samples between two ``rows`` notifications (the run file is flushed at each)."""
@@ -58,6 +58,47 @@ class Subscriber:
 
     def stop(self, run: Run) -> None:
         """The run ended; ``run.status`` is ``complete`` or ``aborted`` (``run.abort_reason`` says why)."""
+
+
+class BetweenSegments(Subscriber):
+    """``inner`` told of a segment's rows when the segment ends (or the run stops), not while it runs: a paced
+    real-time loop is not held up by a file write (the HDF5 writer takes milliseconds per 1000 rows). A run cut
+    short by Ctrl-C, a signal or a safety stop still gets every row to ``inner``; a process killed outright loses
+    the segment it was in."""
+
+    def __init__(self, inner: Subscriber) -> None:
+        self.inner = inner
+        self._pending: list[tuple[Segment, int, int]] = []
+
+    def __getattr__(self, name: str) -> Any:  # the writer's path, created, ... as the CLI asks for them
+        return getattr(self.inner, name)
+
+    def _flush(self, run: Run) -> None:
+        pending, self._pending = self._pending, []
+        for seg, lo, hi in pending:
+            self.inner.rows(run, seg, lo, hi)
+
+    def start(self, run: Run) -> None:
+        self.inner.start(run)
+
+    def segment_start(self, run: Run, seg: Segment) -> None:
+        self._flush(run)
+        self.inner.segment_start(run, seg)
+
+    def rows(self, run: Run, seg: Segment, lo: int, hi: int) -> None:
+        self._pending.append((seg, lo, hi))
+
+    def segment_end(self, run: Run, seg: Segment) -> None:
+        self._flush(run)
+        self.inner.segment_end(run, seg)
+
+    def update(self, run: Run, path: str, attrs: Mapping[str, Any], data: Mapping[str, tuple[np.ndarray, str]]) -> None:
+        self._flush(run)
+        self.inner.update(run, path, attrs, data)
+
+    def stop(self, run: Run) -> None:
+        self._flush(run)
+        self.inner.stop(run)
 
 
 @dataclass

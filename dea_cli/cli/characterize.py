@@ -19,6 +19,7 @@ from .common import (
     OutOpt,
     PlotOpt,
     ProfileOpt,
+    RealtimeOpt,
     SeedOpt,
     SetOpt,
     _case,
@@ -30,7 +31,7 @@ from .common import (
     save_figures,
 )
 from .console import ProgressBar, console
-from .tables import sinusoid_table, sweep_table
+from .tables import realtime_line, sinusoid_table, sweep_table
 
 
 def _report(run: Run, path: Path, plot: bool, fmt: str, dpi: float) -> None:
@@ -42,6 +43,8 @@ def _report(run: Run, path: Path, plot: bool, fmt: str, dpi: float) -> None:
     else:
         console.print(sinusoid_table(sinusoid_summary(run), f"{name}: sinusoidal voltages, eq. (32)"))
     console.print(f"run file: {path}")
+    if line := realtime_line(run):
+        console.print(line)
     if plot:
         save_figures(run.plot(), path, fmt, dpi)
 
@@ -55,6 +58,7 @@ def sweep(
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
+    realtime: RealtimeOpt = False,
     out: OutOpt = Path("runs"),
     axis: AxisOpt = None,
     plot: PlotOpt = True,
@@ -68,7 +72,7 @@ def sweep(
     writer = run_writer(out, "sweep", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"sweep {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
-        run = run_sweep(c, axis, backend=backend, command=_command(), subscribers=[writer, bar])
+        run = run_sweep(c, axis, backend=backend, realtime=realtime, command=_command(), subscribers=[writer, bar])
     _report(run, writer.path, plot, fmt, dpi)
 
 
@@ -82,6 +86,7 @@ def sinusoid(
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
+    realtime: RealtimeOpt = False,
     out: OutOpt = Path("runs"),
     axis: AxisOpt = None,
     plot: PlotOpt = True,
@@ -96,5 +101,6 @@ def sinusoid(
     writer = run_writer(out, "sinusoid", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"sinusoid {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
-        run = run_sinusoid(c, axes=axis, backend=backend, command=_command(), subscribers=[writer, bar])
+        subs = [writer, bar]
+        run = run_sinusoid(c, axes=axis, backend=backend, realtime=realtime, command=_command(), subscribers=subs)
     _report(run, writer.path, plot, fmt, dpi)

@@ -59,6 +59,9 @@ ProfileOpt = Annotated[
 ]
 BackendOpt = Annotated[str, typer.Option("--backend", help="rig backend (`dea backends` lists them)")]
 SeedOpt = Annotated[int | None, typer.Option("--seed", help="seed of the simulated sensor noise")]
+RealtimeOpt = Annotated[
+    bool, typer.Option("--realtime", help="pace every sample on the clock (rig.realtime), record its timing")
+]
 OutOpt = Annotated[Path, typer.Option("--out", help="directory for the run file and figures (or a .h5 path)")]
 AxisOpt = Annotated[list[str] | None, typer.Option("--axis", help="excite only this axis (repeatable)")]
 PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="write the figures beside the run file")]

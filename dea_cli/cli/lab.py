@@ -26,6 +26,7 @@ from .common import (
     OutOpt,
     PlotOpt,
     ProfileOpt,
+    RealtimeOpt,
     SeedOpt,
     SetOpt,
     _case,
@@ -40,7 +41,7 @@ from .common import (
     write_new,
 )
 from .console import ProgressBar, console, err_console
-from .tables import control_table, identify_tables, track_table
+from .tables import control_table, identify_tables, realtime_line, track_table
 
 
 def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: str = "eerlsmc") -> CaseConfig:
@@ -122,7 +123,7 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
     write_new(model_path, report.model_yaml)
     console.print("identified model (drops into a config's axes):")
     console.print(report.model_yaml, markup=False, highlight=False)
-    console.print(f"run file: {path}\nmodel:    {model_path}")
+    _say_run_file(path, report.run, f"\nmodel:    {model_path}")
     if write_config is not None:
         write_new(write_config, report.identified.to_yaml())
         console.print(f"config:   {write_config}")
@@ -130,6 +131,13 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
 
 def _stages(seconds: dict[str, float]) -> str:
     return ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items() if v >= 0.05) or "-"
+
+
+def _say_run_file(path: Path, run: Any, more: str = "") -> None:
+    """Where the run was written (and what else), and its real-time pacing when it was paced."""
+    console.print(f"run file: {path}{more}")
+    if line := realtime_line(run):
+        console.print(line)
 
 
 # long: the signature is the command's 20 options; the body is 30 lines
@@ -171,6 +179,7 @@ def identify(
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
+    realtime: RealtimeOpt = False,
     out: OutOpt = Path("runs"),
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
@@ -202,6 +211,7 @@ def identify(
             storage=storage,
             study_name=study_name,
             backend=backend,
+            realtime=realtime,
             command=_command(),
             subscribers=[writer, bar],
             trials_progress=bars,
@@ -257,6 +267,7 @@ def control(
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
+    realtime: RealtimeOpt = False,
     out: OutOpt = Path("runs"),
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
@@ -292,11 +303,12 @@ def control(
             frequencies=freq,
             model=mc,
             backend=backend,
+            realtime=realtime,
             command=_command(),
             subscribers=[writer, bar],
         )
     console.print(control_table(result.rows, c.name))
-    console.print(f"run file: {writer.path}")
+    _say_run_file(writer.path, result.run)
     if plot:
         save_figures(result.plot(), writer.path, fmt, dpi)
 
@@ -322,6 +334,7 @@ def track(
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
     seed: SeedOpt = None,
+    realtime: RealtimeOpt = False,
     out: OutOpt = Path("runs"),
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
@@ -345,6 +358,7 @@ def track(
             x_unit=x_unit,
             model=_model_case(c, model),
             backend=backend,
+            realtime=realtime,
             command=_command(),
             subscribers=[writer, bar],
         )
@@ -354,6 +368,6 @@ def track(
     console.print(track_table(r.run))
     if r.closure is not None:
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
-    console.print(f"run file: {path}")
+    _say_run_file(path, r.run)
     if plot:
         save_figures(r.plot(), path, fmt, dpi)

@@ -88,6 +88,17 @@ class Sensor(Strict):
         return self
 
 
+class Realtime(Strict):
+    """How `--realtime` paces a loop and when it stops safely (dea_cli.rig.pacing)."""
+
+    spin_s: NonNeg = Field(0.002, le=1.0, description="spin on the clock for this last stretch of a sample, s")
+    late_after_s: Pos | None = Field(None, description="a sample ending later than this is late, s (default Ts/2)")
+    max_late_fraction: float = Field(
+        0.01, gt=0, le=1, description="stop safely when more of the last `window` samples were late"
+    )
+    window: int = Field(1000, ge=10, le=1_000_000, description="samples the late fraction is counted over")
+
+
 class RigSection(Strict):
     """The rig as built: sampling, converters, amplifier, displacement sensor."""
 
@@ -96,6 +107,7 @@ class RigSection(Strict):
     adc: Converter = Converter()
     amplifier: Amplifier = Amplifier()
     sensor: Sensor = Sensor()
+    realtime: Realtime = Realtime()
 
 
 class Axis(Strict):

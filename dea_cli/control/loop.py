@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import DeaError
 from ..results import Run, Segment, Subscriber
 from ..rig import Reading, SafeRig
+from ..rig.pacing import segment_timing
 from ..signals.reference import Reference
 from .controllers import ControlInput, Controller
 from .observer import RheologicalObserver
@@ -85,6 +86,7 @@ def run_closed_loop(
             if stopped is not None:
                 raise stopped
             r = nxt
+        seg.attrs.update(segment_timing(seg, rig.Ts))
         seg.close()
     finally:
         rig.safe_stop()

@@ -220,7 +220,10 @@ class RunFileWriter(Subscriber):
 
     def segment_end(self, run: Run, seg: Segment) -> None:
         def end() -> None:
-            self.file["segments"][seg.name].attrs["complete"] = seg.complete
+            g = self.file["segments"][seg.name]
+            for k, v in seg.attrs.items():  # also what was learned while it ran (e.g. its real-time summary)
+                g.attrs[k] = _attr(v)
+            g.attrs["complete"] = seg.complete
             self.file.flush()
 
         self._guarded(f"end of {seg.name}", end)

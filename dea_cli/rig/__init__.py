@@ -14,6 +14,7 @@ from typing import Any
 from ..errors import BackendError, DeaError
 from ..limits import check_seed
 from .base import Block, Channel, Reading, Rig
+from .pacing import PacedRig, RealtimePolicy
 from .safety import SafeRig
 
 __all__ = ["Block", "Channel", "Reading", "Rig", "SafeRig", "available_backends", "open_rig", "register_backend"]
@@ -48,7 +49,7 @@ def _load(name: str, target: str) -> Callable[..., Any]:
     return obj
 
 
-def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None) -> SafeRig:
+def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realtime: bool = False) -> SafeRig:
     """Open the rig of a validated case config behind the safety layer.
 
     Parameters
@@ -59,6 +60,9 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None) -> Saf
         A backend name (``sim``, or one registered in the entry-point group ``dea_cli.backends``).
     seed : int, optional
         Seed of the simulated sensor noise (default: the config's ``plant.seed``).
+    realtime : bool
+        Pace every sample on a monotonic clock (:class:`~dea_cli.rig.pacing.PacedRig`, policy ``rig.realtime``),
+        recording each one's wall time, compute time and lateness.
 
     Returns
     -------
@@ -84,4 +88,7 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None) -> Saf
     if channels != axes:
         rig.safe_stop()
         raise BackendError(f"backend {name!r} has channels {channels}, the config's axes are {axes}")
+    if realtime:
+        rt = case.rig.realtime
+        rig = PacedRig(rig, RealtimePolicy(rt.spin_s, rt.late_after_s, rt.max_late_fraction, rt.window))
     return SafeRig(rig, limits_kv=[a.voltage_limit_kv for a in case.axes])

@@ -65,6 +65,8 @@ class SafeRig(Rig):
     def _call(self, what: str, fn: object, *args: object) -> Reading:
         try:
             return fn(*args)  # type: ignore[operator]
+        except SafetyStop as e:  # a stop the backend itself called (e.g. real time lost)
+            raise self._stop(str(e)) from e
         except Exception as e:
             raise self._stop(f"backend {self.name!r} failed in {what}: {type(e).__name__}: {e}", BackendError) from e
 
@@ -132,7 +134,7 @@ class SafeRig(Rig):
         safe = self.limited(u)
         try:
             b = self._call("play_block", self.backend.play_block, safe)
-        except BackendError as e:  # the rows the backend played before it failed are still the run's
+        except (BackendError, SafetyStop) as e:  # the rows the backend played before it failed or stopped are kept
             played_block = getattr(e.__cause__, "block", None)
             if played_block is not None:
                 self._count_played(safe, u, played_block.rows)

@@ -133,6 +133,9 @@ class SimRig(Rig):
         self._x = np.zeros(n)
         self._ok = np.zeros(n, dtype=np.bool_)
         self._nz = self.plant.n_units
+        drive(np.zeros(n), self.rp, np.zeros(n))  # compiled kernels loaded now, not on the first (paced) sample
+        self.stepper.step(np.zeros(n))
+        self.stepper.reset()
 
     @property
     def channels(self) -> tuple[Channel, ...]:

@@ -22,6 +22,7 @@ from ..errors import DeaError
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
 from ..rig import Block, Reading, SafeRig, open_rig
+from ..rig.pacing import segment_timing
 from ..signals import analysis
 from ..signals import excitation as signals
 from .recording import Recording, recording_subscribers
@@ -196,6 +197,7 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
                     seg.append(t=j * Ts, u_cmd=plan.u_cmd[j], u_sent=rig.last_sent, u=u0, x=r.x, **r.extras)
                     raise
             rig.safe_stop()
+            seg.attrs.update(segment_timing(seg, Ts))
             seg.close()
     finally:
         rig.safe_stop()
@@ -244,7 +246,7 @@ def record(case: CaseConfig, kind: str, plans: Sequence[SegmentPlan], **recordin
     planned = sum(len(p.u_cmd) for p in plans)
     check_samples(planned, f"the {kind} of {case.name} ({len(plans)} records)", MAX_RUN_SAMPLES)
     subs = recording_subscribers(recording)
-    with open_rig(case, backend, seed=seed) as rig:
+    with open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig:
         attrs = run_attrs(case, kind, backend, recording.get("command", ""), rig, seed)
         attrs["planned_samples"] = planned
         with Run(attrs, subs) as run:

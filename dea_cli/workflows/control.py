@@ -169,7 +169,7 @@ def run_control(
     attrs["planned_samples"] = len(case.axes) * (open_samples + len(controllers) * sum(per_axis_samples))
     check_samples(attrs["planned_samples"], f"the control run of {case.name}", MAX_RUN_SAMPLES)
     with (
-        open_rig(case, backend, seed=seed) as rig,
+        open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig,
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
         for i in range(len(case.axes)):

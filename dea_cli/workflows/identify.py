@@ -267,7 +267,7 @@ def run_identify(
     subs = recording_subscribers(recording)
     with Run(attrs, subs) as run:
         if files is None:
-            with open_rig(case, backend, seed=seed) as rig:
+            with open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig:
                 run.set_attrs(**E.rig_attrs(rig))
                 E.run_segments(rig, identify_plans(case), run)
         else:

@@ -136,7 +136,7 @@ def run_track(
     attrs["planned_samples"] = len(ref.x)
     seg_attrs = {"kind": "tracking", "controller": controller, "trajectory": traj, "lead_in_samples": n0}
     with (
-        open_rig(case, backend, seed=seed) as rig,
+        open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig,
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
         seg = run_closed_loop(rig, ctls, obs, ref, run, f"track_{Path(traj).stem}", seg_attrs)

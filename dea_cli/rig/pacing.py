@@ -1,0 +1,155 @@
+"""Real-time pacing of a rig (``--realtime``, issue 14): every sample ends at its instant on a monotonic clock.
+
+:class:`PacedRig` wraps a backend beneath the safety layer. Each ``make_step`` hands the command to the backend,
+then waits for the sample's end, ``t0 + (k + 1) Ts`` (t0: the first command after ``arm()``): it sleeps while more
+than ``spin_s`` remain
+(the OS wakes a sleeper late, by up to milliseconds on a shared machine) and spins on the clock for the rest. Every
+reading carries, recorded with the run: ``wall_s`` (its time since arm), ``compute_s`` (how long the caller took
+between the last reading and this command: observer and controller) and ``lateness_s`` (how late the wait ended
+after the sample's instant; a caller slower than Ts makes it late by the overrun). The policy stops safely when
+more than ``max_late_fraction`` of the last ``window`` samples were later than ``late_after_s`` (default Ts / 2).
+With the simulated backend this rehearses an experiment at its true pace; a hardware-timed backend keeps its own.
+While a segment runs, the objects alive at ``arm()`` are frozen out of the garbage collector (``gc.freeze``): a
+full collection over them takes milliseconds, and came every 4096 samples.
+"""
+
+from __future__ import annotations
+
+import gc
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import SafetyStop
+from .base import Channel, Reading, Rig
+
+__all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing"]
+
+_EXTRA_UNITS = {"wall_s": "s", "compute_s": "s", "lateness_s": "s"}
+
+
+@dataclass(frozen=True)
+class RealtimePolicy:
+    """How a paced loop waits and when it gives up (``rig.realtime`` in a config)."""
+
+    spin_s: float = 0.002  # spin (not sleep) for the last stretch of each sample; >= Ts: spin the whole period
+    late_after_s: float | None = None  # a sample later than this is late (default: Ts / 2)
+    max_late_fraction: float = 0.01  # stop safely when more of the last `window` samples were late
+    window: int = 1000
+
+
+def lateness_summary(lateness_s: np.ndarray, Ts: float, late_after_s: float | None = None) -> dict[str, float]:
+    """p50 / p99 / max lateness (s) and the count and fraction of samples later than ``late_after_s`` (Ts / 2)."""
+    lat = np.asarray(lateness_s, dtype=float)
+    limit = Ts / 2 if late_after_s is None else late_after_s
+    if lat.size == 0:
+        return {"samples": 0, "late_samples": 0, "late_fraction": 0.0, "p50_s": 0.0, "p99_s": 0.0, "max_s": 0.0}
+    late = int(np.sum(lat > limit))
+    return {
+        "samples": int(lat.size),
+        "late_samples": late,
+        "late_fraction": late / lat.size,
+        "p50_s": float(np.percentile(lat, 50)),
+        "p99_s": float(np.percentile(lat, 99)),
+        "max_s": float(lat.max()),
+    }
+
+
+def segment_timing(columns: Any, Ts: float, late_after_s: float | None = None) -> dict[str, float]:
+    """The ``realtime_*`` attributes of a recorded segment (``columns``: it, or any mapping of its columns): the
+    :func:`lateness_summary` of its ``lateness_s``
+    column (after the arm row), and the largest compute time; empty for a segment recorded without pacing."""
+    if "lateness_s" not in columns:
+        return {}
+    out = {f"realtime_{k}": v for k, v in lateness_summary(columns["lateness_s"][1:], Ts, late_after_s).items()}
+    compute = np.asarray(columns["compute_s"][1:], dtype=float)
+    out["realtime_compute_max_s"] = float(compute.max()) if compute.size else 0.0
+    return out
+
+
+class PacedRig(Rig):
+    """``backend`` paced in real time (see the module's docstring)."""
+
+    def __init__(self, backend: Rig, policy: RealtimePolicy = RealtimePolicy()) -> None:
+        self.backend, self.policy = backend, policy
+        self.name = backend.name
+        self.extra_units = {**backend.extra_units, **_EXTRA_UNITS}
+        self._late_after = policy.late_after_s if policy.late_after_s is not None else backend.Ts / 2
+        self._t0 = self._last = 0
+        self._k = 0
+        self._recent: deque[bool] = deque(maxlen=policy.window)
+        self.lateness: list[float] = []  # since the last arm()
+
+    @property
+    def channels(self) -> tuple[Channel, ...]:
+        return self.backend.channels
+
+    @property
+    def Ts(self) -> float:
+        return self.backend.Ts
+
+    def info(self) -> dict[str, str | float | int]:
+        p = self.policy
+        facts = {"realtime": 1, "realtime_spin_s": p.spin_s, "realtime_late_after_s": self._late_after}
+        return {**self.backend.info(), **facts}
+
+    def _with(self, r: Reading, wall: float, compute: float, late: float) -> Reading:
+        extras = {**r.extras, "wall_s": np.array(wall), "compute_s": np.array(compute), "lateness_s": np.array(late)}
+        return Reading(r.x, r.u, r.in_range, extras)
+
+    def arm(self) -> Reading:
+        r = self.backend.arm()
+        gc.collect()  # the collector then skips every object alive now: a collection in the loop takes microseconds
+        gc.freeze()
+        self._t0 = self._last = time.perf_counter_ns()
+        self._k = 0
+        self._recent.clear()
+        self.lateness = []
+        return self._with(r, 0.0, 0.0, 0.0)
+
+    def make_step(self, u_kv: np.ndarray) -> Reading:
+        now = time.perf_counter_ns()
+        if self._k == 0:  # the clock starts with the first command (what ran since arm() was setting up)
+            self._t0 = self._last = now
+        compute = (now - self._last) * 1e-9
+        r = self.backend.make_step(u_kv)
+        self._k += 1
+        deadline = self._t0 + round(self._k * self.Ts * 1e9)
+        woke = self._wait_until(deadline)
+        self._last = time.perf_counter_ns()
+        late = (woke - deadline) * 1e-9
+        self.lateness.append(late)
+        self._recent.append(late > self._late_after)
+        self._check()
+        return self._with(r, (woke - self._t0) * 1e-9, compute, late)
+
+    def _wait_until(self, deadline: int) -> int:
+        """Sleep while more than ``spin_s`` remain, then spin; the clock when the wait ended (ns)."""
+        spin = round(self.policy.spin_s * 1e9)
+        now = time.perf_counter_ns()
+        if deadline - now > spin:
+            time.sleep((deadline - now - spin) * 1e-9)
+        while (now := time.perf_counter_ns()) < deadline:
+            pass
+        return now
+
+    def _check(self) -> None:
+        p = self.policy
+        if len(self._recent) < min(p.window, 100):
+            return
+        late = sum(self._recent)
+        if late > p.max_late_fraction * len(self._recent):
+            raise SafetyStop(
+                f"real time lost: {late} of the last {len(self._recent)} samples ended more than "
+                f"{self._late_after * 1e3:g} ms late (rig.realtime.max_late_fraction = {p.max_late_fraction:g})"
+            )
+
+    def safe_stop(self) -> None:
+        self.backend.safe_stop()
+        gc.unfreeze()
+
+    def close(self) -> None:
+        self.backend.close()

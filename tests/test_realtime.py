@@ -1,0 +1,78 @@
+"""`--realtime`: samples paced on the monotonic clock, each one's timing recorded and summarized, and the
+policy's safe stop when the loop cannot keep the pace (a backend slower than Ts)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import dea_cli.rig
+from dea_cli.cli import app
+from dea_cli.config import load_case
+from dea_cli.errors import SafetyStop
+from dea_cli.io.runfile import read_run
+from dea_cli.rig.sim import SimRig
+from dea_cli.signals import excitation as signals
+from dea_cli.workflows import characterize as E
+
+
+def _plan(case, seconds: float) -> list[E.SegmentPlan]:  # type: ignore[no-untyped-def]
+    t = signals.sample_times(seconds, case.rig.Ts)
+    u = signals.sinusoid_voltage(t, 1.0, 2.0, 2.0)[:, None]
+    return [E.SegmentPlan("paced", u, {"kind": "sinusoid"})]
+
+
+def test_a_paced_record_takes_its_real_duration_and_records_each_sample_timing() -> None:
+    case = load_case(case="conical")
+    t0 = time.perf_counter()
+    run = E.record(case, "sinusoid", _plan(case, 0.5), realtime=True)
+    elapsed = time.perf_counter() - t0
+    seg = run.segments[0]
+    assert elapsed >= 0.5 and seg.n == 500
+    wall = np.ravel(seg["wall_s"])
+    assert wall[0] == 0.0 and np.all(np.diff(wall[1:]) > 0)  # the clock's times, increasing
+    assert wall[-1] >= 0.498  # row k is read at the end of sample k-1: 499 samples of 1 ms
+    assert seg.units["lateness_s"] == "s" and np.all(np.ravel(seg["lateness_s"]) >= 0)
+    assert seg.attrs["realtime_samples"] == 499 and 0 <= seg.attrs["realtime_late_fraction"] <= 1
+    assert seg.attrs["realtime_p99_s"] <= seg.attrs["realtime_max_s"]
+    unpaced = E.record(case, "sinusoid", _plan(case, 0.5))
+    assert "lateness_s" not in unpaced.segments[0] and "realtime_samples" not in unpaced.segments[0].attrs
+
+
+class _Slow(SimRig):
+    """A backend that takes 3 ms per sample of 1 ms: no pacer can keep that."""
+
+    def make_step(self, u_kv: np.ndarray):  # type: ignore[no-untyped-def]
+        time.sleep(0.003)
+        return super().make_step(u_kv)
+
+
+def slow_rig(case, seed=None):  # type: ignore[no-untyped-def]
+    return _Slow(case, seed)
+
+
+def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setitem(dea_cli.rig._BUILTIN, "slow", f"{__name__}:slow_rig")
+    case = load_case(case="conical", overrides=["rig.realtime.window=10"])
+    with pytest.raises(SafetyStop, match="real time lost"):
+        E.record(case, "sinusoid", _plan(case, 2.0), backend="slow", realtime=True, path=tmp_path / "r.h5")
+    run = read_run(tmp_path / "r.h5")
+    seg = run.segments[0]
+    assert run.attrs["status"] == "aborted" and "real time lost" in run.attrs["abort_reason"]
+    assert 10 <= seg.n < 2000 and seg["u"][-1, 0] == 0.0  # the rows before the stop kept, then 0 kV
+    assert np.max(seg["lateness_s"]) > 0.5e-3
+
+
+def test_cli_track_realtime_prints_its_timing(tmp_path: Path) -> None:
+    res = CliRunner().invoke(
+        app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--realtime", "--no-plot", "--out",
+              str(tmp_path)],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "real time:" in res.output and "lateness p50" in res.output
+    seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
+    assert {"wall_s", "compute_s", "lateness_s"} <= set(seg.data) and seg.attrs["realtime_samples"] == seg.n - 1
