@@ -58,7 +58,8 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--case", default="conical")
     args = ap.parse_args()
-    case = load_case(case=args.case, overrides=[f"control.track_period_s={args.seconds / 2:g}"])
+    overrides = [f"control.track_period_s={args.seconds / 2:g}", "rig.realtime.max_late_fraction=1"]  # measure
+    case = load_case(case=args.case, overrides=overrides)
     Ts, spin = case.rig.Ts, case.rig.realtime.spin_s
     print(f"{args.case}: EERLSMC tracking a sine for {args.seconds:g} s at {1 / Ts:g} Hz, spin_s = {spin:g} s")
     for label, spin_s in (("bare loop, sleep then spin 150 us", 150e-6), (f"bare loop, spin_s = {spin:g}", spin)):

@@ -9,8 +9,8 @@ between the last reading and this command: observer and controller) and ``latene
 after the sample's instant; a caller slower than Ts makes it late by the overrun). The policy stops safely when
 more than ``max_late_fraction`` of the last ``window`` samples were later than ``late_after_s`` (default Ts / 2).
 With the simulated backend this rehearses an experiment at its true pace; a hardware-timed backend keeps its own.
-While a segment runs, the objects alive at ``arm()`` are frozen out of the garbage collector (``gc.freeze``): a
-full collection over them takes milliseconds, and came every 4096 samples.
+While a segment runs the garbage collector is off and the objects alive at ``arm()`` are frozen out of it
+(``gc.freeze``): a full collection over them took 1-2 ms, every 4096 samples; it is back on at ``safe_stop()``.
 """
 
 from __future__ import annotations
@@ -104,6 +104,8 @@ class PacedRig(Rig):
         r = self.backend.arm()
         gc.collect()  # the collector then skips every object alive now: a collection in the loop takes microseconds
         gc.freeze()
+        self._gc_was_on = gc.isenabled()
+        gc.disable()
         self._t0 = self._last = time.perf_counter_ns()
         self._k = 0
         self._recent.clear()
@@ -150,6 +152,9 @@ class PacedRig(Rig):
     def safe_stop(self) -> None:
         self.backend.safe_stop()
         gc.unfreeze()
+        if getattr(self, "_gc_was_on", False):
+            gc.enable()
+            self._gc_was_on = False
 
     def close(self) -> None:
         self.backend.close()
