@@ -39,6 +39,17 @@ def test_shipped_backends_keep_the_contract(backend: str, case_name: str) -> Non
     check_backend(factories[backend], case)
 
 
+def test_the_udp_backend_keeps_the_contract() -> None:
+    """Through `dea rig-serve` on the loopback (the reference real-time target)."""
+    from udpserve import serving
+
+    from dea_cli.rig.udp import UdpRig
+
+    case = load_case(case="conical")
+    with serving(seconds=60) as (port, _):
+        check_backend(lambda: UdpRig(case, "127.0.0.1", port), case)
+
+
 class _NonZeroAtRest(SimRig):
     def arm(self) -> Reading:
         r = super().arm()

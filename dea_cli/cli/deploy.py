@@ -1,4 +1,4 @@
-"""`dea export-controller`: from the simulator to a real-time target."""
+"""`dea export-controller`, `dea rig-serve`: from the simulator to a real-time target."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from ..interop.c_export import EXPORTABLE
 from .common import app, reports_errors, write_new
 from .console import console
 
-__all__ = ["export_controller"]
+__all__ = ["export_controller", "rig_serve"]
 
 
 def _source_case(source: Path, sets: list[str]) -> CaseConfig:
@@ -65,3 +65,42 @@ def export_controller(
     for name, text in files.items():
         write_new(out / name, text)
         console.print(str(out / name))
+
+
+@app.command(
+    "rig-serve",
+    epilog="Example: dea rig-serve configs/conical.yaml --port 47800   |   then, elsewhere: "
+    "dea track configs/conical.yaml --traj sine --backend udp",
+)
+@reports_errors
+def rig_serve(
+    config: Annotated[Path | None, typer.Argument(help="the case config whose simulated rig is served")] = None,
+    case: Annotated[str | None, typer.Option("--case", help="a packaged case instead of a config")] = None,
+    host: Annotated[str, typer.Option("--host", help="address to listen on")] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", min=0, max=65535, help="UDP port (0: any free one)")] = 47800,
+    watchdog: Annotated[
+        int, typer.Option("--watchdog-samples", min=1, help="0 kV after this many samples without a valid command")
+    ] = 20,
+    loss: Annotated[float, typer.Option("--loss", min=0.0, max=0.99, help="injected packet loss, 0-0.99")] = 0.0,
+    delay_ms: Annotated[float, typer.Option("--delay-ms", min=0.0, help="injected delay of readings, ms")] = 0.0,
+    jitter_ms: Annotated[float, typer.Option("--jitter-ms", min=0.0, help="injected jitter (uniform), ms")] = 0.0,
+    seconds: Annotated[float | None, typer.Option("--seconds", min=0.0, help="stop after this long")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="seed of the sensor noise and the injections")] = None,
+) -> None:
+    """Serve the simulated rig of a case over UDP in real time (dea-udp v1, dea_cli/rig/UDP_PROTOCOL.md): the reference
+    real-time I/O target of the `udp` backend, with its watchdog and optional injected loss, delay and jitter."""
+    import json
+
+    from ..rig.udp_server import RigServer
+
+    c = load_case(config, case=case)
+    server = RigServer(
+        c, host, port, watchdog_samples=watchdog, loss=loss, delay_s=delay_ms / 1e3, jitter_s=jitter_ms / 1e3, seed=seed
+    )
+    where = f"udp://{host}:{server.port}"
+    console.print(f"serving {c.name} on {where} at Ts = {c.rig.Ts:g} s (Ctrl-C stops)", soft_wrap=True)
+    try:
+        counters = server.serve(seconds)
+    finally:
+        server.close()
+    console.print(json.dumps(counters), markup=False, highlight=False, soft_wrap=True)

@@ -99,6 +99,15 @@ class Realtime(Strict):
     window: int = Field(1000, ge=10, le=1_000_000, description="samples the late fraction is counted over")
 
 
+class UdpLink(Strict):
+    """Where the `udp` backend finds its real-time I/O target (dea-udp v1), and when it gives up."""
+
+    host: str = Field("127.0.0.1", min_length=1, description="the target's address")
+    port: int = Field(47800, ge=1, le=65535, description="the target's UDP port")
+    timeout_samples: float = Field(3.0, gt=0, le=1000, description="wait this many samples for a reading")
+    max_lost: int = Field(10, ge=1, le=100000, description="stop safely after this many readings lost in a row")
+
+
 class RigSection(Strict):
     """The rig as built: sampling, converters, amplifier, displacement sensor."""
 
@@ -108,6 +117,7 @@ class RigSection(Strict):
     amplifier: Amplifier = Amplifier()
     sensor: Sensor = Sensor()
     realtime: Realtime = Realtime()
+    udp: UdpLink = UdpLink()
 
 
 class Axis(Strict):

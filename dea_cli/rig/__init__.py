@@ -20,7 +20,7 @@ from .safety import SafeRig
 __all__ = ["Block", "Channel", "Reading", "Rig", "SafeRig", "available_backends", "open_rig", "register_backend"]
 
 GROUP = "dea_cli.backends"
-_BUILTIN = {"sim": "dea_cli.rig.sim:open_sim_rig"}
+_BUILTIN = {"sim": "dea_cli.rig.sim:open_sim_rig"}  # `udp` is registered through the entry points (pyproject)
 
 
 def register_backend(name: str, target: str | Callable[..., Any]) -> None:

@@ -1,0 +1,181 @@
+"""The reference real-time I/O target of the `udp` backend (`dea rig-serve`): the simulated rig of a case served
+over dea-udp v1, ticking on its own clock at Ts with a watchdog, and optional injected loss, delay and jitter.
+
+Each tick (sample k): the newest valid COMMAND that arrived since the last tick is applied (clamped to the
+channel limits); when none has for ``watchdog_samples`` ticks in a row, the outputs go to 0 kV (FLAG_WATCHDOG)
+until a valid command arrives; the plant advances one sample; a READING (sample counter k, the echoed sequence
+number of the command applied, x, u, in-range bits, flags) goes to the host that armed it. Packets that are
+malformed, fail their CRC, speak another version, or repeat an old sequence number (replays) are rejected and
+counted; STATS returns the counters as JSON.
+"""
+
+from __future__ import annotations
+
+import heapq
+import socket
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+
+from ..config.case import CaseConfig
+from . import udp_protocol as P
+from .sim import SimRig
+
+__all__ = ["RigServer"]
+
+
+class RigServer:
+    """``serve()`` the simulated rig of ``case`` on ``host:port`` (port 0: any free one, see :attr:`port`)."""
+
+    def __init__(
+        self,
+        case: CaseConfig,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        *,
+        watchdog_samples: int = 20,
+        loss: float = 0.0,
+        delay_s: float = 0.0,
+        jitter_s: float = 0.0,
+        seed: int | None = None,
+    ) -> None:
+        if watchdog_samples < 1 or not 0 <= loss < 1 or delay_s < 0 or jitter_s < 0:
+            raise ValueError("watchdog_samples >= 1, 0 <= loss < 1, delay and jitter >= 0")
+        self.rig = SimRig(case, seed)
+        self.Ts = case.rig.Ts
+        self.limits = np.array([a.voltage_limit_kv for a in case.axes])
+        self.watchdog, self.loss, self.delay, self.jitter = watchdog_samples, loss, delay_s, jitter_s
+        self.rng = np.random.default_rng(0 if seed is None else seed)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind((host, port))
+        self.sock.setblocking(False)
+        self.stats: Counter[str] = Counter()
+        self.peer: Any = None
+        self.armed = False
+        self.sample = 0
+        self.last_seq = 0  # the newest sequence number accepted (a replay is one at or below it)
+        self.applied_seq = 0
+        self.cmd = np.zeros(len(self.limits))
+        self.pending: np.ndarray | None = None
+        self.misses = 0
+        self._out: list[tuple[float, int, bytes]] = []  # delayed packets: (due, order, data)
+
+    @property
+    def port(self) -> int:
+        return int(self.sock.getsockname()[1])
+
+    def _send(self, data: bytes, now: float) -> None:
+        if self.peer is None:
+            return
+        if self.loss and self.rng.random() < self.loss:
+            self.stats["dropped_injected"] += 1
+            return
+        due = now + self.delay + (self.rng.uniform(0, self.jitter) if self.jitter else 0.0)
+        heapq.heappush(self._out, (due, self.stats["sent"] + len(self._out), data))
+        self._flush(now)
+
+    def _flush(self, now: float) -> None:
+        while self._out and self._out[0][0] <= now:
+            _, _, data = heapq.heappop(self._out)
+            try:
+                self.sock.sendto(data, self.peer)
+                self.stats["sent"] += 1
+            except OSError:
+                self.stats["send_errors"] += 1
+
+    def _receive(self, now: float) -> None:
+        while True:
+            try:
+                data, addr = self.sock.recvfrom(65536)
+            except (BlockingIOError, InterruptedError):
+                return
+            try:
+                p = P.parse(data)
+            except P.ProtocolError as e:
+                self.stats[f"rejected_{e.kind}"] += 1
+                continue
+            if p.type == P.STATS:
+                self.sock.sendto(P.pack(P.STATS_REPLY, p.seq, stats=self.counters()), addr)
+                continue
+            if p.type not in (P.ARM, P.COMMAND, P.STOP) or (p.type == P.COMMAND and len(p.values) != len(self.limits)):
+                self.stats["rejected_malformed"] += 1
+                continue
+            if self.loss and self.rng.random() < self.loss:
+                self.stats["dropped_injected"] += 1
+                continue
+            if p.seq <= self.last_seq and p.type != P.ARM:
+                self.stats["rejected_replay"] += 1
+                continue
+            self._accept(p, addr, now)
+
+    def _accept(self, p: P.Packet, addr: Any, now: float) -> None:
+        self.stats["received"] += 1
+        self.last_seq, self.peer = p.seq, addr
+        if p.type == P.ARM:
+            r = self.rig.arm()
+            self.armed, self.cmd[:], self.pending, self.misses = True, 0.0, None, 0
+            self.applied_seq = p.seq
+            self._send(P.pack_reading(p.seq, self.sample, r.x, r.u, r.in_range), now)
+        elif p.type == P.STOP:
+            self.cmd[:], self.pending = 0.0, None
+            self.applied_seq = p.seq
+        else:
+            self.pending = p.values
+            self.applied_seq = p.seq
+
+    def tick(self, now: float) -> None:
+        """One sample: apply the newest command (or hold it; the watchdog), advance the plant, send the reading."""
+        self._receive(now)
+        self._flush(now)
+        if not self.armed:
+            return
+        flags = 0
+        if self.pending is not None:
+            want = np.nan_to_num(self.pending, nan=0.0)
+            self.cmd = np.clip(want, 0.0, self.limits)
+            flags |= P.FLAG_CLAMPED if np.any(self.cmd != want) else 0
+            self.pending, self.misses = None, 0
+            self.stats["applied"] += 1
+        else:
+            self.misses += 1
+            self.stats["missed"] += 1
+            if self.misses >= self.watchdog:
+                if self.misses == self.watchdog:
+                    self.stats["watchdog_trips"] += 1
+                    self.stats["watchdog_sample"] = self.sample + 1  # the first sample at 0 kV
+                    self.stats["last_command_sample"] = self.sample + 1 - self.watchdog
+                self.cmd[:] = 0.0
+                flags |= P.FLAG_WATCHDOG
+        r = self.rig.make_step(self.cmd)
+        self.sample += 1
+        self.u_applied = r.u
+        self._send(P.pack_reading(self.applied_seq, self.sample, r.x, r.u, r.in_range, flags), now)
+
+    def counters(self) -> dict[str, Any]:
+        """What the target counted, and the voltage it applies now (kV)."""
+        return {**self.stats, "sample": self.sample, "misses": self.misses, "u_kv": self.cmd.tolist()}
+
+    def serve(self, seconds: float | None = None) -> dict[str, Any]:
+        """Tick at Ts on the monotonic clock (sleep, then spin the last 2 ms) for ``seconds`` (None: until Ctrl-C);
+        returns the counters."""
+        t0 = time.perf_counter()
+        k = 0
+        try:
+            while seconds is None or k * self.Ts < seconds:
+                k += 1
+                deadline = t0 + k * self.Ts
+                while (now := time.perf_counter()) < deadline:
+                    if deadline - now > 0.002:
+                        time.sleep(deadline - now - 0.002)
+                self.tick(now)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.cmd[:] = 0.0
+            self.rig.safe_stop()
+        return self.counters()
+
+    def close(self) -> None:
+        self.sock.close()

@@ -1,0 +1,107 @@
+"""The `udp` backend against `dea rig-serve` on the loopback (127.0.0.1 only, every server bounded by --seconds
+and a timeout): closed-loop tracking agrees with the in-process simulated rig, injected loss is survived and
+counted, a run of lost readings stops safely, the host killed with -9 is caught by the target's watchdog, and
+malformed, corrupt, replayed and wrong-version packets are rejected and counted."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+from udpserve import DEA, serving, stats
+
+from dea_cli.config import load_case
+from dea_cli.io.runfile import read_run
+from dea_cli.rig import udp_protocol as P
+from dea_cli.workflows.track import run_track
+
+TRACK = ["--set", "control.track_period_s=1"]  # 2 s lead-in + 2 cycles of 1 s: 4 s of samples
+
+
+def _track(port: int, tmp_path: Path, *more: str) -> subprocess.CompletedProcess[str]:
+    cmd = [*DEA, "track", "--case", "conical", "--traj", "sine", *TRACK, "--set", f"rig.udp.port={port}", *more]
+    return subprocess.run([*cmd, "--backend", "udp", "--no-plot", "--out", str(tmp_path)], capture_output=True,
+                          text=True, timeout=120)  # fmt: skip
+
+
+def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> None:
+    with serving() as (port, _):
+        res = _track(port, tmp_path)
+        assert res.returncode == 0, res.stdout + res.stderr
+        served = stats(port)
+    seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
+    local = run_track(load_case(case="conical", overrides=TRACK[1:]), "sine").segment
+    assert seg.n == local.n and served["applied"] >= 0.99 * seg.n
+    noise = load_case(case="conical").plant.sensor.noise_std
+    diff = np.sqrt(np.mean((seg["x"] - local["x"]) ** 2))
+    assert diff < 10 * noise  # two noise draws and the samples the host was late for: measured ~1.5 um
+    e_udp = np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2))
+    e_local = np.sqrt(np.mean((local["x"] - local["x_r"])[2000:] ** 2))
+    assert e_udp < 2 * e_local + 2 * noise
+
+
+def test_one_percent_loss_is_survived_and_counted(tmp_path: Path) -> None:
+    with serving("--loss", "0.01", "--seed", "3") as (port, _):
+        res = _track(port, tmp_path)
+        assert res.returncode == 0, res.stdout + res.stderr
+        served = stats(port)
+    seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
+    lost = int(np.max(seg["udp_lost"]))
+    assert lost > 0 and served["dropped_injected"] > 0  # about 2% of 4000 round trips: a command or a reading
+    assert np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2)) < 20e-6
+
+
+def test_readings_lost_in_a_row_stop_the_run_safely(tmp_path: Path) -> None:
+    with serving("--loss", "0.6", "--seed", "1") as (port, _):
+        res = _track(port, tmp_path, "--set", "rig.udp.max_lost=4")
+    assert res.returncode == 2 and "readings in a row lost" in res.stderr + res.stdout
+    run = read_run(next(tmp_path.glob("*.h5")))
+    assert run.attrs["status"] == "aborted" and run.attrs["voltage_at_stop_kv"] == [0.0]
+
+
+def test_the_watchdog_zeroes_the_voltage_when_the_host_is_killed(tmp_path: Path) -> None:
+    with serving("--watchdog-samples", "20") as (port, _):
+        cmd = [*DEA, "track", "--case", "conical", "--traj", "sine", "--set", "control.track_period_s=30"]
+        host = subprocess.Popen([*cmd, "--set", f"rig.udp.port={port}", "--backend", "udp", "--no-plot", "--out",
+                                 str(tmp_path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+        try:
+            deadline = time.monotonic() + 30
+            while stats(port).get("applied", 0) < 3000 and time.monotonic() < deadline:  # well into the run
+                time.sleep(0.1)
+            before = stats(port)
+            assert before["u_kv"][0] > 0.5  # it was driving the actuator
+            os.kill(host.pid, signal.SIGKILL)
+            host.wait(timeout=10)
+            time.sleep(0.2)
+            after = stats(port)
+        finally:
+            host.kill()
+    assert after["watchdog_trips"] == before.get("watchdog_trips", 0) + 1 and after["u_kv"] == [0.0]
+    assert after["watchdog_sample"] - after["last_command_sample"] == 20
+
+
+def test_malformed_corrupt_replayed_and_foreign_packets_are_rejected_and_counted() -> None:
+    with serving() as (port, _), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.settimeout(1.0)
+        to = ("127.0.0.1", port)
+        s.sendto(P.pack(P.ARM, 100), to)
+        assert P.parse(s.recv(65536)).type == P.READING
+        good = P.pack(P.COMMAND, 101, np.array([1.0]))
+        s.sendto(good, to)
+        s.sendto(good, to)  # the same packet again: a replay
+        s.sendto(P.pack(P.COMMAND, 50, np.array([2.0])), to)  # an old sequence number
+        s.sendto(b"hello", to)  # too short
+        s.sendto(good[:-1] + bytes([good[-1] ^ 0xFF]), to)  # CRC broken
+        head = P._HEADER.pack(P.MAGIC, 2, P.COMMAND, 102, 1) + np.array([1.0], dtype="<f8").tobytes()
+        s.sendto(head + P._CRC.pack(zlib.crc32(head)), to)  # a version-2 packet, valid otherwise
+        s.sendto(P.pack(P.COMMAND, 103, np.array([1.0, 2.0])), to)  # two voltages for one channel
+        time.sleep(0.2)
+        st = stats(port)
+    assert st["rejected_replay"] == 2 and st["rejected_malformed"] == 2, st
+    assert st["rejected_crc"] == 1 and st["rejected_version"] == 1, st
