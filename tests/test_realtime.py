@@ -26,8 +26,11 @@ def _plan(case, seconds: float) -> list[E.SegmentPlan]:  # type: ignore[no-untyp
     return [E.SegmentPlan("paced", u, {"kind": "sinusoid"})]
 
 
+UNSTOPPED = ["rig.realtime.max_late_fraction=1"]  # paced, but never stopped by a busy machine (the policy: below)
+
+
 def test_a_paced_record_takes_its_real_duration_and_records_each_sample_timing() -> None:
-    case = load_case(case="conical")
+    case = load_case(case="conical", overrides=UNSTOPPED)
     t0 = time.perf_counter()
     run = E.record(case, "sinusoid", _plan(case, 0.5), realtime=True)
     elapsed = time.perf_counter() - t0
@@ -69,8 +72,8 @@ def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.
 
 def test_cli_track_realtime_prints_its_timing(tmp_path: Path) -> None:
     res = CliRunner().invoke(
-        app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--realtime", "--no-plot", "--out",
-              str(tmp_path)],
+        app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--set", UNSTOPPED[0], "--realtime",
+              "--no-plot", "--out", str(tmp_path)],
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     assert "real time:" in res.output and "lateness p50" in res.output

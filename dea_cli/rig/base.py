@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-__all__ = ["Block", "Channel", "Reading", "Rig"]
+__all__ = ["Block", "Channel", "Reading", "Rig", "RigWrapper"]
 
 
 @dataclass(frozen=True)
@@ -141,3 +141,23 @@ class Rig(ABC):
 
     def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
+
+
+class RigWrapper(Rig):
+    """A rig in front of another (the safety layer, the real-time pacer): its channels, Ts and facts are the
+    backend's."""
+
+    def __init__(self, backend: Rig) -> None:
+        self.backend = backend
+        self.name = backend.name
+
+    @property
+    def channels(self) -> tuple[Channel, ...]:
+        return self.backend.channels
+
+    @property
+    def Ts(self) -> float:
+        return self.backend.Ts
+
+    def info(self) -> dict[str, str | float | int]:
+        return self.backend.info()

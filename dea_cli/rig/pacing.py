@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import SafetyStop
-from .base import Channel, Reading, Rig
+from .base import Reading, Rig, RigWrapper
 
 __all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing"]
 
@@ -70,26 +70,18 @@ def segment_timing(columns: Any, Ts: float, late_after_s: float | None = None) -
     return out
 
 
-class PacedRig(Rig):
+class PacedRig(RigWrapper):
     """``backend`` paced in real time (see the module's docstring)."""
 
     def __init__(self, backend: Rig, policy: RealtimePolicy = RealtimePolicy()) -> None:
-        self.backend, self.policy = backend, policy
-        self.name = backend.name
+        super().__init__(backend)
+        self.policy = policy
         self.extra_units = {**backend.extra_units, **_EXTRA_UNITS}
         self._late_after = policy.late_after_s if policy.late_after_s is not None else backend.Ts / 2
         self._t0 = self._last = 0
         self._k = 0
         self._recent: deque[bool] = deque(maxlen=policy.window)
         self.lateness: list[float] = []  # since the last arm()
-
-    @property
-    def channels(self) -> tuple[Channel, ...]:
-        return self.backend.channels
-
-    @property
-    def Ts(self) -> float:
-        return self.backend.Ts
 
     def info(self) -> dict[str, str | float | int]:
         p = self.policy

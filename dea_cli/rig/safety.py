@@ -7,12 +7,12 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import BackendError, SafetyStop
-from .base import Block, Channel, Reading, Rig
+from .base import Block, Reading, Rig, RigWrapper
 
 __all__ = ["SafeRig"]
 
 
-class SafeRig(Rig):
+class SafeRig(RigWrapper):
     """Wraps a backend: clamps every command to ``[0, limit]`` and stops on anything unsafe.
 
     The limit of a channel is the lower of what the backend reports and ``limits_kv`` (the config's
@@ -24,8 +24,7 @@ class SafeRig(Rig):
     """
 
     def __init__(self, backend: Rig, limits_kv: Sequence[float] | None = None) -> None:
-        self.backend = backend
-        self.name = backend.name
+        super().__init__(backend)
         self.extra_units = backend.extra_units
         reported = np.array([c.voltage_limit_kv for c in backend.channels], dtype=float)
         if np.any(~np.isfinite(reported)) or np.any(reported <= 0):
@@ -42,19 +41,8 @@ class SafeRig(Rig):
         self._stopped: str | None = None
 
     @property
-    def channels(self) -> tuple[Channel, ...]:
-        return self.backend.channels
-
-    @property
-    def Ts(self) -> float:
-        return self.backend.Ts
-
-    @property
     def limits_kv(self) -> np.ndarray:
         return self._limits.copy()
-
-    def info(self) -> dict[str, str | float | int]:
-        return self.backend.info()
 
     def _stop(self, reason: str, error: type[Exception] = SafetyStop) -> Exception:
         """Zero the outputs, latch, and build the exception to raise."""

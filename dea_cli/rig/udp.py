@@ -30,26 +30,20 @@ class UdpRig(Rig):
 
     name = "udp"
     extra_units: ClassVar[dict[str, str]] = {"udp_lost": "count", "udp_sample": "count"}
+    channels: tuple[Channel, ...] = ()  # plain attributes implement the contract's abstract properties
+    Ts: float = 0.0
 
     def __init__(self, case: CaseConfig, host: str, port: int, timeout_samples: float = 3.0, max_lost: int = 10):
-        self._channels = tuple(Channel(a.name, a.voltage_limit_kv) for a in case.axes)
-        self._Ts = case.rig.Ts
+        self.channels = tuple(Channel(a.name, a.voltage_limit_kv) for a in case.axes)
+        self.Ts = case.rig.Ts
         self.target = (host, port)
-        self.timeout, self.max_lost = timeout_samples * self._Ts, max_lost
+        self.timeout, self.max_lost = timeout_samples * self.Ts, max_lost
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.connect(self.target)
         self.seq = 0
         self.lost = self.consecutive = 0
         self.rejected: dict[str, int] = {}
         self._last: Reading | None = None
-
-    @property
-    def channels(self) -> tuple[Channel, ...]:
-        return self._channels
-
-    @property
-    def Ts(self) -> float:
-        return self._Ts
 
     def info(self) -> dict[str, str | float | int]:
         return {"udp_target": f"{self.target[0]}:{self.target[1]}", "udp_protocol_version": P.VERSION}
@@ -77,7 +71,7 @@ class UdpRig(Rig):
             except P.ProtocolError as e:
                 self.rejected[e.kind] = self.rejected.get(e.kind, 0) + 1
                 continue
-            if p.type == P.READING and p.seq == seq and p.x is not None and len(p.x) == len(self._channels):
+            if p.type == P.READING and p.seq == seq and p.x is not None and len(p.x) == len(self.channels):
                 return p
         return None
 

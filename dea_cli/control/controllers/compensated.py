@@ -110,7 +110,7 @@ class CompensatedSMC(SlidingModeController):
         return u
 
 
-ADAPT_RATE = 20.0
+ADAPT_RATE = 5.0
 """Default adaptation rate of the adaptive variant, 1/s (its estimates settle in about 1 / rate)."""
 
 
