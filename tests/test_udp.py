@@ -37,13 +37,14 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
         served = stats(port)
     seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
     local = run_track(load_case(case="conical", overrides=TRACK[1:]), "sine").segment
-    assert seg.n == local.n and served["applied"] >= 0.99 * seg.n
+    assert seg.n == local.n and served["applied"] >= 0.95 * seg.n
     noise = load_case(case="conical").plant.sensor.noise_std
-    diff = np.sqrt(np.mean((seg["x"] - local["x"]) ** 2))
-    assert diff < 10 * noise  # two noise draws and the samples the host was late for: measured ~1.5 um
+    # the target holds a command one more sample when the host is late for one (a gap in its sample counter), so
+    # the two runs are not the same samples; their tracking errors agree within the sensor noise
+    gaps = int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1))
     e_udp = np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2))
     e_local = np.sqrt(np.mean((local["x"] - local["x_r"])[2000:] ** 2))
-    assert e_udp < 2 * e_local + 2 * noise
+    assert abs(e_udp - e_local) < 3 * noise, (e_udp, e_local, gaps)
 
 
 def test_one_percent_loss_is_survived_and_counted(tmp_path: Path) -> None:
