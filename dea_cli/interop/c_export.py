@@ -24,6 +24,7 @@ EXPORTABLE = ("eerlsmc", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive")
 FIELDS = (
     *("Ts", "m", "eta0", "p", "q", "a", "b", "c", "xi", "lam", "K1", "K2", "alpha", "beta", "gamma", "omega"),
     *("w_scale", "u_max", "ab_alpha", "ab_beta", "l1", "l2", "l3", "lam_i", "adapt_rate", "adapt_lo", "adapt_hi"),
+    "adapt_n0",
 )
 """The scalar constants of an axis, in the order of the C struct."""
 
@@ -129,7 +130,7 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
             s->eso_v += p->Ts * (acc + p->l2 * err);
             s->eso_d += p->Ts * p->l3 * err;
             if (p->adapt_rate != 0.0) {{
-                double phi_c = s->u2_prev * g0, phi_p = p->p * x, n = phi_c * phi_c + phi_p * phi_p;
+                double phi_c = s->u2_prev * g0, phi_p = p->p * x, n = p->adapt_n0 + phi_c * phi_c + phi_p * phi_p;
                 if (n > 0.0) {{
                     double k = p->adapt_rate * p->Ts * s->eso_d / n;
                     s->theta_c = clamp(s->theta_c + k * phi_c, p->adapt_lo, p->adapt_hi);
@@ -206,6 +207,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC, obs: RheologicalObserver, n: int
         "l1": ctl.eso.l1 if dob else 0.0, "l2": ctl.eso.l2 if dob else 0.0, "l3": ctl.eso.l3 if dob else 0.0,
         "lam_i": ctl.lam_i if dob else 0.0, "adapt_rate": ctl.adapt_rate if dob else 0.0,
         "adapt_lo": ctl.adapt_bounds[0] if dob else 1.0, "adapt_hi": ctl.adapt_bounds[1] if dob else 1.0,
+        "adapt_n0": ctl.adapt_n0 if dob else 0.0,
     }  # fmt: skip
     pad = n - len(obs.k)
     arrays = [list(obs.k) + [0.0] * pad, list(obs.decay) + [0.0] * pad, list(obs.gain) + [0.0] * pad]

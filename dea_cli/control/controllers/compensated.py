@@ -58,6 +58,7 @@ class CompensatedSMC(SlidingModeController):
             rate = f"adapt_rate Ts = {g.adapt_rate * Ts:g}"
             raise ValueError(f"{rate}: the adaptation must be slower than the loop (allowed: < 0.1)")
         self.adapt_rate, self.adapt_bounds = g.adapt_rate, g.adapt_bounds
+        self.adapt_n0 = (0.1 * model.c * u_max_kv**2) ** 2  # a tenth of the largest force, squared (see _adapt)
         self._u2 = 0.0
         self._integral = 0.0
         self._started = False
@@ -93,12 +94,12 @@ class CompensatedSMC(SlidingModeController):
     def _adapt(self, phi_c: float, phi_p: float) -> None:
         """Normalized gradient descent of the ESO's residual force d^2 / 2 in the p and c estimates, projected on
         ``adapt_bounds``: with the residual written ``d = (theta_c - theta_c^) phi_c - (theta_p - theta_p^) phi_p
-        + rest``, ``theta_c^ += rate Ts d phi_c / n``, ``theta_p^ -= rate Ts d phi_p / n``, ``n = phi_c^2 +
+        + rest``, ``theta_c^ += rate Ts d phi_c / n``, ``theta_p^ -= rate Ts d phi_p / n``, ``n = n0 + phi_c^2 +
         phi_p^2``: the part of the model error that goes with U^2 g(x) and with p x moves into the estimates, at
-        ``rate`` (1/s, far slower than the observer), and the ESO keeps only the rest."""
-        n = phi_c * phi_c + phi_p * phi_p
-        if n <= 0.0:
-            return
+        ``rate`` (1/s, far slower than the observer), and the ESO keeps only the rest. ``n`` also holds ``n0 = (0.1 c
+        U_max^2)^2``, so near U = 0, x = 0 (regressors and residual both small, the residual mostly noise) a step
+        stays small instead of dividing noise by almost nothing."""
+        n = self.adapt_n0 + phi_c * phi_c + phi_p * phi_p
         k = self.adapt_rate * self.Ts * self.eso.d / n
         lo, hi = self.adapt_bounds
         self.theta_c = min(max(self.theta_c + k * phi_c, lo), hi)
