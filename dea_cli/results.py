@@ -70,9 +70,6 @@ class BetweenSegments(Subscriber):
         self.inner = inner
         self._pending: list[tuple[Segment, int, int]] = []
 
-    def __getattr__(self, name: str) -> Any:  # the writer's path, created, ... as the CLI asks for them
-        return getattr(self.inner, name)
-
     def _flush(self, run: Run) -> None:
         pending, self._pending = self._pending, []
         for seg, lo, hi in pending:

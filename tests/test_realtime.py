@@ -79,3 +79,17 @@ def test_cli_track_realtime_prints_its_timing(tmp_path: Path) -> None:
     assert "real time:" in res.output and "lateness p50" in res.output
     seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
     assert {"wall_s", "compute_s", "lateness_s"} <= set(seg.data) and seg.attrs["realtime_samples"] == seg.n - 1
+
+
+def test_the_garbage_collector_is_back_after_a_paced_segment_even_when_armed_twice() -> None:
+    import gc
+
+    from dea_cli.rig.pacing import PacedRig
+
+    rig = PacedRig(SimRig(load_case(case="conical")))
+    assert gc.isenabled()
+    rig.arm()
+    assert not gc.isenabled()
+    rig.arm()  # armed again before a stop: what the first arm() found is kept
+    rig.safe_stop()
+    assert gc.isenabled() and gc.get_freeze_count() == 0

@@ -24,13 +24,11 @@ def _source_case(source: Path, sets: list[str]) -> CaseConfig:
 
     from ..config.case import apply_overrides
     from ..io.runfile import read_run
+    from ..workflows.forces import run_case
     from ..workflows.identify import case_with_models
 
     run = read_run(source, with_data=False)
-    text = run.attrs.get("config_yaml")
-    if not text:
-        raise DataError(f"{source}: the run holds no config (config_yaml)")
-    case = CaseConfig.from_yaml(str(text), str(source))
+    case = run_case(run)
     if sets:
         data = apply_overrides(case.model_dump(mode="json"), sets)
         case = CaseConfig.from_yaml(yaml.safe_dump(data), f"{source} with --set")

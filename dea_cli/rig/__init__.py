@@ -89,6 +89,5 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realti
         rig.safe_stop()
         raise BackendError(f"backend {name!r} has channels {channels}, the config's axes are {axes}")
     if realtime:
-        rt = case.rig.realtime
-        rig = PacedRig(rig, RealtimePolicy(rt.spin_s, rt.late_after_s, rt.max_late_fraction, rt.window))
+        rig = PacedRig(rig, RealtimePolicy(**case.rig.realtime.model_dump()))
     return SafeRig(rig, limits_kv=[a.voltage_limit_kv for a in case.axes])

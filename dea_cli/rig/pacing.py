@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import SafetyStop
 from .base import Reading, Rig, RigWrapper
 
-__all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing"]
+__all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing", "wait_until"]
 
 _EXTRA_UNITS = {"wall_s": "s", "compute_s": "s", "lateness_s": "s"}
 
@@ -70,6 +70,17 @@ def segment_timing(columns: Any, Ts: float, late_after_s: float | None = None) -
     return out
 
 
+def wait_until(deadline_ns: int, spin_ns: int) -> int:
+    """Sleep while more than ``spin_ns`` remain before ``deadline_ns`` (time.perf_counter_ns), then spin; the clock
+    when the wait ended (ns)."""
+    now = time.perf_counter_ns()
+    if deadline_ns - now > spin_ns:
+        time.sleep((deadline_ns - now - spin_ns) * 1e-9)
+    while (now := time.perf_counter_ns()) < deadline_ns:
+        pass
+    return now
+
+
 class PacedRig(RigWrapper):
     """``backend`` paced in real time (see the module's docstring)."""
 
@@ -80,8 +91,9 @@ class PacedRig(RigWrapper):
         self._late_after = policy.late_after_s if policy.late_after_s is not None else backend.Ts / 2
         self._t0 = self._last = 0
         self._k = 0
-        self._recent: deque[bool] = deque(maxlen=policy.window)
-        self.lateness: list[float] = []  # since the last arm()
+        self._recent: deque[bool] = deque()  # late or not, the last `window` samples
+        self._late = 0  # how many of them were late
+        self._gc_paused = self._gc_was_on = False
 
     def info(self) -> dict[str, str | float | int]:
         p = self.policy
@@ -94,14 +106,15 @@ class PacedRig(RigWrapper):
 
     def arm(self) -> Reading:
         r = self.backend.arm()
-        gc.collect()  # the collector then skips every object alive now: a collection in the loop takes microseconds
-        gc.freeze()
-        self._gc_was_on = gc.isenabled()
-        gc.disable()
+        if not self._gc_paused:  # an arm() after arm() keeps what the first one found
+            gc.collect()  # the collector then skips every object alive now: a collection takes microseconds
+            gc.freeze()
+            self._gc_paused, self._gc_was_on = True, gc.isenabled()
+            gc.disable()
         self._t0 = self._last = time.perf_counter_ns()
         self._k = 0
         self._recent.clear()
-        self.lateness = []
+        self._late = 0
         return self._with(r, 0.0, 0.0, 0.0)
 
     def make_step(self, u_kv: np.ndarray) -> Reading:
@@ -112,29 +125,25 @@ class PacedRig(RigWrapper):
         r = self.backend.make_step(u_kv)
         self._k += 1
         deadline = self._t0 + round(self._k * self.Ts * 1e9)
-        woke = self._wait_until(deadline)
+        woke = wait_until(deadline, round(self.policy.spin_s * 1e9))
         self._last = time.perf_counter_ns()
         late = (woke - deadline) * 1e-9
-        self.lateness.append(late)
-        self._recent.append(late > self._late_after)
+        self._count(late > self._late_after)
         self._check()
         return self._with(r, (woke - self._t0) * 1e-9, compute, late)
 
-    def _wait_until(self, deadline: int) -> int:
-        """Sleep while more than ``spin_s`` remain, then spin; the clock when the wait ended (ns)."""
-        spin = round(self.policy.spin_s * 1e9)
-        now = time.perf_counter_ns()
-        if deadline - now > spin:
-            time.sleep((deadline - now - spin) * 1e-9)
-        while (now := time.perf_counter_ns()) < deadline:
-            pass
-        return now
+    def _count(self, late: bool) -> None:
+        """The sample into the window of the last ``window`` (a running count: no sum over the window per sample)."""
+        self._recent.append(late)
+        self._late += late
+        if len(self._recent) > self.policy.window:
+            self._late -= self._recent.popleft()
 
     def _check(self) -> None:
         p = self.policy
         if len(self._recent) < min(p.window, 100):
             return
-        late = sum(self._recent)
+        late = self._late
         if late > p.max_late_fraction * len(self._recent):
             raise SafetyStop(
                 f"real time lost: {late} of the last {len(self._recent)} samples ended more than "
@@ -143,10 +152,11 @@ class PacedRig(RigWrapper):
 
     def safe_stop(self) -> None:
         self.backend.safe_stop()
-        gc.unfreeze()
-        if getattr(self, "_gc_was_on", False):
-            gc.enable()
-            self._gc_was_on = False
+        if self._gc_paused:
+            gc.unfreeze()
+            if self._gc_was_on:
+                gc.enable()
+            self._gc_paused = False
 
     def close(self) -> None:
         self.backend.close()

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..config.case import CaseConfig
 from . import udp_protocol as P
+from .pacing import wait_until
 from .sim import SimRig
 
 __all__ = ["RigServer"]
@@ -150,7 +151,6 @@ class RigServer:
                 flags |= P.FLAG_WATCHDOG
         r = self.rig.make_step(self.cmd)
         self.sample += 1
-        self.u_applied = r.u
         self._send(P.pack_reading(self.applied_seq, self.sample, r.x, r.u, r.in_range, flags), now)
 
     def counters(self) -> dict[str, Any]:
@@ -160,16 +160,12 @@ class RigServer:
     def serve(self, seconds: float | None = None) -> dict[str, Any]:
         """Tick at Ts on the monotonic clock (sleep, then spin the last 2 ms) for ``seconds`` (None: until Ctrl-C);
         returns the counters."""
-        t0 = time.perf_counter()
+        t0 = time.perf_counter_ns()
         k = 0
         try:
             while seconds is None or k * self.Ts < seconds:
                 k += 1
-                deadline = t0 + k * self.Ts
-                while (now := time.perf_counter()) < deadline:
-                    if deadline - now > 0.002:
-                        time.sleep(deadline - now - 0.002)
-                self.tick(now)
+                self.tick(wait_until(t0 + round(k * self.Ts * 1e9), 2_000_000) * 1e-9)
         except KeyboardInterrupt:
             pass
         finally:

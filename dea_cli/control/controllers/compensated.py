@@ -71,16 +71,16 @@ class CompensatedSMC(SlidingModeController):
 
     def u_squared(self, s: ControlInput) -> float:
         mp, eso = self.model, self.eso
-        gain = self.theta_c * mp.actuation_gain(s.x)
+        g0 = mp.actuation_gain(s.x)
         if not self._started:
             eso.reset(s.x)
             self._started = True
         else:
             passive = mp.eta0 * eso.v + self.theta_p * mp.p * s.x + mp.q * s.x * s.x + s.viscoelastic
-            eso.make_step(s.x, self._u2 * gain - passive)
+            eso.make_step(s.x, self._u2 * (self.theta_c * g0) - passive)
             if self.adapt_rate:
-                self._adapt(self._u2 * mp.actuation_gain(s.x), mp.p * s.x)
-                gain = self.theta_c * mp.actuation_gain(s.x)
+                self._adapt(self._u2 * g0, mp.p * s.x)
+        gain = self.theta_c * g0
         e = s.x - s.x_r
         self._integral += e * self.Ts
         s2 = replace(s, v=eso.v, viscoelastic=s.viscoelastic + (self.theta_p - 1.0) * mp.p * s.x)
