@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dea_cli.config import load_case
-from dea_cli.rig.pacing import lateness_summary
+from dea_cli.rig.pacing import lateness_summary, wait_until
 from dea_cli.workflows.track import run_track
 
 
@@ -35,7 +35,7 @@ def show(what: str, lat: np.ndarray, Ts: float, compute_max: float | None = None
 
 
 def bare_loop(seconds: float, Ts: float, spin_s: float) -> np.ndarray:
-    """30 us of work per sample, paced like PacedRig: sleep until spin_s before the deadline, then spin."""
+    """30 us of work per sample, paced by PacedRig's wait: sleep until spin_s before the deadline, then spin."""
     n = int(seconds / Ts)
     lat = np.empty(n)
     t0 = time.perf_counter_ns()
@@ -44,12 +44,7 @@ def bare_loop(seconds: float, Ts: float, spin_s: float) -> np.ndarray:
         while time.perf_counter_ns() < end:
             pass
         deadline = t0 + round((k + 1) * Ts * 1e9)
-        now = time.perf_counter_ns()
-        if deadline - now > spin_s * 1e9:
-            time.sleep((deadline - now) * 1e-9 - spin_s)
-        while (now := time.perf_counter_ns()) < deadline:
-            pass
-        lat[k] = (now - deadline) * 1e-9
+        lat[k] = (wait_until(deadline, round(spin_s * 1e9)) - deadline) * 1e-9
     return lat
 
 
