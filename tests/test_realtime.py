@@ -93,3 +93,6 @@ def test_the_garbage_collector_is_back_after_a_paced_segment_even_when_armed_twi
     rig.arm()  # armed again before a stop: what the first arm() found is kept
     rig.safe_stop()
     assert gc.isenabled() and gc.get_freeze_count() == 0
+    rig.arm()
+    rig.close()  # closed without a stop (e.g. the contract checks' rigs)
+    assert gc.isenabled() and gc.get_freeze_count() == 0

@@ -159,4 +159,5 @@ class PacedRig(RigWrapper):
             self._gc_paused = False
 
     def close(self) -> None:
+        self.safe_stop()  # the collector back on too, also for a rig closed without a stop
         self.backend.close()
