@@ -6,8 +6,11 @@ Per case, every controller is built on the case's stock (Table I) model and its 
 Table IV / V frequencies on simulated plants that are not that model:
 - ``--plants`` plants with every eq. (4) parameter multiplied by exp(0.2 N(0,1)) (all at once, seeded);
 - p alone x0.8 and x1.2, c alone x0.8 and x1.2;
-- a drifting actuator: the stock plant whose actuation force rises by 25% with use (``plant.lab.<axis>.drift``,
-  time constant 5 s), over one 20 s record at 0.1 Hz and the others after it;
+- a drifting actuator: the stock plant whose actuation force rises and whose stiffness p falls with use
+  (``plant.lab.<axis>.drift``: gain +0.2, stiffness_gain -0.2, time constant 10 s, driven by the open loop's RMS
+  voltage), tracked for 60 s per frequency from rest (drift level 0): the worst e_rms over its 10 s windows
+  (a cycle at 0.1 Hz) against the paper's value (target: within it throughout for the adaptive variant), and the
+  drift reached over the last window;
 - the twin (the plant is the model), where no variant should be worse than the paper's law by more than 10%.
 References are built as a lab builds them: from the actuator's own 0.1 Hz open-loop range (a short open-loop run on
 the plant first), centred there, 80% of it, shrunk per frequency until the controller's model needs at most 90% of
@@ -24,9 +27,10 @@ import argparse
 import math
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.signal import lfilter
 
 from dea_cli.config import CASES, CaseConfig, load_case
 from dea_cli.control.controllers import CONTROLLERS
@@ -39,6 +43,7 @@ from dea_cli.workflows.references import after_first_cycle, tracking_reference
 from dea_cli.workflows.tune import _loop, perturbed_plants
 
 SPREAD, HALF, OFFSET_PCT, TWIN_SLACK = 0.2, 0.5, 0.2, 1.10
+DRIFTING, DRIFT_GAIN, DRIFT_TAU_S, DRIFT_RECORD_S, DRIFT_WINDOW_S = "drifting p -20%, c +20%", 0.2, 10.0, 60.0, 10.0
 
 
 @dataclass
@@ -47,6 +52,7 @@ class Cell:
 
     e_rms: float
     offset: float
+    drift: float = field(default=math.nan)  # drifting plant: the drift level reached over the last window
 
 
 def paper_e_rms(case: CaseConfig, axis: int) -> list[float]:
@@ -67,13 +73,34 @@ def scenarios(stock: CaseConfig, plants: int, seed: int) -> list[tuple[str, Case
             for ax in d["axes"]:
                 ax["model"][key] *= factor
             out.append((f"{key} x{factor:g}", CaseConfig.model_validate(d)))
-    d = twin.model_dump(mode="json")
-    u_d = stock.experiments.sinusoid.B1 + stock.experiments.sinusoid.B2
-    drift = {"gain": 0.25, "time_constant_s": 5.0, "voltage_kv": u_d}
-    d["plant"].update(profile="lab", lab={a["name"]: {"drift": drift} for a in d["axes"]})
-    out.append(("drifting c +25%", CaseConfig.model_validate(d)))
+    out.append((DRIFTING, drifting_plant(twin)))
     out.append(("twin", twin))
     return out
+
+
+def drifting_plant(twin: CaseConfig) -> CaseConfig:
+    """The twin whose c rises and p falls by DRIFT_GAIN at the drift level d = 1, which the open loop's RMS
+    voltage (eq. (32) at B1, B2) drives it to when held."""
+    si = twin.experiments.sinusoid
+    u_d = math.sqrt(si.B1**2 + si.B2**2 / 2)
+    drift = {"gain": DRIFT_GAIN, "stiffness_gain": -DRIFT_GAIN, "time_constant_s": DRIFT_TAU_S, "voltage_kv": u_d}
+    d = twin.model_dump(mode="json")
+    d["plant"].update(profile="lab", lab={a["name"]: {"drift": drift} for a in d["axes"]})
+    return CaseConfig.model_validate(d)
+
+
+def _fresh(plant: CaseConfig) -> CaseConfig:
+    """The drifting actuator as measured before it drifted (its range is measured fresh, then it drifts)."""
+    d = plant.model_dump(mode="json")
+    d["plant"]["profile"] = "twin"
+    return CaseConfig.model_validate(d)
+
+
+def drift_level(plant: CaseConfig, axis: int, u: np.ndarray) -> np.ndarray:
+    """The drift level d over a record of voltages (the plant's first-order law, from d = 0), for the report."""
+    e = plant.plant.lab[plant.axes[axis].name].drift
+    alpha = 1.0 - math.exp(-plant.rig.Ts / e.time_constant_s)
+    return lfilter([alpha], [1.0, alpha - 1.0], (u / e.voltage_kv) ** 2)
 
 
 def open_loop_range(plant: CaseConfig, axis: int) -> tuple[float, float]:
@@ -94,9 +121,9 @@ def run_plant(job: tuple[str, str, CaseConfig, Sequence[str]]) -> dict[tuple[int
     freqs = stock.control.frequencies_hz
     out: dict[tuple[int, str], list[Cell]] = {}
     for i in range(len(plant.axes)):
-        rng_m = open_loop_range(plant, i)
+        rng_m = open_loop_range(_fresh(plant) if _label == DRIFTING else plant, i)
         for f in freqs:
-            duration = max(2.0 / f, 3.0)
+            duration = DRIFT_RECORD_S if _label == DRIFTING else max(2.0 / f, 3.0)
             try:
                 ref, C1, _, _ = tracking_reference(stock, i, f, duration, rng_m)
             except Exception:  # no reference within the model's voltage limit at all
@@ -111,12 +138,29 @@ def run_plant(job: tuple[str, str, CaseConfig, Sequence[str]]) -> dict[tuple[int
                 if r.completed < len(ref.x):  # a safety stop (the stroke left the sensor's range)
                     out.setdefault((i, name), []).append(Cell(math.inf, math.inf))
                     continue
+                if _label == DRIFTING:
+                    out.setdefault((i, name), []).append(_drift_cell(plant, i, ref.x[:, i], r, f, C1))
+                    continue
                 xr, x = ref.x[keep, i], r.x[keep, i]
                 _, e_rms = prediction_errors(xr, x)
                 last = slice(len(ref.x) - int(round(1 / (f * stock.rig.Ts))), len(ref.x))
                 offset = 100 * float(np.mean(r.x[last, i] - ref.x[last, i])) / (2 * C1)
                 out.setdefault((i, name), []).append(Cell(e_rms, offset))
     return out
+
+
+def _drift_cell(plant: CaseConfig, axis: int, xr: np.ndarray, r: object, f: float, C1: float) -> Cell:
+    """The worst window of a drifting record after the first (e_rms, offset), and the drift level of the last."""
+    Ts = plant.rig.Ts
+    n = int(round(max(DRIFT_WINDOW_S, 1.0 / f) / Ts))
+    x = r.x[:, axis]  # type: ignore[attr-defined]
+    worst = Cell(0.0, 0.0)
+    for start in range(n, len(xr) - n + 1, n):
+        w = slice(start, start + n)
+        worst.e_rms = max(worst.e_rms, prediction_errors(xr[w], x[w])[1])
+        worst.offset = max(worst.offset, abs(100 * float(np.mean(x[w] - xr[w])) / (2 * C1)))
+    worst.drift = float(np.mean(drift_level(plant, axis, r.u[:, axis])[-n:]))  # type: ignore[attr-defined]
+    return worst
 
 
 def _feasible(plant: CaseConfig, axis: int, ref: object, f: float) -> bool:
@@ -165,6 +209,16 @@ def report(case_name: str, labels: list[str], results: list[dict], controllers: 
                 if lab == "twin" and name != controllers[0]:
                     worse = [c.e_rms > TWIN_SLACK * b.e_rms for c, b in zip(cells, base)]
                     flag = "  (worse than the paper's law by > 10%)" if any(worse) else ""
+                elif lab == DRIFTING:
+                    full = paper_e_rms(stock, i)
+                    flag = "  (within the paper throughout)" if all(c.e_rms <= e for c, e in zip(cells, full)) else ""
+                    d = [c.drift for c in cells if math.isfinite(c.drift)]
+                    flag += (
+                        f"  drift reached: c x{1 + DRIFT_GAIN * min(d):.3f}-{1 + DRIFT_GAIN * max(d):.3f}, p x"
+                        f"{1 - DRIFT_GAIN * min(d):.3f}-{1 - DRIFT_GAIN * max(d):.3f}"
+                        if d
+                        else ""
+                    )
                 elif lab != "twin":
                     flag = "  (within half the paper)" if all(c.e_rms <= h for c, h in zip(cells, half)) else ""
                 print(f"    {name:14s} {row}{flag}")

@@ -296,9 +296,17 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("case_name", "velocity"), [("conical", "alpha_beta"), ("2dof", "backward"), ("mes", "alpha_beta")]
+    ("case_name", "velocity", "controller"),
+    [
+        ("conical", "alpha_beta", "eerlsmc"),
+        ("2dof", "backward", "eerlsmc"),
+        ("mes", "alpha_beta", "eerlsmc"),
+        ("planar", "alpha_beta", "eerlsmc_xr"),
+    ],
 )
-def test_compiled_loop_reproduces_the_hal_loop_exactly(tmp_path: Path, case_name: str, velocity: str) -> None:
+def test_compiled_loop_reproduces_the_hal_loop_exactly(
+    tmp_path: Path, case_name: str, velocity: str, controller: str
+) -> None:
     from dea_cli.control.fastloop import fast_closed_loop
     from dea_cli.control.observer import make_velocity
     from dea_cli.rig.sim import SimRig
@@ -316,7 +324,7 @@ def test_compiled_loop_reproduces_the_hal_loop_exactly(tmp_path: Path, case_name
 
     def parts() -> tuple[list, list]:
         return (
-            [make_controller(case, i, "eerlsmc") for i in range(len(names))],
+            [make_controller(case, i, controller) for i in range(len(names))],
             [
                 RheologicalObserver(a.model.parameters(), TS, make_velocity(c.velocity, TS, c.velocity_bandwidth_hz))
                 for a in case.axes

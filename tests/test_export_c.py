@@ -67,6 +67,7 @@ def compile_controller(files: dict[str, str], where: Path) -> Path:
         ("planar", "eerlsmc_adaptive"),
         ("conical", "eerlsmc_dob_i"),
         ("2dof", "eerlsmc_dob"),
+        ("mes", "eerlsmc_xr"),
     ],
 )
 def test_the_c_controller_gives_the_python_commands(tmp_path: Path, case_name: str, controller: str) -> None:

@@ -16,7 +16,7 @@ EXTRA = [(40.0, 0.09), (20.0, 600.0)]  # (k, eta) per extra unit
 CUBIC = 6e7
 SECOND = (0.002, 30.0, 0.02)  # m2, k2, c2
 HYST = (150.0, 1e-4)  # stiffness, yield displacement
-DRIFT = (0.3, 2.0, 5.0)  # gain, time constant, voltage
+DRIFT = (0.3, 2.0, 5.0, -0.2)  # gain, time constant, voltage, stiffness gain
 
 
 def _plant_rhs(t: float, y: np.ndarray, mps: list[ModelParameters], u: np.ndarray, kappa: np.ndarray) -> np.ndarray:
@@ -37,7 +37,8 @@ def _plant_rhs(t: float, y: np.ndarray, mps: list[ModelParameters], u: np.ndarra
         z = ys[i, 2 : 2 + nz]
         y2, w2, h = ys[i, 2 + nz], ys[i, 3 + nz], ys[i, 4 + nz]
         spring2 = SECOND[1] * (x - y2) + SECOND[2] * (v - w2)
-        force = fa[i] + kappa[i] @ fa - mp.eta0 * v - mp.p * x - mp.q * x * x - CUBIC * x**3 - k @ z
+        p = mp.p * (1 + DRIFT[3] * ys[i, 5 + nz])
+        force = fa[i] + kappa[i] @ fa - mp.eta0 * v - p * x - mp.q * x * x - CUBIC * x**3 - k @ z
         force -= spring2 + HYST[0] * h
         beta = 1 / (2 * HYST[1])
         dy[i, 0], dy[i, 1] = v, force / mp.m
@@ -105,6 +106,19 @@ def test_the_drift_level_is_kept_when_the_actuator_is_brought_to_rest() -> None:
     assert abs(d - (1 - np.exp(-1))) < 1e-3
     st.reset()
     assert st.state[0, -1] == d and not st.state[0, :-1].any()
+
+
+def test_a_drifted_actuator_rests_where_its_drifted_force_meets_its_drifted_spring() -> None:
+    """Held at U until d -> 1: U^2 (a x^2 + b x + c)(1 + gain) = p (1 + stiffness_gain) x + q x^2 (no units)."""
+    mp = load_case(case="planar").axes[0].model.parameters()
+    bare = ModelParameters(mp.m, 5.0, mp.p, mp.q, mp.a, mp.b, mp.c, [], [])  # damped near critically
+    u_kv, drift = 4.0, (0.2, 0.5, 4.0, -0.2)
+    x = simulate_plant(PlantArrays.from_models([bare], drift=[drift]), np.full((8000, 1), u_kv), TS)[-1, 0, 0]
+    g, gp = 1 + drift[0], 1 + drift[3]
+    residual = u_kv**2 * (mp.a * x * x + mp.b * x + mp.c) * g - mp.p * gp * x - mp.q * x * x
+    assert abs(residual) < 1e-6 * mp.p * abs(x)
+    x0 = simulate_plant(PlantArrays.from_models([bare]), np.full((8000, 1), u_kv), TS)[-1, 0, 0]
+    assert x > 1.3 * x0  # a force 20% up on a spring 20% down: a real change, not rounding
 
 
 def test_twin_and_lab_plants_are_unchanged_by_the_new_effects() -> None:

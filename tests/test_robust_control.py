@@ -106,3 +106,60 @@ def test_a_variant_is_tuned_into_its_own_section() -> None:
     own = tuned.control.eerlsmc_dob["x"]
     assert own.omega_o == pytest.approx(r.gains["omega_o"]) and own.lam == pytest.approx(r.gains["lam"])
     assert tuned.control.eerlsmc["x"] == case.control.eerlsmc["x"]  # the paper's law keeps its gains
+
+
+def test_the_reference_spring_variant_evaluates_eq9_springs_on_x_r() -> None:
+    """eerlsmc_xr: eq. (9) written out with p x_r + q x_r^2; the rest (eta0 v, the units, the surface) on x."""
+    from dea_cli.control.controllers import ControlInput
+    from dea_cli.workflows.controllers import make_controller
+
+    case = load_case(case="planar")
+    ctl, mp = make_controller(case, 0, "eerlsmc_xr"), case.axes[0].model.parameters()
+    s = ControlInput(x=4.1e-4, v=2e-3, viscoelastic=0.01, x_r=3.9e-4, v_r=1e-3, a_r=0.2)
+    g = case.control.eerlsmc_xr["x"]
+    springs = mp.p * s.x_r + mp.q * s.x_r**2
+    f_hat = mp.eta0 * s.v + springs + s.viscoelastic + mp.m * (s.a_r - g.lam / g.xi * (s.v - s.v_r))
+    delta = g.xi * (s.v - s.v_r) + g.lam * (s.x - s.x_r)
+    sat = max(-1.0, min(1.0, delta / g.omega))
+    law = g.K2 * abs(delta) ** g.gamma / (g.alpha + (1 - g.alpha) * np.exp(-g.beta * abs(delta)))
+    u_r = -(g.K1 * delta + law * sat)
+    u2 = (f_hat + mp.m / g.xi * u_r) / (mp.a * s.x**2 + mp.b * s.x + mp.c)
+    assert ctl.u_squared(s) == pytest.approx(u2, rel=1e-12)
+
+
+def test_the_reference_spring_variant_keeps_a_softer_planar_dea_near_its_reference() -> None:
+    """Planar DEA, plant p 20% below the model: the paper's law cancels a spring that is not there and loses the
+    reference (above 50% e_rms); with the springs on x_r (its tuned gains) the actuator's own spring acts on the
+    error. On the twin it is no worse than the paper's law by more than 10% (compiled loop and HAL agree)."""
+    case = load_case(case="planar")
+    soft = _plant(case, "p", 0.8)
+    paper, xr = _e_rms(soft, case, "eerlsmc", 1.0)[0], _e_rms(soft, case, "eerlsmc_xr", 1.0)[0]
+    assert paper > 50 and xr < paper / 3
+    assert _e_rms(case, case, "eerlsmc_xr", 3.0)[0] <= 1.1 * _e_rms(case, case, "eerlsmc", 3.0)[0]
+
+
+def test_the_sampled_loop_check_predicts_which_gains_ring_with_the_springs_on_x_r() -> None:
+    """The spectral radius of the linearized sampled loop against the simulated loop, planar DEA with the springs
+    on x_r: the EERLSMC's gains with the alpha-beta velocity are refused with one clear error (radius 1.018), and
+    built past the check they do ring (tens of um); with the backward difference they pass and track (< 2 um)."""
+    from dea_cli.control.controllers import EERLSMC
+    from dea_cli.control.loop import run_closed_loop
+    from dea_cli.errors import DeaError
+    from dea_cli.rig import open_rig
+    from dea_cli.workflows.controllers import make_observers
+
+    case = load_case(case="planar")
+    g = case.control.retuned["x"]
+    sets = [f"control.eerlsmc_xr.x.{k}={getattr(g, k)}" for k in ("lam", "K1", "K2", "omega")]
+    ringing = load_case(case="planar", overrides=sets)
+    ref = tracking_reference(case, 0, 1.0, 3.0)[0]
+    with pytest.raises(DeaError, match=r"control\.eerlsmc_xr\.x\): the sampled loop .* spectral radius 1\.01"):
+        _loop(ringing, ringing, "eerlsmc_xr", ref)
+    gains = {**case.control.eerlsmc["x"].model_dump(exclude={"form"}), "lam": g.lam, "K1": g.K1, "K2": g.K2,
+             "omega": g.omega}  # fmt: skip
+    past = EERLSMC(case.axes[0].model.parameters(), **gains, u_max_kv=5.0, Ts=TS, spring_at="x_r")
+    with open_rig(case) as rig:
+        x = run_closed_loop(rig, [past], make_observers(case), ref)["x"][1000:, 0]
+    assert np.std(x - ref.x[1000:, 0]) > 20e-6
+    backward = load_case(case="planar", overrides=[*sets, "control.velocity=backward"])
+    assert np.std(_loop(backward, backward, "eerlsmc_xr", ref).x[1000:, 0] - ref.x[1000:, 0]) < 2e-6

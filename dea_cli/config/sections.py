@@ -203,11 +203,14 @@ class Hysteresis(Strict):
 
 
 class Drift(Strict):
-    """Slow drift of the actuation force with use (the film warms and softens): the level d follows
-    ``(U / voltage_kv)^2`` with the lag ``time_constant_s`` and is kept between records; the force is scaled by
-    ``1 + gain * d``."""
+    """Slow drift with use (the film warms and softens): the level d follows ``(U / voltage_kv)^2`` with the lag
+    ``time_constant_s`` and is kept between records; the actuation force is scaled by ``1 + gain * d`` and the
+    stiffness p by ``1 + stiffness_gain * d``."""
 
     gain: float = Field(ge=-0.9, le=10.0, description="fractional change of the actuation force at d = 1")
+    stiffness_gain: float = Field(
+        0.0, ge=-0.9, le=10.0, description="fractional change of the stiffness p at d = 1 (negative: softens)"
+    )
     time_constant_s: Pos = Field(description="s")
     voltage_kv: Pos = Field(description="voltage that, held, drives d to 1, kV")
 

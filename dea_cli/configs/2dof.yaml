@@ -81,6 +81,9 @@ control:                    # dea control / dea track (Section IV-B iii)
   retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
     x: {lam: 17.07, K1: 7.116, K2: 1.169, omega: 0.003278, source: "dea control configs/2dof.yaml --tune --tune-trials 150 (ensemble 6, spread 0.05)"}
     y: {lam: 16.9, K1: 152.3, K2: 0.07196, omega: 0.002238, source: "dea control configs/2dof.yaml --tune --tune-trials 150 (ensemble 6, spread 0.05)"}
+  eerlsmc_xr:               # spring terms of eq. (9) on x_r: lam, K1, K2, omega by `dea control configs/2dof.yaml --controller eerlsmc_xr --tune --tune-trials 150` (150 trials, ensemble 6, spread 0.05)
+    x: {lam: 19.02, K1: 101.1, K2: 5.798, omega: 0.06728, beta: 1.5, xi: 0.1, gamma: 0.09, alpha: 0.5, form: delta_rate}
+    y: {lam: 16.71, K1: 158, K2: 0.006841, omega: 0.01411, beta: 1.5, xi: 0.1, gamma: 0.09, alpha: 0.5, form: delta_rate}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 3313, ki: 3.313e+04, kd: 0.0}
     y: {kp: 3367, ki: 3.367e+04, kd: 0.0}

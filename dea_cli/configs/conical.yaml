@@ -67,6 +67,8 @@ control:                    # dea control / dea track (Section IV-B iii)
   gains: table_iii            # the set `--controller eerlsmc` uses (table_iii | retuned); Table III works on a 1 ms loop here (README): it stays selected
   retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
     x: {lam: 4.901, K1: 2.141, K2: 0.1826, omega: 0.0001813, source: "dea control configs/conical.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
+  eerlsmc_xr:               # spring terms of eq. (9) on x_r: lam, K1, K2, omega by `dea control configs/conical.yaml --controller eerlsmc_xr --tune` (60 trials, ensemble 6, spread 0.05)
+    x: {lam: 3.997, K1: 0.06876, K2: 0.3288, omega: 0.0003824, beta: 1.5, xi: 0.05, gamma: 0.05, alpha: 0.25, form: printed}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 5088, ki: 5.088e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it

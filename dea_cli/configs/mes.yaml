@@ -67,6 +67,8 @@ control:                    # dea control / dea track (Section IV-B iii)
   gains: retuned            # the set `--controller eerlsmc` uses (table_iii | retuned); Table III cannot meet Table IV on a 1 ms loop here (README): the retuned set is selected
   retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
     x: {lam: 124.1, K1: 28.7, K2: 9.645, omega: 0.04132, source: "dea control configs/mes.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
+  eerlsmc_xr:               # spring terms of eq. (9) on x_r: lam, K1, K2, omega by `dea control configs/mes.yaml --controller eerlsmc_xr --tune` (60 trials, ensemble 6, spread 0.05)
+    x: {lam: 121.7, K1: 50.6, K2: 14.28, omega: 0.08345, beta: 20, xi: 1, gamma: 0.01, alpha: 2, form: delta_rate}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 1320, ki: 1.32e+04, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it

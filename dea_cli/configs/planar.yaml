@@ -67,6 +67,8 @@ control:                    # dea control / dea track (Section IV-B iii)
   gains: retuned            # the set `--controller eerlsmc` uses (table_iii | retuned); Table III cannot meet Table IV on a 1 ms loop here (README): the retuned set is selected
   retuned:                  # lam, K1, K2, omega by `dea control --tune` on this Table I model (robust ensemble)
     x: {lam: 53.53, K1: 11.79, K2: 1.757, omega: 0.006998, source: "dea control configs/planar.yaml --tune (60 trials, ensemble 6, spread 0.05)"}
+  eerlsmc_xr:               # spring terms of eq. (9) on x_r: lam, K1, K2, omega by `dea control configs/planar.yaml --controller eerlsmc_xr --tune` (60 trials, ensemble 6, spread 0.05)
+    x: {lam: 56.96, K1: 2.51, K2: 1.123, omega: 0.01361, beta: 20, xi: 1, gamma: 0.01, alpha: 1.85, form: delta_rate}
   pid:                      # baseline gains on U^2 (kV^2 per m, per m s): 0.5 and 5 times p/c
     x: {kp: 2.034e+04, ki: 2.034e+05, kd: 0.0}
 plant:                      # the simulated rig (backend `sim`); hardware backends ignore it

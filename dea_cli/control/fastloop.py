@@ -51,7 +51,7 @@ def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
     law = ctl.law
     if not isinstance(law, EnhancedExponentialReachingLaw):
         raise ValueError("the compiled loop runs the EERLSMC reaching law only")
-    c = np.zeros(CtlSlot.U_MAX + 1)
+    c = np.zeros(len(CtlSlot) + CtlSlot.XI)
     c[: CtlSlot.XI] = ctl.model.scalars()  # m, eta0, p, q, a, b, c: the PlantSlot order
     for slot, value in (
         (CtlSlot.XI, ctl.xi),
@@ -64,6 +64,7 @@ def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
         (CtlSlot.OMEGA, law.omega),
         (CtlSlot.W_SCALE, ctl.w_scale),
         (CtlSlot.U_MAX, ctl.u_max),
+        (CtlSlot.SPRING_REF, float(ctl.spring_at == "x_r")),
     ):
         c[slot] = value
     return c

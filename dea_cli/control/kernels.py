@@ -44,6 +44,7 @@ class CtlSlot(IntEnum):
     OMEGA = 14
     W_SCALE = 15  # 1 (printed form) or m / xi (delta_rate form)
     U_MAX = 16  # the controller's voltage limit, kV
+    SPRING_REF = 17  # 1: eq. (9)'s spring terms p x + q x^2 on the reference x_r (0: on the measured x)
 
 
 C = CtlSlot
@@ -99,7 +100,8 @@ def eerl_reaching_law(delta, K1, K2, alpha, beta, gamma, omega):  # pragma: no c
 def eerlsmc_u_squared(c, x, v, visco, x_r, v_r, a_r):  # pragma: no cover - compiled
     """Eq. (12) for one axis with the parameter vector ``c`` (slots :class:`CtlSlot`): ``(U^2, delta)``."""
     delta = sliding_surface(c[C.XI], c[C.LAM], x, v, x_r, v_r)
-    f = equivalent_force(c[M.M], c[M.ETA0], c[M.P], c[M.Q], c[C.XI], c[C.LAM], x, v, visco, v_r, a_r)
+    xs = x_r if c[C.SPRING_REF] != 0.0 else x
+    f = equivalent_force(c[M.M], c[M.ETA0], c[M.P], c[M.Q], c[C.XI], c[C.LAM], xs, v, visco, v_r, a_r)
     ur = eerl_reaching_law(delta, c[C.K1], c[C.K2], c[C.ALPHA], c[C.BETA], c[C.GAMMA], c[C.OMEGA])
     return (f + c[C.W_SCALE] * ur) / actuation_gain(c[M.A], c[M.B], c[M.C], x), delta
 

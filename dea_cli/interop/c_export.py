@@ -1,7 +1,8 @@
 """The controller of a case as dependency-free C99 for a real-time target (issue 14): the observer of
 Proposition 3 (with its velocity estimator), the EERLSMC of eqs. (5)-(13) or one of its model-error variants
-(DOB, integral surface, adaptive p and c), and the clamp of U^2 to [0, U_max^2], with the model's parameters and
-the gains as constants. ``init / reset / step``, no allocation, no library beyond <math.h>.
+(spring terms on the reference, DOB, integral surface, adaptive p and c), and the clamp of U^2 to [0, U_max^2],
+with the model's parameters and the gains as constants. ``init / reset / step``, no allocation, no library
+beyond <math.h>.
 
 The C follows the Python controller operation by operation (same formulas, same order), so a recorded closed-loop
 run's inputs replayed through it give the Python commands to rounding (tested to 1e-9 relative). Nothing here
@@ -18,7 +19,7 @@ from ..workflows.controllers import make_controller, make_observers
 
 __all__ = ["EXPORTABLE", "controller_sources"]
 
-EXPORTABLE = ("eerlsmc", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive")
+EXPORTABLE = ("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive")
 """Controllers with a C twin (the EERLSMC's gain sets too: ``eerlsmc:table_iii``, ``eerlsmc:retuned``)."""
 
 FIELDS = (
@@ -63,7 +64,7 @@ SOURCE = """/* {banner} */
 
 typedef struct {{
     double {fields};
-    int n_units, alpha_beta, dob;
+    int n_units, alpha_beta, dob, spring_ref;
     double k[DEA_MAX_UNITS], decay[DEA_MAX_UNITS], gain[DEA_MAX_UNITS];
 }} dea_axis_params;
 
@@ -113,9 +114,9 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
     s->v_hat = v;
     for (j = 0; j < p->n_units; j++) s->z[j] = p->decay[j] * s->z[j] + p->gain[j] * v;  /* Proposition 3 */
     for (j = 0; j < p->n_units; j++) visco += p->k[j] * s->z[j];
-    if (!p->dob) {{  /* eqs. (5), (9), (12) */
-        double delta = p->xi * (v - v_r) + p->lam * (x - x_r);
-        double f_hat = p->eta0 * v + p->p * x + p->q * x * x + visco + p->m * (a_r - p->lam / p->xi * (v - v_r));
+    if (!p->dob) {{  /* eqs. (5), (9), (12); the spring terms on x, or on x_r (eerlsmc_xr) */
+        double delta = p->xi * (v - v_r) + p->lam * (x - x_r), xs = p->spring_ref ? x_r : x;
+        double f_hat = p->eta0 * v + p->p * xs + p->q * xs * xs + visco + p->m * (a_r - p->lam / p->xi * (v - v_r));
         u2 = (f_hat + p->w_scale * reaching_law(p, delta)) / (p->a * x * x + p->b * x + p->c);
     }} else {{  /* the EERLSMC with the extended-state observer's force error (and p, c estimates) */
         double g0 = p->a * x * x + p->b * x + p->c, gain = s->theta_c * g0, e, delta, f_hat, vis2;
@@ -212,7 +213,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC, obs: RheologicalObserver, n: int
     pad = n - len(obs.k)
     arrays = [list(obs.k) + [0.0] * pad, list(obs.decay) + [0.0] * pad, list(obs.gain) + [0.0] * pad]
     scalars = ", ".join(_num(values[f]) for f in FIELDS)
-    ints = f"{len(obs.k)}, {int(ab)}, {int(dob)}"
+    ints = f"{len(obs.k)}, {int(ab)}, {int(dob)}, {int(getattr(ctl, 'spring_at', 'x') == 'x_r')}"
     arr = ", ".join("{" + ", ".join(_num(v) for v in a) + "}" for a in arrays)
     return f"    {{{scalars},\n     {ints},\n     {arr}}}"
 

@@ -35,6 +35,7 @@ class PlantSlot(IntEnum):
     DRIFT = 13  # slow drift: fractional rise of the actuation force at drift level d = 1 (0: none)
     DRIFT_TAU = 14  # time constant of the drift level, s
     DRIFT_U = 15  # voltage that drives the drift level to 1 when held, kV
+    DRIFT_P = 16  # slow drift: fractional change of the stiffness p at drift level d = 1
 
 
 S = PlantSlot
@@ -54,18 +55,19 @@ def plant_derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - comp
     for i in range(n_axes):
         x = s[i, 0]
         fa[i] = u[i] * u[i] * actuation_gain(scal[i, S.A], scal[i, S.B], scal[i, S.C], x)
-        dg = scal[i, S.DRIFT]
-        if dg != 0.0:  # the actuator softens (or heats) with use: d follows (U / U_d)^2 with lag DRIFT_TAU
+        tau_d = scal[i, S.DRIFT_TAU]
+        if tau_d > 0.0:  # the actuator softens (or heats) with use: d follows (U / U_d)^2 with lag DRIFT_TAU
             d = s[i, 5 + nz]
-            fa[i] *= 1.0 + dg * d
+            fa[i] *= 1.0 + scal[i, S.DRIFT] * d
             r = u[i] / scal[i, S.DRIFT_U]
-            out[i, 5 + nz] = (r * r - d) / scal[i, S.DRIFT_TAU]
+            out[i, 5 + nz] = (r * r - d) / tau_d
         else:
             out[i, 5 + nz] = 0.0
     for i in range(n_axes):
         x = s[i, 0]
         v = s[i, 1]
-        f = fa[i] - scal[i, S.ETA0] * v - scal[i, S.P] * x - scal[i, S.Q] * x * x - scal[i, S.CUBIC] * x * x * x
+        p = scal[i, S.P] * (1.0 + scal[i, S.DRIFT_P] * s[i, 5 + nz])  # d stays 0 without drift
+        f = fa[i] - scal[i, S.ETA0] * v - p * x - scal[i, S.Q] * x * x - scal[i, S.CUBIC] * x * x * x
         for j in range(n_axes):
             if j != i:
                 f += kappa[i, j] * fa[j]

@@ -39,7 +39,8 @@ HYSTERESIS_MAX_SPEED = 0.3
 class PlantArrays:
     """Packed parameters of one or several coupled axes.
 
-    scal:  (axes, 16) columns ``m, eta0, p, q, a, b, c, cubic, m2, k2, c2, bw_k, bw_x, drift, drift_tau, drift_u``
+    scal:  (axes, 17) columns ``m, eta0, p, q, a, b, c, cubic, m2, k2, c2, bw_k, bw_x, drift, drift_tau, drift_u,
+           drift_p``
            (the slots of :class:`PlantSlot`)
     k, eta: (axes, nz) rheological units (a unit with k = 0 does nothing)
     kappa: (axes, axes) fraction of axis j's actuation force that acts on axis i (diagonal 0)
@@ -72,13 +73,14 @@ class PlantArrays:
         extra_units: Sequence[Sequence[tuple[float, float]]] | None = None,
         kappa: np.ndarray | None = None,
         hysteresis: Sequence[tuple[float, float]] | None = None,
-        drift: Sequence[tuple[float, float, float]] | None = None,
+        drift: Sequence[tuple[float, ...]] | None = None,
     ) -> PlantArrays:
         """Pack models (one per axis) and optional unmodeled effects.
 
         second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``; hysteresis: per
         axis the Bouc-Wen ``(stiffness N/m, yield displacement m)``; drift: per axis ``(fractional rise of the
-        actuation force, time constant s, voltage kV that drives it fully)``. Zeros switch an effect off.
+        actuation force, time constant s, voltage kV that drives it fully[, fractional change of p])``. Zeros
+        (a zero time constant for the drift) switch an effect off.
         """
         n = len(models)
         units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in enumerate(models)]
@@ -95,8 +97,8 @@ class PlantArrays:
                 scal[i, PlantSlot.M2 : PlantSlot.C2 + 1] = second_mode[i]
             if hysteresis and hysteresis[i][0] > 0:
                 scal[i, PlantSlot.BW_K : PlantSlot.BW_X + 1] = hysteresis[i]
-            if drift and drift[i][0] != 0:
-                scal[i, PlantSlot.DRIFT : PlantSlot.DRIFT_U + 1] = drift[i]
+            if drift and drift[i][1] > 0:
+                scal[i, PlantSlot.DRIFT : PlantSlot.DRIFT + len(drift[i])] = drift[i]
         kap = np.zeros((n, n)) if kappa is None else np.asarray(kappa, dtype=float).reshape(n, n)
         return cls(scal, k, eta, kap)
 
@@ -105,6 +107,7 @@ class PlantArrays:
         rate = 0.0
         for i in range(self.n_axes):
             m, eta0, p = self.scal[i, PlantSlot.M], self.scal[i, PlantSlot.ETA0], self.scal[i, PlantSlot.P]
+            p *= 1.0 + max(0.0, self.scal[i, PlantSlot.DRIFT_P])  # the stiffest the drift makes it (d <= ~1)
             units = [(kk, ee) for kk, ee in zip(self.k[i], self.eta[i]) if kk > 0]
             mp = ModelParameters(m, eta0, p, 0.0, 0.0, 0.0, 0.0, [u[0] for u in units], [u[1] for u in units])
             rate = max(rate, mp.fastest_mode()[0])
@@ -115,7 +118,7 @@ class PlantArrays:
             bk, bx = self.scal[i, PlantSlot.BW_K], self.scal[i, PlantSlot.BW_X]
             if bk > 0:  # the hysteretic spring, and h's own rate 2 beta |v| at the fastest stroke
                 rate = max(rate, math.sqrt((p + bk) / m), HYSTERESIS_MAX_SPEED / bx)
-            if self.scal[i, PlantSlot.DRIFT] != 0:
+            if self.scal[i, PlantSlot.DRIFT_TAU] > 0:  # d's own rate
                 rate = max(rate, 1.0 / self.scal[i, PlantSlot.DRIFT_TAU])
         return rate
 

@@ -90,7 +90,10 @@ def plant_arrays(case: CaseConfig) -> PlantArrays:
         extra_units=[[(u.k, u.eta) for u in e.extra_units] for e in eff],
         kappa=np.array(case.plant.coupling) if case.plant.coupling is not None else None,
         hysteresis=[(h.stiffness, h.yield_m) if (h := e.hysteresis) else (0.0, 0.0) for e in eff],
-        drift=[(d.gain, d.time_constant_s, d.voltage_kv) if (d := e.drift) else (0.0, 0.0, 0.0) for e in eff],
+        drift=[
+            (d.gain, d.time_constant_s, d.voltage_kv, d.stiffness_gain) if (d := e.drift) else (0.0, 0.0, 0.0, 0.0)
+            for e in eff
+        ],
     )
 
 

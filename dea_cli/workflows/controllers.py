@@ -84,10 +84,21 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     a = case.axes[axis]
     gains = controller_gains(case, axis, name)
     spec = controller_spec(name)
+    where = f"--controller {name}, axis {a.name} (control.{spec.gains_section}.{a.name})"
     try:
-        return spec.build(a.model.parameters(), gains, a.voltage_limit_kv, case.rig.Ts)
+        ctl = spec.build(a.model.parameters(), gains, a.voltage_limit_kv, case.rig.Ts)
     except ValueError as e:  # a stability condition checked at construction
-        raise DeaError(f"--controller {name}, axis {a.name} (control.{spec.gains_section}.{a.name}): {e}") from None
+        raise DeaError(f"{where}: {e}") from None
+    if isinstance(ctl, SlidingModeController) and ctl.spring_at == "x_r":  # nothing cancels the spring: check
+        c = control_section(case)
+        radius = ctl.sampled_loop_radius(make_velocity(c.velocity, case.rig.Ts, c.velocity_bandwidth_hz))
+        if not radius < 1.0:
+            raise DeaError(
+                f"{where}: the sampled loop linearized at rest has spectral radius {radius:.4g} with the "
+                f"{c.velocity} velocity estimator (allowed: < 1; it would ring): lower K1, K2 / omega or lambda, "
+                f"or tune them (--controller {name} --tune)"
+            )
+    return ctl
 
 
 def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller]:

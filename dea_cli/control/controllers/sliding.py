@@ -22,6 +22,8 @@ from pydantic import Field
 from ...model import ModelParameters
 from ...validated import Pos, Strict
 from .. import kernels as _k
+from ..observer import VelocityEstimator
+from ..stability import sampled_loop_radius
 from .base import ControlInput, Controller, ControllerSpec
 
 __all__ = [
@@ -39,6 +41,7 @@ __all__ = [
 ]
 
 Form = Literal["printed", "delta_rate"]
+SpringAt = Literal["x", "x_r"]
 
 
 class EerlsmcGains(Strict):
@@ -64,9 +67,12 @@ def sliding_surface(xi: float, lam: float, s: ControlInput) -> float:
     return float(_k.sliding_surface(xi, lam, s.x, s.v, s.x_r, s.v_r))
 
 
-def equivalent_force(mp: ModelParameters, xi: float, lam: float, s: ControlInput) -> float:
-    """Eq. (9): the force that makes delta' = 0 on the model."""
-    return float(_k.equivalent_force(mp.m, mp.eta0, mp.p, mp.q, xi, lam, s.x, s.v, s.viscoelastic, s.v_r, s.a_r))
+def equivalent_force(mp: ModelParameters, xi: float, lam: float, s: ControlInput, spring_at: SpringAt = "x") -> float:
+    """Eq. (9): the force that makes delta' = 0 on the model; its spring terms ``p x + q x^2`` on the measured x
+    (as printed) or, with ``spring_at="x_r"``, on the reference (then the actuator's own spring acts on the error
+    instead of a wrong model's spring being cancelled by feedback)."""
+    xs = s.x_r if spring_at == "x_r" else s.x
+    return float(_k.equivalent_force(mp.m, mp.eta0, mp.p, mp.q, xi, lam, xs, s.v, s.viscoelastic, s.v_r, s.a_r))
 
 
 @dataclass(frozen=True)
@@ -93,6 +99,11 @@ class EnhancedExponentialReachingLaw:
     def boundary_gain(self) -> float:
         """Slope of U_R near delta = 0 (gamma -> 0 and e^{-beta |delta|} -> 1): K1 + K2 / omega."""
         return self.K1 + self.K2 / self.omega
+
+    def layer_gain(self) -> float:
+        """Secant slope of U_R across the boundary layer, ``-U_R(omega) / omega`` (with gamma > 0 the slope at
+        small delta is lower, ``K2 |delta|^gamma / omega``: this is the largest linear gain inside the layer)."""
+        return -self(self.omega, 0.0) / self.omega
 
     def reset(self) -> None:
         pass
@@ -150,13 +161,17 @@ class SlidingModeController(Controller):
         u_max_kv: float,
         Ts: float,
         form: Form = "delta_rate",
+        spring_at: SpringAt = "x",
     ) -> None:
         super().__init__(u_max_kv, Ts)
         if not xi > 0 or not lam > 0:
             raise ValueError(f"the sliding surface needs xi > 0 and lambda > 0 (Hurwitz), got {xi}, {lam}")
         if form not in ("printed", "delta_rate"):
             raise ValueError(f"form {form!r}: allowed are printed, delta_rate")
+        if spring_at not in ("x", "x_r"):
+            raise ValueError(f"spring_at {spring_at!r}: allowed are x, x_r")
         self.model, self.xi, self.lam, self.law, self.form = model, xi, lam, reaching_law, form
+        self.spring_at = spring_at
         self.w_scale = 1.0 if form == "printed" else model.m / xi
 
     def reset(self) -> None:
@@ -167,13 +182,30 @@ class SlidingModeController(Controller):
         mp = self.model
         delta = sliding_surface(self.xi, self.lam, s)
         self.last_delta = delta
-        f_hat = equivalent_force(mp, self.xi, self.lam, s)
+        f_hat = equivalent_force(mp, self.xi, self.lam, s, self.spring_at)
         w = self.w_scale * self.law(delta, self.Ts)
         return (f_hat + w) / mp.actuation_gain(s.x)
 
     def discrete_gain(self) -> float:
         """``g Ts`` of the boundary layer (delta' = -g delta): above about 2 the discrete loop oscillates."""
         return discrete_gain(self.law.boundary_gain(), self.xi, self.model.m, self.form, self.Ts)
+
+    def sampled_loop_radius(self, velocity: VelocityEstimator) -> float:
+        """Spectral radius of this loop sampled and linearized at rest with ``velocity`` (below 1: it settles),
+        the reaching law taken at its secant gain across the boundary layer (EERL law only); see
+        :func:`dea_cli.control.stability.sampled_loop_radius`."""
+        if not isinstance(self.law, EnhancedExponentialReachingLaw):
+            raise ValueError("the sampled-loop check linearizes the EERL reaching law only")
+        return sampled_loop_radius(
+            self.model,
+            xi=self.xi,
+            lam=self.lam,
+            gain=self.law.layer_gain(),
+            w_scale=self.w_scale,
+            velocity=velocity,
+            Ts=self.Ts,
+            spring_on_reference=self.spring_at == "x_r",
+        )
 
 
 class EERLSMC(SlidingModeController):
@@ -213,9 +245,10 @@ class EERLSMC(SlidingModeController):
         u_max_kv: float,
         Ts: float,
         form: Form = "delta_rate",
+        spring_at: SpringAt = "x",
     ):
         law = EnhancedExponentialReachingLaw(K1, K2, alpha, beta, gamma, omega)
-        super().__init__(model, xi, lam, law, u_max_kv, Ts, form)
+        super().__init__(model, xi, lam, law, u_max_kv, Ts, form, spring_at)
 
 
 def discrete_gain(boundary_gain: float, xi: float, m: float, form: Form, Ts: float) -> float:
@@ -232,6 +265,12 @@ def reaching_time_bound(delta0: float, K2: float, alpha: float, beta: float, gam
 def _eerlsmc(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
     g = e.model_dump(exclude={"form"})
     return EERLSMC(model, **g, u_max_kv=u_max_kv, Ts=Ts, form=e.form)
+
+
+def _eerlsmc_xr(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
+    ctl = EERLSMC(model, **e.model_dump(exclude={"form"}), u_max_kv=u_max_kv, Ts=Ts, form=e.form, spring_at="x_r")
+    ctl.name = "eerlsmc_xr"
+    return ctl
 
 
 def _smc(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
@@ -255,6 +294,13 @@ SPECS = (
         EerlsmcGains,
         tunable=("lam", "K1", "K2", "omega"),
         required=True,
+    ),
+    ControllerSpec(
+        "eerlsmc_xr",
+        "EERLSMC with eq. (9)'s spring terms on the reference x_r",
+        _eerlsmc_xr,
+        EerlsmcGains,
+        tunable=("lam", "K1", "K2", "omega"),
     ),
     ControllerSpec("smc", "sign-function SMC on the EERLSMC's surface", _smc, EerlsmcGains, section="eerlsmc"),
     ControllerSpec(

@@ -1,0 +1,68 @@
+"""Stability of the sampled closed loop: the model of eq. (4) linearized at rest under a sliding-mode controller
+with the observer of Proposition 3 and its velocity estimator, one force held per sample (ZOH).
+
+Continuous-time reasoning says the surface of eq. (5) with a positive reaching gain is stable for any gains; on a
+1 ms loop it is not: the velocity estimator's lag and the sample hold can make the loop ring. The check here is
+the spectral radius of the one-sample map of the linearized loop (the model's states, the estimator's and the
+observer's), below 1 for a loop that settles. With eq. (9)'s springs on the reference (``eerlsmc_xr``) the
+actuator's own spring acts on the error, and the EERLSMC's retuned gains on the planar DEA give 1.018 here with
+the alpha-beta velocity (a 49 Hz mode; the simulated loop rings at 43 Hz, 44 um RMS), below 1 with the backward
+difference or with the variant's tuned gains (both track in simulation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+from ..model import ModelParameters
+from .observer import AlphaBetaVelocity, BackwardDifference, VelocityEstimator
+
+__all__ = ["sampled_loop_radius"]
+
+
+def sampled_loop_radius(
+    model: ModelParameters,
+    *,
+    xi: float,
+    lam: float,
+    gain: float,
+    w_scale: float,
+    velocity: VelocityEstimator,
+    Ts: float,
+    spring_on_reference: bool,
+) -> float:
+    """Largest |eigenvalue| of the sampled loop linearized at x = x_r = 0, U^2 g(x) = the commanded force.
+
+    The force held over a sample is eq. (9) plus ``w_scale`` times the reaching law linearized in its boundary
+    layer, ``-gain delta`` (``gain``: its secant slope across the layer for eq. (13)), on the estimator's
+    displacement and velocity and the observer's units; ``spring_on_reference`` drops eq. (9)'s ``p x`` (it
+    is ``p x_r = 0`` at rest). The plant is the model itself, integrated exactly over the sample.
+    """
+    A = model.linear_matrix()
+    n = A.shape[0]
+    nz = n - 2
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n], aug[1, n] = A * Ts, Ts / model.m
+    E = expm(aug)
+    Ad, Bd = E[:n, :n], E[:n, n]
+    N = n + 2 + nz  # the plant, the estimator's last displacement and velocity, the observer's units
+    x_meas, x_last, v_last = np.eye(N)[0], np.eye(N)[n], np.eye(N)[n + 1]
+    if isinstance(velocity, AlphaBetaVelocity):
+        r = x_meas - (x_last + Ts * v_last)
+        x_hat, v_hat = x_last + Ts * v_last + velocity.alpha * r, v_last + velocity.beta / Ts * r
+    elif isinstance(velocity, BackwardDifference):
+        x_hat, v_hat = x_meas, (x_meas - x_last) / Ts
+    else:
+        raise ValueError(f"velocity estimator {type(velocity).__name__}: allowed are alpha_beta, backward")
+    decay, unit_gain = model.unit_coefficients(Ts)
+    z_hat = np.eye(N)[n + 2 :] * decay[:, None] + np.outer(unit_gain, v_hat)
+    delta = xi * v_hat + lam * x_hat
+    force = model.eta0 * v_hat + np.asarray(model.k) @ z_hat - model.m * lam / xi * v_hat - w_scale * gain * delta
+    if not spring_on_reference:
+        force = force + model.p * x_hat
+    T = np.zeros((N, N))
+    T[:n, :n] = Ad
+    T[:n] += np.outer(Bd, force)
+    T[n], T[n + 1], T[n + 2 :] = x_hat, v_hat, z_hat
+    return float(np.max(np.abs(np.linalg.eigvals(T))))
