@@ -3,9 +3,11 @@
 Run: python bench/bench_realtime.py [--seconds 60] [--case conical]
 The EERLSMC tracking a sinusoid on the simulated rig, paced in real time (``rig.realtime``: sleep until
 ``spin_s`` before each sample's end, then spin), for ``--seconds``: once in memory (the pacer and the loop alone),
-once recording the HDF5 run file as `dea track --realtime` does (its writer flushes every 1000 samples). Printed:
-p50 / p99 / max lateness, the samples later than Ts / 2, the largest compute time; and the same for a bare loop of
-30 us of work per sample paced the same way (the issue's baseline).
+once recording the HDF5 run file as `dea track --realtime` does (its rows are written at the segment's end), and
+once more with the file under ``rig.realtime.priority`` (SCHED_FIFO 50, pinned to CPU 1, sleeping until
+``--rt-spin`` before each sample's end; skipped where the OS refuses). Printed: p50 / p99 / max lateness, the samples
+later than Ts / 2, the largest compute time; and the same for a bare loop of 30 us of work per sample paced the
+same way (the issue's baseline).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from dea_cli.config import load_case
+from dea_cli.errors import SafetyStop
 from dea_cli.rig.pacing import lateness_summary, wait_until
 from dea_cli.workflows.track import run_track
 
@@ -52,6 +55,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--case", default="conical")
+    ap.add_argument("--rt-spin", type=float, default=300e-6, help="spin_s under the real-time priority, s")
     args = ap.parse_args()
     overrides = [f"control.track_period_s={args.seconds / 2:g}", "rig.realtime.max_late_fraction=1"]  # measure
     case = load_case(case=args.case, overrides=overrides)
@@ -59,9 +63,22 @@ def main() -> None:
     print(f"{args.case}: EERLSMC tracking a sine for {args.seconds:g} s at {1 / Ts:g} Hz, spin_s = {spin:g} s")
     for label, spin_s in (("bare loop, sleep then spin 150 us", 150e-6), (f"bare loop, spin_s = {spin:g}", spin)):
         show(label, bare_loop(min(args.seconds, 20.0), Ts, spin_s), Ts)
-    for label, path in (("dea loop, in memory", None), ("dea loop, recording the run file", "t.h5")):
+    fifo = load_case(
+        case=args.case,
+        overrides=[*overrides, "rig.realtime.priority=50", "rig.realtime.cpu=1", f"rig.realtime.spin_s={args.rt_spin}"],
+    )
+    runs = (
+        ("dea loop, in memory", case, None),
+        ("dea loop, recording the run file", case, "t.h5"),
+        (f"  the same, SCHED_FIFO, spin {args.rt_spin * 1e6:g} us", fifo, "t.h5"),
+    )
+    for label, c, path in runs:
         with tempfile.TemporaryDirectory() as d:
-            r = run_track(case, "sine", realtime=True, path=Path(d) / path if path else None)
+            try:
+                r = run_track(c, "sine", realtime=True, path=Path(d) / path if path else None)
+            except SafetyStop as e:
+                print(f"  {label:34s} not run: {e}")
+                continue
             seg = r.segment
             show(label, np.ravel(seg["lateness_s"][1:]), Ts, float(np.max(seg["compute_s"])))
 

@@ -96,3 +96,44 @@ def test_the_garbage_collector_is_back_after_a_paced_segment_even_when_armed_twi
     rig.arm()
     rig.close()  # closed without a stop (e.g. the contract checks' rigs)
     assert gc.isenabled() and gc.get_freeze_count() == 0
+
+
+def test_a_realtime_priority_is_taken_while_paced_and_given_back_or_refused_clearly(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """rig.realtime.priority / cpu: SCHED_FIFO and the CPU pin while the segment runs, the scheduler and affinity
+    as before after it; an OS that refuses stops the run before any command with one message saying what to
+    allow; a priority with the pacer spinning the whole sample is a config error (the kernel would throttle it)."""
+    import os
+
+    before = (os.sched_getscheduler(0), os.sched_getaffinity(0))
+    rt = ["rig.realtime.priority=10", "rig.realtime.spin_s=0.0003", "rig.realtime.cpu=0", *UNSTOPPED]
+    case = load_case(case="conical", overrides=rt)
+    seen: list[tuple[int, set[int]]] = []
+    original = SimRig.make_step
+
+    def spy(self, u_kv):  # type: ignore[no-untyped-def]
+        seen.append((os.sched_getscheduler(0), os.sched_getaffinity(0)))
+        return original(self, u_kv)
+
+    monkeypatch.setattr(SimRig, "make_step", spy)
+    try:
+        E.record(case, "sinusoid", _plan(case, 0.05), realtime=True)
+        assert seen and all(s == (os.SCHED_FIFO, {0}) for s in seen)
+    except SafetyStop as e:  # this machine does not allow real-time priority: the refusal, said clearly
+        assert "CAP_SYS_NICE" in str(e) and not seen
+    assert (os.sched_getscheduler(0), os.sched_getaffinity(0)) == before
+
+    def refuse(*_: object) -> None:
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    seen.clear()
+    with pytest.raises(SafetyStop, match=r"refused SCHED_FIFO priority 10 .*CAP_SYS_NICE"):
+        E.record(case, "sinusoid", _plan(case, 0.05), realtime=True, path=tmp_path / "r.h5")
+    assert not seen and os.sched_getaffinity(0) == before[1]
+    monkeypatch.undo()
+    args = ["track", "--traj", "sine", "--set", "rig.realtime.priority=10", "--realtime", "--out", str(tmp_path / "t")]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 2 and "rig.realtime.spin_s: must be at most Ts / 2" in res.output
+    assert not (tmp_path / "t").exists()

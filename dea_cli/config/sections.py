@@ -97,6 +97,14 @@ class Realtime(Strict):
         0.01, gt=0, le=1, description="stop safely when more of the last `window` samples were late"
     )
     window: int = Field(1000, ge=10, le=1_000_000, description="samples the late fraction is counted over")
+    priority: int | None = Field(
+        None,
+        ge=1,
+        le=99,
+        description="run paced segments under SCHED_FIFO at this priority (Linux; needs CAP_SYS_NICE or an rtprio "
+        "limit); none: the normal scheduler",
+    )
+    cpu: int | None = Field(None, ge=0, description="pin the process to this CPU while a segment is paced")
 
 
 class UdpLink(Strict):
@@ -118,6 +126,17 @@ class RigSection(Strict):
     sensor: Sensor = Sensor()
     realtime: Realtime = Realtime()
     udp: UdpLink = UdpLink()
+
+    @model_validator(mode="after")
+    def _realtime_sleeps(self) -> RigSection:
+        r = self.realtime
+        if r.priority is not None and r.spin_s > self.Ts / 2:
+            raise FieldProblem(
+                "realtime.spin_s",
+                f"must be at most Ts / 2 = {self.Ts / 2:g} s with realtime.priority set (a SCHED_FIFO task that "
+                f"spins the whole sample is throttled by the kernel), got {r.spin_s:g}",
+            )
+        return self
 
 
 class Axis(Strict):

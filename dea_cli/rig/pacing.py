@@ -11,11 +11,16 @@ more than ``max_late_fraction`` of the last ``window`` samples were later than `
 With the simulated backend this rehearses an experiment at its true pace; a hardware-timed backend keeps its own.
 While a segment runs the garbage collector is off and the objects alive at ``arm()`` are frozen out of it
 (``gc.freeze``): a full collection over them took 1-2 ms, every 4096 samples; it is back on at ``safe_stop()``.
+With ``priority`` the process runs paced segments under SCHED_FIFO (what a Linux real-time loop uses, as cyclictest
+``-p`` does): other processes no longer delay a wake-up; with ``cpu`` it is pinned to one CPU. Both are restored at
+``safe_stop()``. A real-time task that never sleeps is throttled by the kernel (``sched_rt_runtime_us``: 50 ms of
+every second by default), so under a priority the pacer must sleep part of each sample: ``spin_s`` below Ts.
 """
 
 from __future__ import annotations
 
 import gc
+import os
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -39,6 +44,12 @@ class RealtimePolicy:
     late_after_s: float | None = None  # a sample later than this is late (default: Ts / 2)
     max_late_fraction: float = 0.01  # stop safely when more of the last `window` samples were late
     window: int = 1000
+    priority: int | None = None  # SCHED_FIFO priority while paced (1-99); None: the normal scheduler
+    cpu: int | None = None  # the CPU to pin the process to while paced
+
+    def __post_init__(self) -> None:
+        if self.priority is not None and not 1 <= self.priority <= 99:
+            raise ValueError(f"priority {self.priority}: allowed are 1-99 (SCHED_FIFO)")
 
 
 def lateness_summary(lateness_s: np.ndarray, Ts: float, late_after_s: float | None = None) -> dict[str, float]:
@@ -94,6 +105,7 @@ class PacedRig(RigWrapper):
         self._recent: deque[bool] = deque()  # late or not, the last `window` samples
         self._late = 0  # how many of them were late
         self._gc_paused = self._gc_was_on = False
+        self._sched: tuple[int, int, set[int]] | None = None  # the scheduler, priority, CPUs before arm()
 
     def info(self) -> dict[str, str | float | int]:
         p = self.policy
@@ -111,6 +123,8 @@ class PacedRig(RigWrapper):
             gc.freeze()
             self._gc_paused, self._gc_was_on = True, gc.isenabled()
             gc.disable()
+        if self._sched is None and (self.policy.priority is not None or self.policy.cpu is not None):
+            self._sched = _enter_realtime(self.policy)
         self._t0 = self._last = time.perf_counter_ns()
         self._k = 0
         self._recent.clear()
@@ -152,6 +166,9 @@ class PacedRig(RigWrapper):
 
     def safe_stop(self) -> None:
         self.backend.safe_stop()
+        if self._sched is not None:
+            _leave_realtime(self._sched)
+            self._sched = None
         if self._gc_paused:
             gc.unfreeze()
             if self._gc_was_on:
@@ -161,3 +178,28 @@ class PacedRig(RigWrapper):
     def close(self) -> None:
         self.safe_stop()  # the collector back on too, also for a rig closed without a stop
         self.backend.close()
+
+
+def _enter_realtime(policy: RealtimePolicy) -> tuple[int, int, set[int]]:
+    """SCHED_FIFO at ``policy.priority`` and the affinity ``{policy.cpu}``; what was there before (to restore).
+    Raises SafetyStop (nothing commanded yet) when the OS refuses."""
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority, os.sched_getaffinity(0))
+    try:
+        if policy.cpu is not None:
+            os.sched_setaffinity(0, {policy.cpu})
+        if policy.priority is not None:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(policy.priority))
+    except (OSError, AttributeError) as e:  # the scheduler is set last: only the affinity may need restoring
+        os.sched_setaffinity(0, before[2])
+        what = f"SCHED_FIFO priority {policy.priority}" if policy.priority is not None else f"CPU {policy.cpu}"
+        raise SafetyStop(
+            f"rig.realtime: the OS refused {what} ({e}); allow it (CAP_SYS_NICE, or an rtprio limit in "
+            "/etc/security/limits.conf) or leave rig.realtime.priority / cpu unset"
+        ) from None
+    return before
+
+
+def _leave_realtime(before: tuple[int, int, set[int]]) -> None:
+    policy, priority, cpus = before
+    os.sched_setscheduler(0, policy, os.sched_param(priority))
+    os.sched_setaffinity(0, cpus)
