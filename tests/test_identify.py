@@ -132,7 +132,10 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(t
     assert 32 < len(res.trial_losses) < 5000 and not res.interrupted
     assert stages[:2] == ["refining start 1 of 2", "refining start 2 of 2"]
     assert stages[-3:-1] == ["refining on every sample", "intervals"] and stages[-1].startswith("refined loss")
-    assert stages[2:-3] in ([], ["refining the best start (1)"], ["refining the best start (2)"])
+    first = stages.index("refining on every sample")
+    assert stages[2:first] in ([], ["refining the best start (1)"], ["refining the best start (2)"])
+    if first < len(stages) - 3:  # the best start stayed above the noise floor: the other one refined too
+        assert stages[first + 1].startswith("refining start ") and "above the noise floor" in stages[first + 1]
     assert set(res.stage_seconds) == {"search", "refinement", "intervals"} and res.fit is not None
     every = identify_axis(case, 0, exps, trials=150)  # trials asked for explicitly: all of them, no plateau stop
     assert len(every.trial_losses) >= 140

@@ -41,7 +41,7 @@ from .common import (
     write_new,
 )
 from .console import ProgressBar, console, err_console
-from .tables import control_table, identify_tables, realtime_line, track_table
+from .tables import control_table, floor_line, identify_tables, realtime_line, track_table
 
 
 def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: str = "eerlsmc") -> CaseConfig:
@@ -107,6 +107,8 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
             f"{len(r.trial_losses)} complete in the study, "
             f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s ({_stages(r.stage_seconds)})"
         )
+        if r.fit is not None and r.noise_floor > 0:
+            console.print(f"axis {r.axis}: {floor_line(r.floor_ratio)}")
         if r.structure:
             cands = [f"{int(c['units'])} units {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
                      for c in r.structure]  # fmt: skip

@@ -10,6 +10,7 @@ import numpy as np
 import yaml
 from rich.table import Table
 
+from ..identify.race import FLOOR_SLACK
 from ..io.runfile import run_state
 from ..results import Run
 from .console import console
@@ -299,7 +300,20 @@ def _identified_table(run: Run, axis: str) -> Table:
         t.add_row(name, f"{v:.5g}", "-", "-", "fixed")
     search, refined = (float(g.attrs.get(k, float("nan"))) for k in ("search_loss", "refined_loss"))
     t.caption = f"study {g.attrs.get('study_name', '?')}: loss {search:.3g} after the search, {refined:.3g} refined"
+    floor = float(g.attrs.get("noise_floor", float("nan")))
+    if floor > 0 and np.isfinite(refined):
+        t.caption += f"; {floor_line(refined / floor)}"
     return t
+
+
+def floor_line(ratio: float) -> str:
+    """The refined loss against the sensor noise, said plainly."""
+    if ratio <= FLOOR_SLACK:
+        return f"loss {ratio:.3g}x the sensor-noise floor: the model explains the records down to the noise"
+    return (
+        f"loss {ratio:.3g}x the sensor-noise floor: the records hold something the fit does not explain (a model "
+        "structure beyond eq. (4), or a local optimum: more trials or refine_starts)"
+    )
 
 
 def _record_errors_table(run: Run) -> Table:

@@ -29,20 +29,9 @@ from ..errors import DeaError, interruption
 from ..model import ModelParameters
 from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
-from .fitting import (
-    COARSE_FACTOR,
-    COARSE_FTOL,
-    FINE_FTOL,
-    FINE_NFEV,
-    RACE_NFEV,
-    Fit,
-    ParameterSpace,
-    Record,
-    loss,
-    predictions,
-    refine,
-)
-from .intervals import Uncertainty, polish, uncertainty
+from .fitting import Fit, ParameterSpace, Record, loss, predictions
+from .intervals import Uncertainty, uncertainty
+from .race import refine_from_starts
 from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
@@ -88,10 +77,16 @@ class Identification:
     stage_seconds: dict[str, float] = field(default_factory=dict)  # search, refinement, intervals
     structure: list[dict[str, float]] = field(default_factory=list)  # structure: auto, per candidate
     sampler_seed: int = 0
+    noise_floor: float = float("nan")  # the loss a model without error would leave (the sensor noise), eq. (33)
     predictions: list[np.ndarray] = field(default_factory=list)  # identified model, (1, N_j) per record
     search_predictions: list[np.ndarray] = field(default_factory=list)  # the search's best
     axis: str = "x"
     key: str = ""  # the paper's column (e.g. conical, 2dof_x)
+
+    @property
+    def floor_ratio(self) -> float:
+        """The refined loss over the noise floor: about 1 when the model explains the records down to the noise."""
+        return self.fit.loss / self.noise_floor if self.fit is not None and self.noise_floor > 0 else float("nan")
 
     @property
     def free_values(self) -> np.ndarray:
@@ -298,7 +293,10 @@ def identify_records(
             raise DeaError(f"study {options.study_name!r}: no complete trial to start from")
         params = np.array([[t.params[n] for n in space.free] for t in done])
         t1 = time.perf_counter()
-        fit, interrupted = _refined(space, fit_exps, params, options, interrupted, stage)
+        fit, floor = None, float("nan")
+        if not interrupted and options.refine_starts > 0:
+            ref = refine_from_starts(space, fit_exps, params[: options.refine_starts], options.refine_max_nfev, stage)
+            fit, interrupted, floor = ref.fit, ref.interrupted, ref.noise_floor
         t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
         if stage and fit is not None:
@@ -327,6 +325,7 @@ def identify_records(
         seconds=time.perf_counter() - t0,
         stage_seconds={"search": t1 - t0, "refinement": t2 - t1, "intervals": t3 - t2},
         sampler_seed=options.seed,
+        noise_floor=floor,
         predictions=preds,
         search_predictions=search_preds,
     )
@@ -340,44 +339,3 @@ def _study(options: SearchOptions) -> optuna.Study:
         load_if_exists=True,
         sampler=_WorkerTagging(make_sampler(options.sampler, options.seed, max(options.batch, 16))),
     )
-
-
-def _refined(
-    space: ParameterSpace,
-    exps: Sequence[Record],
-    params: np.ndarray,
-    options: SearchOptions,
-    interrupted: str,
-    stage: Callable[[str], None] | None = None,
-) -> tuple[Fit | None, str]:
-    """The best least-squares refinement from the ``refine_starts`` best trials, coarse to fine (none after a
-    Ctrl-C), a race in three stages on the records sampled ``COARSE_FACTOR`` times coarser, then on them as they
-    are: every start refined for ``RACE_NFEV`` evaluations; the best of them on until an iteration gains less
-    than ``COARSE_FTOL``; that, on the records themselves, until one gains less than ``FINE_FTOL`` (at most
-    ``FINE_NFEV`` evaluations), then polished (:func:`.intervals.polish`). ``stage(text)`` hears of each step."""
-    if interrupted or options.refine_starts == 0:
-        return None, interrupted
-    starts = params[: options.refine_starts]
-    budget = options.refine_max_nfev
-    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
-    try:
-        race: list[Fit] = []
-        for i, start in enumerate(starts):
-            if stage:
-                stage(f"refining start {i + 1} of {len(starts)}")
-            race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
-        j = int(np.argmin([f.loss for f in race]))
-        best, nfev = race[j], sum(f.nfev for f in race)
-        if len(starts) > 1 and best.nfev >= RACE_NFEV and budget > RACE_NFEV:
-            if stage:
-                stage(f"refining the best start ({j + 1})")
-            best = refine(space, exps, best.free_values, budget - RACE_NFEV, **coarse)
-            nfev += best.nfev
-        if stage:
-            stage("refining on every sample")
-        fine = refine(space, exps, best.free_values, FINE_NFEV, ftol=FINE_FTOL)
-        fine = polish(space, exps, fine)
-    except KeyboardInterrupt as e:
-        return None, interruption(e)
-    loss0 = float(loss(space, exps, starts[j][None])[0])
-    return Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev + fine.nfev), ""

@@ -328,6 +328,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "fixed_yaml": yaml.safe_dump(dict(res.space.fixed)),
             "search_loss": res.search_loss,
             "refined_loss": res.fit.loss if res.fit else float("nan"),
+            "noise_floor": res.noise_floor,
             "new_trials": res.new_trials,
             "sampler_seed": res.sampler_seed,
             "seconds": res.seconds,

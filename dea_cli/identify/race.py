@@ -1,0 +1,108 @@
+"""The least-squares refinement of identification from the search's best trials, and the noise floor it is judged
+against: how small the loss of eq. (33) can get on these records when the model is right.
+
+A fit whose loss stays well above the floor is either in a wrong basin (seen on the twin: a 2-DOF X start whose
+units ended a decade off, 24% above the truth's loss, while the other start reached it) or a model that misses
+something the records hold (the `lab` profile's second mode). The race therefore refines the next start in full
+when the best one ends above :data:`FLOOR_SLACK` times the floor, and reports the ratio either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import interruption
+from .fitting import (
+    COARSE_FACTOR,
+    COARSE_FTOL,
+    FINE_FTOL,
+    FINE_NFEV,
+    RACE_NFEV,
+    Fit,
+    ParameterSpace,
+    Record,
+    loss,
+    refine,
+)
+from .intervals import polish
+
+__all__ = ["FLOOR_SLACK", "Refinement", "noise_floor", "refine_from_starts"]
+
+FLOOR_SLACK = 1.05
+"""A fit whose loss is above this multiple of the noise floor is not taken as the optimum while other starts are
+left (the floor's estimate scatters by about 2% on 60 000 samples; the truth's loss on the twin is 0.98-1.01 of it)."""
+
+
+def noise_floor(records: Sequence[Record]) -> float:
+    """The loss of eq. (33) a model without error would leave on ``records``: the sensor noise's variance per
+    record over its squared range, summed. The noise is estimated from the records themselves: third differences
+    of white noise have variance 20 sigma^2, and a displacement's own third difference at 1 kHz is far below it
+    (a 5 Hz, 1 mm sine: 3e-8 m against 0.5 um of noise)."""
+    return float(sum(np.mean(np.diff(r.x, 3) ** 2) / 20.0 / r.span**2 for r in records))
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """The refined fit (None after a Ctrl-C), why it stopped early, and its loss against the noise floor."""
+
+    fit: Fit | None
+    interrupted: str
+    noise_floor: float
+    starts_refined: int  # in full (coarse, then on every sample)
+
+    @property
+    def floor_ratio(self) -> float:
+        """The fit's loss over the noise floor: about 1 when the model explains the records down to the noise."""
+        return self.fit.loss / self.noise_floor if self.fit is not None and self.noise_floor > 0 else float("nan")
+
+
+def refine_from_starts(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    starts: np.ndarray,
+    budget: int,
+    stage: Callable[[str], None] | None = None,
+) -> Refinement:
+    """The best least-squares refinement from ``starts`` (the search's best distinct trials), coarse to fine:
+    every start refined for ``RACE_NFEV`` evaluations on the records sampled ``COARSE_FACTOR`` times coarser; the
+    best on until an iteration gains less than ``COARSE_FTOL``; that on the records themselves until one gains
+    less than ``FINE_FTOL`` (at most ``FINE_NFEV`` evaluations), then polished (:func:`.intervals.polish`). While
+    the result's loss is above ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way
+    and the lower loss is kept. ``stage(text)`` hears of each step."""
+    floor = noise_floor(exps)
+    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
+    try:
+        race: list[Fit] = []
+        for i, start in enumerate(starts):
+            if stage:
+                stage(f"refining start {i + 1} of {len(starts)}")
+            race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
+        nfev = sum(f.nfev for f in race)
+        best: Fit | None = None
+        done = 0
+        for j in np.argsort([f.loss for f in race]):
+            if best is not None and best.loss <= FLOOR_SLACK * floor:
+                break
+            fit = race[j]
+            if stage and best is not None:
+                stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
+            if fit.nfev >= RACE_NFEV and budget > RACE_NFEV:
+                if stage and best is None:
+                    stage(f"refining the best start ({j + 1})")
+                fit = refine(space, exps, fit.free_values, budget - RACE_NFEV, **coarse)
+                nfev += fit.nfev
+            if stage:
+                stage("refining on every sample")
+            fine = polish(space, exps, refine(space, exps, fit.free_values, FINE_NFEV, ftol=FINE_FTOL))
+            nfev += fine.nfev
+            done += 1
+            loss0 = float(loss(space, exps, starts[j][None])[0])
+            candidate = Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev)
+            if best is None or candidate.loss < best.loss:
+                best = candidate
+    except KeyboardInterrupt as e:
+        return Refinement(None, interruption(e), floor, 0)
+    return Refinement(best, "", floor, done)
