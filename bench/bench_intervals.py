@@ -1,6 +1,6 @@
 """Do `dea identify`'s intervals tell the truth? Coverage on the twin (issue 12).
 
-Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof]
+Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--intervals bootstrap] [--jobs 2]
 Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
 its own sensor-noise and sampler seed. The identified units are matched to the true ones by relaxation time
 (rank of tau). Printed per case and axis:
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections import defaultdict
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -39,36 +40,53 @@ def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[st
     return {n: d[n] for n in (*names, "m")}
 
 
-def run_case(name: str, seeds: int) -> list[bool]:
-    case = load_case(case=name)
+def one_seed(job: tuple[str, int, str]) -> list[dict]:
+    """One identification per axis on the twin recorded with noise seed ``1000 + s``: what the report needs."""
+    name, s, intervals = job
+    case = load_case(case=name, overrides=[f"identify.intervals={intervals}"])
+    run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
+    exps = experiments_from_run(run, case)
+    out = []
+    for i, a in enumerate(case.axes):
+        t0 = time.perf_counter()
+        res = identify_axis(case, i, exps[a.name], seed=s)
+        u = res.unc
+        if u is None:
+            continue
+        truth = truth_by_rank(a.model.parameters(), res.model, u.names)
+        fns = {c: f for c, _, f in _catalogue(res.space)}
+        combos = [(c.name, bool(c.low95 <= fns[c.name](truth) <= c.high95)) for c in u.combinations]
+        out.append(
+            {"key": case.axis_key(a), "u": u, "truth": truth, "combos": combos, "seconds": time.perf_counter() - t0,
+             "floor_ratio": res.floor_ratio}
+        )  # fmt: skip
+    return out
+
+
+def run_case(name: str, seeds: int, intervals: str, jobs: int) -> list[bool]:
     covered: dict[str, list[bool]] = defaultdict(list)
     combo_cov: dict[str, list[bool]] = defaultdict(list)
     values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     open_: dict[str, set[str]] = defaultdict(set)
     near: dict[str, set[str]] = defaultdict(set)
-    seconds = []
-    for s in range(seeds):
-        run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
-        exps = experiments_from_run(run, case)
-        for i, a in enumerate(case.axes):
-            t0 = time.perf_counter()
-            res = identify_axis(case, i, exps[a.name], seed=s)
-            seconds.append(time.perf_counter() - t0)
-            u, key = res.unc, case.axis_key(a)
-            if u is None:
-                continue
-            truth = truth_by_rank(a.model.parameters(), res.model, u.names)
-            for j, n in enumerate(u.names):
-                values[key][n].append(float(u.value[j]))
-                if u.determined[j]:
-                    covered[key].append(bool(u.low95[j] <= truth[n] <= u.high95[j]))
-                else:
-                    open_[key].add(n)
-                if u.near_bound[j]:
-                    near[key].add(n)
-            fns = {c: f for c, _, f in _catalogue(res.space)}
-            for c in u.combinations:
-                combo_cov[f"{key}: {c.name}"].append(bool(c.low95 <= fns[c.name](truth) <= c.high95))
+    seconds, ratios = [], []
+    with ProcessPoolExecutor(jobs) as pool:
+        per_seed = list(pool.map(one_seed, [(name, s, intervals) for s in range(seeds)]))
+    for r in (r for rs in per_seed for r in rs):
+        u, key, truth = r["u"], r["key"], r["truth"]
+        seconds.append(r["seconds"])
+        ratios.append(r["floor_ratio"])
+        for j, n in enumerate(u.names):
+            values[key][n].append(float(u.value[j]))
+            if u.determined[j]:
+                covered[key].append(bool(u.low95[j] <= truth[n] <= u.high95[j]))
+            else:
+                open_[key].add(n)
+            if u.near_bound[j]:
+                near[key].add(n)
+        for c, hit in r["combos"]:
+            combo_cov[f"{key}: {c}"].append(hit)
+    print(f"{name}: refined loss over the noise floor {min(ratios):.4g} .. {max(ratios):.4g} ({intervals} intervals)")
     ok = []
     for key in covered:
         cov = np.mean(covered[key])
@@ -97,10 +115,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--intervals", default="linearized", help="linearized | bootstrap")
+    ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
     ok = []
     for name in args.cases.split(","):
-        ok += run_case(name, args.seeds)
+        ok += run_case(name, args.seeds, args.intervals, args.jobs)
     print(f"{sum(ok)} of {len(ok)} checks hold")
 
 

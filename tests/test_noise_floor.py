@@ -45,3 +45,41 @@ def test_the_truth_sits_at_the_floor_and_only_a_fit_above_it_refines_another_sta
     lab = _records("lab")  # effects eq. (4) does not have: no start reaches the floor, so both are refined
     above = refine_from_starts(space, lab, starts, 600)
     assert above.floor_ratio > FLOOR_SLACK and above.starts_refined == 2
+
+
+def test_bootstrap_intervals_come_from_refits_on_resimulated_records(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """identify.intervals: bootstrap: intervals from refits (their spread, not the Jacobian), only for what the
+    linearization also determines, the method named in the run file; a wrong --intervals is one clear error."""
+    from typer.testing import CliRunner
+
+    from dea_cli.cli import app
+    from dea_cli.identify.bootstrap import bootstrap_uncertainty
+    from dea_cli.identify.intervals import uncertainty
+    from dea_cli.io.runfile import read_run
+
+    case = load_case(case="planar")
+    space = parameter_space(case, 0)
+    twin = _records("twin")
+    truth = space.free_values_of(case.axes[0].model.parameters())
+    fit = refine_from_starts(space, twin, truth[None], 600).fit
+    assert fit is not None
+    lin = uncertainty(space, twin, fit)
+    boot = bootstrap_uncertainty(space, twin, fit, lin, replicas=8, seed=1)
+    assert boot.method == "bootstrap (8 refits)" and lin.method == "linearized"
+    assert not np.any(boot.determined & ~lin.determined) and boot.determined.any()
+    d = boot.determined
+    assert np.all(boot.low95[d] <= boot.value[d]) and np.all(boot.value[d] <= boot.high95[d])
+    assert not np.allclose(boot.low95[d], lin.low95[d], rtol=1e-3)  # its own intervals, not the Jacobian's
+    again = bootstrap_uncertainty(space, twin, fit, lin, replicas=8, seed=1)
+    np.testing.assert_array_equal(again.low95, boot.low95)  # seeded
+    runner = CliRunner()
+    quick = ["--set", "identify.trials=32", "--set", "identify.bootstrap_replicas=2", "--set", "identify.patience=null"]
+    res = runner.invoke(app, ["identify", "--case", "planar", "--intervals", "bootstrap", *quick, "--no-plot",
+                              "--out", str(tmp_path)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "intervals: bootstrap (2 refits)" in " ".join(res.output.split())  # a caption wraps in the terminal
+    run = read_run(next(tmp_path.glob("*.h5")))
+    assert run.groups["identify/x"].attrs["intervals_method"] == "bootstrap (2 refits)"
+    bad = runner.invoke(app, ["identify", "--case", "planar", "--intervals", "profile", "--out", str(tmp_path / "b")])
+    assert bad.exit_code == 2 and "--intervals 'profile': choose one of linearized, bootstrap" in bad.output
+    assert not (tmp_path / "b").exists()

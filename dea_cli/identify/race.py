@@ -29,19 +29,24 @@ from .fitting import (
 )
 from .intervals import polish
 
-__all__ = ["FLOOR_SLACK", "Refinement", "noise_floor", "refine_from_starts"]
+__all__ = ["FLOOR_SLACK", "Refinement", "noise_floor", "noise_sigma", "refine_from_starts"]
 
 FLOOR_SLACK = 1.05
 """A fit whose loss is above this multiple of the noise floor is not taken as the optimum while other starts are
 left (the floor's estimate scatters by about 2% on 60 000 samples; the truth's loss on the twin is 0.98-1.01 of it)."""
 
 
+def noise_sigma(record: Record) -> float:
+    """The sensor noise of a record, m (RMS), from the record itself: third differences of white noise have
+    variance 20 sigma^2, and a displacement's own third difference at 1 kHz is far below it (a 5 Hz, 1 mm sine:
+    3e-8 m against 0.5 um of noise)."""
+    return float(np.sqrt(np.mean(np.diff(record.x, 3) ** 2) / 20.0))
+
+
 def noise_floor(records: Sequence[Record]) -> float:
-    """The loss of eq. (33) a model without error would leave on ``records``: the sensor noise's variance per
-    record over its squared range, summed. The noise is estimated from the records themselves: third differences
-    of white noise have variance 20 sigma^2, and a displacement's own third difference at 1 kHz is far below it
-    (a 5 Hz, 1 mm sine: 3e-8 m against 0.5 um of noise)."""
-    return float(sum(np.mean(np.diff(r.x, 3) ** 2) / 20.0 / r.span**2 for r in records))
+    """The loss of eq. (33) a model without error would leave on ``records``: each record's noise variance
+    (:func:`noise_sigma`) over its squared range, summed."""
+    return float(sum((noise_sigma(r) / r.span) ** 2 for r in records))
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from ..errors import DeaError, interruption
 from ..model import ModelParameters
 from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
+from .bootstrap import bootstrap_uncertainty
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
 from .race import refine_from_starts
@@ -52,6 +53,8 @@ class SearchOptions:
     patience: int | None = None  # stop when the best loss has not improved by 1 % over this many trials
     refine_starts: int = 2  # least-squares refinements from the best distinct trials
     refine_max_nfev: int = 600  # residual evaluations per refinement
+    intervals: str = "linearized"  # linearized | bootstrap
+    bootstrap_replicas: int = 20
     storage: str | None = None  # optuna storage URL (sqlite:///f.db, postgresql://..., journal:PATH)
     study_name: str = "dea"
 
@@ -286,9 +289,8 @@ def identify_records(
     study = _study(options)
     with one_blas_thread():  # tiny matrices: BLAS threads would fight numba's
         new, interrupted = _search(space, fit_exps, study, options.trials, options.batch, progress, options.patience)
-        done = sorted(
-            study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)), key=lambda t: t.value
-        )
+        complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
+        done = sorted(complete, key=lambda t: t.value)
         if not done:
             raise DeaError(f"study {options.study_name!r}: no complete trial to start from")
         params = np.array([[t.params[n] for n in space.free] for t in done])
@@ -299,9 +301,7 @@ def identify_records(
             fit, interrupted, floor = ref.fit, ref.interrupted, ref.noise_floor
         t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
-        if stage and fit is not None:
-            stage("intervals")
-        unc = uncertainty(space, fit_exps, fit) if fit is not None else None
+        unc = _intervals(space, fit_exps, fit, options, stage)
         t3 = time.perf_counter()
         record_refined(study, space, fit, unc)
         if stage and fit is not None:
@@ -329,6 +329,24 @@ def identify_records(
         predictions=preds,
         search_predictions=search_preds,
     )
+
+
+def _intervals(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    fit: Fit | None,
+    options: SearchOptions,
+    stage: Callable[[str], None] | None,
+) -> Uncertainty | None:
+    """The uncertainty of the refined fit: linearized, or from a parametric bootstrap (``options.intervals``)."""
+    if fit is None:
+        return None
+    if stage:
+        stage("intervals")
+    unc = uncertainty(space, exps, fit)
+    if options.intervals == "bootstrap":
+        unc = bootstrap_uncertainty(space, exps, fit, unc, options.bootstrap_replicas, options.seed, stage)
+    return unc
 
 
 def _study(options: SearchOptions) -> optuna.Study:
