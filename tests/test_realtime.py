@@ -135,5 +135,5 @@ def test_a_realtime_priority_is_taken_while_paced_and_given_back_or_refused_clea
     monkeypatch.undo()
     args = ["track", "--traj", "sine", "--set", "rig.realtime.priority=10", "--realtime", "--out", str(tmp_path / "t")]
     res = CliRunner().invoke(app, args)
-    assert res.exit_code == 2 and "rig.realtime.spin_s: must be at most Ts / 2" in res.output
+    assert res.exit_code == 2 and "rig.realtime.spin_s: must be at most 0.8 Ts" in res.output
     assert not (tmp_path / "t").exists()

@@ -130,10 +130,10 @@ class RigSection(Strict):
     @model_validator(mode="after")
     def _realtime_sleeps(self) -> RigSection:
         r = self.realtime
-        if r.priority is not None and r.spin_s > self.Ts / 2:
+        if r.priority is not None and r.spin_s > 0.8 * self.Ts:
             raise FieldProblem(
                 "realtime.spin_s",
-                f"must be at most Ts / 2 = {self.Ts / 2:g} s with realtime.priority set (a SCHED_FIFO task that "
+                f"must be at most 0.8 Ts = {0.8 * self.Ts:g} s with realtime.priority set (a SCHED_FIFO task that "
                 f"spins the whole sample is throttled by the kernel), got {r.spin_s:g}",
             )
         return self
