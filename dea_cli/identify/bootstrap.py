@@ -16,18 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .fitting import (
-    COARSE_FACTOR,
-    COARSE_FTOL,
-    FINE_FTOL,
-    FINE_NFEV,
-    RACE_NFEV,
-    Fit,
-    ParameterSpace,
-    Record,
-    predictions,
-    refine,
-)
+from .fitting import RACE_NFEV, Fit, ParameterSpace, Record, coarse_then_fine, predictions
 from .intervals import DETERMINED_WIDTH, Uncertainty, _natural_scale
 from .race import noise_sigma
 
@@ -58,9 +47,7 @@ def bootstrap_uncertainty(
         if stage:
             stage(f"bootstrap refit {b + 1} of {replicas}")
         recs = [replace(r, x=p[0] + rng.normal(0.0, s, len(r.x))) for r, p, s in zip(experiments, preds, sigmas)]
-        coarse = refine(space, recs, fit.free_values, REFIT_NFEV, factor=COARSE_FACTOR, ftol=COARSE_FTOL)
-        fine = refine(space, recs, coarse.free_values, FINE_NFEV, ftol=FINE_FTOL)
-        thetas.append(space.to_theta(fine.free_values))
+        thetas.append(space.to_theta(coarse_then_fine(space, recs, fit.free_values, REFIT_NFEV).free_values))
     th = np.array(thetas)
     tlo, thi = np.percentile(th, 2.5, axis=0), np.percentile(th, 97.5, axis=0)
     width = (thi - tlo) / 2 / _natural_scale(space, fit.free_values)  # theta of a log parameter is its log

@@ -13,7 +13,7 @@ factor, so one of them must be fixed; the measured moving mass m by default.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -306,6 +306,26 @@ def refine(
         if factor <= 1 or nfev >= max_nfev or 2 * res.cost >= r0 * (1 - ftol):
             break
     return Fit(space.from_theta(th), loss_start, float(2 * res.cost), res.jac, res.fun, nfev)
+
+
+def coarse_then_fine(
+    space: ParameterSpace,
+    experiments: Sequence[Record],
+    start: np.ndarray,
+    coarse_nfev: int,
+    stage: Callable[[str], None] | None = None,
+) -> Fit:
+    """:func:`refine` on the records ``COARSE_FACTOR`` times coarser (at most ``coarse_nfev`` evaluations, none
+    when 0) until an iteration gains less than ``COARSE_FTOL``, then on the records themselves until one gains
+    less than ``FINE_FTOL`` (at most ``FINE_NFEV``; announced to ``stage``); the Fit's ``nfev`` counts both."""
+    nfev = 0
+    if coarse_nfev > 0:
+        coarse = refine(space, experiments, start, coarse_nfev, factor=COARSE_FACTOR, ftol=COARSE_FTOL)
+        start, nfev = coarse.free_values, coarse.nfev
+    if stage:
+        stage("refining on every sample")
+    fine = refine(space, experiments, start, FINE_NFEV, ftol=FINE_FTOL)
+    return Fit(fine.free_values, fine.loss_start, fine.loss, fine.jacobian, fine.residual, nfev + fine.nfev)
 
 
 def _trf(

@@ -15,18 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import interruption
-from .fitting import (
-    COARSE_FACTOR,
-    COARSE_FTOL,
-    FINE_FTOL,
-    FINE_NFEV,
-    RACE_NFEV,
-    Fit,
-    ParameterSpace,
-    Record,
-    loss,
-    refine,
-)
+from .fitting import COARSE_FACTOR, COARSE_FTOL, RACE_NFEV, Fit, ParameterSpace, Record, coarse_then_fine, loss, refine
 from .intervals import polish
 
 __all__ = ["FLOOR_SLACK", "Refinement", "noise_floor", "noise_sigma", "refine_from_starts"]
@@ -91,17 +80,12 @@ def refine_from_starts(
         for j in np.argsort([f.loss for f in race]):
             if best is not None and best.loss <= FLOOR_SLACK * floor:
                 break
-            fit = race[j]
             if stage and best is not None:
                 stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
-            if fit.nfev >= RACE_NFEV and budget > RACE_NFEV:
-                if stage and best is None:
-                    stage(f"refining the best start ({j + 1})")
-                fit = refine(space, exps, fit.free_values, budget - RACE_NFEV, **coarse)
-                nfev += fit.nfev
-            if stage:
-                stage("refining on every sample")
-            fine = polish(space, exps, refine(space, exps, fit.free_values, FINE_NFEV, ftol=FINE_FTOL))
+            more = budget - RACE_NFEV if race[j].nfev >= RACE_NFEV and budget > RACE_NFEV else 0
+            if stage and best is None and more:
+                stage(f"refining the best start ({j + 1})")
+            fine = polish(space, exps, coarse_then_fine(space, exps, race[j].free_values, more, stage))
             nfev += fine.nfev
             done += 1
             loss0 = float(loss(space, exps, starts[j][None])[0])
