@@ -1,6 +1,6 @@
 """Do `dea identify`'s intervals tell the truth? Coverage on the twin (issue 12).
 
-Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--intervals bootstrap] [--jobs 2]
+Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--jobs 2]
 Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
 its own sensor-noise and sampler seed. The identified units are matched to the true ones by relaxation time
 (rank of tau). Printed per case and axis:
@@ -40,10 +40,10 @@ def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[st
     return {n: d[n] for n in (*names, "m")}
 
 
-def one_seed(job: tuple[str, int, str]) -> list[dict]:
+def one_seed(job: tuple[str, int]) -> list[dict]:
     """One identification per axis on the twin recorded with noise seed ``1000 + s``: what the report needs."""
-    name, s, intervals = job
-    case = load_case(case=name, overrides=[f"identify.intervals={intervals}"])
+    name, s = job
+    case = load_case(case=name)
     run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
     exps = experiments_from_run(run, case)
     out = []
@@ -63,7 +63,7 @@ def one_seed(job: tuple[str, int, str]) -> list[dict]:
     return out
 
 
-def run_case(name: str, seeds: int, intervals: str, jobs: int) -> list[bool]:
+def run_case(name: str, seeds: int, jobs: int) -> list[bool]:
     covered: dict[str, list[bool]] = defaultdict(list)
     combo_cov: dict[str, list[bool]] = defaultdict(list)
     values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
@@ -71,7 +71,7 @@ def run_case(name: str, seeds: int, intervals: str, jobs: int) -> list[bool]:
     near: dict[str, set[str]] = defaultdict(set)
     seconds, ratios = [], []
     with ProcessPoolExecutor(jobs) as pool:
-        per_seed = list(pool.map(one_seed, [(name, s, intervals) for s in range(seeds)]))
+        per_seed = list(pool.map(one_seed, [(name, s) for s in range(seeds)]))
     for r in (r for rs in per_seed for r in rs):
         u, key, truth = r["u"], r["key"], r["truth"]
         seconds.append(r["seconds"])
@@ -86,7 +86,7 @@ def run_case(name: str, seeds: int, intervals: str, jobs: int) -> list[bool]:
                 near[key].add(n)
         for c, hit in r["combos"]:
             combo_cov[f"{key}: {c}"].append(hit)
-    print(f"{name}: refined loss over the noise floor {min(ratios):.4g} .. {max(ratios):.4g} ({intervals} intervals)")
+    print(f"{name}: refined loss over the noise floor {min(ratios):.4g} .. {max(ratios):.4g} ")
     ok = []
     for key in covered:
         cov = np.mean(covered[key])
@@ -115,12 +115,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--intervals", default="linearized", help="linearized | bootstrap")
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
     ok = []
     for name in args.cases.split(","):
-        ok += run_case(name, args.seeds, args.intervals, args.jobs)
+        ok += run_case(name, args.seeds, args.jobs)
     print(f"{sum(ok)} of {len(ok)} checks hold")
 
 

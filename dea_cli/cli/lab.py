@@ -109,9 +109,6 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
         )
         if r.fit is not None and r.noise_floor > 0:
             console.print(f"axis {r.axis}: {floor_line(r.floor_ratio)}")
-        if r.unc is not None:
-            secs = r.stage_seconds.get("intervals", 0.0)
-            console.print(f"axis {r.axis}: intervals: {r.unc.method} ({secs:.1f} s)")
         if r.structure:
             cands = [f"{int(c['units'])} units {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
                      for c in r.structure]  # fmt: skip
@@ -170,12 +167,6 @@ def identify(
         str | None, typer.Option("--sampler", help=f"optuna sampler: {', '.join(SAMPLER_NAMES)} (gp needs PyTorch)")
     ] = None,
     sampler_seed: Annotated[int | None, typer.Option("--sampler-seed", help="seed of the sampler")] = None,
-    intervals: Annotated[
-        str | None,
-        typer.Option(
-            "--intervals", help="linearized (default: the Jacobian) or bootstrap (refits on re-simulated records)"
-        ),
-    ] = None,
     storage: Annotated[
         str | None,
         typer.Option(
@@ -202,9 +193,6 @@ def identify(
     from .console import TrialsBars
 
     choice("--format", fmt, FORMATS)
-    if intervals is not None:
-        choice("--intervals", intervals, ("linearized", "bootstrap"))
-        set_ = [*(set_ or []), f"identify.intervals={intervals}"]
     c = _case(config, case, set_, profile, seed)
     if write_config is not None and write_config.exists():
         raise DeaError(f"--write-config {write_config}: exists already; choose a new path (nothing is overwritten)")

@@ -300,7 +300,6 @@ def _identified_table(run: Run, axis: str) -> Table:
         t.add_row(name, f"{v:.5g}", "-", "-", "fixed")
     search, refined = (float(g.attrs.get(k, float("nan"))) for k in ("search_loss", "refined_loss"))
     t.caption = f"study {g.attrs.get('study_name', '?')}: loss {search:.3g} after the search, {refined:.3g} refined"
-    t.caption += f"; intervals: {g.attrs.get('intervals_method', 'linearized')}"
     floor = float(g.attrs.get("noise_floor", float("nan")))
     if floor > 0 and np.isfinite(refined):
         t.caption += f"; {floor_line(refined / floor)}"

@@ -94,12 +94,6 @@ class IdentifySection(Strict):
     )
     refine_starts: int = Field(2, ge=0, le=20, description="least-squares refinements from the best distinct trials")
     refine_max_nfev: int = Field(600, ge=1, description="residual evaluations per refinement")
-    intervals: Literal["linearized", "bootstrap"] = Field(
-        "linearized",
-        description="95% intervals from the Jacobian at the optimum (fast), or a parametric bootstrap: the records "
-        "simulated again with fresh noise and refitted bootstrap_replicas times",
-    )
-    bootstrap_replicas: int = Field(20, ge=2, le=1000, description="refits of a parametric bootstrap")
 
     @model_validator(mode="after")
     def _fixed(self) -> IdentifySection:

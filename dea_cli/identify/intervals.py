@@ -63,7 +63,6 @@ class Uncertainty:
     effect_m: np.ndarray  # largest change of x, m, from a 10 % change of the parameter
     open_directions: list[dict[str, float]] = field(default_factory=list)  # per open direction: name -> loading
     combinations: list[Combination] = field(default_factory=list)
-    method: str = "linearized"  # how the intervals were found (or "bootstrap (N refits)")
 
     @property
     def not_determined(self) -> list[str]:

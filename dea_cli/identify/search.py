@@ -29,7 +29,6 @@ from ..errors import DeaError, interruption
 from ..model import ModelParameters
 from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
-from .bootstrap import bootstrap_uncertainty
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
 from .race import refine_from_starts
@@ -53,8 +52,6 @@ class SearchOptions:
     patience: int | None = None  # stop when the best loss has not improved by 1 % over this many trials
     refine_starts: int = 2  # least-squares refinements from the best distinct trials
     refine_max_nfev: int = 600  # residual evaluations per refinement
-    intervals: str = "linearized"  # linearized | bootstrap
-    bootstrap_replicas: int = 20
     storage: str | None = None  # optuna storage URL (sqlite:///f.db, postgresql://..., journal:PATH)
     study_name: str = "dea"
 
@@ -301,7 +298,7 @@ def identify_records(
             fit, interrupted, floor = ref.fit, ref.interrupted, ref.noise_floor
         t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
-        unc = _intervals(space, fit_exps, fit, options, stage)
+        unc = _intervals(space, fit_exps, fit, stage)
         t3 = time.perf_counter()
         record_refined(study, space, fit, unc)
         if stage and fit is not None:
@@ -335,18 +332,14 @@ def _intervals(
     space: ParameterSpace,
     exps: Sequence[Record],
     fit: Fit | None,
-    options: SearchOptions,
     stage: Callable[[str], None] | None,
 ) -> Uncertainty | None:
-    """The uncertainty of the refined fit: linearized, or from a parametric bootstrap (``options.intervals``)."""
+    """The linearized uncertainty of the refined fit (:func:`.intervals.uncertainty`)."""
     if fit is None:
         return None
     if stage:
         stage("intervals")
-    unc = uncertainty(space, exps, fit)
-    if options.intervals == "bootstrap":
-        unc = bootstrap_uncertainty(space, exps, fit, unc, options.bootstrap_replicas, options.seed, stage)
-    return unc
+    return uncertainty(space, exps, fit)
 
 
 def _study(options: SearchOptions) -> optuna.Study:

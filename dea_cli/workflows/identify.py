@@ -122,8 +122,6 @@ def identify_axis(
         patience=None if trials else ident.patience,  # trials asked for explicitly are all run
         refine_starts=ident.refine_starts,
         refine_max_nfev=ident.refine_max_nfev,
-        intervals=ident.intervals,
-        bootstrap_replicas=ident.bootstrap_replicas,
         storage=storage,
         study_name=name,
     )
@@ -331,7 +329,6 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "search_loss": res.search_loss,
             "refined_loss": res.fit.loss if res.fit else float("nan"),
             "noise_floor": res.noise_floor,
-            "intervals_method": u.method if u else "none",
             "new_trials": res.new_trials,
             "sampler_seed": res.sampler_seed,
             "seconds": res.seconds,
