@@ -1,6 +1,6 @@
 """Do `dea identify`'s intervals tell the truth? Coverage on the twin (issue 12).
 
-Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--jobs 2]
+Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--jobs 2] [--set KEY=VALUE]
 Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
 its own sensor-noise and sampler seed. The identified units are matched to the true ones by relaxation time
 (rank of tau). Printed per case and axis:
@@ -40,10 +40,10 @@ def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[st
     return {n: d[n] for n in (*names, "m")}
 
 
-def one_seed(job: tuple[str, int]) -> list[dict]:
+def one_seed(job: tuple[str, int, list[str]]) -> list[dict]:
     """One identification per axis on the twin recorded with noise seed ``1000 + s``: what the report needs."""
-    name, s = job
-    case = load_case(case=name)
+    name, s, overrides = job
+    case = load_case(case=name, overrides=overrides)
     run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
     exps = experiments_from_run(run, case)
     out = []
@@ -63,15 +63,16 @@ def one_seed(job: tuple[str, int]) -> list[dict]:
     return out
 
 
-def run_case(name: str, seeds: int, jobs: int) -> list[bool]:
+def run_case(name: str, seeds: int, jobs: int, overrides: list[str]) -> list[bool]:
     covered: dict[str, list[bool]] = defaultdict(list)
+    missed: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     combo_cov: dict[str, list[bool]] = defaultdict(list)
     values: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     open_: dict[str, set[str]] = defaultdict(set)
     near: dict[str, set[str]] = defaultdict(set)
     seconds, ratios = [], []
     with ProcessPoolExecutor(jobs) as pool:
-        per_seed = list(pool.map(one_seed, [(name, s) for s in range(seeds)]))
+        per_seed = list(pool.map(one_seed, [(name, s, overrides) for s in range(seeds)]))
     for r in (r for rs in per_seed for r in rs):
         u, key, truth = r["u"], r["key"], r["truth"]
         seconds.append(r["seconds"])
@@ -80,6 +81,7 @@ def run_case(name: str, seeds: int, jobs: int) -> list[bool]:
             values[key][n].append(float(u.value[j]))
             if u.determined[j]:
                 covered[key].append(bool(u.low95[j] <= truth[n] <= u.high95[j]))
+                missed[key][n] += not covered[key][-1]
             else:
                 open_[key].add(n)
             if u.near_bound[j]:
@@ -96,6 +98,8 @@ def run_case(name: str, seeds: int, jobs: int) -> list[bool]:
             f"({'PASS' if cov >= TARGET_COVERAGE else 'FAIL'}, target {TARGET_COVERAGE:.0%}); "
             f"{np.mean(seconds):.1f} s per identification"
         )
+        if missed[key]:
+            print("    missed: " + ", ".join(f"{n} {c}x" for n, c in sorted(missed[key].items()) if c))
         for n in sorted(open_[key]):
             v = np.array(values[key][n])
             spread = v.max() / v.min() if v.min() > 0 else float("inf") if v.max() > 0 else 1.0
@@ -116,10 +120,11 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--set", action="append", default=[], help="a config override for every case (repeatable)")
     args = ap.parse_args()
     ok = []
     for name in args.cases.split(","):
-        ok += run_case(name, args.seeds, args.jobs)
+        ok += run_case(name, args.seeds, args.jobs, args.set)
     print(f"{sum(ok)} of {len(ok)} checks hold")
 
 
