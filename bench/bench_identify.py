@@ -126,7 +126,7 @@ def speed(repeat: int) -> None:
     records = [np.ascontiguousarray(p.u_cmd[:, 0]) for p in E.sinusoid_plan(case, ident.frequencies_hz)]
     n_samples = sum(len(r) for r in records)
     total = len(models) * n_samples
-    x_true = simulate_records(batch_coefficients([mp], Ts), records, mp.rheological_units)
+    x_true = simulate_records(batch_coefficients([mp], Ts), records, mp.n_states)
     exps = [Record(f"r{j}", r, x[0], Ts) for j, (r, x) in enumerate(zip(records, x_true))]
 
     def naive(u: np.ndarray, sets: list[ModelParameters]) -> list[list[float]]:
@@ -136,7 +136,7 @@ def speed(repeat: int) -> None:
         return [simulate_states(m, r, Ts)[:-1, 0] for m in models for r in records]
 
     def batched() -> list[np.ndarray]:
-        return simulate_records(batch_coefficients(models, Ts), records, mp.rheological_units)
+        return simulate_records(batch_coefficients(models, Ts), records, mp.n_states)
 
     short = records[1][:4000]
     compiled(), batched(), loss(space, exps, P)  # compile or load the numba cache before timing
@@ -155,7 +155,8 @@ def speed(repeat: int) -> None:
     stroke = float(np.ptp(batched()[1][0, : len(short)]))
     ref = np.array(naive(short, models[:1])[0][:-1])
     d_b = np.max(np.abs(simulate_states(models[0], short, Ts)[:-1, 0] - ref)) / stroke
-    d_c = np.max(np.abs(simulate_records(batch_coefficients(models[:1], Ts), [short], 4)[0][0] - ref)) / stroke
+    x_c = simulate_records(batch_coefficients(models[:1], Ts), [short], mp.n_states)[0][0]
+    d_c = np.max(np.abs(x_c - ref)) / stroke
     print(
         f"\n=== speed: one loss evaluation, {len(models)} parameter sets x {len(records)} fit records "
         f"({n_samples} samples each set, {total} in all), conical axis, 4 units ==="

@@ -79,7 +79,7 @@ def main() -> None:
     u_long = signals.sinusoid_voltage(signals.sample_times(2000.0, TS), 2, 3, 1.0)  # 2e6 samples
     u_short = u_long[:20000]
     simulate_states(mp, u_short, TS)  # compile or load the numba cache before timing
-    simulate_records(batch_coefficients([mp], TS), [u_short], 4)
+    simulate_records(batch_coefficients([mp], TS), [u_short], mp.n_states)
     simulate_plant(plant, u_short, TS, substeps=1)
 
     t_py = best_of(lambda: python_rk4(mp, u_short.tolist(), TS), repeat=2)
@@ -89,7 +89,7 @@ def main() -> None:
     print(f"{'plain Python RK4 loop (baseline)':44} {py_rate / 1e6:12.3f} {1.0:15.1f} {0.0:24.1e}")
     co = batch_coefficients([mp], TS)
     for name, fn in (
-        ("dea_cli.simulate: model x, ETDRK4 (numba)", lambda u: simulate_records(co, [u], 4)[0][0]),
+        ("dea_cli.simulate: model x, ETDRK4 (numba)", lambda u: simulate_records(co, [u], mp.n_states)[0][0]),
         ("dea_cli.simulate: model states, ETDRK4", lambda u: simulate_states(mp, u, TS)[:-1, 0]),
         ("dea_cli.plant: simulated rig, RK4 (numba)", lambda u: simulate_plant(plant, u, TS, substeps=1)[:-1, 0, 0]),
     ):

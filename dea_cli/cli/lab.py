@@ -12,6 +12,7 @@ from rich.markup import escape
 from ..config.case import CaseConfig
 from ..errors import DeaError
 from ..identify.samplers import SAMPLER_NAMES
+from ..identify.structure import mode_summary
 from ..io.runfile import check_writable
 from ..signals.trajectories import TRAJECTORIES
 from ..workflows.controllers import controller_choices
@@ -110,9 +111,15 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
         if r.fit is not None and r.noise_floor > 0:
             console.print(f"axis {r.axis}: {floor_line(r.floor_ratio)}")
         if r.structure:
-            cands = [f"{int(c['units'])} units {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
-                     for c in r.structure]  # fmt: skip
+            cands = [f"{int(c['units'])} units" + " + mode" * bool(c.get("second_mode")) +
+                     f" {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"]) for c in r.structure]  # fmt: skip
             console.print(f"axis {r.axis}: structure auto, held-out e_rms: {', '.join(cands)}")
+        if r.model.second_mode:
+            d = mode_summary(r.model)
+            console.print(
+                f"axis {r.axis}: second mode (beyond eq. (4), for prediction; the model section below is eq. (4)): "
+                f"{d['frequency_hz']:.4g} Hz, damping ratio {d['damping_ratio']:.3g}, mass ratio {d['mass_ratio']:.3g}"
+            )
         u = r.unc
         if u is not None and u.not_determined:
             combos = "; determined instead: " + ", ".join(c.name for c in u.combinations) if u.combinations else ""

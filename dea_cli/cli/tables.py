@@ -199,7 +199,8 @@ def _parameter_table(report: Any, res: Any) -> Table:
             notes.append("not determined by these records")
         if u is not None and u.near_bound[j]:
             notes.append("on a bound" if u.at_bound[j] else "near a bound")
-        p.add_row(name, f"{res.free_values[j]:.5g}", lo, hi, f"{cfg[j]:.5g}", "; ".join(notes))
+        ref = f"{cfg[j]:.5g}" if np.isfinite(cfg[j]) else "-"
+        p.add_row(name, f"{res.free_values[j]:.5g}", lo, hi, ref, "; ".join(notes))
     for c in u.combinations if u is not None else []:
         p.add_row(c.name, f"{c.value:.5g}", f"{c.low95:.4g}", f"{c.high95:.4g}", "-", "determined combination")
     for name, v in res.space.fixed.items():

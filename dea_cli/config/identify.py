@@ -12,9 +12,27 @@ from ..model import SCALAR_NAMES
 from ..validated import FieldProblem, Pos, Strict
 from .sections import check_range
 
-__all__ = ["IdentifyBounds", "IdentifySection", "ValidationSection"]
+__all__ = ["IdentifyBounds", "IdentifySection", "ModeBounds", "ValidationSection"]
 
 Range = tuple[float, float]
+
+
+class ModeBounds(Strict):
+    """Search bounds of a second mechanical mode (beyond eq. (4); for prediction): a mass ``mass_ratio * m`` on a
+    spring and damper at ``frequency_hz`` with ``damping_ratio``, attached to the moving mass. Log scales."""
+
+    frequency_hz: Range
+    damping_ratio: Range
+    mass_ratio: Range
+
+    @model_validator(mode="after")
+    def _ranges(self) -> ModeBounds:
+        for name in ("frequency_hz", "damping_ratio", "mass_ratio"):
+            r = getattr(self, name)
+            check_range(r, name)
+            if r[0] <= 0:
+                raise FieldProblem(name, f"must be positive, got {list(r)}")
+        return self
 
 
 class IdentifyBounds(Strict):
@@ -33,6 +51,11 @@ class IdentifyBounds(Strict):
     c: Range | None = None
     k: list[Range] = Field(min_length=1, max_length=8)
     tau: list[Range] = Field(min_length=1, max_length=8)
+    second_mode: ModeBounds | None = Field(
+        None,
+        description="also identify a second mechanical mode (beyond eq. (4): it serves prediction; controllers and "
+        "the observer keep eq. (4)); with structure auto, tried beside the best number of units",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> IdentifyBounds:

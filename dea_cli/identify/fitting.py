@@ -25,6 +25,7 @@ from ..model.simulate import batch_coefficients, simulate_records
 
 __all__ = [
     "DEFAULT_BOUNDS",
+    "MODE_NAMES",
     "Fit",
     "ParameterSpace",
     "Record",
@@ -35,9 +36,15 @@ __all__ = [
 ]
 
 
-def parameter_names(n_units: int) -> list[str]:
-    """All identifiable names: m, eta0, p, q, a, b, c, k1..kn, tau1..taun."""
-    return [*SCALAR_NAMES, *(f"k{i + 1}" for i in range(n_units)), *(f"tau{i + 1}" for i in range(n_units))]
+MODE_NAMES = ("mode_hz", "mode_zeta", "mode_mass")
+"""The second mode's parameters (a term beyond eq. (4)): frequency (Hz) and damping ratio of the mass on its spring
+and damper, and that mass as a fraction of m."""
+
+
+def parameter_names(n_units: int, second_mode: bool = False) -> list[str]:
+    """All identifiable names: m, eta0, p, q, a, b, c, k1..kn, tau1..taun (and the second mode's)."""
+    units = [*(f"k{i + 1}" for i in range(n_units)), *(f"tau{i + 1}" for i in range(n_units))]
+    return [*SCALAR_NAMES, *units, *(MODE_NAMES if second_mode else ())]
 
 
 @dataclass(frozen=True)
@@ -66,9 +73,10 @@ class ParameterSpace:
     lower: np.ndarray
     upper: np.ndarray
     fixed: Mapping[str, float]
+    second_mode: bool = False  # a second mechanical mode beyond eq. (4) (MODE_NAMES)
 
     def __post_init__(self) -> None:
-        names = parameter_names(self.n_units)
+        names = parameter_names(self.n_units, self.second_mode)
         missing = [n for n in names if n not in self.free and n not in self.fixed]
         if missing:
             raise ValueError(f"parameters neither free nor fixed: {missing}")
@@ -103,14 +111,22 @@ class ParameterSpace:
         n = self.n_units
         k = [d[f"k{i + 1}"] for i in range(n)]
         eta = [d[f"k{i + 1}"] * d[f"tau{i + 1}"] for i in range(n)]
-        return ModelParameters(*(d[s] for s in SCALAR_NAMES), k, eta)
+        mode: tuple[float, ...] = ()
+        if self.second_mode:
+            m2, w = d["mode_mass"] * d["m"], 2 * np.pi * d["mode_hz"]
+            mode = (m2, m2 * w * w, 2 * d["mode_zeta"] * m2 * w)
+        return ModelParameters(*(d[s] for s in SCALAR_NAMES), k, eta, mode)
 
     def free_values_of(self, mp: ModelParameters) -> np.ndarray:
         """The free values of a model (e.g. to start a search from it)."""
         d = {s: getattr(mp, s) for s in SCALAR_NAMES}
         for i, (k, e) in enumerate(zip(mp.k, mp.eta)):
             d[f"k{i + 1}"], d[f"tau{i + 1}"] = k, e / k
-        return np.array([d[n] for n in self.free])
+        if self.second_mode and mp.second_mode:
+            m2, k2, c2 = mp.second_mode
+            w = np.sqrt(k2 / m2)
+            d["mode_hz"], d["mode_zeta"], d["mode_mass"] = w / (2 * np.pi), c2 / (2 * m2 * w), m2 / mp.m
+        return np.array([d.get(n, np.nan) for n in self.free])  # NaN: a second mode the model does not have
 
 
 DEFAULT_BOUNDS: dict[str, Any] = {
@@ -140,7 +156,8 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
         one force coefficient (m, eta0, p, q, a, b, c, or a k_i) must be fixed.
     bounds : mapping, optional
         ``[low, high]`` per scalar name, and lists ``k`` (N/m), ``tau`` (s) with one range per rheological
-        unit (their length is the number n of units); :data:`DEFAULT_BOUNDS` when None.
+        unit (their length is the number n of units); :data:`DEFAULT_BOUNDS` when None. With ``second_mode``
+        (a mapping of ``frequency_hz``, ``damping_ratio``, ``mass_ratio`` ranges) a second mode is identified too.
 
     Returns
     -------
@@ -153,6 +170,9 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
         raise ValueError("bounds need lists k and tau with one [low, high] per rheological unit, of one length")
     ranges = {s: b.get(s) for s in SCALAR_NAMES}
     ranges.update({f"{name}{i + 1}": r for name in ("k", "tau") for i, r in enumerate(b[name])})
+    mode = b.get("second_mode")
+    if mode:
+        ranges.update(zip(MODE_NAMES, (mode["frequency_hz"], mode["damping_ratio"], mode["mass_ratio"])))
     scale = {*FORCE_COEFFICIENTS, *(f"k{i + 1}" for i in range(n))}
     if not scale & set(fixed):
         raise ValueError(
@@ -167,7 +187,7 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
         raise ValueError(f"no bounds for {', '.join(missing)}: give [low, high] or fix them")
     lo = np.array([ranges[name][0] for name in free], dtype=float)
     hi = np.array([ranges[name][1] for name in free], dtype=float)
-    return ParameterSpace(n, tuple(free), lo, hi, {k: float(v) for k, v in fixed.items()})
+    return ParameterSpace(n, tuple(free), lo, hi, {k: float(v) for k, v in fixed.items()}, bool(mode))
 
 
 def _normalized(x_pred: np.ndarray, ex: Record) -> np.ndarray:
@@ -181,7 +201,7 @@ def predictions(space: ParameterSpace, experiments: Sequence[Record], free_batch
     if len(Ts) != 1:
         raise ValueError(f"experiments with different sample times {sorted(Ts)}")
     co = batch_coefficients(models, Ts.pop())
-    return simulate_records(co, [ex.u for ex in experiments], space.n_units)
+    return simulate_records(co, [ex.u for ex in experiments], models[0].n_states)
 
 
 def residuals(

@@ -14,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["MAX_UNITS", "PENALTY", "best_structure", "unit_bounds"]
+from ..model import ModelParameters
+
+__all__ = ["MAX_UNITS", "PENALTY", "best_structure", "mode_summary", "unit_bounds"]
 
 MAX_UNITS = 6
 PENALTY = 0.005
@@ -36,3 +38,11 @@ def best_structure(held_out: Sequence[float], free_parameters: Sequence[int]) ->
     """The index of the best candidate and every candidate's score (mean held-out e_rms, penalized)."""
     scores = [h * (1 + PENALTY * p) if np.isfinite(h) else float("inf") for h, p in zip(held_out, free_parameters)]
     return int(np.argmin(scores)), scores
+
+
+def mode_summary(mp: ModelParameters) -> dict[str, float]:
+    """An identified second mode as its frequency (Hz), damping ratio and mass ratio, and its m2, k2, c2."""
+    m2, k2, c2 = mp.second_mode
+    w = float(np.sqrt(k2 / m2))
+    return {"frequency_hz": w / (2 * np.pi), "damping_ratio": c2 / (2 * m2 * w), "mass_ratio": m2 / mp.m,
+            "m2": m2, "k2": k2, "c2": c2}  # fmt: skip

@@ -32,6 +32,10 @@ class ModelParameters:
         Actuation force ``U^2 (a x^2 + b x + c)`` of eq. (3): N/(kV^2 m^2), N/(kV^2 m), N/kV^2.
     k, eta : sequence of float
         The n rheological units: spring stiffness k_i (N/m) and damper eta_i (N s/m), ``k_i z_i = eta_i (x' - z_i')``.
+    second_mode : sequence of float, optional
+        Beyond eq. (4), for prediction only (identification's ``second_mode`` term): ``(m2, k2, c2)``, a mass m2
+        (kg) on a spring k2 (N/m) and damper c2 (N s/m) attached to the moving mass. Empty: none. Controllers
+        and the observer use eq. (4) and ignore it.
     """
 
     m: float
@@ -43,12 +47,21 @@ class ModelParameters:
     c: float
     k: tuple[float, ...] = field(default=())
     eta: tuple[float, ...] = field(default=())
+    second_mode: tuple[float, ...] = field(default=())
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "k", tuple(float(v) for v in self.k))
         object.__setattr__(self, "eta", tuple(float(v) for v in self.eta))
+        object.__setattr__(self, "second_mode", tuple(float(v) for v in self.second_mode))
         if len(self.k) != len(self.eta):
             raise ValueError(f"k has {len(self.k)} entries but eta has {len(self.eta)}")
+        if len(self.second_mode) not in (0, 3):
+            raise ValueError(f"second_mode is (m2, k2, c2) or empty, got {len(self.second_mode)} values")
+
+    @property
+    def n_states(self) -> int:
+        """States of :meth:`linear_matrix`: x, v, the units' z_i, and y2, w2 of a second mode."""
+        return 2 + self.rheological_units + (2 if self.second_mode else 0)
 
     @property
     def rheological_units(self) -> int:
@@ -82,9 +95,11 @@ class ModelParameters:
         return d
 
     def linear_matrix(self) -> np.ndarray:
-        """State matrix of eq. (4) linearized at x = 0, U = 0 (the quadratic terms dropped)."""
+        """State matrix of eq. (4) linearized at x = 0, U = 0 (the quadratic terms dropped); with a second mode,
+        its mass's displacement and velocity y2, w2 last: ``m2 w2' = k2 (x - y2) + c2 (x' - w2)``, the same force
+        taken from the moving mass."""
         n = self.rheological_units
-        A = np.zeros((2 + n, 2 + n))
+        A = np.zeros((self.n_states, self.n_states))
         A[0, 1] = 1.0
         A[1, 0] = -self.p / self.m
         A[1, 1] = -self.eta0 / self.m
@@ -92,6 +107,15 @@ class ModelParameters:
             A[1, 2 + i] = -ki / self.m
             A[2 + i, 1] = 1.0
             A[2 + i, 2 + i] = -ki / ei
+        if self.second_mode:
+            m2, k2, c2 = self.second_mode
+            y, w = 2 + n, 3 + n
+            A[1, 0] -= k2 / self.m
+            A[1, 1] -= c2 / self.m
+            A[1, y] = k2 / self.m
+            A[1, w] = c2 / self.m
+            A[y, w] = 1.0
+            A[w, 0], A[w, 1], A[w, y], A[w, w] = k2 / m2, c2 / m2, -k2 / m2, -c2 / m2
         return A
 
     def fastest_mode(self) -> tuple[float, tuple[str, str]]:

@@ -153,24 +153,24 @@ def _simulate_records(co, u, starts, ns):  # pragma: no cover - compiled
 
 
 def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarray:
-    """ETDRK4 coefficients of many parameter sets with the same number of units, (sets, length)."""
-    units = {mp.rheological_units for mp in models}
-    if len(units) != 1:
-        raise ValueError(f"all parameter sets need the same number of rheological units, got {sorted(units)}")
+    """ETDRK4 coefficients of many parameter sets with the same states (units, second mode), (sets, length)."""
+    states = {mp.n_states for mp in models}
+    if len(states) != 1:
+        raise ValueError(f"all parameter sets need the same states (units, second mode), got {sorted(states)}")
     with one_blas_thread():
         return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
 
 
-def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_units: int) -> list[np.ndarray]:
+def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: int) -> list[np.ndarray]:
     """Displacement at the rows of each voltage record (row k: before u[k] is applied), each from rest.
 
-    ``co`` from :func:`batch_coefficients`; returns one array (sets, N_j) per record. This is the hot loop
-    of identification: every parameter set and every record in one parallel call.
+    ``co`` from :func:`batch_coefficients` (models of ``n_states`` states); returns one array (sets, N_j) per
+    record. This is the hot loop of identification: every parameter set and every record in one parallel call.
     """
     lengths = [len(r) for r in records]
     starts = np.cumsum([0, *lengths[:-1]]).astype(np.int64)
     u = np.ascontiguousarray(np.concatenate([np.asarray(r, dtype=float).ravel() for r in records]))
-    x = _simulate_records(co, u, starts, 2 + n_units)
+    x = _simulate_records(co, u, starts, n_states)
     return np.split(x, np.cumsum(lengths)[:-1], axis=1)
 
 
@@ -179,9 +179,9 @@ def simulate_states(
 ) -> np.ndarray:
     """States ``[x, v, z_1..z_n]`` of eq. (4) at ``0, Ts, ..., N Ts`` under the held voltages ``u`` (N,).
 
-    Returns an array (N + 1, 2 + n); row 0 is ``state0`` (rest by default).
+    Returns an array (N + 1, n_states); row 0 is ``state0`` (rest by default).
     """
-    ns = 2 + params.rheological_units
+    ns = params.n_states
     y0 = np.zeros(ns) if state0 is None else np.asarray(state0, dtype=float).reshape(ns)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
     with one_blas_thread():
@@ -196,4 +196,4 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
     """
     co = batch_coefficients(models, Ts)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    return _simulate_batch(co, u, 2 + models[0].rheological_units)
+    return _simulate_batch(co, u, models[0].n_states)

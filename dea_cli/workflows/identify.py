@@ -4,7 +4,7 @@ write one run file holding the data, the predictions, the optimizer history and 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -19,7 +19,7 @@ from ..identify.fitting import ParameterSpace, Record, search_space
 from ..identify.samplers import make_sampler, safe_url
 from ..identify.samplers import open_storage as _check_storage
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
-from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
+from ..identify.structure import mode_summary
 from ..io.sources import experiments_from_files, experiments_from_run
 from ..limits import check_seed
 from ..model import SCALAR_NAMES, ModelParameters
@@ -28,6 +28,7 @@ from ..rig import open_rig
 from . import characterize as E
 from .characterize import run_attrs
 from .recording import Recording, recording_subscribers
+from .structure import auto_structure
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -127,44 +128,12 @@ def identify_axis(
     )
     try:
         if ident.structure == "auto":
-            res = _auto_structure(case, axis, records, options, progress, stage)
+            res = auto_structure(case, axis, records, options, progress, stage)
         else:
             res = identify_records(parameter_space(case, axis), records, options, progress=progress, stage=stage)
     except DeaError as e:
         raise DeaError(f"axis {a.name}: {e}") from None
     res.axis, res.key = a.name, case.axis_key(a)
-    return res
-
-
-def _auto_structure(
-    case: CaseConfig,
-    axis: int,
-    records: Sequence[Record],
-    options: SearchOptions,
-    progress: TrialsProgress | None,
-    stage: Callable[[str], None] | None,
-) -> Identification:
-    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, each identified in a study of its own,
-    the one with the best penalized held-out error kept (its ``structure`` lists every candidate)."""
-    ident = _section(case)
-    if not any(r.role != "fit" for r in records):
-        raise DeaError("identify.structure: auto needs held-out records (identify.validation, or --validate)")
-    mp = case.axes[axis].model.parameters()
-    fixed = {f: float(getattr(mp, f)) for f in ident.fixed if f in SCALAR_NAMES}
-    results = []
-    for n in range(1, MAX_UNITS + 1):
-        space = search_space(fixed, unit_bounds(ident.bounds.model_dump(), n))
-        if stage:
-            stage(f"{n} units")
-        opts = replace(options, study_name=f"{options.study_name}-{n}units")
-        results.append(identify_records(space, records, opts, progress=progress, stage=stage))
-    held = [float(np.mean([e["e_rms"] for e in r.errors if e["role"] != "fit"])) for r in results]
-    best, scores = best_structure(held, [len(r.space.free) for r in results])
-    res = results[best]
-    res.structure = [
-        {"units": float(r.space.n_units), "held_out_e_rms": h, "score": sc, "chosen": float(i == best)}
-        for i, (r, h, sc) in enumerate(zip(results, held, scores))
-    ]
     return res
 
 
@@ -335,6 +304,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "interrupted": res.interrupted,
             "model_yaml": yaml.safe_dump(model_section(res.model), sort_keys=False),
             "structure_yaml": yaml.safe_dump(res.structure) if res.structure else "fixed",
+            "second_mode_yaml": yaml.safe_dump(mode_summary(res.model)) if res.model.second_mode else "none",
             "poorly_constrained": (u.not_determined if u else []) or ["(none)"],
             "determined_combinations": [
                 f"{c.name} = {c.value:.6g} [{c.low95:.6g}, {c.high95:.6g}]" for c in (u.combinations if u else [])
