@@ -116,14 +116,14 @@ def open_loop_range(plant: CaseConfig, axis: int) -> tuple[float, float]:
 
 def run_plant(job: tuple[str, str, CaseConfig, Sequence[str]]) -> dict[tuple[int, str], list[Cell]]:
     """Every controller on one plant: per (axis, controller) one Cell per frequency."""
-    case_name, _label, plant, controllers = job
+    case_name, label, plant, controllers = job
     stock = load_case(case=case_name)
     freqs = stock.control.frequencies_hz
     out: dict[tuple[int, str], list[Cell]] = {}
     for i in range(len(plant.axes)):
-        rng_m = open_loop_range(_fresh(plant) if _label == DRIFTING else plant, i)
+        rng_m = open_loop_range(_fresh(plant) if label == DRIFTING else plant, i)
         for f in freqs:
-            duration = DRIFT_RECORD_S if _label == DRIFTING else max(2.0 / f, 3.0)
+            duration = DRIFT_RECORD_S if label == DRIFTING else max(2.0 / f, 3.0)
             try:
                 ref, C1, _, _ = tracking_reference(stock, i, f, duration, rng_m)
             except Exception:  # no reference within the model's voltage limit at all
@@ -138,7 +138,7 @@ def run_plant(job: tuple[str, str, CaseConfig, Sequence[str]]) -> dict[tuple[int
                 if r.completed < len(ref.x):  # a safety stop (the stroke left the sensor's range)
                     out.setdefault((i, name), []).append(Cell(math.inf, math.inf))
                     continue
-                if _label == DRIFTING:
+                if label == DRIFTING:
                     out.setdefault((i, name), []).append(_drift_cell(plant, i, ref.x[:, i], r, f, C1))
                     continue
                 xr, x = ref.x[keep, i], r.x[keep, i]

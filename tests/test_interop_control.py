@@ -123,3 +123,21 @@ def test_package_imports_without_control() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
     assert out.stdout.strip() == "the python-control bridge needs the control package: pip install 'dea-cli[control]'"
+
+
+def test_a_second_mode_is_linearized_with_the_rest() -> None:
+    """An identified model with a second mode (beyond eq. (4)): the written-out linearization equals the numerical
+    one of the nonlinear system (mode included), and the mode's spring carries no force at rest, so the DC gain
+    is the plain model's."""
+    mp = _model("conical", 0)
+    m2, w = 0.1 * mp.m, 2 * np.pi * 2.84
+    mode = (m2, m2 * w * w, 0.3 * m2 * w)
+    with_mode = ModelParameters(mp.m, mp.eta0, mp.p, mp.q, mp.a, mp.b, mp.c, mp.k, mp.eta, mode)
+    lin = linearize(with_mode, U0)
+    x_eq = np.r_[_equilibrium(mp, U0), static_equilibrium(mp, U0), 0.0]  # the mode's mass rests where x does
+    num = control.linearize(nonlinear_system(with_mode), x_eq, U0)
+    assert lin.nstates == 2 + mp.rheological_units + 2 and lin.state_labels[-2:] == ["y2", "w2"]
+    assert np.allclose(lin.A, num.A, rtol=1e-5, atol=1e-6)
+    assert np.allclose(lin.B, num.B, rtol=1e-5, atol=0.0)
+    gain = float(np.squeeze(control.dcgain(lin)))
+    assert np.isclose(gain, float(np.squeeze(control.dcgain(linearize(mp, U0)))), rtol=1e-9)

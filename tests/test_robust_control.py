@@ -163,3 +163,24 @@ def test_the_sampled_loop_check_predicts_which_gains_ring_with_the_springs_on_x_
     assert np.std(x - ref.x[1000:, 0]) > 20e-6
     backward = load_case(case="planar", overrides=[*sets, "control.velocity=backward"])
     assert np.std(_loop(backward, backward, "eerlsmc_xr", ref).x[1000:, 0] - ref.x[1000:, 0]) < 2e-6
+
+
+def test_the_sampled_loop_check_takes_a_model_with_a_second_mode() -> None:
+    """A controller built on an identified model with a second mode (its plant states) and eq. (4)'s observer
+    units: a stiff, light mode far above the loop's bandwidth leaves the radius where it was."""
+    from dea_cli.control.controllers import EERLSMC
+    from dea_cli.control.observer import make_velocity
+    from dea_cli.model import ModelParameters
+
+    case = load_case(case="planar")
+    mp, g = case.axes[0].model.parameters(), case.control.eerlsmc_xr["x"]
+    m2, w = 1e-3 * mp.m, 2 * np.pi * 400.0
+    moded = ModelParameters(mp.m, mp.eta0, mp.p, mp.q, mp.a, mp.b, mp.c, mp.k, mp.eta, (m2, m2 * w * w, 0.2 * m2 * w))
+    vel = make_velocity("alpha_beta", TS, case.control.velocity_bandwidth_hz)
+    radii = [
+        EERLSMC(
+            model, **g.model_dump(exclude={"form"}), u_max_kv=5.0, Ts=TS, form=g.form, spring_at="x_r"
+        ).sampled_loop_radius(vel)
+        for model in (mp, moded)
+    ]
+    assert radii[1] == pytest.approx(radii[0], abs=1e-3) and radii[0] < 1.0

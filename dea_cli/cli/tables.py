@@ -381,18 +381,16 @@ def runs_table(runs: list[Run]) -> Table:
 
 def realtime_line(run: Run) -> str:
     """The pacing of a --realtime run over all its segments (empty for a run recorded without it)."""
-    import numpy as np
-
     from ..rig.pacing import lateness_summary
 
     parts = [s["lateness_s"][1:] for s in run.segments if "lateness_s" in s]
     if not parts:
         return ""
     Ts = float(run.attrs.get("Ts", 1e-3))
-    late_after = run.attrs.get("backend_realtime_late_after_s")
-    t = lateness_summary(np.concatenate(parts), Ts, float(late_after) if late_after is not None else None)
+    late_after = float(run.attrs.get("backend_realtime_late_after_s", Ts / 2))
+    t = lateness_summary(np.concatenate(parts), Ts, late_after)
     return (
         f"real time: {t['samples']} samples, lateness p50 {t['p50_s'] * 1e6:.1f} µs, p99 {t['p99_s'] * 1e6:.1f} µs, "
-        f"max {t['max_s'] * 1e3:.3f} ms; {t['late_samples']} later than {Ts / 2 * 1e3:g} ms "
+        f"max {t['max_s'] * 1e3:.3f} ms; {t['late_samples']} later than {late_after * 1e3:g} ms "
         f"({100 * t['late_fraction']:.4f}%)"
     )

@@ -51,7 +51,7 @@ def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
     law = ctl.law
     if not isinstance(law, EnhancedExponentialReachingLaw):
         raise ValueError("the compiled loop runs the EERLSMC reaching law only")
-    c = np.zeros(len(CtlSlot) + CtlSlot.XI)
+    c = np.zeros(max(CtlSlot) + 1)
     c[: CtlSlot.XI] = ctl.model.scalars()  # m, eta0, p, q, a, b, c: the PlantSlot order
     for slot, value in (
         (CtlSlot.XI, ctl.xi),

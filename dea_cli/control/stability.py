@@ -13,9 +13,9 @@ difference or with the variant's tuned gains (both track in simulation).
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..model import ModelParameters
+from ..model.simulate import zero_order_hold
 from .observer import AlphaBetaVelocity, BackwardDifference, VelocityEstimator
 
 __all__ = ["sampled_loop_radius"]
@@ -40,12 +40,10 @@ def sampled_loop_radius(
     is ``p x_r = 0`` at rest). The plant is the model itself, integrated exactly over the sample.
     """
     A = model.linear_matrix()
-    n = A.shape[0]
-    nz = n - 2
-    aug = np.zeros((n + 1, n + 1))
-    aug[:n, :n], aug[1, n] = A * Ts, Ts / model.m
-    E = expm(aug)
-    Ad, Bd = E[:n, :n], E[:n, n]
+    n, nz = A.shape[0], model.rheological_units  # the plant's states (a second mode too), the observer's units
+    B = np.zeros(n)
+    B[1] = 1.0 / model.m
+    Ad, Bd = zero_order_hold(A, B, Ts)
     N = n + 2 + nz  # the plant, the estimator's last displacement and velocity, the observer's units
     x_meas, x_last, v_last = np.eye(N)[0], np.eye(N)[n], np.eye(N)[n + 1]
     if isinstance(velocity, AlphaBetaVelocity):

@@ -18,7 +18,7 @@ from ..errors import interruption
 from .fitting import COARSE_FACTOR, COARSE_FTOL, RACE_NFEV, Fit, ParameterSpace, Record, coarse_then_fine, loss, refine
 from .intervals import polish
 
-__all__ = ["FLOOR_SLACK", "Refinement", "noise_floor", "noise_sigma", "refine_from_starts"]
+__all__ = ["FLOOR_SLACK", "Refinement", "floor_ratio", "noise_floor", "noise_sigma", "refine_from_starts"]
 
 FLOOR_SLACK = 1.05
 """A fit whose loss is above this multiple of the noise floor is not taken as the optimum while other starts are
@@ -38,6 +38,11 @@ def noise_floor(records: Sequence[Record]) -> float:
     return float(sum((noise_sigma(r) / r.span) ** 2 for r in records))
 
 
+def floor_ratio(fit: Fit | None, floor: float) -> float:
+    """A fit's loss over the noise floor: about 1 when the model explains the records down to the noise."""
+    return fit.loss / floor if fit is not None and floor > 0 else float("nan")
+
+
 @dataclass(frozen=True)
 class Refinement:
     """The refined fit (None after a Ctrl-C), why it stopped early, and its loss against the noise floor."""
@@ -49,8 +54,8 @@ class Refinement:
 
     @property
     def floor_ratio(self) -> float:
-        """The fit's loss over the noise floor: about 1 when the model explains the records down to the noise."""
-        return self.fit.loss / self.noise_floor if self.fit is not None and self.noise_floor > 0 else float("nan")
+        """:func:`floor_ratio` of the refined fit."""
+        return floor_ratio(self.fit, self.noise_floor)
 
 
 def refine_from_starts(

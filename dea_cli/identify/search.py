@@ -31,7 +31,7 @@ from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
-from .race import refine_from_starts
+from .race import floor_ratio, refine_from_starts
 from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
@@ -85,8 +85,8 @@ class Identification:
 
     @property
     def floor_ratio(self) -> float:
-        """The refined loss over the noise floor: about 1 when the model explains the records down to the noise."""
-        return self.fit.loss / self.noise_floor if self.fit is not None and self.noise_floor > 0 else float("nan")
+        """The refined loss over the noise floor (:func:`.race.floor_ratio`)."""
+        return floor_ratio(self.fit, self.noise_floor)
 
     @property
     def free_values(self) -> np.ndarray:

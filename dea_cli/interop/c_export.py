@@ -213,7 +213,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC, obs: RheologicalObserver, n: int
     pad = n - len(obs.k)
     arrays = [list(obs.k) + [0.0] * pad, list(obs.decay) + [0.0] * pad, list(obs.gain) + [0.0] * pad]
     scalars = ", ".join(_num(values[f]) for f in FIELDS)
-    ints = f"{len(obs.k)}, {int(ab)}, {int(dob)}, {int(getattr(ctl, 'spring_at', 'x') == 'x_r')}"
+    ints = f"{len(obs.k)}, {int(ab)}, {int(dob)}, {int(ctl.spring_at == 'x_r')}"
     arr = ", ".join("{" + ", ".join(_num(v) for v in a) + "}" for a in arrays)
     return f"    {{{scalars},\n     {ints},\n     {arr}}}"
 

@@ -25,7 +25,12 @@ __all__ = ["linearize", "nonlinear_system"]
 
 
 def _state_names(params: ModelParameters) -> list[str]:
-    return ["x", "v", *(f"z{i + 1}" for i in range(params.rheological_units))]
+    return [
+        "x",
+        "v",
+        *(f"z{i + 1}" for i in range(params.rheological_units)),
+        *(("y2", "w2") * bool(params.second_mode)),
+    ]
 
 
 def nonlinear_system(params: ModelParameters, name: str = "dea") -> control.NonlinearIOSystem:
@@ -45,7 +50,8 @@ def nonlinear_system(params: ModelParameters, name: str = "dea") -> control.Nonl
     -------
     control.NonlinearIOSystem
         Continuous-time system with input ``u`` (voltage, kV), output ``x`` (displacement, m) and states
-        ``x`` (m), ``v`` (m/s), ``z1`` .. ``zn`` (m, the rheological units).
+        ``x`` (m), ``v`` (m/s), ``z1`` .. ``zn`` (m, the rheological units), and ``y2`` (m), ``w2`` (m/s) of a
+        second mode when the model has one.
     """
 
     def updfcn(t: float, state: np.ndarray, u: np.ndarray, _params: dict | None = None) -> np.ndarray:
@@ -93,7 +99,7 @@ def linearize(params: ModelParameters, u0_kv: float, name: str = "dea") -> contr
     u0 = float(u0_kv)
     x0 = static_equilibrium(params, u0)
     A = params.linear_matrix()
-    A[1, 0] = (-params.p - 2.0 * params.q * x0 + u0**2 * (2.0 * params.a * x0 + params.b)) / params.m
+    A[1, 0] += (-2.0 * params.q * x0 + u0**2 * (2.0 * params.a * x0 + params.b)) / params.m  # about x0, not 0
     ns = A.shape[0]
     B = np.zeros((ns, 1))
     B[1, 0] = 2.0 * u0 * params.actuation_gain(x0) / params.m

@@ -19,15 +19,24 @@ __all__ = ["ForceDecomposition", "force_decomposition", "required_voltage", "rhs
 
 
 def rhs(params: ModelParameters, state: np.ndarray, u_kv: float) -> np.ndarray:
-    """Time derivative of ``[x, v, z_1..z_n]`` under a voltage ``u_kv`` (kV), eq. (4)."""
+    """Time derivative of ``[x, v, z_1..z_n]`` (then ``y2, w2`` of a second mode) under a voltage ``u_kv`` (kV),
+    eq. (4)."""
+    n = params.rheological_units
     x, v = state[0], state[1]
-    z = np.asarray(state[2:])
+    z = np.asarray(state[2 : 2 + n])
     k = np.asarray(params.k)
     eta = np.asarray(params.eta)
     actuation = u_kv**2 * params.actuation_gain(x)
     force = actuation - params.eta0 * v - params.p * x - params.q * x**2 - np.dot(k, z)
     dz = v - k / eta * z
-    return np.concatenate(([v, force / params.m], dz))
+    mode: list[float] = []
+    if params.second_mode:  # m2 w2' = k2 (x - y2) + c2 (x' - w2), taken from the moving mass
+        m2, k2, c2 = params.second_mode
+        y2, w2 = state[2 + n], state[3 + n]
+        fs = k2 * (x - y2) + c2 * (v - w2)
+        force -= fs
+        mode = [w2, fs / m2]
+    return np.concatenate(([v, force / params.m], dz, mode))
 
 
 def static_equilibrium(params: ModelParameters, u_kv: float) -> float:

@@ -26,7 +26,14 @@ from threadpoolctl import ThreadpoolController
 
 from .parameters import ModelParameters
 
-__all__ = ["batch_coefficients", "etd_coefficients", "simulate_batch", "simulate_records", "simulate_states"]
+__all__ = [
+    "batch_coefficients",
+    "etd_coefficients",
+    "simulate_batch",
+    "simulate_records",
+    "simulate_states",
+    "zero_order_hold",
+]
 
 
 @cache
@@ -50,6 +57,12 @@ def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     M[n + 1, n + 2] = 1.0
     E = expm(M)
     return E[:n, :n], E[:n, n : n + 3]
+
+
+def zero_order_hold(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(e^{hA}, h phi_1(hA) B)``: the exact map over one step h of ``y' = A y + B f`` with f held."""
+    E, phi = _phi_columns(A * h, B * h)
+    return E, phi[:, 0]
 
 
 def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
@@ -177,7 +190,8 @@ def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: in
 def simulate_states(
     params: ModelParameters, u_kv: np.ndarray, Ts: float, state0: np.ndarray | None = None
 ) -> np.ndarray:
-    """States ``[x, v, z_1..z_n]`` of eq. (4) at ``0, Ts, ..., N Ts`` under the held voltages ``u`` (N,).
+    """States ``[x, v, z_1..z_n]`` of eq. (4) (then y2, w2 of a second mode) at ``0, Ts, ..., N Ts`` under the held
+    voltages ``u`` (N,).
 
     Returns an array (N + 1, n_states); row 0 is ``state0`` (rest by default).
     """

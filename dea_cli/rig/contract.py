@@ -104,12 +104,15 @@ def extras_have_units(rig: Rig, case: object) -> None:
 
 
 def safe_stop_any_time(rig: Rig, case: object) -> None:
-    """safe_stop() may be called at any time, more than once, and leaves 0 kV: the next sample sees none."""
+    """safe_stop() may be called at any time, more than once, and leaves 0 kV: the next reading sees none."""
     rig.safe_stop()
     rig.safe_stop()
     rig.arm()
     rig.make_step(np.array([0.3 * c.voltage_limit_kv for c in rig.channels]))
     rig.safe_stop()
+    rig.safe_stop()
+    r = _reading(rig.arm(), len(rig.channels), "arm() after safe_stop()")
+    _require(bool(np.all(np.asarray(r.u) == 0)), "safe_stop()", f"then u = {np.asarray(r.u).tolist()} kV, not 0")
     rig.safe_stop()
 
 

@@ -113,18 +113,15 @@ class RigServer:
 
     def _accept(self, p: P.Packet, addr: Any, now: float) -> None:
         self.stats["received"] += 1
-        self.last_seq, self.peer = p.seq, addr
+        self.last_seq, self.applied_seq, self.peer = p.seq, p.seq, addr
         if p.type == P.ARM:
             r = self.rig.arm()
             self.armed, self.cmd[:], self.pending, self.misses = True, 0.0, None, 0
-            self.applied_seq = p.seq
             self._send(P.pack_reading(p.seq, self.sample, r.x, r.u, r.in_range), now)
         elif p.type == P.STOP:
             self.cmd[:], self.pending = 0.0, None
-            self.applied_seq = p.seq
         else:
             self.pending = p.values
-            self.applied_seq = p.seq
 
     def tick(self, now: float) -> None:
         """One sample: apply the newest command (or hold it; the watchdog), advance the plant, send the reading."""

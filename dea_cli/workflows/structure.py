@@ -27,8 +27,9 @@ def auto_structure(
     progress: TrialsProgress | None,
     stage: Callable[[str], None] | None,
 ) -> Identification:
-    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, each identified in a study of its own,
-    the one with the best penalized held-out error kept (its ``structure`` lists every candidate)."""
+    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, and with ``identify.bounds.second_mode`` the
+    best of them with a second mode, each identified in a study of its own; the one with the best penalized held-out
+    error kept (its ``structure`` lists every candidate)."""
     ident = case.identify
     if ident is None:
         raise DeaError(f"case {case.name}: the config has no `identify` section (bounds of the parameters)")
@@ -51,10 +52,11 @@ def auto_structure(
         return float(np.mean([e["e_rms"] for e in r.errors if e["role"] != "fit"]))
 
     results = [candidate(n, False) for n in range(1, MAX_UNITS + 1)]
-    if bounds.get("second_mode"):  # the mode beside the best number of units
-        n_best = results[best_structure([held_out(r) for r in results], [len(r.space.free) for r in results])[0]]
-        results.append(candidate(n_best.space.n_units, True))
     held = [held_out(r) for r in results]
+    if bounds.get("second_mode"):  # the mode beside the best number of units
+        n_best = results[best_structure(held, [len(r.space.free) for r in results])[0]].space.n_units
+        results.append(candidate(n_best, True))
+        held.append(held_out(results[-1]))
     best, scores = best_structure(held, [len(r.space.free) for r in results])
     res = results[best]
     res.structure = [

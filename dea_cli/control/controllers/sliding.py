@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Literal
 
 from pydantic import Field
@@ -262,14 +263,11 @@ def reaching_time_bound(delta0: float, K2: float, alpha: float, beta: float, gam
     return a ** (1 - gamma) * (alpha + (1 - alpha) * math.exp(-beta * a)) / (K2 * (1 - gamma))
 
 
-def _eerlsmc(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
-    g = e.model_dump(exclude={"form"})
-    return EERLSMC(model, **g, u_max_kv=u_max_kv, Ts=Ts, form=e.form)
-
-
-def _eerlsmc_xr(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
-    ctl = EERLSMC(model, **e.model_dump(exclude={"form"}), u_max_kv=u_max_kv, Ts=Ts, form=e.form, spring_at="x_r")
-    ctl.name = "eerlsmc_xr"
+def _eerlsmc(
+    model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts: float, spring_at: SpringAt = "x"
+) -> Controller:
+    ctl = EERLSMC(model, **e.model_dump(exclude={"form"}), u_max_kv=u_max_kv, Ts=Ts, form=e.form, spring_at=spring_at)
+    ctl.name = "eerlsmc" if spring_at == "x" else "eerlsmc_xr"
     return ctl
 
 
@@ -298,7 +296,7 @@ SPECS = (
     ControllerSpec(
         "eerlsmc_xr",
         "EERLSMC with eq. (9)'s spring terms on the reference x_r",
-        _eerlsmc_xr,
+        partial(_eerlsmc, spring_at="x_r"),
         EerlsmcGains,
         tunable=("lam", "K1", "K2", "omega"),
     ),
