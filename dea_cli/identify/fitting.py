@@ -22,6 +22,7 @@ from scipy.optimize import least_squares
 
 from ..model import SCALAR_NAMES, ModelParameters
 from ..model.simulate import batch_coefficients, simulate_records
+from .geodesic import geodesic_lm
 
 __all__ = [
     "DEFAULT_BOUNDS",
@@ -31,6 +32,7 @@ __all__ = [
     "Record",
     "loss",
     "refine",
+    "refine_geodesic",
     "residuals",
     "search_space",
 ]
@@ -260,11 +262,9 @@ RACE_NFEV = 30
 COARSE_FTOL = 1e-6
 """A coarse refinement stops when an iteration lowers the loss by less than this fraction (not sooner: along the
 valleys of a sloppy model the loss falls slowly for a long way, e.g. a slow unit trading k_i against p)."""
-FINE_NFEV = 20
-"""Most residual evaluations of the last stage, on the records themselves, from the best coarse optimum."""
-FINE_FTOL = 1e-6
-"""The last stage stops when an iteration lowers the loss by less than this fraction (for 60 000 samples, a change
-of chi^2 by 0.06 noise variances: nothing the data can tell apart)."""
+FINE_NFEV = 1200
+"""Most residual evaluations of the last stage (:func:`refine_geodesic`, a Jacobian counts n + 1), on the records
+themselves, from the best coarse optimum: about 70 iterations of 14 parameters."""
 
 
 def coarsened(ex: Record, factor: int) -> Record:
@@ -336,16 +336,31 @@ def coarse_then_fine(
     stage: Callable[[str], None] | None = None,
 ) -> Fit:
     """:func:`refine` on the records ``COARSE_FACTOR`` times coarser (at most ``coarse_nfev`` evaluations, none
-    when 0) until an iteration gains less than ``COARSE_FTOL``, then on the records themselves until one gains
-    less than ``FINE_FTOL`` (at most ``FINE_NFEV``; announced to ``stage``); the Fit's ``nfev`` counts both."""
+    when 0) until an iteration gains less than ``COARSE_FTOL``, then on the records themselves by
+    :func:`refine_geodesic` (at most ``FINE_NFEV``; announced to ``stage``); the Fit's ``nfev`` counts both."""
     nfev = 0
     if coarse_nfev > 0:
         coarse = refine(space, experiments, start, coarse_nfev, factor=COARSE_FACTOR, ftol=COARSE_FTOL)
         start, nfev = coarse.free_values, coarse.nfev
     if stage:
         stage("refining on every sample")
-    fine = refine(space, experiments, start, FINE_NFEV, ftol=FINE_FTOL)
+    fine = refine_geodesic(space, experiments, start, FINE_NFEV)
     return Fit(fine.free_values, fine.loss_start, fine.loss, fine.jacobian, fine.residual, nfev + fine.nfev)
+
+
+def refine_geodesic(space: ParameterSpace, experiments: Sequence[Record], start: np.ndarray, max_nfev: int) -> Fit:
+    """Levenberg-Marquardt with geodesic acceleration (:func:`.geodesic.geodesic_lm`) on the records from
+    ``start``, within the bounds, until the last steps gain less than a tenth of a noise variance of chi^2."""
+
+    def fun(thetas: np.ndarray) -> np.ndarray:
+        with np.errstate(over="ignore", invalid="ignore"):
+            r = residuals(space, experiments, space.from_theta(thetas))
+        return np.where(np.isfinite(r), r, 1e3)
+
+    th0 = np.clip(space.to_theta(start), *space.theta_bounds)
+    res = geodesic_lm(fun, lambda th: _jacobian(space, experiments, th), th0, space.theta_bounds, max_nfev=max_nfev)
+    loss_start = float(loss(space, experiments, space.from_theta(th0)[None])[0])
+    return Fit(space.from_theta(res.x), loss_start, res.loss, res.jac, res.fun, res.nfev)
 
 
 def _trf(

@@ -67,8 +67,8 @@ def refine_from_starts(
 ) -> Refinement:
     """The best least-squares refinement from ``starts`` (the search's best distinct trials), coarse to fine:
     every start refined for ``RACE_NFEV`` evaluations on the records sampled ``COARSE_FACTOR`` times coarser; the
-    best on until an iteration gains less than ``COARSE_FTOL``; that on the records themselves until one gains
-    less than ``FINE_FTOL`` (at most ``FINE_NFEV`` evaluations), then polished (:func:`.intervals.polish`). While
+    best on until an iteration gains less than ``COARSE_FTOL``; that on the records themselves by
+    geodesic Levenberg-Marquardt (:func:`.fitting.refine_geodesic`), then polished (:func:`.intervals.polish`). While
     the result's loss is above ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way
     and the lower loss is kept. ``stage(text)`` hears of each step."""
     floor = noise_floor(exps)
