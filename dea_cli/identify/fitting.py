@@ -350,17 +350,24 @@ def coarse_then_fine(
 
 def refine_geodesic(space: ParameterSpace, experiments: Sequence[Record], start: np.ndarray, max_nfev: int) -> Fit:
     """Levenberg-Marquardt with geodesic acceleration (:func:`.geodesic.geodesic_lm`) on the records from
-    ``start``, within the bounds, until the last steps gain less than a tenth of a noise variance of chi^2."""
+    ``start``, within the bounds, until its Gauss-Newton step promises less than a tenth of a noise variance."""
+    res = geodesic_lm(
+        lambda thetas: _finite_residuals(space, experiments, thetas),
+        lambda th: _jacobian(space, experiments, th),
+        space.to_theta(start),
+        space.theta_bounds,
+        max_nfev=max_nfev,
+    )
+    return Fit(space.from_theta(res.x), res.loss_start, res.loss, res.jac, res.fun, res.nfev)
 
-    def fun(thetas: np.ndarray) -> np.ndarray:
-        with np.errstate(over="ignore", invalid="ignore"):
-            r = residuals(space, experiments, space.from_theta(thetas))
-        return np.where(np.isfinite(r), r, 1e3)
 
-    th0 = np.clip(space.to_theta(start), *space.theta_bounds)
-    res = geodesic_lm(fun, lambda th: _jacobian(space, experiments, th), th0, space.theta_bounds, max_nfev=max_nfev)
-    loss_start = float(loss(space, experiments, space.from_theta(th0)[None])[0])
-    return Fit(space.from_theta(res.x), loss_start, res.loss, res.jac, res.fun, res.nfev)
+def _finite_residuals(
+    space: ParameterSpace, exps: Sequence[Record], thetas: np.ndarray, corrections: Sequence[np.ndarray] | None = None
+) -> np.ndarray:
+    """:func:`residuals` at a batch of theta (sets, n), a diverging simulation's set to 1e3 (refinements avoid it)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        r = residuals(space, exps, space.from_theta(thetas), corrections)
+    return np.where(np.isfinite(r), r, 1e3)
 
 
 def _trf(
@@ -374,9 +381,7 @@ def _trf(
     """scipy's trf on the (corrected) residuals from ``th0``: its result and the loss at ``th0``."""
 
     def fun(th: np.ndarray) -> np.ndarray:
-        with np.errstate(over="ignore", invalid="ignore"):
-            r = residuals(space, exps, space.from_theta(th)[None], corrections)[0]
-        return np.where(np.isfinite(r), r, 1e3)
+        return _finite_residuals(space, exps, th[None], corrections)[0]
 
     r0 = fun(th0)
     lo, hi = space.theta_bounds

@@ -6,7 +6,8 @@ method (scipy's trf) steps along them by a small fraction per iteration: on the 
 99 noise variances of chi^2 above the optimum that a refinement started at the truth reaches, with every
 parameter of that valley's intervals missing the truth. The second-order correction of Transtrum & Sethna
 (arXiv:1201.5885, the ``lmaccel`` method of GSL's ``gsl_multifit_nlinear``, not offered by scipy) bends each step
-along the valley: from that point it reaches the optimum in 60 iterations where trf gained 30 % of the gap.
+along the valley: from that point it reaches the optimum in 60 iterations, where trf closes about a third of the
+remaining gap per 40 evaluations and the same iteration without the correction 32 % of it in 60.
 
 Everything is in the coordinates the caller gives (identification's theta); ``residuals`` takes a batch of
 points (sets, n) and returns (sets, M), so a Jacobian is one batched call.
@@ -33,12 +34,14 @@ LAMBDA_UP, LAMBDA_DOWN = 2.0, 3.0
 
 @dataclass(frozen=True)
 class GeodesicResult:
-    """Where the iteration ended: the point, its residuals and Jacobian, the loss r.r, evaluations, iterations."""
+    """Where the iteration ended: the point, its residuals and Jacobian, the loss r.r (and at the start),
+    evaluations, iterations."""
 
     x: np.ndarray
     fun: np.ndarray
     jac: np.ndarray
     loss: float
+    loss_start: float
     nfev: int
     iterations: int
     converged: bool
@@ -87,11 +90,11 @@ def geodesic_lm(
     lo, hi = outer_lo + EDGE * (outer_hi - outer_lo), outer_hi - EDGE * (outer_hi - outer_lo)
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
     r = residuals(x[None])[0]
-    loss = float(r @ r)
+    loss = loss_start = float(r @ r)
     J = jacobian(x)
-    n, nfev, it = len(x), 1 + len(x) + 1, 0
-    dof = max(len(r) - n, 1)
-    scale = np.maximum(np.einsum("ij,ij->j", J, J), 1e-300)
+    n, it = len(x), 0
+    nfev, dof = 1 + (n + 1), max(len(r) - n, 1)
+    scale = np.full(n, 1e-300)  # Marquardt's: the largest diag(J^T J) so far
     lam, converged = 1e-3, False
     while nfev < max_nfev:
         A, g = J.T @ J, J.T @ r
@@ -128,4 +131,4 @@ def geodesic_lm(
             break
         J = jacobian(x)
         nfev += n + 1
-    return GeodesicResult(x, r, J, loss, nfev, it, converged)
+    return GeodesicResult(x, r, J, loss, loss_start, nfev, it, converged)
