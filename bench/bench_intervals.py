@@ -2,8 +2,10 @@
 
 Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--jobs 2] [--set KEY=VALUE]
 Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
-its own sensor-noise and sampler seed. The identified units are matched to the true ones by relaxation time
-(rank of tau). Printed per case and axis:
+its own sensor-noise and sampler seed. The identified units are compared with the true ones after matching
+(:func:`dea_cli.identify.compare.matched_values`: units within a factor 1.5 in tau merged, then paired by tau; a
+claimed unit the truth does not have, or a split it cannot tell, counts as a miss); ``--by-rank`` compares unit i
+with the true unit of the same rank in tau instead, as this bench did before. Printed per case and axis:
 - coverage: of the intervals reported for parameters the records determine, the fraction that contain the true
   value (target: at least 85 %), and the same for the determined combinations (e.g. eta0 + eta1);
 - for every parameter reported as not determined, how much it varies across the fits (max / min, or the range
@@ -21,6 +23,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from dea_cli.config import CASES, load_case
+from dea_cli.identify.compare import matched_values
 from dea_cli.identify.intervals import _catalogue
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import ModelParameters
@@ -40,9 +43,9 @@ def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[st
     return {n: d[n] for n in (*names, "m")}
 
 
-def one_seed(job: tuple[str, int, list[str]]) -> list[dict]:
+def one_seed(job: tuple[str, int, list[str], bool]) -> list[dict]:
     """One identification per axis on the twin recorded with noise seed ``1000 + s``: what the report needs."""
-    name, s, overrides = job
+    name, s, overrides, by_rank = job
     case = load_case(case=name, overrides=overrides)
     run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
     exps = experiments_from_run(run, case)
@@ -53,7 +56,8 @@ def one_seed(job: tuple[str, int, list[str]]) -> list[dict]:
         u = res.unc
         if u is None:
             continue
-        truth = truth_by_rank(a.model.parameters(), res.model, u.names)
+        true = a.model.parameters()
+        truth = truth_by_rank(true, res.model, u.names) if by_rank else matched_values(res.model, true)
         fns = {c: f for c, _, f in _catalogue(res.space)}
         combos = [(c.name, bool(c.low95 <= fns[c.name](truth) <= c.high95)) for c in u.combinations]
         out.append(
@@ -63,7 +67,7 @@ def one_seed(job: tuple[str, int, list[str]]) -> list[dict]:
     return out
 
 
-def run_case(name: str, seeds: int, jobs: int, overrides: list[str]) -> list[bool]:
+def run_case(name: str, seeds: int, jobs: int, overrides: list[str], by_rank: bool = False) -> list[bool]:
     covered: dict[str, list[bool]] = defaultdict(list)
     missed: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     combo_cov: dict[str, list[bool]] = defaultdict(list)
@@ -72,7 +76,7 @@ def run_case(name: str, seeds: int, jobs: int, overrides: list[str]) -> list[boo
     near: dict[str, set[str]] = defaultdict(set)
     seconds, ratios = [], []
     with ProcessPoolExecutor(jobs) as pool:
-        per_seed = list(pool.map(one_seed, [(name, s, overrides) for s in range(seeds)]))
+        per_seed = list(pool.map(one_seed, [(name, s, overrides, by_rank) for s in range(seeds)]))
     for r in (r for rs in per_seed for r in rs):
         u, key, truth = r["u"], r["key"], r["truth"]
         seconds.append(r["seconds"])
@@ -121,10 +125,11 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--set", action="append", default=[], help="a config override for every case (repeatable)")
+    ap.add_argument("--by-rank", action="store_true", help="match units by rank of tau (no merging)")
     args = ap.parse_args()
     ok = []
     for name in args.cases.split(","):
-        ok += run_case(name, args.seeds, args.jobs, args.set)
+        ok += run_case(name, args.seeds, args.jobs, args.set, args.by_rank)
     print(f"{sum(ok)} of {len(ok)} checks hold")
 
 

@@ -122,3 +122,78 @@ def test_the_corrected_coarse_refinement_finds_the_optimum_of_the_records_themse
     # each then as the pipeline goes on: at most 20 evaluations on every sample
     ends = [refine(space, recs, f.free_values, 20, ftol=1e-6).loss / best for f in (corrected, plain)]
     assert ends[0] < 1 + 1e-4 and ends[1] > 1 + 1e-3
+
+
+def test_known_values_under_the_identified_names_after_matching_units() -> None:
+    """What an identified unit's interval is held against: the planar DEA's units 2 and 3 (tau 0.191, 0.186 s)
+    found as one unit give it their merged values; two units found for the pair compare unit by unit, a third
+    near them is a unit the truth does not have and compares with k = tau = 0 like the spurious fast damper; the
+    true fast unit found as unit 2 is compared with the true unit 1, not ranked against a slow one."""
+    from dea_cli.identify.compare import matched_values
+
+    true = ModelParameters(0.0164, 0.0038, 431.27, 184.51, 2.93, 0.0018, 0.0106, [93.22, 29.75, 68.81, 0.115],
+                           [0.684, 5.68, 12.81, 702.6])  # fmt: skip
+    # unit 1 a spurious damper at 0.1 ms, unit 2 the true unit 1, unit 3 the merged pair, unit 4 the slow unit
+    ident = ModelParameters(0.0164, 0.0023, 431.0, 180.0, 2.9, 0.0, 0.0106, [4.0, 93.5, 98.5, 0.1],
+                            [4e-4, 0.685, 18.47, 750.0])  # fmt: skip
+    v = matched_values(ident, true)
+    assert v["k1"] == v["tau1"] == 0.0
+    assert (v["k2"], v["tau2"]) == pytest.approx((93.22, 0.684 / 93.22))
+    assert (v["k3"], v["tau3"]) == pytest.approx((98.56, 18.49 / 98.56))
+    assert (v["k4"], v["tau4"]) == pytest.approx((0.115, 702.6 / 0.115))
+    assert (v["eta0"], v["p"], v["c"]) == (0.0038, 431.27, 0.0106)
+    split = ModelParameters(*[getattr(true, s) for s in ("m", "eta0", "p", "q", "a", "b", "c")],
+                            [93.0, 68.0, 30.0, 0.1], [0.68, 12.7, 5.7, 700.0])  # fmt: skip
+    w = matched_values(split, true)  # the pair found as two units (in the other order): unit by unit in tau
+    assert (w["k2"], w["k3"]) == pytest.approx((68.81, 29.75))
+    three = ModelParameters(*[getattr(true, s) for s in ("m", "eta0", "p", "q", "a", "b", "c")], [90.0, 30.0, 2.0],
+                            [16.8, 5.7, 0.5])  # fmt: skip
+    u = matched_values(three, true)  # three units found for the pair (tau 0.187, 0.19, 0.25 s): the last is none
+    assert (u["k1"], u["k2"], u["k3"], u["tau3"]) == pytest.approx((68.81, 29.75, 0.0, 0.0))
+    scalars = [getattr(true, s) for s in ("m", "eta0", "p", "q", "a", "b", "c")]
+    two = matched_values(ModelParameters(*scalars, [98.0, 60.0], [18.4, 12.0]),
+                         ModelParameters(*scalars, [50.0, 30.0, 18.0], [9.0, 6.0, 4.0]))  # fmt: skip
+    assert np.isnan(two["k1"]) and np.isnan(two["tau2"])  # two units for three with tau 0.18-0.22 s: no value
+
+
+def test_unit_rearrangements_deal_the_units_to_other_bands() -> None:
+    """A fit with its units one band too high (a weak unit in band 1, the last true unit pressed on band 4's lower
+    bound): among the starts offered, the units sorted into their own bands with the weak one dropped (its eta to
+    eta0 or its k to p in some); every start inside the bounds and different from the fit; none when a unit's tau
+    is fixed."""
+    from dea_cli.identify.rearrange import unit_rearrangements
+
+    space = search_space({"m": 0.03}, DEFAULT_BOUNDS)
+    d = {"eta0": 2.48, "p": 112.0, "q": 264.0, "a": 0.1, "b": 0.33, "c": 0.017}
+    units = [(3.96, 0.037), (322.0, 0.0219), (66.8, 0.549), (35.3, 10.0)]
+    d |= {f"k{i + 1}": k for i, (k, _) in enumerate(units)} | {f"tau{i + 1}": t for i, (_, t) in enumerate(units)}
+    fit = np.array([d[n] for n in space.free])
+    starts = unit_rearrangements(space, fit)
+    assert len(starts) > 4 and np.all(starts >= space.lower) and np.all(starts <= space.upper)
+    assert not np.any(np.all(np.isclose(starts, fit), axis=1))
+    ik = [space.free.index(f"k{i}") for i in (1, 2, 3)]
+    it = [space.free.index(f"tau{i}") for i in (1, 2, 3)]
+    wanted = [(322.0, 66.8, 35.3), (0.0219, 0.549, 10.0)]
+    assert any(np.allclose(s[ik], wanted[0]) and np.allclose(s[it], wanted[1]) for s in starts)
+    rest = [i for i, n in enumerate(space.free) if n[0] not in "kt" and n not in ("eta0", "p")]
+    assert np.all(starts[:, rest] == fit[rest])  # only the units move, and eta0 or p taking a dropped unit's part
+    j = space.free.index("eta0")
+    assert np.any(np.isclose(starts[:, j], 2.48 + 3.96 * 0.037)) and np.any(starts[:, space.free.index("p")] > 112)
+    fixed = search_space({"m": 0.03, "tau4": 100.0}, DEFAULT_BOUNDS)
+    assert unit_rearrangements(fixed, np.delete(fit, space.free.index("tau4"))).shape == (0, len(fixed.free))
+
+
+def test_a_small_share_in_an_open_direction_does_not_leave_a_parameter_open() -> None:
+    """p beside a slow unit (tau4 10 000 s, k4 0.6 N/m against p 325): the records leave k4 and tau4 open, and
+    linearized they would move p by more than a factor e; the bounds let k4 move p by less than 100 N/m, so p
+    is determined, and its interval holds the truth (three noise seeds)."""
+    mp = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 240.0, 15.0, 0.6], [0.46, 7.2, 13.4, 6000.0])
+    space = search_space({"m": 0.3, "q": 0.0, "a": 0.0, "b": 0.0}, DEFAULT_BOUNDS)
+    truth = space.free_values_of(mp)
+    for seed in range(3):
+        recs = _records(mp, seed)
+        u = uncertainty(space, recs, polish(space, recs, refine(space, recs, truth, 60)))
+        j = {n: i for i, n in enumerate(u.names)}
+        assert not u.determined[j["k4"]] and not u.determined[j["tau4"]]
+        assert u.determined[j["p"]] and u.low95[j["p"]] <= 325.0 <= u.high95[j["p"]]
+        assert u.high95[j["p"]] / u.low95[j["p"]] < 1.1

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from dea_cli.config import load_case
-from dea_cli.identify.fitting import Record, loss
+from dea_cli.identify.compare import merged_units
+from dea_cli.identify.fitting import Record, coarse_then_fine, loss
 from dea_cli.identify.race import FLOOR_SLACK, noise_floor, refine_from_starts
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.workflows import characterize as E
@@ -45,3 +46,26 @@ def test_the_truth_sits_at_the_floor_and_only_a_fit_above_it_refines_another_sta
     lab = _records("lab")  # effects eq. (4) does not have: no start reaches the floor, so both are refined
     above = refine_from_starts(space, lab, starts, 600)
     assert above.floor_ratio > FLOOR_SLACK and above.starts_refined == 2
+
+
+def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() -> None:
+    """The 2-DOF X twin started with its units one band too high (a weak unit in band 1, the true units 1-3 in
+    bands 2-4, the last held at band 4's lower bound of 10 s against its true 9.74 s): refined from there alone it
+    stays well above the floor; the race then rearranges the units and ends at the floor."""
+    case = load_case(case="2dof")
+    space = parameter_space(case, 0)
+    d = space.values(space.free_values_of(case.axes[0].model.parameters()))
+    units = [(3.96, 0.037)] + [(d[f"k{i}"], d[f"tau{i}"]) for i in (1, 2, 3)]
+    for i, (k, t) in enumerate(units):
+        d[f"k{i + 1}"], d[f"tau{i + 1}"] = k, max(t, 10.0) if i == 3 else t
+    trap = np.array([d[n] for n in space.free])
+    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [0.1, 1.0]), seed=5)
+    recs = [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
+    floor = noise_floor(recs)
+    stuck = coarse_then_fine(space, recs, trap, 600)
+    assert stuck.loss > 1.2 * floor
+    out = refine_from_starts(space, recs, trap[None], 600)
+    assert out.rearranged >= 1 and out.floor_ratio < FLOOR_SLACK
+    assert out.fit is not None
+    found = merged_units(space.model(out.fit.free_values))  # the true unit 3 freed (found as one or two units)
+    assert any(abs(k / 35.19 - 1) < 0.05 and abs(t / 9.74 - 1) < 0.05 for k, t in found)

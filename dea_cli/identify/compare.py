@@ -10,7 +10,8 @@ do determine is compared instead:
 - the **relaxation modulus** ``p + sum_i k_i exp(-t / tau_i)`` (the force per unit of a held stretch after a time
   t), over the times the records span;
 - the **units matched after merging**: units whose relaxation times are within a factor ``MERGE`` are one unit
-  (stiffness and viscosity summed), then paired by relaxation time.
+  (stiffness and viscosity summed), then paired by relaxation time; :func:`matched_values` gives the known values
+  under the identified names that way (what a parameter's interval can be held against).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from ..model import ModelParameters
 
@@ -26,6 +28,7 @@ __all__ = [
     "IdentifiableErrors",
     "frequency_response",
     "identifiable_errors",
+    "matched_values",
     "merge_groups",
     "merged_units",
     "relaxation_modulus",
@@ -102,3 +105,40 @@ def identifiable_errors(
         100 * float(np.max(np.abs(r_id - r) / np.abs(r))),
         pairs,
     )
+
+
+def _pairs(a: list[float], b: list[float]) -> dict[int, int]:
+    """Indices into ``b`` for those of the relaxation times ``a`` that pair with one: least total |log10| ratio,
+    a pair more than a decade apart costing no more than none (and left out)."""
+    cost = np.minimum(np.abs(np.log10(np.divide.outer(np.asarray(a, float), np.asarray(b, float)))), 1.0 + 1e-9)
+    return {int(r): int(c) for r, c in zip(*linear_sum_assignment(cost.reshape(len(a), len(b)))) if cost[r, c] <= 1.0}
+
+
+def matched_values(identified: ModelParameters, known: ModelParameters, merge: float = MERGE) -> dict[str, float]:
+    """The known model's values under the identified model's names (``eta0, p, q, a, b, c, k1.., tau1..``) for
+    judging the identified ones: the units of each model merged into groups (:func:`merge_groups`), the groups
+    paired by relaxation time (:func:`_pairs`), then in each pair of groups: at least as many identified units as
+    known ones, paired the same way unit by unit; one identified unit for several known ones, the merged known unit
+    (k summed, tau = sum eta / sum k); several for more known ones, NaN (nothing to compare each with). An
+    identified unit left unpaired has a known k and tau of 0 (so eta 0): a unit the known model does not have."""
+    out = {s: float(getattr(known, s)) for s in ("m", "eta0", "p", "q", "a", "b", "c")}
+    taus = [np.divide(mp.eta, mp.k) for mp in (identified, known)]
+    gi, gk = (merge_groups(list(mp.k), list(mp.eta), merge) for mp in (identified, known))
+
+    def tau(mp: ModelParameters, g: list[int]) -> float:
+        return sum(mp.eta[i] for i in g) / sum(mp.k[i] for i in g)
+
+    groups = _pairs([tau(identified, g) for g in gi], [tau(known, h) for h in gk])
+    for r, g in enumerate(gi):
+        h = gk[groups[r]] if r in groups else []
+        if len(g) >= len(h):
+            units = _pairs([taus[0][i] for i in g], [taus[1][j] for j in h]) if h else {}
+            known_of = {
+                i: (known.k[h[units[p]]], taus[1][h[units[p]]]) if p in units else (0.0, 0.0) for p, i in enumerate(g)
+            }
+        else:
+            merged = (sum(known.k[j] for j in h), tau(known, h)) if len(g) == 1 else (float("nan"), float("nan"))
+            known_of = {i: merged for i in g}
+        for i, (k, t) in known_of.items():
+            out[f"k{i + 1}"], out[f"tau{i + 1}"] = float(k), float(t)
+    return out

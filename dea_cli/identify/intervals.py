@@ -85,16 +85,42 @@ def _scaled_svd(
     return scale, u, sv, vt, Z95 * s / np.maximum(sv, floor)
 
 
+UNIT_SHARE = 0.9
+"""A direction with at least this much of its squared loading on the units' k and tau lies among the units."""
+
+
+def _extent(
+    th: np.ndarray, lo: np.ndarray, hi: np.ndarray, vt: np.ndarray, scale: np.ndarray, units: np.ndarray
+) -> np.ndarray:
+    """How far (natural units) each direction (rows of ``vt``, natural units) can go from ``th`` on its longer
+    side before a parameter with a tenth or more of its largest loading leaves the bounds, for the directions that
+    lie among the units (``units``: a mask of the k and tau parameters, :data:`UNIT_SHARE`); infinite for the
+    others. The units' parameters are log-scaled and a unit too slow or too fast for the records, or two units
+    with one relaxation time, leaves a straight valley in them; the others' valleys curve (eta0 against a fast
+    unit's damping), and a straight line says nothing of how far they reach."""
+    d = np.where(np.abs(vt) >= 0.1 * np.max(np.abs(vt), axis=1, keepdims=True), vt * scale, 0.0)  # theta per unit
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(d > 0, (hi - th) / d, np.where(d < 0, (lo - th) / d, np.inf))
+        down = np.where(d < 0, (hi - th) / -d, np.where(d > 0, (th - lo) / d, np.inf))
+    among = np.sum(vt[:, units] ** 2, axis=1) >= UNIT_SHARE
+    return np.where(among, np.maximum(np.min(up, axis=1), np.min(down, axis=1)), np.inf)
+
+
 def uncertainty(space: ParameterSpace, experiments: Sequence[Record], fit: Fit) -> Uncertainty:
-    """The uncertainty of ``fit`` (refined on ``experiments``) by the scaled Jacobian's singular values."""
+    """The uncertainty of ``fit`` (refined on ``experiments``) by the scaled Jacobian's singular values, the
+    half-width along a direction among the units at most as far as the bounds let it go (:func:`_extent`): a slow
+    unit's k4, open, moves p beside it only by its small share of k4's range (linearized, by thousands of e-folds).
+    Measured on the twin (bench/bench_intervals.py): with every direction so capped, the conical DEA's coverage
+    fell from 87 to 63 % (c and the fast unit, whose spread is that of the curved eta0 valley)."""
     J = fit.jacobian
     v = np.asarray(fit.free_values, dtype=float)
     scale, _, _, vt, hw_dir = _scaled_svd(space, v, J, fit.residual)
-    var_dir = (hw_dir / Z95) ** 2
-    cov_n = (vt.T * var_dir) @ vt  # covariance in natural units
-    hw = Z95 * np.sqrt(np.maximum(np.diag(cov_n), 0.0))
     th = space.to_theta(v)
     tlo, thi = space.theta_bounds
+    units = np.array([n.startswith(("k", "tau")) for n in space.free])
+    var_dir = (np.minimum(hw_dir, _extent(th, tlo, thi, vt, scale, units)) / Z95) ** 2
+    cov_n = (vt.T * var_dir) @ vt  # covariance in natural units
+    hw = Z95 * np.sqrt(np.maximum(np.diag(cov_n), 0.0))
     span = thi - tlo
     at_bound = (np.abs(th - tlo) < 1e-6 * span) | (np.abs(th - thi) < 1e-6 * span)
     near = (np.abs(th - tlo) < NEAR_BOUND * span) | (np.abs(th - thi) < NEAR_BOUND * span)

@@ -4,25 +4,49 @@ against: how small the loss of eq. (33) can get on these records when the model 
 A fit whose loss stays well above the floor is either in a wrong basin (seen on the twin: a 2-DOF X start whose
 units ended a decade off, 24% above the truth's loss, while the other start reached it) or a model that misses
 something the records hold (the `lab` profile's second mode). The race therefore refines the next start in full
-when the best one ends above :data:`FLOOR_SLACK` times the floor, and reports the ratio either way.
+when the best one ends above :data:`FLOOR_SLACK` times the floor, then, if the best is still above it, races the
+fit's units rearranged in their tau bands (:mod:`.rearrange`: on the twin this brought the 2-DOF X seeds that
+ended 1.24-1.25x the floor and a DEA-MES seed at 1.12x to 0.99-1.0x), and reports the ratio either way.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import interruption
 from .fitting import COARSE_FACTOR, COARSE_FTOL, RACE_NFEV, Fit, ParameterSpace, Record, coarse_then_fine, loss, refine
 from .intervals import polish
+from .rearrange import unit_rearrangements
 
-__all__ = ["FLOOR_SLACK", "Refinement", "floor_ratio", "noise_floor", "noise_sigma", "refine_from_starts"]
+__all__ = [
+    "FAR_ABOVE",
+    "FLOOR_SLACK",
+    "REARRANGED_STARTS",
+    "SPARE_STARTS",
+    "Refinement",
+    "floor_ratio",
+    "noise_floor",
+    "noise_sigma",
+    "rearranged",
+    "refine_from_starts",
+]
 
 FLOOR_SLACK = 1.05
 """A fit whose loss is above this multiple of the noise floor is not taken as the optimum while other starts are
 left (the floor's estimate scatters by about 2% on 60 000 samples; the truth's loss on the twin is 0.98-1.01 of it)."""
+FAR_ABOVE = 2.0
+"""A fit whose loss is above this multiple of the floor after every start (a search stopped in a wrong basin, seen
+on the planar twin: 7447x) has the next trials of the search raced too (``spare`` starts)."""
+SPARE_STARTS = 2
+"""How many of the next trials the search offers as ``spare`` starts."""
+REARRANGED_STARTS = 6
+"""After every start, a fit still above the floor races at most this many of its unit rearrangements
+(:func:`.rearrange.unit_rearrangements`, lowest loss first) until one reaches the floor."""
+REARRANGED_GAIN = 0.99
+"""The best rearrangement is refined in full only if its race ended this factor below the fit's loss."""
 
 
 def noise_sigma(record: Record) -> float:
@@ -51,6 +75,7 @@ class Refinement:
     interrupted: str
     noise_floor: float
     starts_refined: int  # in full (coarse, then on every sample)
+    rearranged: int = 0  # unit rearrangements raced (the fit stayed above the floor), see REARRANGED_STARTS
 
     @property
     def floor_ratio(self) -> float:
@@ -64,39 +89,100 @@ def refine_from_starts(
     starts: np.ndarray,
     budget: int,
     stage: Callable[[str], None] | None = None,
+    spare: np.ndarray | None = None,
 ) -> Refinement:
-    """The best least-squares refinement from ``starts`` (the search's best distinct trials), coarse to fine:
-    every start refined for ``RACE_NFEV`` evaluations on the records sampled ``COARSE_FACTOR`` times coarser; the
-    best on until an iteration gains less than ``COARSE_FTOL``; that on the records themselves by
-    geodesic Levenberg-Marquardt (:func:`.fitting.refine_geodesic`), then polished (:func:`.intervals.polish`). While
-    the result's loss is above ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way
-    and the lower loss is kept. ``stage(text)`` hears of each step."""
+    """The best least-squares refinement from ``starts`` (the search's best trials), coarse to fine: every start
+    refined for ``RACE_NFEV`` evaluations on the records sampled ``COARSE_FACTOR`` times coarser; the best on until
+    an iteration gains less than ``COARSE_FTOL``; that on the records themselves by geodesic Levenberg-Marquardt
+    (:func:`.fitting.refine_geodesic`), then polished (:func:`.intervals.polish`). While the result's loss is above
+    ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way and the lower loss is kept.
+    If it ends above ``FAR_ABOVE`` times the floor, the ``spare`` starts (the next trials) race the same way; if
+    above ``FLOOR_SLACK``, the fit's units are rearranged in the tau bands (:func:`rearranged`). ``stage(text)``
+    hears of each step."""
     floor = noise_floor(exps)
-    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
     try:
-        race: list[Fit] = []
-        for i, start in enumerate(starts):
+        best, done = _race(space, exps, starts, budget, floor, stage)
+        if best is not None and spare is not None and len(spare) and best.loss > FAR_ABOVE * floor:
             if stage:
-                stage(f"refining start {i + 1} of {len(starts)}")
-            race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
-        nfev = sum(f.nfev for f in race)
-        best: Fit | None = None
-        done = 0
-        for j in np.argsort([f.loss for f in race]):
-            if best is not None and best.loss <= FLOOR_SLACK * floor:
-                break
-            if stage and best is not None:
-                stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
-            more = budget - RACE_NFEV if race[j].nfev >= RACE_NFEV and budget > RACE_NFEV else 0
-            if stage and best is None and more:
-                stage(f"refining the best start ({j + 1})")
-            fine = polish(space, exps, coarse_then_fine(space, exps, race[j].free_values, more, stage))
-            nfev += fine.nfev
-            done += 1
-            loss0 = float(loss(space, exps, starts[j][None])[0])
-            candidate = Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev)
-            if best is None or candidate.loss < best.loss:
-                best = candidate
+                stage(f"the best stayed {best.loss / floor:.3g}x above the noise floor: {len(spare)} more trials")
+            more, extra = _race(space, exps, spare, budget, floor, stage)
+            done += extra
+            if more is not None:
+                nfev = best.nfev + more.nfev
+                best = replace(more if more.loss < best.loss else best, nfev=nfev)
+        raced = 0
+        if best is not None and best.loss > FLOOR_SLACK * floor:
+            best, raced = rearranged(space, exps, best, floor, budget, stage)
     except KeyboardInterrupt as e:
         return Refinement(None, interruption(e), floor, 0)
-    return Refinement(best, "", floor, done)
+    return Refinement(best, "", floor, done, raced)
+
+
+def _race(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    starts: np.ndarray,
+    budget: int,
+    floor: float,
+    stage: Callable[[str], None] | None,
+) -> tuple[Fit | None, int]:
+    """:func:`refine_from_starts` on ``starts`` alone: the best fit and how many starts were refined in full."""
+    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
+    race: list[Fit] = []
+    for i, start in enumerate(starts):
+        if stage:
+            stage(f"refining start {i + 1} of {len(starts)}")
+        race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
+    nfev = sum(f.nfev for f in race)
+    best: Fit | None = None
+    done = 0
+    for j in np.argsort([f.loss for f in race]):
+        if best is not None and best.loss <= FLOOR_SLACK * floor:
+            break
+        if stage and best is not None:
+            stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
+        more = budget - RACE_NFEV if race[j].nfev >= RACE_NFEV and budget > RACE_NFEV else 0
+        if stage and best is None and more:
+            stage(f"refining the best start ({j + 1})")
+        fine = polish(space, exps, coarse_then_fine(space, exps, race[j].free_values, more, stage))
+        nfev += fine.nfev
+        done += 1
+        loss0 = float(loss(space, exps, starts[j][None])[0])
+        candidate = Fit(fine.free_values, loss0, fine.loss, fine.jacobian, fine.residual, nfev)
+        if best is None or candidate.loss < best.loss:
+            best = candidate
+    return best, done
+
+
+def rearranged(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    fit: Fit,
+    floor: float,
+    budget: int,
+    stage: Callable[[str], None] | None = None,
+) -> tuple[Fit, int]:
+    """``fit`` or a better one from its units rearranged in the tau bands, and how many rearrangements raced:
+    the :func:`.rearrange.unit_rearrangements` of ``fit``, lowest loss first, each refined ``RACE_NFEV`` times on
+    the coarse records until one ends within ``FLOOR_SLACK`` of the floor (at most ``REARRANGED_STARTS``); the
+    best refined like a start (coarse, then on every sample, polished) if its race ended ``REARRANGED_GAIN`` below
+    ``fit``, and kept if it ends lower."""
+    starts = unit_rearrangements(space, fit.free_values)
+    if not len(starts):
+        return fit, 0
+    nfev = fit.nfev + len(starts)
+    race: list[Fit] = []
+    for j in np.argsort(loss(space, exps, starts))[:REARRANGED_STARTS]:
+        if stage:
+            stage(f"rearranging the units in the tau bands ({len(race) + 1}): {fit.loss / floor:.3g}x the floor")
+        race.append(refine(space, exps, starts[j], RACE_NFEV, factor=COARSE_FACTOR, ftol=COARSE_FTOL))
+        nfev += race[-1].nfev
+        if race[-1].loss <= FLOOR_SLACK * floor:
+            break
+    lead = min(race, key=lambda f: f.loss)
+    if lead.loss < REARRANGED_GAIN * fit.loss:
+        fine = polish(space, exps, coarse_then_fine(space, exps, lead.free_values, max(budget - RACE_NFEV, 0), stage))
+        nfev += fine.nfev
+        if fine.loss < fit.loss:
+            return Fit(fine.free_values, fit.loss_start, fine.loss, fine.jacobian, fine.residual, nfev), len(race)
+    return Fit(fit.free_values, fit.loss_start, fit.loss, fit.jacobian, fit.residual, nfev), len(race)

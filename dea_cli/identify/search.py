@@ -31,7 +31,7 @@ from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
-from .race import floor_ratio, refine_from_starts
+from .race import SPARE_STARTS, floor_ratio, refine_from_starts
 from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
@@ -291,10 +291,10 @@ def identify_records(
         if not done:
             raise DeaError(f"study {options.study_name!r}: no complete trial to start from")
         params = np.array([[t.params[n] for n in space.free] for t in done])
-        t1 = time.perf_counter()
-        fit, floor = None, float("nan")
+        t1, fit, floor = time.perf_counter(), None, float("nan")
         if not interrupted and options.refine_starts > 0:
-            ref = refine_from_starts(space, fit_exps, params[: options.refine_starts], options.refine_max_nfev, stage)
+            starts, spare = np.split(params[: options.refine_starts + SPARE_STARTS], [options.refine_starts])
+            ref = refine_from_starts(space, fit_exps, starts, options.refine_max_nfev, stage, spare)
             fit, interrupted, floor = ref.fit, ref.interrupted, ref.noise_floor
         t2 = time.perf_counter()
         values = fit.free_values if fit is not None else params[0]
