@@ -10,7 +10,7 @@ import pytest
 from dea_cli.config import load_case
 from dea_cli.identify.compare import merged_units
 from dea_cli.identify.fitting import Record, coarse_then_fine, loss
-from dea_cli.identify.race import FLOOR_SLACK, noise_floor, refine_from_starts
+from dea_cli.identify.race import FAR_ABOVE, FLOOR_SLACK, noise_floor, refine_from_starts
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import parameter_space
@@ -46,6 +46,10 @@ def test_the_truth_sits_at_the_floor_and_only_a_fit_above_it_refines_another_sta
     lab = _records("lab")  # effects eq. (4) does not have: no start reaches the floor, so both are refined
     above = refine_from_starts(space, lab, starts, 600)
     assert above.floor_ratio > FLOOR_SLACK and above.starts_refined == 2
+    # far above the floor, spare starts race too, but one whose race does not beat the fit is not refined in full
+    spared = refine_from_starts(space, lab, starts, 600, spare=starts[:1])
+    assert spared.floor_ratio > FAR_ABOVE and spared.starts_refined == 2
+    assert spared.fit is not None and above.fit is not None and spared.fit.loss <= above.fit.loss
 
 
 def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() -> None:

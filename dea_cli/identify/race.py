@@ -96,8 +96,9 @@ def refine_from_starts(
     an iteration gains less than ``COARSE_FTOL``; that on the records themselves by geodesic Levenberg-Marquardt
     (:func:`.fitting.refine_geodesic`), then polished (:func:`.intervals.polish`). While the result's loss is above
     ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way and the lower loss is kept.
-    If it ends above ``FAR_ABOVE`` times the floor, the ``spare`` starts (the next trials) race the same way; if
-    above ``FLOOR_SLACK``, the fit's units are rearranged in the tau bands (:func:`rearranged`). ``stage(text)``
+    If it ends above ``FAR_ABOVE`` times the floor, the ``spare`` starts (the next trials) race the same way, those
+    whose race ends ``REARRANGED_GAIN`` below the fit refined in full; if above ``FLOOR_SLACK``, the fit's units are
+    rearranged in the tau bands (:func:`rearranged`). ``stage(text)``
     hears of each step."""
     floor = noise_floor(exps)
     try:
@@ -105,7 +106,7 @@ def refine_from_starts(
         if best is not None and spare is not None and len(spare) and best.loss > FAR_ABOVE * floor:
             if stage:
                 stage(f"the best stayed {best.loss / floor:.3g}x above the noise floor: {len(spare)} more trials")
-            more, extra = _race(space, exps, spare, budget, floor, stage)
+            more, extra = _race(space, exps, spare, budget, floor, stage, beat=REARRANGED_GAIN * best.loss)
             done += extra
             if more is not None:
                 nfev = best.nfev + more.nfev
@@ -125,8 +126,11 @@ def _race(
     budget: int,
     floor: float,
     stage: Callable[[str], None] | None,
+    beat: float = np.inf,
 ) -> tuple[Fit | None, int]:
-    """:func:`refine_from_starts` on ``starts`` alone: the best fit and how many starts were refined in full."""
+    """:func:`refine_from_starts` on ``starts`` alone: the best fit and how many starts were refined in full; only
+    starts whose coarse race ended below ``beat`` go on (none may: a model with error, every real actuator, leaves
+    every start above the floor, and spare starts would cost two full refinements each time)."""
     coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
     race: list[Fit] = []
     for i, start in enumerate(starts):
@@ -137,7 +141,7 @@ def _race(
     best: Fit | None = None
     done = 0
     for j in np.argsort([f.loss for f in race]):
-        if best is not None and best.loss <= FLOOR_SLACK * floor:
+        if (best is not None and best.loss <= FLOOR_SLACK * floor) or race[j].loss >= beat:
             break
         if stage and best is not None:
             stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
