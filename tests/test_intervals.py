@@ -159,8 +159,8 @@ def test_known_values_under_the_identified_names_after_matching_units() -> None:
 def test_unit_rearrangements_deal_the_units_to_other_bands() -> None:
     """A fit with its units one band too high (a weak unit in band 1, the last true unit pressed on band 4's lower
     bound): among the starts offered, the units sorted into their own bands with the weak one dropped (its eta to
-    eta0 or its k to p in some); every start inside the bounds and different from the fit; none when a unit's tau
-    is fixed."""
+    eta0 or its k to p in some); two neighbours crossed over their bands' edge merged into one; every start inside
+    the bounds and different from the fit; none when a unit's tau is fixed."""
     from dea_cli.identify.rearrange import unit_rearrangements
 
     space = search_space({"m": 0.03}, DEFAULT_BOUNDS)
@@ -179,6 +179,11 @@ def test_unit_rearrangements_deal_the_units_to_other_bands() -> None:
     assert np.all(starts[:, rest] == fit[rest])  # only the units move, and eta0 or p taking a dropped unit's part
     j = space.free.index("eta0")
     assert np.any(np.isclose(starts[:, j], 2.48 + 3.96 * 0.037)) and np.any(starts[:, space.free.index("p")] > 112)
+    crossed = dict(d) | {"k1": 15.9, "tau1": 0.04, "k2": 34.7, "tau2": 1.815, "k3": 96.3, "tau3": 0.05}
+    merged = unit_rearrangements(space, np.array([crossed[n] for n in space.free]))
+    k2, t2 = merged[:, space.free.index("k2")], merged[:, space.free.index("tau2")]
+    # two neighbours (0.04 and 0.05 s) merged into one unit in band 2, band 1 free for a fast unit
+    assert np.any(np.isclose(k2, 15.9 + 96.3) & np.isclose(t2, (15.9 * 0.04 + 96.3 * 0.05) / (15.9 + 96.3)))
     fixed = search_space({"m": 0.03, "tau4": 100.0}, DEFAULT_BOUNDS)
     assert unit_rearrangements(fixed, np.delete(fit, space.free.index("tau4"))).shape == (0, len(fixed.free))
 

@@ -6,8 +6,10 @@ value of the others), is scaled per parameter to a natural unit: one e-fold for 
 ``s^2 / sigma_i^2`` along each direction ``v_i`` (``s^2``: the residual variance). A direction along which the
 95 % interval reaches one natural unit is not determined by the data, and a parameter is determined only when its
 own 95 % half-width (the variance the directions give it) stays below one unit: a log parameter known within a
-factor e either way, another within its value. A parameter on or within 1 % of a bound is never reported as
-determined (the linearization assumes an interior optimum); it is flagged.
+factor e either way, another within its value. Along a direction among the units' k and tau the half-width is at
+most as far as the bounds let the direction go (the box is all a slow unit's k4 is known by). A parameter on or
+within 1 % of a bound is never reported as determined (the linearization assumes an interior optimum); it is
+flagged.
 
 For the parameters the data leave open, the combinations in the paper's terms that *are* determined are found in
 a short catalogue: ``eta0 + eta_i`` (a unit too fast for the records acts as a damper, ``eta_i = k_i tau_i``),

@@ -4,9 +4,11 @@ against: how small the loss of eq. (33) can get on these records when the model 
 A fit whose loss stays well above the floor is either in a wrong basin (seen on the twin: a 2-DOF X start whose
 units ended a decade off, 24% above the truth's loss, while the other start reached it) or a model that misses
 something the records hold (the `lab` profile's second mode). The race therefore refines the next start in full
-when the best one ends above :data:`FLOOR_SLACK` times the floor, then, if the best is still above it, races the
-fit's units rearranged in their tau bands (:mod:`.rearrange`: on the twin this brought the 2-DOF X seeds that
-ended 1.24-1.25x the floor and a DEA-MES seed at 1.12x to 0.99-1.0x), and reports the ratio either way.
+when the best one ends above :data:`FLOOR_SLACK` times the floor; far above it (:data:`FAR_ABOVE`), the next
+trials of the search too (a planar search stopped at 13 421x the floor, both starts in its basin); still above
+it, the fit's units rearranged in their tau bands (:mod:`.rearrange`: on the twin this brought the 2-DOF X seeds
+that ended 1.24-1.25x the floor and DEA-MES seeds at 1.12x and 1.70x to 0.99-1.0x). It reports the ratio either
+way.
 """
 
 from __future__ import annotations
@@ -98,15 +100,14 @@ def refine_from_starts(
     ``FLOOR_SLACK`` times the noise floor, the next start of the race goes the same way and the lower loss is kept.
     If it ends above ``FAR_ABOVE`` times the floor, the ``spare`` starts (the next trials) race the same way, those
     whose race ends ``REARRANGED_GAIN`` below the fit refined in full; if above ``FLOOR_SLACK``, the fit's units are
-    rearranged in the tau bands (:func:`rearranged`). ``stage(text)``
-    hears of each step."""
+    rearranged in the tau bands (:func:`rearranged`). ``stage(text)`` hears of each step."""
     floor = noise_floor(exps)
     try:
         best, done = _race(space, exps, starts, budget, floor, stage)
         if best is not None and spare is not None and len(spare) and best.loss > FAR_ABOVE * floor:
             if stage:
                 stage(f"the best stayed {best.loss / floor:.3g}x above the noise floor: {len(spare)} more trials")
-            more, extra = _race(space, exps, spare, budget, floor, stage, beat=REARRANGED_GAIN * best.loss)
+            more, extra = _race(space, exps, spare, budget, floor, stage, REARRANGED_GAIN * best.loss, "spare start")
             done += extra
             if more is not None:
                 nfev = best.nfev + more.nfev
@@ -127,6 +128,7 @@ def _race(
     floor: float,
     stage: Callable[[str], None] | None,
     beat: float = np.inf,
+    label: str = "start",
 ) -> tuple[Fit | None, int]:
     """:func:`refine_from_starts` on ``starts`` alone: the best fit and how many starts were refined in full; only
     starts whose coarse race ended below ``beat`` go on (none may: a model with error, every real actuator, leaves
@@ -135,7 +137,7 @@ def _race(
     race: list[Fit] = []
     for i, start in enumerate(starts):
         if stage:
-            stage(f"refining start {i + 1} of {len(starts)}")
+            stage(f"refining {label} {i + 1} of {len(starts)}")
         race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
     nfev = sum(f.nfev for f in race)
     best: Fit | None = None
@@ -144,10 +146,10 @@ def _race(
         if (best is not None and best.loss <= FLOOR_SLACK * floor) or race[j].loss >= beat:
             break
         if stage and best is not None:
-            stage(f"refining start {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
+            stage(f"refining {label} {j + 1} too: the best stayed {best.loss / floor:.3g}x above the noise floor")
         more = budget - RACE_NFEV if race[j].nfev >= RACE_NFEV and budget > RACE_NFEV else 0
         if stage and best is None and more:
-            stage(f"refining the best start ({j + 1})")
+            stage(f"refining the best {label} ({j + 1})")
         fine = polish(space, exps, coarse_then_fine(space, exps, race[j].free_values, more, stage))
         nfev += fine.nfev
         done += 1

@@ -6,8 +6,10 @@ bands, e.g. a weak unit kept where no true unit is while the true units shift up
 pressed against its band's lower bound (seen on the 2-DOF X twin: 24 % above the noise floor, q 264 against 5.9),
 or two units crossed (DEA-MES: unit 1 at the top of its band, unit 2 at the bottom of its own, the fastest true
 unit lost: 12 % above). No local step leaves such a point, but a start with the same units in other bands does:
-sorted by tau and dealt to the bands in order, with one unit dropped and a fresh one put in a band of its own
-(weak, so that it changes little until the refinement finds a use for it, or as stiff as the dropped one).
+sorted by tau and dealt to the bands in order, with one unit dropped (or two neighbours merged) and a fresh one
+put in a band of its own (weak, so that it changes little until the refinement finds a use for it, or as stiff as
+the one set free). A DEA-MES fit found the true unit 2 as two units crossed over their bands' edge while the
+fastest unit was lost to eta0 (1.70x the floor): merging them frees a band.
 A dropped unit's part of the response goes too, unless it is handed on: a unit much faster than the records acts
 as a damper (its eta to eta0), one much slower as a spring (its k to p); each drop is offered all three ways.
 """
@@ -26,12 +28,27 @@ SLACK = 1.5
 """A unit may be dealt to a band whose tau bounds it is outside of by at most this factor (it is moved inside)."""
 
 
+def _fewer(units: list[tuple[float, float]], heirs: list[str | None]) -> list[tuple[list, str | None, float, float]]:
+    """The ways to make room for a fresh unit among ``units`` (k, tau; sorted by tau): each unit dropped, its part
+    to each of ``heirs`` (eta to eta0, k to p, or None), or two neighbours merged into one (k summed, tau =
+    sum eta / sum k). Each as (the units left, heir, the part it takes, the stiffness set free)."""
+    out: list[tuple[list, str | None, float, float]] = []
+    for d, (k_d, tau_d) in enumerate(units):
+        rest = units[:d] + units[d + 1 :]
+        out += [(rest, heir, k_d * tau_d if heir == "eta0" else k_d, k_d) for heir in heirs]
+        if d + 1 < len(units):
+            (k_a, t_a), (k_b, t_b) = units[d], units[d + 1]
+            merged = (k_a + k_b, (k_a * t_a + k_b * t_b) / (k_a + k_b))
+            out.append(([*units[:d], merged, *units[d + 2 :]], None, 0.0, min(k_a, k_b)))
+    return out
+
+
 def unit_rearrangements(space: ParameterSpace, values: np.ndarray) -> np.ndarray:
-    """Starts (sets, n free) that keep ``values`` but for the units (and eta0, p): (a) the same units sorted by tau
-    into the bands; (b) for each unit dropped and each band, the others plus a fresh unit of the dropped one's
-    stiffness at the band's middle tau (geometric), sorted into the bands, the dropped unit's eta added to eta0 or
-    its k to p or neither. Only arrangements that put each unit within :data:`SLACK` of its band's tau bounds, and
-    that differ from ``values``; none when a unit's k or tau is fixed."""
+    """Starts (sets, n free) that keep ``values`` but for the units (and eta0 or p): (a) the same units sorted by
+    tau into the bands; (b) for each way to make room (:func:`_fewer`: a unit dropped, its part handed on or not,
+    or two neighbours merged) and each band, a fresh unit at the band's middle tau (geometric), as weak as the band
+    allows or as stiff as the one set free, all sorted into the bands. Only arrangements that put each unit within
+    :data:`SLACK` of its band's tau bounds, and that differ from ``values``; none when a unit's k or tau is fixed."""
     n = space.n_units
     free = list(space.free)
     names = [f"k{i + 1}" for i in range(n)] + [f"tau{i + 1}" for i in range(n)]
@@ -42,13 +59,10 @@ def unit_rearrangements(space: ParameterSpace, values: np.ndarray) -> np.ndarray
     units = sorted(zip(values[ik], values[it]), key=lambda u: u[1])
     heirs: list[str | None] = [None, *(s for s in ("eta0", "p") if s in free)]  # who takes a dropped unit's part
     arrangements: list[tuple[list[tuple[float, float]], str | None, float]] = [(units, None, 0.0)]
-    for d, (k_d, tau_d) in enumerate(units):
-        rest = units[:d] + units[d + 1 :]
-        for band, heir in itertools.product(range(n), heirs):
-            tau = float(np.sqrt(t_lo[band] * t_hi[band]))
-            for k in (k_lo[band], np.clip(k_d, k_lo[band], k_hi[band])):
-                dealt = sorted([*rest, (float(k), tau)], key=lambda u: u[1])
-                arrangements.append((dealt, heir, k_d * tau_d if heir == "eta0" else k_d))
+    for (rest, heir, part, k_free), band in itertools.product(_fewer(units, heirs), range(n)):
+        tau = float(np.sqrt(t_lo[band] * t_hi[band]))
+        for k in (k_lo[band], np.clip(k_free, k_lo[band], k_hi[band])):
+            arrangements.append((sorted([*rest, (float(k), tau)], key=lambda u: u[1]), heir, part))
     out: list[np.ndarray] = []
     for arr, heir, part in arrangements:
         taus = np.array([t for _, t in arr])
