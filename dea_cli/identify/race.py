@@ -190,5 +190,5 @@ def rearranged(
         fine = polish(space, exps, coarse_then_fine(space, exps, lead.free_values, max(budget - RACE_NFEV, 0), stage))
         nfev += fine.nfev
         if fine.loss < fit.loss:
-            return Fit(fine.free_values, fit.loss_start, fine.loss, fine.jacobian, fine.residual, nfev), len(race)
-    return Fit(fit.free_values, fit.loss_start, fit.loss, fit.jacobian, fit.residual, nfev), len(race)
+            return replace(fine, loss_start=fit.loss_start, nfev=nfev), len(race)
+    return replace(fit, nfev=nfev), len(race)
