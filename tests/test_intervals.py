@@ -188,6 +188,39 @@ def test_unit_rearrangements_deal_the_units_to_other_bands() -> None:
     assert unit_rearrangements(fixed, np.delete(fit, space.free.index("tau4"))).shape == (0, len(fixed.free))
 
 
+def test_a_fast_unit_for_eta0s_damping_merges_two_units_that_act_as_one() -> None:
+    """Two units within a factor 1.5 in tau (0.027 / 0.032 s) merged into one (k summed, tau the k-weighted mean),
+    the unit so freed put at the fastest band's middle tau with 90% of eta0's damping; nothing else moves; no
+    such start without a pair, or with eta0 fixed."""
+    from dea_cli.identify.rearrange import DAMPING_SHARE, damping_to_fast_unit
+
+    space = search_space({"m": 0.3}, DEFAULT_BOUNDS)
+    d = {"eta0": 0.443, "p": 232.0, "q": 1.0, "a": 0.1, "b": 0.001, "c": 0.032}
+    units = [(100.8, 0.0273), (142.5, 0.0321), (15.45, 0.871), (95.3, 3.98e4)]
+    d |= {f"k{i + 1}": k for i, (k, _) in enumerate(units)} | {f"tau{i + 1}": t for i, (_, t) in enumerate(units)}
+    fit = np.array([d[n] for n in space.free])
+    (start,) = damping_to_fast_unit(space, fit)
+    got = space.values(start)
+    lo, hi = DEFAULT_BOUNDS["tau"][0]
+    tau = np.sqrt(lo * hi)
+    assert got["tau1"] == pytest.approx(tau) and got["k1"] * got["tau1"] == pytest.approx(DAMPING_SHARE * 0.443)
+    assert got["eta0"] == pytest.approx((1 - DAMPING_SHARE) * 0.443)
+    assert got["k2"] == pytest.approx(243.3) and got["tau2"] == pytest.approx((100.8 * 0.0273 + 142.5 * 0.0321) / 243.3)
+    assert [got[n] for n in ("k3", "tau3", "k4", "tau4", "p", "q", "c")] == [
+        15.45,
+        0.871,
+        95.3,
+        3.98e4,
+        232.0,
+        1.0,
+        0.032,
+    ]
+    apart = dict(d) | {"tau2": 0.05}
+    assert damping_to_fast_unit(space, np.array([apart[n] for n in space.free])).shape == (0, len(space.free))
+    fixed = search_space({"m": 0.3, "eta0": 0.443}, DEFAULT_BOUNDS)
+    assert damping_to_fast_unit(fixed, np.delete(fit, space.free.index("eta0"))).shape == (0, len(fixed.free))
+
+
 def test_a_small_share_in_an_open_direction_does_not_leave_a_parameter_open() -> None:
     """p beside a slow unit (tau4 10 000 s, k4 0.6 N/m against p 325): the records leave k4 and tau4 open, and
     linearized they would move p by more than a factor e; the bounds let k4 move p by less than 100 N/m, so p

@@ -9,11 +9,12 @@ import pytest
 
 from dea_cli.config import load_case
 from dea_cli.identify.compare import merged_units
-from dea_cli.identify.fitting import Record, coarse_then_fine, loss
-from dea_cli.identify.race import FAR_ABOVE, FLOOR_SLACK, noise_floor, refine_from_starts
+from dea_cli.identify.fitting import Fit, Record, _jacobian, coarse_then_fine, loss, residuals
+from dea_cli.identify.race import FAR_ABOVE, FAST_UNIT, FLOOR_SLACK, noise_floor, rearranged, refine_from_starts
+from dea_cli.identify.rearrange import damping_to_fast_unit
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import parameter_space
+from dea_cli.workflows.identify import identify_plans, parameter_space
 
 
 def test_the_noise_floor_is_the_noise_variance_over_the_range_squared() -> None:
@@ -73,3 +74,33 @@ def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() ->
     assert out.fit is not None
     found = merged_units(space.model(out.fit.free_values))  # the true unit 3 freed (found as one or two units)
     assert any(abs(k / 35.19 - 1) < 0.05 and abs(t / 9.74 - 1) < 0.05 for k, t in found)
+
+
+def test_a_fit_at_the_floor_without_the_fast_unit_is_offered_one_for_eta0s_damping() -> None:
+    """A conical fit a whole identification ended with on the twin (seed 5 of bench_intervals, these records):
+    the true 3.5 ms unit gone into eta0 (0.443 against 0.041), the true unit 2 split in two (0.027 / 0.032 s),
+    within 1% of the floor but many noise variances above the truth's loss. Offered a fast unit for eta0's damping
+    (the race does so at the floor when two units act as one), it ends below the truth's loss, the fast unit found;
+    a fit without such a pair is offered nothing."""
+    case = load_case(case="conical")
+    space = parameter_space(case, 0)
+    trap = {"eta0": 0.44300586559910693, "p": 232.13815854260295, "q": 5e-08, "a": 1e-09, "b": 0.0010043347423527099}
+    trap |= {"c": 0.03211084261471159, "k1": 100.81662014404078, "k2": 142.5017438534226, "k3": 15.453648660483825}
+    trap |= {"k4": 95.25898716689528, "tau1": 0.0272767596555078, "tau2": 0.03212484972838097}
+    trap |= {"tau3": 0.8709363414955601, "tau4": 39852.88731437837}  # the fit itself, to all its digits
+    start = np.array([trap[n] for n in space.free])
+    run = E.record(case, "identify", identify_plans(case), seed=1005)
+    recs = [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
+    floor = noise_floor(recs)
+    true_values = space.free_values_of(case.axes[0].model.parameters())
+    at_truth = float(loss(space, recs, true_values[None])[0])
+    r = residuals(space, recs, start[None])[0]
+    fit = Fit(start, float(r @ r), float(r @ r), _jacobian(space, recs, space.to_theta(start)), r, 0)
+    s2 = at_truth / (len(r) - len(space.free))
+    assert fit.loss < FLOOR_SLACK * floor and fit.loss > at_truth + 20 * s2
+    offered = damping_to_fast_unit(space, start)
+    assert len(offered) == 1 and len(damping_to_fast_unit(space, true_values)) == 0
+    better, raced = rearranged(space, recs, fit, floor, 600, None, offered, np.inf, FAST_UNIT)
+    assert raced == 1 and better.loss < at_truth
+    found = merged_units(space.model(better.free_values))
+    assert any(abs(k / 129.67 - 1) < 0.3 and abs(t / 3.547e-3 - 1) < 0.3 for k, t in found)

@@ -7,8 +7,10 @@ something the records hold (the `lab` profile's second mode). The race therefore
 when the best one ends above :data:`FLOOR_SLACK` times the floor; far above it (:data:`FAR_ABOVE`), the next
 trials of the search too (a planar search stopped at 13 421x the floor, both starts in its basin); still above
 it, the fit's units rearranged in their tau bands (:mod:`.rearrange`: on the twin this brought the 2-DOF X seeds
-that ended 1.24-1.25x the floor and DEA-MES seeds at 1.12x and 1.70x to 0.99-1.0x). It reports the ratio either
-way.
+that ended 1.24-1.25x the floor and DEA-MES seeds at 1.12x and 1.70x to 0.99-1.0x). At the floor, a fit with two
+units that act as one is offered a fast unit for eta0's damping (:func:`.rearrange.damping_to_fast_unit`): a
+basin 0.1-0.2% above the truth's loss, 47-136 noise variances of chi^2, where 3 of 20 conical fits ended with
+every interval of the fast unit, eta0 and c wrong. It reports the ratio either way.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 from ..errors import interruption
 from .fitting import COARSE_FACTOR, COARSE_FTOL, RACE_NFEV, Fit, ParameterSpace, Record, coarse_then_fine, loss, refine
 from .intervals import polish
-from .rearrange import unit_rearrangements
+from .rearrange import damping_to_fast_unit, unit_rearrangements
 
 __all__ = [
     "FAR_ABOVE",
@@ -49,6 +51,10 @@ REARRANGED_STARTS = 6
 (:func:`.rearrange.unit_rearrangements`, lowest loss first) until one reaches the floor."""
 REARRANGED_GAIN = 0.99
 """The best rearrangement is refined in full only if its race ended this factor below the fit's loss."""
+FAST_UNIT = "a fast unit for eta0's damping"
+"""The stage of a fit at the floor offered :func:`.rearrange.damping_to_fast_unit`: always refined in full (from the
+conical fits of that basin the coarse race stalls 330 noise variances above the fit; on every sample it ends 47
+below, at the truth's optimum)."""
 
 
 def noise_sigma(record: Record) -> float:
@@ -115,6 +121,9 @@ def refine_from_starts(
         raced = 0
         if best is not None and best.loss > FLOOR_SLACK * floor:
             best, raced = rearranged(space, exps, best, floor, budget, stage)
+        elif best is not None:
+            fast = damping_to_fast_unit(space, best.free_values)  # refined in full: its coarse race stalls
+            best, raced = rearranged(space, exps, best, floor, budget, stage, fast, np.inf, FAST_UNIT)
     except KeyboardInterrupt as e:
         return Refinement(None, interruption(e), floor, 0)
     return Refinement(best, "", floor, done, raced)
@@ -167,26 +176,30 @@ def rearranged(
     floor: float,
     budget: int,
     stage: Callable[[str], None] | None = None,
+    starts: np.ndarray | None = None,
+    gain: float = REARRANGED_GAIN,
+    label: str = "rearranging the units in the tau bands",
 ) -> tuple[Fit, int]:
     """``fit`` or a better one from its units rearranged in the tau bands, and how many rearrangements raced:
-    the :func:`.rearrange.unit_rearrangements` of ``fit``, lowest loss first, each refined ``RACE_NFEV`` times on
-    the coarse records until one ends within ``FLOOR_SLACK`` of the floor (at most ``REARRANGED_STARTS``); the
-    best refined like a start (coarse, then on every sample, polished) if its race ended ``REARRANGED_GAIN`` below
-    ``fit``, and kept if it ends lower."""
-    starts = unit_rearrangements(space, fit.free_values)
+    ``starts`` (by default the :func:`.rearrange.unit_rearrangements` of ``fit``), lowest loss first, each refined
+    ``RACE_NFEV`` times on the coarse records until one ends within ``FLOOR_SLACK`` of the floor (at most
+    ``REARRANGED_STARTS``); the best refined like a start (coarse, then on every sample, polished) if its race ended
+    ``gain`` times below ``fit``'s loss, and kept if it ends lower."""
+    if starts is None:
+        starts = unit_rearrangements(space, fit.free_values)
     if not len(starts):
         return fit, 0
     nfev = fit.nfev + len(starts)
     race: list[Fit] = []
     for j in np.argsort(loss(space, exps, starts))[:REARRANGED_STARTS]:
         if stage:
-            stage(f"rearranging the units in the tau bands ({len(race) + 1}): {fit.loss / floor:.3g}x the floor")
+            stage(f"{label} ({len(race) + 1}): {fit.loss / floor:.3g}x the floor")
         race.append(refine(space, exps, starts[j], RACE_NFEV, factor=COARSE_FACTOR, ftol=COARSE_FTOL))
         nfev += race[-1].nfev
         if race[-1].loss <= FLOOR_SLACK * floor:
             break
     lead = min(race, key=lambda f: f.loss)
-    if lead.loss < REARRANGED_GAIN * fit.loss:
+    if lead.loss < gain * fit.loss:
         fine = polish(space, exps, coarse_then_fine(space, exps, lead.free_values, max(budget - RACE_NFEV, 0), stage))
         nfev += fine.nfev
         if fine.loss < fit.loss:
