@@ -150,6 +150,10 @@ BAD_OPTIONS = [  # (command line, fragments of the one error message); none of t
     (["sinusoid", "--case", "conical", "--freq", "600"], ["frequencies_hz.0: 600 Hz must be below Nyquist 500 Hz"]),
     (["sinusoid", "--case", "conical", "--freq", "500"], ["--case conical", "experiments.sinusoid", "Nyquist"]),
     (["sinusoid", "--case", "conical", "--freq", "2", "--freq", "0"], ["frequencies_hz.1", "greater than 0"]),
+    (
+        ["identify", "--case", "conical", "--set", "identify.bounds.cubic=[5, 1]"],
+        ["--case conical", "identify.bounds.cubic: must be [low, high] with low < high, got [5.0, 1.0]"],
+    ),
     (["sweep", "--case", "conical", "--profile", "bench"], ["--profile 'bench'", "choose one of twin, lab"]),
     (["sweep", "--case", "conical", "--seed", "-1"], ["plant.seed", "greater than or equal to 0"]),
     (

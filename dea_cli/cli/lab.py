@@ -91,6 +91,28 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: s
     return mc
 
 
+def _structure_lines(r: Any) -> list[str]:
+    """What structure selection chose for one axis, and the terms beyond eq. (4) it identified."""
+    out = []
+    if r.structure:
+        cands = [
+            f"{int(c['units'])} units" + " + mode" * bool(c.get("second_mode")) + " + cubic" * bool(c.get("cubic"))
+            + f" {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
+            for c in r.structure
+        ]  # fmt: skip
+        out.append(f"structure auto, held-out e_rms: {', '.join(cands)}")
+    beyond = "(beyond eq. (4), for prediction; the model section below is eq. (4))"
+    if r.model.second_mode:
+        d = mode_summary(r.model)
+        out.append(
+            f"second mode {beyond}: {d['frequency_hz']:.4g} Hz, damping ratio {d['damping_ratio']:.3g}, "
+            f"mass ratio {d['mass_ratio']:.3g}"
+        )
+    if r.model.cubic:
+        out.append(f"cubic stiffening {beyond}: {r.model.cubic:.4g} N/m^3")
+    return out
+
+
 def _report_identify(report: Any, path: Path, write_config: Path | None) -> None:
     """Print what identification found (Table II form, parameters, studies, warnings) and save the models."""
     for t in identify_tables(report):
@@ -110,16 +132,8 @@ def _report_identify(report: Any, path: Path, write_config: Path | None) -> None
         )
         if r.fit is not None and r.noise_floor > 0:
             console.print(f"axis {r.axis}: {floor_line(r.floor_ratio)}")
-        if r.structure:
-            cands = [f"{int(c['units'])} units" + " + mode" * bool(c.get("second_mode")) +
-                     f" {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"]) for c in r.structure]  # fmt: skip
-            console.print(f"axis {r.axis}: structure auto, held-out e_rms: {', '.join(cands)}")
-        if r.model.second_mode:
-            d = mode_summary(r.model)
-            console.print(
-                f"axis {r.axis}: second mode (beyond eq. (4), for prediction; the model section below is eq. (4)): "
-                f"{d['frequency_hz']:.4g} Hz, damping ratio {d['damping_ratio']:.3g}, mass ratio {d['mass_ratio']:.3g}"
-            )
+        for line in _structure_lines(r):
+            console.print(f"axis {r.axis}: {line}")
         u = r.unc
         if u is not None and u.not_determined:
             combos = "; determined instead: " + ", ".join(c.name for c in u.combinations) if u.combinations else ""

@@ -56,10 +56,15 @@ class IdentifyBounds(Strict):
         description="also identify a second mechanical mode (beyond eq. (4): it serves prediction; controllers and "
         "the observer keep eq. (4)); with structure auto, tried beside the best number of units",
     )
+    cubic: Range | None = Field(
+        None,
+        description="also identify cubic stiffening, an extra spring force cubic x^3 in N/m^3 (beyond eq. (4): it "
+        "serves prediction); with structure auto, tried beside the best number of units",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> IdentifyBounds:
-        for name in SCALAR_NAMES:
+        for name in (*SCALAR_NAMES, "cubic"):
             r = getattr(self, name)
             if r is not None:
                 check_range(r, name)

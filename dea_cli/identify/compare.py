@@ -115,13 +115,13 @@ def _pairs(a: list[float], b: list[float]) -> dict[int, int]:
 
 
 def matched_values(identified: ModelParameters, known: ModelParameters, merge: float = MERGE) -> dict[str, float]:
-    """The known model's values under the identified model's names (``eta0, p, q, a, b, c, k1.., tau1..``) for
+    """The known model's values under the identified model's names (``eta0, p, q, a, b, c, cubic, k1.., tau1..``) for
     judging the identified ones: the units of each model merged into groups (:func:`merge_groups`), the groups
     paired by relaxation time (:func:`_pairs`), then in each pair of groups: at least as many identified units as
     known ones, paired the same way unit by unit; one identified unit for several known ones, the merged known unit
     (k summed, tau = sum eta / sum k); several for more known ones, NaN (nothing to compare each with). An
     identified unit left unpaired has a known k and tau of 0 (so eta 0): a unit the known model does not have."""
-    out = {s: float(getattr(known, s)) for s in ("m", "eta0", "p", "q", "a", "b", "c")}
+    out = {s: float(getattr(known, s)) for s in ("m", "eta0", "p", "q", "a", "b", "c", "cubic")}
     taus = [np.divide(mp.eta, mp.k) for mp in (identified, known)]
     gi, gk = (merge_groups(list(mp.k), list(mp.eta), merge) for mp in (identified, known))
 

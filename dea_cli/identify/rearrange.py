@@ -20,7 +20,7 @@ import itertools
 
 import numpy as np
 
-from .fitting import ParameterSpace
+from .space import ParameterSpace
 
 __all__ = ["REDUNDANT", "SLACK", "damping_to_fast_unit", "unit_rearrangements"]
 

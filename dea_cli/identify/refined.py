@@ -8,9 +8,10 @@ from __future__ import annotations
 import numpy as np
 import optuna
 
-from .fitting import Fit, ParameterSpace
+from .fitting import Fit
 from .intervals import Uncertainty
 from .samplers import worker_id
+from .space import ParameterSpace
 
 __all__ = ["REFINED_ATTR", "WORKER_ATTR", "distributions", "record_refined"]
 

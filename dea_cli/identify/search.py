@@ -17,7 +17,7 @@ import copy
 import threading
 import time
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -54,6 +54,7 @@ class SearchOptions:
     refine_max_nfev: int = 600  # residual evaluations per refinement
     storage: str | None = None  # optuna storage URL (sqlite:///f.db, postgresql://..., journal:PATH)
     study_name: str = "dea"
+    starts: tuple[Mapping[str, float], ...] = ()  # trials a new study evaluates first (e.g. a nested structure's fit)
 
 
 @dataclass
@@ -343,10 +344,15 @@ def _intervals(
 
 
 def _study(options: SearchOptions) -> optuna.Study:
-    """The study of ``options`` (new, or resumed from its storage), its trials tagged by worker."""
-    return optuna.create_study(
+    """The study of ``options`` (new, or resumed from its storage), its trials tagged by worker; a new one gets
+    ``options.starts`` enqueued."""
+    study = optuna.create_study(
         storage=open_storage(options.storage),
         study_name=options.study_name,
         load_if_exists=True,
         sampler=_WorkerTagging(make_sampler(options.sampler, options.seed, max(options.batch, 16))),
     )
+    if options.starts and not study.get_trials(deepcopy=False):
+        for start in options.starts:
+            study.enqueue_trial(dict(start))
+    return study

@@ -20,14 +20,14 @@ __all__ = ["ForceDecomposition", "force_decomposition", "required_voltage", "rhs
 
 def rhs(params: ModelParameters, state: np.ndarray, u_kv: float) -> np.ndarray:
     """Time derivative of ``[x, v, z_1..z_n]`` (then ``y2, w2`` of a second mode) under a voltage ``u_kv`` (kV),
-    eq. (4)."""
+    eq. (4) (with the ``cubic`` spring term if the model has one)."""
     n = params.rheological_units
     x, v = state[0], state[1]
     z = np.asarray(state[2 : 2 + n])
     k = np.asarray(params.k)
     eta = np.asarray(params.eta)
     actuation = u_kv**2 * params.actuation_gain(x)
-    force = actuation - params.eta0 * v - params.p * x - params.q * x**2 - np.dot(k, z)
+    force = actuation - params.eta0 * v - params.p * x - params.q * x**2 - params.cubic * x**3 - np.dot(k, z)
     dz = v - k / eta * z
     mode: list[float] = []
     if params.second_mode:  # m2 w2' = k2 (x - y2) + c2 (x' - w2), taken from the moving mass

@@ -36,6 +36,9 @@ class ModelParameters:
         Beyond eq. (4), for prediction only (identification's ``second_mode`` term): ``(m2, k2, c2)``, a mass m2
         (kg) on a spring k2 (N/m) and damper c2 (N s/m) attached to the moving mass. Empty: none. Controllers
         and the observer use eq. (4) and ignore it.
+    cubic : float, optional
+        Beyond eq. (4), for prediction only (identification's ``cubic`` term): cubic stiffening, an extra spring
+        force ``cubic x^3``, N/m^3. Controllers and the observer ignore it.
     """
 
     m: float
@@ -48,6 +51,7 @@ class ModelParameters:
     k: tuple[float, ...] = field(default=())
     eta: tuple[float, ...] = field(default=())
     second_mode: tuple[float, ...] = field(default=())
+    cubic: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "k", tuple(float(v) for v in self.k))

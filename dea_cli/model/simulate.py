@@ -77,15 +77,15 @@ def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
     F1 = phi[:, 0] - 3 * phi[:, 1] + 4 * phi[:, 2]
     F2 = phi[:, 1] - 2 * phi[:, 2]
     F3 = -phi[:, 1] + 4 * phi[:, 2]
-    force = [params.a, params.b, params.c, params.q]
+    force = [params.a, params.b, params.c, params.q, params.cubic]
     return np.concatenate([E.ravel(), E2[0], [q2[0], E2[0] @ q2], F1, F2, F3, force])
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
 def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
-    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q].
+    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q, cubic].
 
-    With U held, the force is a quadratic in x, ``N(x) = g0 + x (g1 + g2 x)``: its coefficients are formed
+    With U held, the force is a cubic in x, ``N(x) = g0 + x (g1 + x (g2 + g3 x))``: its coefficients are formed
     once per step, which shortens the chain of dependent operations through the four stages.
     """
     o_e2 = ns * ns
@@ -96,6 +96,7 @@ def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
     g0 = u2 * co[o_n + 2]
     g1 = u2 * co[o_n + 1]
     g2 = u2 * co[o_n] - co[o_n + 3]
+    g3 = -co[o_n + 4]
     e2y = 0.0
     for i in range(ns):
         acc = 0.0
@@ -105,13 +106,13 @@ def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
         e2y += co[o_e2 + i] * y[i]
     q2 = co[o_q]
     x = y[0]
-    nu = g0 + x * (g1 + g2 * x)
+    nu = g0 + x * (g1 + x * (g2 + g3 * x))
     x = e2y + q2 * nu
-    na = g0 + x * (g1 + g2 * x)
+    na = g0 + x * (g1 + x * (g2 + g3 * x))
     x = e2y + q2 * na
-    nb = g0 + x * (g1 + g2 * x)
+    nb = g0 + x * (g1 + x * (g2 + g3 * x))
     x = ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu)
-    nc = g0 + x * (g1 + g2 * x)
+    nc = g0 + x * (g1 + x * (g2 + g3 * x))
     for i in range(ns):
         y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
 

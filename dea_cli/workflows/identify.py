@@ -305,6 +305,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "model_yaml": yaml.safe_dump(model_section(res.model), sort_keys=False),
             "structure_yaml": yaml.safe_dump(res.structure) if res.structure else "fixed",
             "second_mode_yaml": yaml.safe_dump(mode_summary(res.model)) if res.model.second_mode else "none",
+            "cubic": res.model.cubic,  # N/m^3, beyond eq. (4); 0: none
             "poorly_constrained": (u.not_determined if u else []) or ["(none)"],
             "determined_combinations": [
                 f"{c.name} = {c.value:.6g} [{c.low95:.6g}, {c.high95:.6g}]" for c in (u.combinations if u else [])

@@ -1,6 +1,7 @@
-"""`identify.structure: auto` for one axis of a case: the candidate structures (1 to MAX_UNITS units, and a
-second mode beside the best of them when `identify.bounds.second_mode` is given), each identified in a study of
-its own, judged by penalized held-out error (:mod:`dea_cli.identify.structure`)."""
+"""`identify.structure: auto` for one axis of a case: the candidate structures (1 to MAX_UNITS units, and beside the
+best of them a second mode when `identify.bounds.second_mode` is given, cubic stiffening when `identify.bounds.cubic`
+is, and both when both are), each identified in a study of its own, judged by penalized held-out error
+(:mod:`dea_cli.identify.structure`)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,33 @@ import numpy as np
 
 from ..config.case import CaseConfig
 from ..errors import DeaError
-from ..identify.fitting import Record, search_space
+from ..identify.fitting import ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
 from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
 from ..model import SCALAR_NAMES
 
-__all__ = ["auto_structure"]
+__all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "nested_starts"]
+
+TERM_LABELS = {"second_mode": "a second mode", "cubic": "cubic stiffening"}
+"""The terms beyond eq. (4) that structure selection may add, as the progress names them."""
+
+
+NEUTRAL = {"cubic": 0.0}
+"""The values at which a term beyond eq. (4) leaves the model as it is (a second mode has none: its mass may not be
+0 on a log scale)."""
+
+
+def nested_starts(space: ParameterSpace, results: Sequence[Identification]) -> tuple[dict[str, float], ...]:
+    """The identified values of the candidates ``space`` extends (same units, a subset of its terms), with the new
+    terms at their :data:`NEUTRAL` values, inside ``space``'s bounds: its search evaluates them first, so that a
+    richer candidate does not end worse than one it contains (seen on the `lab` conical DEA: 3 units + mode 0.71%
+    held out, + mode + cubic from its own search alone 1.52%)."""
+    out = []
+    for r in results:
+        d = {**NEUTRAL, **r.space.values(r.free_values)}
+        if r.space.n_units == space.n_units and all(n in d for n in space.free):
+            out.append({n: float(np.clip(d[n], lo, hi)) for n, lo, hi in zip(space.free, space.lower, space.upper)})
+    return tuple(out)
 
 
 def auto_structure(
@@ -27,9 +49,10 @@ def auto_structure(
     progress: TrialsProgress | None,
     stage: Callable[[str], None] | None,
 ) -> Identification:
-    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, and with ``identify.bounds.second_mode`` the
-    best of them with a second mode, each identified in a study of its own; the one with the best penalized held-out
-    error kept (its ``structure`` lists every candidate)."""
+    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, and the best of them with the terms beyond
+    eq. (4) that ``identify.bounds`` gives ranges for (``second_mode``, ``cubic``: each, and both), each identified in
+    a study of its own; the one with the best penalized held-out error kept (its ``structure`` lists every
+    candidate)."""
     ident = case.identify
     if ident is None:
         raise DeaError(f"case {case.name}: the config has no `identify` section (bounds of the parameters)")
@@ -38,30 +61,32 @@ def auto_structure(
     mp = case.axes[axis].model.parameters()
     fixed = {f: float(getattr(mp, f)) for f in ident.fixed if f in SCALAR_NAMES}
     bounds = ident.bounds.model_dump()
-    eq4 = {**bounds, "second_mode": None}
+    terms = [t for t in ("second_mode", "cubic") if bounds.get(t) is not None]
 
-    def candidate(n: int, with_mode: bool) -> Identification:
-        space = search_space(fixed, unit_bounds(bounds if with_mode else eq4, n))
-        label = f"{n} units" + (" and a second mode" if with_mode else "")
+    def candidate(n: int, extra: tuple[str, ...] = (), nested: Sequence[Identification] = ()) -> Identification:
+        space = search_space(fixed, unit_bounds({**bounds} | {t: None for t in terms if t not in extra}, n))
+        label = f"{n} units" + "".join(f" and {TERM_LABELS[t]}" for t in extra)
         if stage:
             stage(label)
-        opts = replace(options, study_name=f"{options.study_name}-{n}units" + ("-mode" if with_mode else ""))
+        name = f"{options.study_name}-{n}units" + "".join(f"-{t}" for t in extra)
+        opts = replace(options, study_name=name, starts=nested_starts(space, nested))
         return identify_records(space, records, opts, progress=progress, stage=stage)
 
     def held_out(r: Identification) -> float:
         return float(np.mean([e["e_rms"] for e in r.errors if e["role"] != "fit"]))
 
-    results = [candidate(n, False) for n in range(1, MAX_UNITS + 1)]
+    results = [candidate(n) for n in range(1, MAX_UNITS + 1)]
     held = [held_out(r) for r in results]
-    if bounds.get("second_mode"):  # the mode beside the best number of units
+    if terms:  # the terms beyond eq. (4) beside the best number of units: each alone, then all of them
         n_best = results[best_structure(held, [len(r.space.free) for r in results])[0]].space.n_units
-        results.append(candidate(n_best, True))
-        held.append(held_out(results[-1]))
+        for extra in [(t,) for t in terms] + ([tuple(terms)] if len(terms) > 1 else []):
+            results.append(candidate(n_best, extra, results))
+            held.append(held_out(results[-1]))
     best, scores = best_structure(held, [len(r.space.free) for r in results])
     res = results[best]
     res.structure = [
-        {"units": float(r.space.n_units), "second_mode": float(r.space.second_mode), "held_out_e_rms": h,
-         "score": sc, "chosen": float(i == best)}
+        {"units": float(r.space.n_units), "second_mode": float(r.space.second_mode), "cubic": float(r.space.cubic),
+         "held_out_e_rms": h, "score": sc, "chosen": float(i == best)}
         for i, (r, h, sc) in enumerate(zip(results, held, scores))
     ]  # fmt: skip
     return res
