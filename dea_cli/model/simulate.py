@@ -82,11 +82,21 @@ def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
+def _force(g0, g1, g2, g3, x, cubic):  # pragma: no cover - compiled
+    """``N(x) = g0 + x (g1 + g2 x)``, plus ``g3 x^3`` when ``cubic`` (a term beyond eq. (4))."""
+    if cubic:
+        return g0 + x * (g1 + x * (g2 + g3 * x))
+    return g0 + x * (g1 + g2 * x)
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _step(y, ey, u, co, ns, cubic):  # pragma: no cover - compiled
     """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q, cubic].
 
-    With U held, the force is a cubic in x, ``N(x) = g0 + x (g1 + x (g2 + g3 x))``: its coefficients are formed
-    once per step, which shortens the chain of dependent operations through the four stages.
+    With U held, the force is a quadratic in x, ``N(x) = g0 + x (g1 + g2 x)`` (a cubic with the cubic term, only
+    when ``cubic``: the records' kernels are compiled once with it and once without, as a branch on it slowed the
+    hot loop by a few percent): its coefficients are formed once per step, which shortens the chain of dependent
+    operations through the four stages.
     """
     o_e2 = ns * ns
     o_q = o_e2 + ns
@@ -106,19 +116,19 @@ def _step(y, ey, u, co, ns):  # pragma: no cover - compiled
         e2y += co[o_e2 + i] * y[i]
     q2 = co[o_q]
     x = y[0]
-    nu = g0 + x * (g1 + x * (g2 + g3 * x))
+    nu = _force(g0, g1, g2, g3, x, cubic)
     x = e2y + q2 * nu
-    na = g0 + x * (g1 + x * (g2 + g3 * x))
+    na = _force(g0, g1, g2, g3, x, cubic)
     x = e2y + q2 * na
-    nb = g0 + x * (g1 + x * (g2 + g3 * x))
+    nb = _force(g0, g1, g2, g3, x, cubic)
     x = ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu)
-    nc = g0 + x * (g1 + x * (g2 + g3 * x))
+    nc = _force(g0, g1, g2, g3, x, cubic)
     for i in range(ns):
         y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
 
 
 @numba.njit(cache=True, fastmath=True)
-def _simulate(co, u, y0):  # pragma: no cover - compiled
+def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
     ns = y0.shape[0]
     out = np.empty((u.shape[0] + 1, ns))
     y = y0.copy()
@@ -126,14 +136,14 @@ def _simulate(co, u, y0):  # pragma: no cover - compiled
     for i in range(ns):
         out[0, i] = y[i]
     for t in range(u.shape[0]):
-        _step(y, ey, u[t], co, ns)
+        _step(y, ey, u[t], co, ns, cubic)
         for i in range(ns):
             out[t + 1, i] = y[i]
     return out
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _simulate_batch(co, u, ns):  # pragma: no cover - compiled
+def _simulate_batch(co, u, ns, cubic):  # pragma: no cover - compiled
     n_sets = co.shape[0]
     x = np.empty((n_sets, u.shape[0] + 1))
     for b in numba.prange(n_sets):
@@ -142,28 +152,46 @@ def _simulate_batch(co, u, ns):  # pragma: no cover - compiled
         cb = co[b]
         x[b, 0] = 0.0
         for t in range(u.shape[0]):
-            _step(y, ey, u[t], cb, ns)
+            _step(y, ey, u[t], cb, ns, cubic)
             x[b, t + 1] = y[0]
     return x
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _records_of_one_set(cb, u, starts, ns, x, cubic):  # pragma: no cover - compiled
+    """x (row of ``x``) at every row of several records laid end to end, each from rest, for one set."""
+    y = np.zeros(ns)
+    ey = np.empty(ns)
+    r = 0
+    for t in range(u.shape[0]):
+        if r < starts.shape[0] and t == starts[r]:
+            y[:] = 0.0
+            r += 1
+        x[t] = y[0]
+        _step(y, ey, u[t], cb, ns, cubic)
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
 def _simulate_records(co, u, starts, ns):  # pragma: no cover - compiled
     """x at every row of several records laid end to end (each from rest), for every coefficient set."""
-    n_sets = co.shape[0]
-    x = np.empty((n_sets, u.shape[0]))
-    for b in numba.prange(n_sets):
-        y = np.zeros(ns)
-        ey = np.empty(ns)
-        cb = co[b]
-        r = 0
-        for t in range(u.shape[0]):
-            if r < starts.shape[0] and t == starts[r]:
-                y[:] = 0.0
-                r += 1
-            x[b, t] = y[0]
-            _step(y, ey, u[t], cb, ns)
+    x = np.empty((co.shape[0], u.shape[0]))
+    for b in numba.prange(co.shape[0]):
+        _records_of_one_set(co[b], u, starts, ns, x[b], False)
     return x
+
+
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _simulate_records_cubic(co, u, starts, ns):  # pragma: no cover - compiled
+    """:func:`_simulate_records` for sets with the cubic term."""
+    x = np.empty((co.shape[0], u.shape[0]))
+    for b in numba.prange(co.shape[0]):
+        _records_of_one_set(co[b], u, starts, ns, x[b], True)
+    return x
+
+
+def _has_cubic(co: np.ndarray) -> bool:
+    """Whether any coefficient set (rows of ``co``; the cubic coefficient last) has the cubic term."""
+    return bool(np.any(np.atleast_2d(co)[:, -1] != 0.0))
 
 
 def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarray:
@@ -184,7 +212,7 @@ def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: in
     lengths = [len(r) for r in records]
     starts = np.cumsum([0, *lengths[:-1]]).astype(np.int64)
     u = np.ascontiguousarray(np.concatenate([np.asarray(r, dtype=float).ravel() for r in records]))
-    x = _simulate_records(co, u, starts, n_states)
+    x = (_simulate_records_cubic if _has_cubic(co) else _simulate_records)(co, u, starts, n_states)
     return np.split(x, np.cumsum(lengths)[:-1], axis=1)
 
 
@@ -201,7 +229,7 @@ def simulate_states(
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
     with one_blas_thread():
         co = etd_coefficients(params, Ts)
-    return _simulate(co, u, y0)
+    return _simulate(co, u, y0, _has_cubic(co))
 
 
 def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: float) -> np.ndarray:
@@ -211,4 +239,4 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
     """
     co = batch_coefficients(models, Ts)
     u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    return _simulate_batch(co, u, models[0].n_states)
+    return _simulate_batch(co, u, models[0].n_states, _has_cubic(co))
