@@ -85,6 +85,8 @@ def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     mode = {"frequency_hz": [1, 50], "damping_ratio": [0.005, 0.5], "mass_ratio": [0.01, 1]}
     richer = search_space({"m": 0.3}, unit_bounds({**bounds, "cubic": [0, 1e9]}, 2))
     (start,) = nested_starts(richer, [eq4, other])
+    mode_space = search_space({"m": 0.3}, unit_bounds({**bounds, "second_mode": mode}, 2))
+    assert nested_starts(richer, [replace(eq4, space=mode_space)]) == ()  # a mode the richer one lacks: no start
     assert start["cubic"] == 0.0 and [start[n] for n in eq4.space.free] == pytest.approx(list(eq4.free_values))
     (light,) = nested_starts(search_space({"m": 0.3}, unit_bounds({**bounds, "second_mode": mode}, 2)), [eq4])
     assert (light["mode_mass"], light["mode_hz"]) == (0.01, 50.0)  # as light and as fast as the bounds allow

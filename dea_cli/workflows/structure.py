@@ -42,7 +42,8 @@ def nested_starts(space: ParameterSpace, results: Sequence[Identification]) -> t
     out = []
     for r in results:
         d = {**neutral_values(space), **r.space.values(r.free_values)}
-        if r.space.n_units == space.n_units and all(n in d for n in space.free):
+        contained = r.space.n_units == space.n_units and set(r.space.free) <= set(space.free)
+        if contained and all(n in d for n in space.free):
             out.append({n: float(np.clip(d[n], lo, hi)) for n, lo, hi in zip(space.free, space.lower, space.upper)})
     return tuple(out)
 
