@@ -70,7 +70,7 @@ def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
 def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     """Structure selection: the candidate with cubic stiffening gets the identified eq. (4) candidate of its units
     (cubic 0) as a start, and the search evaluates it: a trial with that fit's loss; a candidate
-    of other units gives none; a second mode starts as light and as fast as its bounds allow."""
+    of other units gives none, nor one for a second mode (it has no neutral value)."""
     from dea_cli.identify.fitting import loss, search_space
     from dea_cli.identify.search import SearchOptions, identify_records
     from dea_cli.identify.structure import unit_bounds
@@ -88,8 +88,7 @@ def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     mode_space = search_space({"m": 0.3}, unit_bounds({**bounds, "second_mode": mode}, 2))
     assert nested_starts(richer, [replace(eq4, space=mode_space)]) == ()  # a mode the richer one lacks: no start
     assert start["cubic"] == 0.0 and [start[n] for n in eq4.space.free] == pytest.approx(list(eq4.free_values))
-    (light,) = nested_starts(search_space({"m": 0.3}, unit_bounds({**bounds, "second_mode": mode}, 2)), [eq4])
-    assert (light["mode_mass"], light["mode_hz"]) == (0.01, 50.0)  # as light and as fast as the bounds allow
+    assert nested_starts(mode_space, [eq4]) == ()  # a mode has no neutral value: its candidate searches alone
     res = identify_records(richer, recs, SearchOptions(trials=16, refine_starts=0, starts=(start,)))
     first = min(res.trial_params.tolist(), key=lambda p: abs(p[richer.free.index("cubic")]))
     assert first[richer.free.index("cubic")] == 0.0

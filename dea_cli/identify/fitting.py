@@ -106,8 +106,8 @@ class Fit:
 
 
 def _jacobian(space: ParameterSpace, experiments: Sequence[Record], theta: np.ndarray) -> np.ndarray:
-    """Forward differences in theta, all perturbed sets simulated in one batch (a diverging one's residuals set to
-    1e3 as :func:`_finite_residuals` does: a NaN would stop the least-squares solver)."""
+    """Forward differences in theta, all perturbed sets simulated in one batch (a diverging one's residuals held as
+    :func:`_finite_residuals` holds them: a NaN or an inf would stop the least-squares solver)."""
     h = 1e-6 * np.maximum(1.0, np.abs(theta))
     thetas = np.vstack([theta, theta + np.diag(h)])
     r = _finite_residuals(space, experiments, thetas)
@@ -224,10 +224,12 @@ def refine_geodesic(space: ParameterSpace, experiments: Sequence[Record], start:
 def _finite_residuals(
     space: ParameterSpace, exps: Sequence[Record], thetas: np.ndarray, corrections: Sequence[np.ndarray] | None = None
 ) -> np.ndarray:
-    """:func:`residuals` at a batch of theta (sets, n), a diverging simulation's set to 1e3 (refinements avoid it)."""
+    """:func:`residuals` at a batch of theta (sets, n), a diverging simulation's held within +-1e3 (refinements avoid
+    it; a normalized residual of 1 is already an error of the record's range times sqrt(N), and a finite but huge
+    one would overflow the Jacobian's differences)."""
     with np.errstate(over="ignore", invalid="ignore"):
         r = residuals(space, exps, space.from_theta(thetas), corrections)
-    return np.where(np.isfinite(r), r, 1e3)
+    return np.clip(np.nan_to_num(r, nan=1e3, posinf=1e3, neginf=-1e3), -1e3, 1e3)
 
 
 def _trf(

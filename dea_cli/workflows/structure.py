@@ -12,36 +12,31 @@ import numpy as np
 
 from ..config.case import CaseConfig
 from ..errors import DeaError
-from ..identify.fitting import CUBIC, MODE_NAMES, ParameterSpace, Record, search_space
+from ..identify.fitting import CUBIC, ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
 from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
 from ..model import SCALAR_NAMES
 
-__all__ = ["TERM_LABELS", "auto_structure", "nested_starts", "neutral_values"]
+__all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "nested_starts"]
 
 TERM_LABELS = {"second_mode": "a second mode", "cubic": "cubic stiffening"}
 """The terms beyond eq. (4) that structure selection may add, as the progress names them."""
 
 
-def neutral_values(space: ParameterSpace) -> dict[str, float]:
-    """Values at which the terms beyond eq. (4) in ``space`` change the model least: cubic 0; a second mode as
-    light and as fast as its bounds allow (the least mass, the highest frequency: above the records it acts as a
-    small extra mass), its damping ratio at the geometric middle of its range."""
-    out = {CUBIC: 0.0}
-    for n, lo, hi in zip(space.free, space.lower, space.upper):
-        if n in MODE_NAMES:
-            out[n] = float({"mode_mass": lo, "mode_hz": hi}.get(n, np.sqrt(lo * hi)))
-    return out
+NEUTRAL = {CUBIC: 0.0}
+"""The values at which a term beyond eq. (4) leaves the model as it is. A second mode has none, and a light, fast
+one as a start was measured to trap its candidate (`lab` conical: 1.55% held out against 0.71% from its own
+search, the start's basin refined instead of the search's 3 Hz mode): its candidate gets no nested start."""
 
 
 def nested_starts(space: ParameterSpace, results: Sequence[Identification]) -> tuple[dict[str, float], ...]:
     """The identified values of the candidates ``space`` extends (same units, a subset of its terms), with the new
-    terms at their :func:`neutral_values`, inside ``space``'s bounds: its search evaluates them first, so that a
+    terms at their :data:`NEUTRAL` values, inside ``space``'s bounds: its search evaluates them first, so that a
     richer candidate does not end worse than one it contains (seen on the `lab` conical DEA: 3 units + mode 0.71%
-    held out, + mode + cubic from its own search alone 1.52%; DEA-MES: 5 units 0.33%, + mode alone 0.47%)."""
+    held out, + mode + cubic from its own search alone 1.52%)."""
     out = []
     for r in results:
-        d = {**neutral_values(space), **r.space.values(r.free_values)}
+        d = {**NEUTRAL, **r.space.values(r.free_values)}
         contained = r.space.n_units == space.n_units and set(r.space.free) <= set(space.free)
         if contained and all(n in d for n in space.free):
             out.append({n: float(np.clip(d[n], lo, hi)) for n, lo, hi in zip(space.free, space.lower, space.upper)})
