@@ -64,13 +64,13 @@ Arrangement = tuple[list[tuple[float, float]], str | None, float]
 """Units (k, tau) sorted by tau, the parameter that takes (or, negative, gives) a part of the response, and the part."""
 
 
-def _starts(space: ParameterSpace, values: np.ndarray, arrangements: list[Arrangement]) -> np.ndarray:
-    """The arrangements as starts (sets, n free): only those that put each unit within :data:`SLACK` of its band's
-    tau bounds (moved inside), and that differ from ``values`` and from each other."""
-    cols = _unit_columns(space)
+def _starts(
+    space: ParameterSpace, values: np.ndarray, cols: tuple[list[int], list[int]], arrangements: list[Arrangement]
+) -> np.ndarray:
+    """The arrangements as starts (sets, n free; ``cols``: :func:`_unit_columns`): only those that put each unit
+    within :data:`SLACK` of its band's tau bounds (moved inside), and that differ from ``values`` and from each
+    other."""
     free = list(space.free)
-    if cols is None:
-        return np.empty((0, len(free)))
     ik, it = cols
     k_lo, k_hi, t_lo, t_hi = space.lower[ik], space.upper[ik], space.lower[it], space.upper[it]
     out: list[np.ndarray] = []
@@ -89,8 +89,9 @@ def _starts(space: ParameterSpace, values: np.ndarray, arrangements: list[Arrang
     return np.array(out).reshape(len(out), len(free))
 
 
-def _sorted_units(space: ParameterSpace, values: np.ndarray) -> list[tuple[float, float]]:
-    ik, it = _unit_columns(space) or ([], [])
+def _sorted_units(values: np.ndarray, cols: tuple[list[int], list[int]]) -> list[tuple[float, float]]:
+    """The units (k, tau) of ``values`` sorted by tau (``cols``: :func:`_unit_columns`)."""
+    ik, it = cols
     return sorted(zip(values[ik], values[it]), key=lambda u: u[1])
 
 
@@ -105,14 +106,14 @@ def unit_rearrangements(space: ParameterSpace, values: np.ndarray) -> np.ndarray
         return np.empty((0, len(space.free)))
     ik, it = cols
     k_lo, k_hi, t_lo, t_hi = space.lower[ik], space.upper[ik], space.lower[it], space.upper[it]
-    units = _sorted_units(space, values)
+    units = _sorted_units(values, cols)
     heirs: list[str | None] = [None, *(s for s in ("eta0", "p") if s in space.free)]  # who takes a dropped part
     arrangements: list[Arrangement] = [(units, None, 0.0)]
     for (rest, heir, part, k_free), band in itertools.product(_fewer(units, heirs), range(len(units))):
         tau = float(np.sqrt(t_lo[band] * t_hi[band]))
         for k in (k_lo[band], np.clip(k_free, k_lo[band], k_hi[band])):
             arrangements.append((sorted([*rest, (float(k), tau)], key=lambda u: u[1]), heir, part))
-    return _starts(space, values, arrangements)
+    return _starts(space, values, cols, arrangements)
 
 
 def damping_to_fast_unit(space: ParameterSpace, values: np.ndarray) -> np.ndarray:
@@ -127,7 +128,7 @@ def damping_to_fast_unit(space: ParameterSpace, values: np.ndarray) -> np.ndarra
     if cols is None or "eta0" not in space.free:
         return np.empty((0, len(space.free)))
     t_lo, t_hi = space.lower[cols[1]], space.upper[cols[1]]
-    units = _sorted_units(space, values)
+    units = _sorted_units(values, cols)
     tau = float(np.sqrt(t_lo[0] * t_hi[0]))
     eta = DAMPING_SHARE * float(values[list(space.free).index("eta0")])
     arrangements: list[Arrangement] = [
@@ -135,4 +136,4 @@ def damping_to_fast_unit(space: ParameterSpace, values: np.ndarray) -> np.ndarra
         for d in range(len(units) - 1)
         if units[d + 1][1] <= REDUNDANT * units[d][1]
     ]
-    return _starts(space, values, arrangements)
+    return _starts(space, values, cols, arrangements)

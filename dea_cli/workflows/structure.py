@@ -66,7 +66,7 @@ def auto_structure(
     terms = [t for t in ("second_mode", "cubic") if bounds.get(t) is not None]
 
     def candidate(n: int, extra: tuple[str, ...] = (), nested: Sequence[Identification] = ()) -> Identification:
-        space = search_space(fixed, unit_bounds({**bounds} | {t: None for t in terms if t not in extra}, n))
+        space = search_space(fixed, unit_bounds(bounds | {t: None for t in terms if t not in extra}, n))
         label = f"{n} units" + "".join(f" and {TERM_LABELS[t]}" for t in extra)
         if stage:
             stage(label)
