@@ -120,16 +120,16 @@ def test_coarsened_records_keep_the_force_and_the_sample_instants() -> None:
 
 
 def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(tmp_path: Path) -> None:
-    """With `patience`, the search ends when its best stops improving (well before 5000 trials); every step after
-    it is announced to `stage`, and each stage's time is reported."""
+    """With `patience`, the search ends when its best stops improving (before its 400 trials; the check starts at
+    half of them); every step after it is announced to `stage`, and each stage's time is reported."""
     case = load_case(case="planar", overrides=[*QUICK, "identify.patience=32", "identify.refine_starts=2"])
     run = E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]))
     exps = experiments_from_run(run, case)["x"]
-    ident = case.identify.model_copy(update={"trials": 5000})
+    ident = case.identify.model_copy(update={"trials": 400})
     case = case.model_copy(update={"identify": ident})
     stages: list[str] = []
     res = identify_axis(case, 0, exps, stage=stages.append)
-    assert 32 < len(res.trial_losses) < 5000 and not res.interrupted
+    assert 200 <= len(res.trial_losses) < 400 and not res.interrupted
     assert stages[:2] == ["refining start 1 of 2", "refining start 2 of 2"]
     assert stages[-3:-1] == ["refining on every sample", "intervals"] and stages[-1].startswith("refined loss")
     first = stages.index("refining on every sample")
