@@ -1,12 +1,15 @@
 """`dea identify` against the targets of issue 3: accuracy on the simulated rig, time per axis, and the speed of
 one batched loss evaluation against a naive loop.
 
-Run: python bench/bench_identify.py [--quick] [--profile twin|lab|both] [--cases planar,conical,mes,2dof]
+Run: python bench/bench_identify.py [--quick] [--profile twin|lab|paper|both] [--cases planar,conical,mes,2dof]
+    [--structure auto]
 Prints, per plant profile, the identified model's e_m / e_rms (eq. 35, % of the measured range) at each fitted
 Table II frequency beside the paper's values (the authors' real rig), the held-out errors, the time per axis and
 PASS/FAIL; then the search-only vs refined loss; then samples/s of the loss evaluation by three methods.
 Targets: twin (plant = model, noise and quantization on): fit e_rms < 1 % at each frequency, validation < 1.5 %;
-lab (unmodeled effects on): fit e_rms <= the paper's Table II e_rms; every axis identified in <= 120 s.
+lab and paper (unmodeled effects on): fit e_rms <= the paper's Table II e_rms; every axis identified in <= 120 s
+(not with ``--structure auto``: 1-6 units, then a second mode and cubic stiffening beside the best, chosen by the
+held-out error at 0.5 and 2 Hz, which it then reports: issue 12's target there is below 1.5 %).
 """
 
 from __future__ import annotations
@@ -58,18 +61,27 @@ def _checks(profile: str, res: Identification, exps: list[Record]) -> list[str]:
             bad.append(f"fit {f:g} Hz e_rms {e:.3f} % (target {'<' if profile == 'twin' else '<='} {limit:g} %)")
     if profile == "twin":
         bad += [f"validation {k} e_rms {e:.3f} % (target < {TWIN_VAL:g} %)" for k, e in val.items() if not e < TWIN_VAL]
-    if not res.seconds <= MAX_SECONDS:
+    if not res.seconds <= MAX_SECONDS and not res.structure:
         bad.append(f"time {res.seconds:.1f} s (target <= {MAX_SECONDS:g} s)")
     if res.fit is None or not res.fit.loss < res.search_loss:
         bad.append("refinement did not improve on the optuna search")
     return bad
 
 
-def accuracy(profile: str, cases: list[str], trials: int | None) -> list[str]:
+AUTO = [
+    "identify.structure=auto",
+    "identify.validation.frequencies_hz=[0.5, 2.0]",
+    "identify.bounds.second_mode={frequency_hz: [1, 50], damping_ratio: [0.005, 0.5], mass_ratio: [0.01, 1]}",
+    "identify.bounds.cubic=[0, 1e9]",
+]
+"""``--structure auto``: the structure chosen by held-out error, with the terms beyond eq. (4) among the candidates."""
+
+
+def accuracy(profile: str, cases: list[str], trials: int | None, auto: bool = False) -> list[str]:
     """Identify every axis of the cases on the simulated rig with this plant profile; print the table."""
     rows, notes, failures = [], [], []
     for name in cases:
-        case = load_case(case=name, overrides=[f"plant.profile={profile}"])
+        case = load_case(case=name, overrides=[f"plant.profile={profile}", *(AUTO if auto else [])])
         t0 = time.perf_counter()
         report = run_identify(case, trials=trials, command="bench_identify")
         total = time.perf_counter() - t0
@@ -83,7 +95,10 @@ def accuracy(profile: str, cases: list[str], trials: int | None) -> list[str]:
             cells = [f"{fit.get(f, (np.nan,) * 2)[0]:5.2f}/{fit.get(f, (np.nan,) * 2)[1]:4.2f}" for f in FREQS]
             refs = [f"{paper[f][0]:5.2f}/{paper[f][1]:4.2f}" if f in paper else "-" for f in FREQS]
             row = f"{res.key:8}" + "".join(f" | {c:>11} {r:>11}" for c, r in zip(cells, refs))
-            row += f" | {val.get('2 Hz', np.nan):6.3f} {val.get('sweep', np.nan):6.3f} | {res.seconds:6.1f}"
+            held = ("0.5 Hz", "2 Hz") if auto else ("2 Hz", "sweep")
+            row += f" | {val.get(held[0], np.nan):6.3f} {val.get(held[1], np.nan):6.3f} | {res.seconds:6.1f}"
+            if res.structure:
+                notes.append(f"  {res.key:8} structure chosen: {_structure(res)}")
             rows.append(row + f" | {'PASS' if not bad else 'FAIL'}")
             refined = res.fit.loss if res.fit is not None else np.nan
             u = res.unc
@@ -104,12 +119,19 @@ def accuracy(profile: str, cases: list[str], trials: int | None) -> list[str]:
     print(f"trials per axis: {trials or 'config default'}; e_m/e_rms in % of the measured range, eq. (35)")
     head = f"{'axis':8}" + "".join(f" | {f'{f:g} Hz ident':>11} {'paper (real':>11}" for f in FREQS)
     print(head + f" | {'val e_rms':>13} | {'time':>6} |")
-    print(f"{'':8}" + f" | {'e_m/e_rms':>11} {'rig)':>11}" * 4 + f" | {'2 Hz':>6} {'sweep':>6} | {'s':>6} |")
+    held = ("0.5 Hz", "2 Hz") if auto else ("2 Hz", "sweep")
+    print(f"{'':8}" + f" | {'e_m/e_rms':>11} {'rig)':>11}" * 4 + f" | {held[0]:>6} {held[1]:>6} | {'s':>6} |")
     print("-" * (len(head) + 32))
     print("\n".join(rows))
     print("search (optuna) alone vs after the least-squares refinement, loss eq. (33):")
     print("\n".join(notes))
     return failures
+
+
+def _structure(res: Identification) -> str:
+    """The chosen structure: units and terms beyond eq. (4)."""
+    terms = [t for t, on in (("a second mode", res.model.second_mode), ("cubic", res.model.cubic)) if on]
+    return f"{res.model.rheological_units} units" + "".join(f" + {t}" for t in terms)
 
 
 def speed(repeat: int) -> None:
@@ -179,7 +201,9 @@ def speed(repeat: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="64 trials per axis instead of the config's default")
-    ap.add_argument("--profile", choices=("twin", "lab", "both"), default="twin")
+    ap.add_argument("--profile", choices=("twin", "lab", "paper", "both"), default="twin")
+    ap.add_argument("--structure", choices=("config", "auto"), default="config", help="auto: see the docstring")
+    ap.add_argument("--no-speed", action="store_true", help="skip the loss-evaluation speed comparison")
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated: planar,conical,mes,2dof")
     args = ap.parse_args()
     cases = [c.strip() for c in args.cases.split(",") if c.strip()]
@@ -189,8 +213,9 @@ def main() -> None:
     profiles = ("twin", "lab") if args.profile == "both" else (args.profile,)
     failures = []
     for profile in profiles:
-        failures += accuracy(profile, cases, 64 if args.quick else None)
-    speed(repeat=2 if args.quick else 5)
+        failures += accuracy(profile, cases, 64 if args.quick else None, args.structure == "auto")
+    if not args.no_speed:
+        speed(repeat=2 if args.quick else 5)
     print(f"\n=== targets: {'all PASS' if not failures else f'{len(failures)} FAILED'} ===")
     for f in failures:
         print(f"  FAIL {f}")

@@ -14,7 +14,7 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import rhs
 from dea_cli.model.simulate import simulate_states
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import identify_axis, identify_plans
+from dea_cli.workflows.identify import identified_case, identify_axis, identify_plans
 
 TS = 1e-3
 CUBIC_BOUNDS = "identify.bounds.cubic=[0, 1e8]"
@@ -50,13 +50,14 @@ def test_cubic_stiffening_integrates_as_a_spring_force_cubic_x3() -> None:
 def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
     """The conical twin plus cubic stiffening of 3e7 N/m^3 (nothing else): eq. (4) alone leaves a held-out error
     well above the noise; with `cubic` bounds it is found within 10% and the held-out error falls several times.
-    The identified config model stays eq. (4) (what controllers use)."""
+    The identified config model stays eq. (4) (what controllers use); the term goes to its `beyond_eq4`."""
     quick = ["plant.profile=lab", "plant.lab.x={cubic: 3.0e7}", "identify.trials=200", "identify.patience=40"]
     case = load_case(case="conical", overrides=quick)
     run = E.record(case, "identify", identify_plans(case), seed=3)
     recs = experiments_from_run(run, case)["x"]
     plain = identify_axis(case, 0, recs, seed=1)
-    cubic = identify_axis(load_case(case="conical", overrides=[*quick, CUBIC_BOUNDS]), 0, recs, seed=1)
+    with_cubic = load_case(case="conical", overrides=[*quick, CUBIC_BOUNDS])
+    cubic = identify_axis(with_cubic, 0, recs, seed=1)
 
     def held_out(res) -> float:  # type: ignore[no-untyped-def]
         return float(np.mean([e["e_rms"] for e in res.errors if e["role"] != "fit"]))
@@ -65,6 +66,9 @@ def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
     assert held_out(cubic) < held_out(plain) / 3
     assert cubic.model.cubic == pytest.approx(3e7, rel=0.1)
     assert plain.model.cubic == 0.0 and "cubic" in cubic.space.free and "cubic" not in plain.space.free
+    written = identified_case(with_cubic, [cubic]).axes[0]  # --write-config: the term beside the eq. (4) model
+    assert written.beyond_eq4 is not None and written.beyond_eq4.cubic == pytest.approx(cubic.model.cubic, rel=1e-5)
+    assert written.model.parameters().cubic == 0.0 and identified_case(case, [plain]).axes[0].beyond_eq4 is None
 
 
 def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:

@@ -185,7 +185,7 @@ def _parameter_table(report: Any, res: Any) -> Table:
         p.add_column(h, justify="right")
     cfg = (
         res.space.free_values_of(
-            report.case.axes[[a.name for a in report.case.axes].index(res.axis)].model.parameters()
+            report.case.axes[[a.name for a in report.case.axes].index(res.axis)].prediction_parameters()
         )
         if len(report.case.axes[0].model.k) == res.space.n_units
         else [float("nan")] * len(res.space.free)

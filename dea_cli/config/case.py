@@ -23,7 +23,7 @@ from ..model.plant import HYSTERESIS_MAX_SPEED
 from ..validated import FieldProblem, Strict
 from .control import ControlSection
 from .identify import IdentifySection
-from .sections import Axis, ExperimentsSection, PlantSection, RigSection
+from .sections import Axis, ExperimentsSection, PlantSection, RigSection, Unmodeled
 from .yamlfile import load_yaml, read_text
 
 __all__ = ["CASES", "CaseConfig", "apply_overrides", "case_schema", "format_errors", "load_case", "packaged_case_path"]
@@ -113,7 +113,7 @@ class CaseConfig(Strict):
         for i, a in enumerate(self.axes):
             rate, (name, other) = a.model.parameters().fastest_mode()
             modes.append((rate, f"axes.{i}.model.{name}", f"with {other}"))
-            e, where = self.plant.effects(a.name), f"plant.{self.plant.profile}.{a.name}"
+            e, where = self.effects(a), self.effects_field(i)
             for j, u in enumerate(e.extra_units):
                 modes.append((u.k / u.eta, f"{where}.extra_units.{j}.eta", "with k"))
             if e.second_mode:
@@ -196,6 +196,19 @@ class CaseConfig(Strict):
         for f in self.identify.frequencies_hz + self.identify.validation.frequencies_hz:
             if f >= nyq:
                 raise FieldProblem("identify", f"frequency {f:g} Hz must be below Nyquist {nyq:g} Hz")
+
+    def effects(self, axis: Axis) -> Unmodeled:
+        """What the simulated plant adds to ``axis``'s eq. (4) model: the profile's effects (``lab``, ``paper``),
+        or under ``twin`` the axis's own terms beyond eq. (4) (``axes[].beyond_eq4``: the model exactly)."""
+        if self.plant.profile != "twin":
+            return self.plant.effects(axis.name)
+        extra = axis.beyond_eq4
+        return Unmodeled(cubic=extra.cubic, second_mode=extra.second_mode) if extra else Unmodeled()
+
+    def effects_field(self, i: int) -> str:
+        """Where axis ``i``'s :meth:`effects` are configured (for messages)."""
+        prof = self.plant.profile
+        return f"axes.{i}.beyond_eq4" if prof == "twin" else f"plant.{prof}.{self.axes[i].name}"
 
     def axis_key(self, axis: Axis) -> str:
         """The paper's column name for an axis: the case name, or case_axis for several axes."""

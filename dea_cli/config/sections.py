@@ -6,6 +6,8 @@ Units are SI with voltages in kV: x in m, force in N, m in kg, time in s, freque
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
@@ -17,10 +19,12 @@ from ..validated import FieldProblem, NonNeg, Pos, Strict
 __all__ = [
     "PROFILES",
     "Axis",
+    "BeyondEq4",
     "ExperimentsSection",
     "ModelSection",
     "PlantSection",
     "RigSection",
+    "SecondMode",
     "SinusoidSection",
     "SweepSection",
     "Unmodeled",
@@ -139,12 +143,46 @@ class RigSection(Strict):
         return self
 
 
+class SecondMode(Strict):
+    """A secondary mass m2 = mass_ratio * m hung on the end effector (spring and damper)."""
+
+    frequency_hz: Pos
+    damping_ratio: Pos
+    mass_ratio: Pos
+
+    def physical(self, m: float) -> tuple[float, float, float]:
+        """``(m2, k2, c2)`` on a moving mass ``m``."""
+        m2 = self.mass_ratio * m
+        w = 2 * math.pi * self.frequency_hz
+        return m2, m2 * w * w, 2 * self.damping_ratio * m2 * w
+
+
+class BeyondEq4(Strict):
+    """Terms beyond eq. (4) that an identification found (`identify.structure: auto`). They serve prediction,
+    the `twin` profile's plant and the tuning ensembles; controllers and observers use `model` (eq. 4) only."""
+
+    cubic: float = Field(0.0, description="cubic stiffening: extra spring force cubic * x^3, N/m^3")
+    second_mode: SecondMode | None = None
+
+
 class Axis(Strict):
-    """One actuator axis: its name, the highest voltage its channel may receive, and its eq. (4) model."""
+    """One actuator axis: its name, the highest voltage its channel may receive, its eq. (4) model, and the terms
+    beyond it that serve prediction (none by default)."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", description="axis name, e.g. x")
     voltage_limit_kv: Pos = Field(description="largest voltage this channel may ever receive, kV")
     model: ModelSection
+    beyond_eq4: BeyondEq4 | None = Field(
+        None, description="terms beyond eq. (4) for prediction, the twin plant and tuning (not for the controllers)"
+    )
+
+    def prediction_parameters(self) -> ModelParameters:
+        """The eq. (4) model with the terms beyond it (what predictions simulate)."""
+        mp, extra = self.model.parameters(), self.beyond_eq4
+        if extra is None:
+            return mp
+        mode = extra.second_mode.physical(mp.m) if extra.second_mode else ()
+        return dataclasses.replace(mp, cubic=extra.cubic, second_mode=mode)
 
 
 class SweepSection(Strict):
@@ -200,14 +238,6 @@ class PlantSensor(Strict):
     noise_std: NonNeg = Field(5e-7, description="Gaussian sensor noise, standard deviation, m")
 
 
-class SecondMode(Strict):
-    """A secondary mass m2 = mass_ratio * m hung on the end effector (spring and damper)."""
-
-    frequency_hz: Pos
-    damping_ratio: Pos
-    mass_ratio: Pos
-
-
 class ExtraUnit(Strict):
     k: Pos = Field(description="N/m")
     eta: Pos = Field(description="N s/m")
@@ -252,8 +282,8 @@ class PlantSection(Strict):
 
     profile: Literal[PROFILES] = Field(  # type: ignore[valid-type]
         "twin",
-        description="twin: the model exactly (plus rig and coupling); lab, paper: also the effects under `lab` "
-        "or `paper`",
+        description="twin: the model exactly (with its axes' beyond_eq4 terms; plus rig and coupling); lab, "
+        "paper: the eq. (4) model and the effects under `lab` or `paper` instead",
     )
     seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of the sensor noise")
     amplifier: PlantAmplifier = PlantAmplifier()

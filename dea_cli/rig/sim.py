@@ -73,16 +73,10 @@ class NoiseSource:
 
 
 def plant_arrays(case: CaseConfig) -> PlantArrays:
-    """The simulated actuator: the config's models, its cross-coupling and the effects of its profile."""
-    eff = [case.plant.effects(a.name) for a in case.axes]
-    second = []
-    for a, e in zip(case.axes, eff):
-        if e.second_mode is None:
-            second.append((0.0, 0.0, 0.0))
-            continue
-        m2 = e.second_mode.mass_ratio * a.model.m
-        w = 2 * math.pi * e.second_mode.frequency_hz
-        second.append((m2, m2 * w * w, 2 * e.second_mode.damping_ratio * m2 * w))
+    """The simulated actuator: the config's models, its cross-coupling and the effects of its profile (under
+    ``twin``, the axes' own terms beyond eq. (4), :meth:`CaseConfig.effects`)."""
+    eff = [case.effects(a) for a in case.axes]
+    second = [e.second_mode.physical(a.model.m) if e.second_mode else (0.0, 0.0, 0.0) for a, e in zip(case.axes, eff)]
     return PlantArrays.from_models(
         [a.model.parameters() for a in case.axes],
         cubic=[e.cubic for e in eff],
@@ -129,7 +123,7 @@ class SimRig(Rig):
         self.stepper = Stepper(self.plant, rig.Ts, _substeps(self.plant, rig.Ts, case.plant.profile))
         self.rp = rig_params(case)
         self.amp_out = np.zeros(n)
-        lags = np.array([case.plant.effects(a.name).sensor_lag_s for a in case.axes])
+        lags = np.array([case.effects(a).sensor_lag_s for a in case.axes])
         self.beta = np.where(lags > 0, 1.0 - np.exp(-rig.Ts / np.maximum(lags, 1e-300)), 1.0)
         self.filtered = np.zeros(n)
         self.noise = NoiseSource(np.random.default_rng(self.seed), n, case.plant.sensor.noise_std)

@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "IdentifyReport",
+    "beyond_section",
     "case_with_models",
     "identified_case",
     "identify_axis",
@@ -149,13 +150,31 @@ def model_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any]:
     return d
 
 
+def beyond_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any] | None:
+    """An identified model's terms beyond eq. (4) as a config `beyond_eq4` section (None without any)."""
+    if not (mp.cubic or mp.second_mode):
+        return None
+    d: dict[str, Any] = {"cubic": float(f"{mp.cubic:.{digits}g}")}
+    if mp.second_mode:
+        mode = mode_summary(mp)
+        d["second_mode"] = {k: float(f"{mode[k]:.{digits}g}") for k in ("frequency_hz", "damping_ratio", "mass_ratio")}
+    return d
+
+
+def axis_entry(res: Identification) -> dict[str, Any]:
+    """One identified axis as a config `axes` entry's model part: its `model` and, when found, `beyond_eq4`."""
+    entry: dict[str, Any] = {"name": res.axis, "model": model_section(res.model)}
+    extra = beyond_section(res.model)
+    return entry | ({"beyond_eq4": extra} if extra else {})
+
+
 def identified_case(case: CaseConfig, results: Sequence[Identification]) -> CaseConfig:
-    """The config with each axis's model replaced by the identified one."""
+    """The config with each identified axis's model (and its terms beyond eq. (4), or none) replaced."""
     data = case.model_dump(mode="json")
-    by_axis = {r.axis: r for r in results}
+    by_axis = {r.axis: axis_entry(r) for r in results}
     for a in data["axes"]:
         if a["name"] in by_axis:
-            a["model"] = model_section(by_axis[a["name"]].model)
+            a["model"], a["beyond_eq4"] = by_axis[a["name"]]["model"], by_axis[a["name"]].get("beyond_eq4")
     return CaseConfig.model_validate(data)
 
 
@@ -248,9 +267,7 @@ def run_identify(
         search["study_name"] = study_name
         results = _identify_axes(case, run, exps, search, trials_progress, stage_progress)
         identified = identified_case(case, results)
-        model_yaml = yaml.safe_dump(
-            {"axes": [{"name": r.axis, "model": model_section(r.model)} for r in results]}, sort_keys=False
-        )
+        model_yaml = yaml.safe_dump({"axes": [axis_entry(r) for r in results]}, sort_keys=False)
         run.set_attrs(identified_models_yaml=model_yaml, fixed=list(ident.fixed))
         interrupted = next((r.interrupted for r in results if r.interrupted), "")
         if interrupted:
@@ -334,8 +351,8 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
 
 
 def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
-    """``case`` with its axes' models taken from an identification: an identify run file (.h5), its
-    ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+    """``case`` with its axes' models (and their terms beyond eq. (4)) taken from an identification: an identify
+    run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
     from ..io.runfile import read_run
 
     if source.suffix == ".h5":
@@ -351,7 +368,7 @@ def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
     expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
     try:
         doc = load_yaml(text, f"--model {source}")
-        axes = {a["name"]: a["model"] for a in doc.get("axes", [])}
+        axes = {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
     except ConfigError as e:
         raise DataError(f"{e}; expected {expected}") from None
     except (AttributeError, TypeError, KeyError):
@@ -361,5 +378,5 @@ def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
         raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")
     data = case.model_dump(mode="json")
     for a in data["axes"]:
-        a["model"] = axes[a["name"]]
+        a["model"], a["beyond_eq4"] = axes[a["name"]]
     return CaseConfig.from_yaml(yaml.safe_dump(data), f"--model {source}")

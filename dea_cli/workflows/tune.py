@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import optuna
@@ -97,7 +98,9 @@ def _selected(case: CaseConfig) -> CaseConfig:
 
 def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, lag: bool = True) -> list[CaseConfig]:
     """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
-    with ``lag``, every second perturbed plant also has one sample of sensor lag (the latency a model never has)."""
+    with ``lag``, every second perturbed plant also has one sample of sensor lag (the latency a model never has).
+    An axis's terms beyond eq. (4) (``beyond_eq4``: cubic stiffening, a second mode) are in every plant, their
+    cubic coefficient and mode frequency perturbed alike; the controllers, built on ``model``, never see them."""
     data = case.model_dump(mode="json")
     data["plant"].update(profile="twin", lab={}, paper={})
     out = [CaseConfig.model_validate(data)]
@@ -105,18 +108,26 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, 
     for j in range(1, count):
         d = case.model_dump(mode="json")
         lag_s = case.rig.Ts if j % 2 == 0 and lag else 0.0
-        d["plant"].update(
-            seed=int(case.plant.seed) + j,
-            profile="lab" if lag_s else "twin",
-            lab={a["name"]: {"sensor_lag_s": lag_s} for a in d["axes"]} if lag_s else {},
-            paper={},
-        )
         for ax in d["axes"]:
             for key in PERTURBED:
                 v = np.asarray(ax["model"][key], dtype=float)
                 ax["model"][key] = (v * np.exp(spread * rng.standard_normal(v.shape))).tolist()
+            _perturb_beyond(ax.get("beyond_eq4"), spread, rng)
+        effects = {a["name"]: {"sensor_lag_s": lag_s, **(a.pop("beyond_eq4", None) or {})} for a in d["axes"]}
+        d["plant"].update(seed=int(case.plant.seed) + j, profile="lab", lab=effects, paper={})
         out.append(CaseConfig.model_validate(d))
     return out
+
+
+def _perturb_beyond(extra: dict[str, Any] | None, spread: float, rng: np.random.Generator) -> None:
+    """Scale a `beyond_eq4` section's cubic coefficient and second-mode frequency by exp(spread N(0,1)) each, in
+    place (two draws whichever terms it holds; none without the section: the eq. (4) draws stay as they were)."""
+    if extra is None:
+        return
+    f_cubic, f_mode = np.exp(spread * rng.standard_normal(2))
+    extra["cubic"] = float(extra.get("cubic", 0.0)) * float(f_cubic)
+    if extra.get("second_mode"):
+        extra["second_mode"]["frequency_hz"] *= float(f_mode)
 
 
 Refs = list[list[tuple[float, Reference, float]]]  # per tracking axis, per frequency: (f, reference, C1)
