@@ -8,8 +8,9 @@ Table II frequency beside the paper's values (the authors' real rig), the held-o
 PASS/FAIL; then the search-only vs refined loss; then samples/s of the loss evaluation by three methods.
 Targets: twin (plant = model, noise and quantization on): fit e_rms < 1 % at each frequency, validation < 1.5 %;
 lab and paper (unmodeled effects on): fit e_rms <= the paper's Table II e_rms; every axis identified in <= 120 s
-(not with ``--structure auto``: 1-6 units, then a second mode and cubic stiffening beside the best, chosen by the
-held-out error at 0.5 and 2 Hz, which it then reports: issue 12's target there is below 1.5 %).
+(not with ``--structure auto``: 1-6 units, then a second mode, cubic stiffening and hysteresis beside the best, each
+and all together, chosen by the held-out error at 0.5 and 2 Hz, which it then reports: issue 12's target there is
+below 1.5 % on `lab`, at or below Table II on `paper`).
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ AUTO = [
     "identify.validation.frequencies_hz=[0.5, 2.0]",
     "identify.bounds.second_mode={frequency_hz: [1, 50], damping_ratio: [0.005, 0.5], mass_ratio: [0.01, 1]}",
     "identify.bounds.cubic=[0, 1e9]",
+    "identify.bounds.hysteresis={stiffness: [1, 1e4], yield_m: [1e-5, 1e-2]}",
 ]
 """``--structure auto``: the structure chosen by held-out error, with the terms beyond eq. (4) among the candidates."""
 
@@ -130,7 +132,8 @@ def accuracy(profile: str, cases: list[str], trials: int | None, auto: bool = Fa
 
 def _structure(res: Identification) -> str:
     """The chosen structure: units and terms beyond eq. (4)."""
-    terms = [t for t, on in (("a second mode", res.model.second_mode), ("cubic", res.model.cubic)) if on]
+    has = (("a second mode", res.model.second_mode), ("cubic", res.model.cubic), ("hysteresis", res.model.hysteresis))
+    terms = [t for t, on in has if on]
     return f"{res.model.rheological_units} units" + "".join(f" + {t}" for t in terms)
 
 

@@ -80,7 +80,9 @@ def bench_case(name: str, trials: int, ensemble: int, seeds: list[int]) -> float
             tuned, res = tune_case(model, trials=trials, ensemble=ensemble, seed=seed)
             objective = np.mean([r.objective for r in res])
             rows[f"{label}, seed {seed}"] = tracking(plant, without_terms(tuned), "eerlsmc:retuned")
-            print(f"  tuned on {label} (seed {seed}): objective {objective:.3f}, {time.perf_counter() - t0:.0f} s")
+            kept = " (no trial beat the starting gains)" * all(r.from_start for r in res)
+            took = time.perf_counter() - t0
+            print(f"  tuned on {label} (seed {seed}): objective {objective:.3f}{kept}, {took:.0f} s")
     freqs = sorted(table_iii)
     print(f"  {'gains':<28}" + "".join(f"{f:>9g} Hz" for f in freqs) + "      mean")
     for label, e in rows.items():

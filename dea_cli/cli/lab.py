@@ -97,7 +97,8 @@ def _structure_lines(r: Any) -> list[str]:
     if r.structure:
         cands = [
             f"{int(c['units'])} units" + " + mode" * bool(c.get("second_mode")) + " + cubic" * bool(c.get("cubic"))
-            + f" {c['held_out_e_rms']:.3g}%" + " (chosen)" * bool(c["chosen"])
+            + " + hysteresis" * bool(c.get("hysteresis")) + f" {c['held_out_e_rms']:.3g}%"
+            + " (chosen)" * bool(c["chosen"])
             for c in r.structure
         ]  # fmt: skip
         out.append(f"structure auto, held-out e_rms: {', '.join(cands)}")
@@ -110,6 +111,9 @@ def _structure_lines(r: Any) -> list[str]:
         )
     if r.model.cubic:
         out.append(f"cubic stiffening {beyond}: {r.model.cubic:.4g} N/m^3")
+    if r.model.hysteresis:
+        k, y = r.model.hysteresis
+        out.append(f"hysteresis {beyond}: Bouc-Wen stiffness {k:.4g} N/m, yield {y * 1e3:.4g} mm")
     return out
 
 

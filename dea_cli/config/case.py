@@ -203,7 +203,9 @@ class CaseConfig(Strict):
         if self.plant.profile != "twin":
             return self.plant.effects(axis.name)
         extra = axis.beyond_eq4
-        return Unmodeled(cubic=extra.cubic, second_mode=extra.second_mode) if extra else Unmodeled()
+        if extra is None:
+            return Unmodeled()
+        return Unmodeled(cubic=extra.cubic, second_mode=extra.second_mode, hysteresis=extra.hysteresis)
 
     def effects_field(self, i: int) -> str:
         """Where axis ``i``'s :meth:`effects` are configured (for messages)."""

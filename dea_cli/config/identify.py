@@ -12,12 +12,25 @@ from ..model import SCALAR_NAMES
 from ..validated import FieldProblem, Pos, Strict
 from .sections import check_range
 
-__all__ = ["IdentifyBounds", "IdentifySection", "ModeBounds", "ValidationSection"]
+__all__ = ["HysteresisBounds", "IdentifyBounds", "IdentifySection", "ModeBounds", "ValidationSection"]
 
 Range = tuple[float, float]
 
 
-class ModeBounds(Strict):
+class _PositiveRanges(Strict):
+    """Bounds whose every field is a positive ``[low, high]`` range (searched on a log scale)."""
+
+    @model_validator(mode="after")
+    def _ranges(self) -> _PositiveRanges:
+        for name in type(self).model_fields:
+            r = getattr(self, name)
+            check_range(r, name)
+            if r[0] <= 0:
+                raise FieldProblem(name, f"must be positive, got {list(r)}")
+        return self
+
+
+class ModeBounds(_PositiveRanges):
     """Search bounds of a second mechanical mode (beyond eq. (4); for prediction): a mass ``mass_ratio * m`` on a
     spring and damper at ``frequency_hz`` with ``damping_ratio``, attached to the moving mass. Log scales."""
 
@@ -25,14 +38,13 @@ class ModeBounds(Strict):
     damping_ratio: Range
     mass_ratio: Range
 
-    @model_validator(mode="after")
-    def _ranges(self) -> ModeBounds:
-        for name in ("frequency_hz", "damping_ratio", "mass_ratio"):
-            r = getattr(self, name)
-            check_range(r, name)
-            if r[0] <= 0:
-                raise FieldProblem(name, f"must be positive, got {list(r)}")
-        return self
+
+class HysteresisBounds(_PositiveRanges):
+    """Search bounds of rate-independent hysteresis (beyond eq. (4); for prediction): a Bouc-Wen spring of
+    ``stiffness`` (N/m) saturating after ``yield_m`` (m) of travel from each reversal. Log scales."""
+
+    stiffness: Range
+    yield_m: Range
 
 
 class IdentifyBounds(Strict):
@@ -60,6 +72,12 @@ class IdentifyBounds(Strict):
         None,
         description="also identify cubic stiffening, an extra spring force cubic x^3 in N/m^3 (beyond eq. (4): it "
         "serves prediction); with structure auto, tried beside the best number of units",
+    )
+
+    hysteresis: HysteresisBounds | None = Field(
+        None,
+        description="also identify rate-independent hysteresis, a Bouc-Wen spring (beyond eq. (4): it serves "
+        "prediction); with structure auto, tried beside the best number of units",
     )
 
     @model_validator(mode="after")

@@ -157,12 +157,21 @@ class SecondMode(Strict):
         return m2, m2 * w * w, 2 * self.damping_ratio * m2 * w
 
 
+class Hysteresis(Strict):
+    """Rate-independent hysteresis: a Bouc-Wen spring (n = 1, A = 1, beta = gamma = 1 / (2 yield_m)) in parallel
+    with eq. (4)'s: stiffness ``stiffness`` after each reversal, saturating at the force ``stiffness * yield_m``."""
+
+    stiffness: Pos = Field(description="N/m")
+    yield_m: float = Field(ge=1e-6, description="displacement over which it saturates, m (at least 1 um)")
+
+
 class BeyondEq4(Strict):
     """Terms beyond eq. (4) that an identification found (`identify.structure: auto`). They serve prediction,
     the `twin` profile's plant and the tuning ensembles; controllers and observers use `model` (eq. 4) only."""
 
     cubic: float = Field(0.0, description="cubic stiffening: extra spring force cubic * x^3, N/m^3")
     second_mode: SecondMode | None = None
+    hysteresis: Hysteresis | None = None
 
 
 class Axis(Strict):
@@ -182,7 +191,9 @@ class Axis(Strict):
         if extra is None:
             return mp
         mode = extra.second_mode.physical(mp.m) if extra.second_mode else ()
-        return dataclasses.replace(mp, cubic=extra.cubic, second_mode=mode)
+        h = extra.hysteresis
+        hyst = (h.stiffness, h.yield_m) if h else ()
+        return dataclasses.replace(mp, cubic=extra.cubic, second_mode=mode, hysteresis=hyst)
 
 
 class SweepSection(Strict):
@@ -241,14 +252,6 @@ class PlantSensor(Strict):
 class ExtraUnit(Strict):
     k: Pos = Field(description="N/m")
     eta: Pos = Field(description="N s/m")
-
-
-class Hysteresis(Strict):
-    """Rate-independent hysteresis: a Bouc-Wen spring (n = 1, A = 1, beta = gamma = 1 / (2 yield_m)) in parallel
-    with eq. (4)'s: stiffness ``stiffness`` after each reversal, saturating at the force ``stiffness * yield_m``."""
-
-    stiffness: Pos = Field(description="N/m")
-    yield_m: float = Field(ge=1e-6, description="displacement over which it saturates, m (at least 1 um)")
 
 
 class Drift(Strict):

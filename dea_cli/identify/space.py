@@ -21,6 +21,7 @@ __all__ = [
     "CUBIC",
     "DEFAULT_BOUNDS",
     "FORCE_COEFFICIENTS",
+    "HYSTERESIS_NAMES",
     "MODE_NAMES",
     "ParameterSpace",
     "parameter_names",
@@ -36,10 +37,19 @@ CUBIC = "cubic"
 """Cubic stiffening (a term beyond eq. (4)): an extra spring force ``cubic x^3``, N/m^3."""
 
 
-def parameter_names(n_units: int, second_mode: bool = False, cubic: bool = False) -> list[str]:
-    """All identifiable names: m, eta0, p, q, a, b, c, k1..kn, tau1..taun (and the second mode's, and cubic)."""
+HYSTERESIS_NAMES = ("hyst_k", "hyst_yield")
+"""Rate-independent hysteresis (a term beyond eq. (4)): a Bouc-Wen spring's stiffness (N/m) and yield displacement
+(m), :class:`ModelParameters` ``hysteresis``."""
+
+
+def parameter_names(
+    n_units: int, second_mode: bool = False, cubic: bool = False, hysteresis: bool = False
+) -> list[str]:
+    """All identifiable names: m, eta0, p, q, a, b, c, k1..kn, tau1..taun (and the second mode's, cubic, and the
+    hysteresis term's)."""
     units = [*(f"k{i + 1}" for i in range(n_units)), *(f"tau{i + 1}" for i in range(n_units))]
-    return [*SCALAR_NAMES, *units, *(MODE_NAMES if second_mode else ()), *((CUBIC,) if cubic else ())]
+    extra = [*(MODE_NAMES if second_mode else ()), *((CUBIC,) if cubic else ()), *(HYSTERESIS_NAMES * hysteresis)]
+    return [*SCALAR_NAMES, *units, *extra]
 
 
 @dataclass(frozen=True)
@@ -53,9 +63,10 @@ class ParameterSpace:
     fixed: Mapping[str, float]
     second_mode: bool = False  # a second mechanical mode beyond eq. (4) (MODE_NAMES)
     cubic: bool = False  # cubic stiffening beyond eq. (4) (CUBIC)
+    hysteresis: bool = False  # rate-independent hysteresis beyond eq. (4) (HYSTERESIS_NAMES)
 
     def __post_init__(self) -> None:
-        names = parameter_names(self.n_units, self.second_mode, self.cubic)
+        names = parameter_names(self.n_units, self.second_mode, self.cubic, self.hysteresis)
         missing = [n for n in names if n not in self.free and n not in self.fixed]
         if missing:
             raise ValueError(f"parameters neither free nor fixed: {missing}")
@@ -94,7 +105,8 @@ class ParameterSpace:
         if self.second_mode:
             m2, w = d["mode_mass"] * d["m"], 2 * np.pi * d["mode_hz"]
             mode = (m2, m2 * w * w, 2 * d["mode_zeta"] * m2 * w)
-        return ModelParameters(*(d[s] for s in SCALAR_NAMES), k, eta, mode, d[CUBIC] if self.cubic else 0.0)
+        hyst = tuple(d[h] for h in HYSTERESIS_NAMES) if self.hysteresis else ()
+        return ModelParameters(*(d[s] for s in SCALAR_NAMES), k, eta, mode, d[CUBIC] if self.cubic else 0.0, hyst)
 
     def free_values_of(self, mp: ModelParameters) -> np.ndarray:
         """The free values of a model (e.g. to start a search from it)."""
@@ -105,7 +117,9 @@ class ParameterSpace:
             m2, k2, c2 = mp.second_mode
             w = np.sqrt(k2 / m2)
             d["mode_hz"], d["mode_zeta"], d["mode_mass"] = w / (2 * np.pi), c2 / (2 * m2 * w), m2 / mp.m
-        return np.array([d.get(n, np.nan) for n in self.free])  # NaN: a second mode the model does not have
+        if self.hysteresis and mp.hysteresis:
+            d.update(zip(HYSTERESIS_NAMES, mp.hysteresis))
+        return np.array([d.get(n, np.nan) for n in self.free])  # NaN: a term the model does not have
 
 
 DEFAULT_BOUNDS: dict[str, Any] = {
@@ -137,7 +151,8 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
         ``[low, high]`` per scalar name, and lists ``k`` (N/m), ``tau`` (s) with one range per rheological
         unit (their length is the number n of units); :data:`DEFAULT_BOUNDS` when None. With ``second_mode``
         (a mapping of ``frequency_hz``, ``damping_ratio``, ``mass_ratio`` ranges) a second mode is identified too,
-        with ``cubic`` (a range, N/m^3) cubic stiffening.
+        with ``cubic`` (a range, N/m^3) cubic stiffening, with ``hysteresis`` (a mapping of ``stiffness``, N/m,
+        and ``yield_m``, m, ranges) rate-independent hysteresis.
 
     Returns
     -------
@@ -155,6 +170,9 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
         ranges.update(zip(MODE_NAMES, (mode["frequency_hz"], mode["damping_ratio"], mode["mass_ratio"])))
     if b.get(CUBIC) is not None:
         ranges[CUBIC] = b[CUBIC]
+    hyst = b.get("hysteresis")
+    if hyst:
+        ranges.update(zip(HYSTERESIS_NAMES, (hyst["stiffness"], hyst["yield_m"])))
     scale = {*FORCE_COEFFICIENTS, *(f"k{i + 1}" for i in range(n))}
     if not scale & set(fixed):
         raise ValueError(
@@ -170,4 +188,4 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
     lo = np.array([ranges[name][0] for name in free], dtype=float)
     hi = np.array([ranges[name][1] for name in free], dtype=float)
     fixed_values = {k: float(v) for k, v in fixed.items()}
-    return ParameterSpace(n, tuple(free), lo, hi, fixed_values, bool(mode), b.get(CUBIC) is not None)
+    return ParameterSpace(n, tuple(free), lo, hi, fixed_values, bool(mode), b.get(CUBIC) is not None, bool(hyst))

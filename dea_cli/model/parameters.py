@@ -39,6 +39,10 @@ class ModelParameters:
     cubic : float, optional
         Beyond eq. (4), for prediction only (identification's ``cubic`` term): cubic stiffening, an extra spring
         force ``cubic x^3``, N/m^3. Controllers and the observer ignore it.
+    hysteresis : sequence of float, optional
+        Beyond eq. (4), for prediction only (identification's ``hysteresis`` term): ``(stiffness, yield_m)``, a
+        Bouc-Wen spring in parallel (n = 1, A = 1, beta = gamma = 1 / (2 yield_m)): force ``stiffness h`` with
+        ``h' = x' - (|x'| h + x' |h|) / (2 yield_m)``, so ``|h| <= yield_m``. Empty: none.
     """
 
     m: float
@@ -52,6 +56,7 @@ class ModelParameters:
     eta: tuple[float, ...] = field(default=())
     second_mode: tuple[float, ...] = field(default=())
     cubic: float = 0.0
+    hysteresis: tuple[float, ...] = field(default=())
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "k", tuple(float(v) for v in self.k))
@@ -61,6 +66,9 @@ class ModelParameters:
             raise ValueError(f"k has {len(self.k)} entries but eta has {len(self.eta)}")
         if len(self.second_mode) not in (0, 3):
             raise ValueError(f"second_mode is (m2, k2, c2) or empty, got {len(self.second_mode)} values")
+        object.__setattr__(self, "hysteresis", tuple(float(v) for v in self.hysteresis))
+        if len(self.hysteresis) not in (0, 2) or any(not v > 0 for v in self.hysteresis):
+            raise ValueError(f"hysteresis is (stiffness, yield_m), both positive, or empty, got {self.hysteresis}")
 
     @property
     def n_states(self) -> int:

@@ -77,7 +77,8 @@ def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
     F1 = phi[:, 0] - 3 * phi[:, 1] + 4 * phi[:, 2]
     F2 = phi[:, 1] - 2 * phi[:, 2]
     F3 = -phi[:, 1] + 4 * phi[:, 2]
-    force = [params.a, params.b, params.c, params.q, params.cubic]
+    hk, hy = params.hysteresis or (0.0, 1.0)
+    force = [params.a, params.b, params.c, params.q, params.cubic, hk, hy]
     return np.concatenate([E.ravel(), E2[0], [q2[0], E2[0] @ q2], F1, F2, F3, force])
 
 
@@ -90,8 +91,9 @@ def _force(g0, g1, g2, g3, x, cubic):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _step(y, ey, u, co, ns, cubic):  # pragma: no cover - compiled
-    """One ETDRK4 step in place. co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q, cubic].
+def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
+    """One ETDRK4 step in place, with the extra force ``f_held`` held over it (the hysteresis term; 0.0 without).
+    co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q, cubic, hysteresis k, yield_m].
 
     With U held, the force is a quadratic in x, ``N(x) = g0 + x (g1 + g2 x)`` (a cubic with the cubic term, only
     when ``cubic``: the records' kernels are compiled once with it and once without, as a branch on it slowed the
@@ -103,7 +105,7 @@ def _step(y, ey, u, co, ns, cubic):  # pragma: no cover - compiled
     o_f = o_q + 2
     o_n = o_f + 3 * ns
     u2 = u * u
-    g0 = u2 * co[o_n + 2]
+    g0 = u2 * co[o_n + 2] + f_held
     g1 = u2 * co[o_n + 1]
     g2 = u2 * co[o_n] - co[o_n + 3]
     g3 = -co[o_n + 4]
@@ -127,16 +129,51 @@ def _step(y, ey, u, co, ns, cubic):  # pragma: no cover - compiled
         y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
 
 
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _bouc_wen(h, dx, yield_m):  # pragma: no cover - compiled
+    """The hysteretic displacement after a monotonic move ``dx`` from ``h``, exactly: Bouc-Wen with n = 1, A = 1,
+    beta = gamma = 1 / (2 yield_m): ``dh/dx = 1 - h / yield_m`` while h and dx share a sign, else 1."""
+    if dx < 0.0:
+        return -_bouc_wen_up(-h, -dx, yield_m)
+    return _bouc_wen_up(h, dx, yield_m)
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _bouc_wen_up(h, dx, yield_m):  # pragma: no cover - compiled
+    if h < 0.0:  # slope 1 back to 0, then saturating
+        if h + dx <= 0.0:
+            return h + dx
+        dx += h
+        h = 0.0
+    return yield_m + (h - yield_m) * np.exp(-dx / yield_m)
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _hysteretic_step(y, ey, u, cb, ns, cubic, hk, hy, hl):  # pragma: no cover - compiled
+    """One step with the hysteresis term: its force ``hk h`` held over the step at h of the step's middle
+    (extrapolated from the step before), then h moved exactly over the step's dx; ``hl`` = [h, last dx]."""
+    x0 = y[0]
+    _step(y, ey, u, cb, ns, cubic, -hk * _bouc_wen(hl[0], 0.5 * hl[1], hy))
+    hl[1] = y[0] - x0
+    hl[0] = _bouc_wen(hl[0], hl[1], hy)
+
+
 @numba.njit(cache=True, fastmath=True)
 def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
     ns = y0.shape[0]
     out = np.empty((u.shape[0] + 1, ns))
     y = y0.copy()
     ey = np.empty(ns)
+    o_n = co.shape[0] - 7
+    hk, hy = co[o_n + 5], co[o_n + 6]
+    hl = np.zeros(2)
     for i in range(ns):
         out[0, i] = y[i]
     for t in range(u.shape[0]):
-        _step(y, ey, u[t], co, ns, cubic)
+        if hk > 0.0:
+            _hysteretic_step(y, ey, u[t], co, ns, cubic, hk, hy, hl)
+        else:
+            _step(y, ey, u[t], co, ns, cubic, 0.0)
         for i in range(ns):
             out[t + 1, i] = y[i]
     return out
@@ -146,13 +183,19 @@ def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
 def _simulate_batch(co, u, ns, cubic):  # pragma: no cover - compiled
     n_sets = co.shape[0]
     x = np.empty((n_sets, u.shape[0] + 1))
+    o_n = co.shape[1] - 7
     for b in numba.prange(n_sets):
         y = np.zeros(ns)
         ey = np.empty(ns)
         cb = co[b]
+        hk, hy = cb[o_n + 5], cb[o_n + 6]
+        hl = np.zeros(2)
         x[b, 0] = 0.0
         for t in range(u.shape[0]):
-            _step(y, ey, u[t], cb, ns, cubic)
+            if hk > 0.0:
+                _hysteretic_step(y, ey, u[t], cb, ns, cubic, hk, hy, hl)
+            else:
+                _step(y, ey, u[t], cb, ns, cubic, 0.0)
             x[b, t + 1] = y[0]
     return x
 
@@ -168,7 +211,7 @@ def _records_of_one_set(cb, u, starts, ns, x, cubic):  # pragma: no cover - comp
             y[:] = 0.0
             r += 1
         x[t] = y[0]
-        _step(y, ey, u[t], cb, ns, cubic)
+        _step(y, ey, u[t], cb, ns, cubic, 0.0)
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
@@ -189,9 +232,37 @@ def _simulate_records_cubic(co, u, starts, ns):  # pragma: no cover - compiled
     return x
 
 
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _records_with_hysteresis(co, u, starts, ns, cubic):  # pragma: no cover - compiled
+    """:func:`_simulate_records` for sets with the hysteresis term (:func:`_hysteretic_step`; a set without it
+    steps as eq. (4))."""
+    x = np.empty((co.shape[0], u.shape[0]))
+    o_n = co.shape[1] - 7
+    for b in numba.prange(co.shape[0]):
+        cb = co[b]
+        hk, hy = cb[o_n + 5], cb[o_n + 6]
+        y = np.zeros(ns)
+        ey = np.empty(ns)
+        hl = np.zeros(2)
+        r = 0
+        for t in range(u.shape[0]):
+            if r < starts.shape[0] and t == starts[r]:
+                y[:] = 0.0
+                hl[:] = 0.0
+                r += 1
+            x[b, t] = y[0]
+            _hysteretic_step(y, ey, u[t], cb, ns, cubic, hk, hy, hl)
+    return x
+
+
 def _has_cubic(co: np.ndarray) -> bool:
-    """Whether any coefficient set (rows of ``co``; the cubic coefficient last) has the cubic term."""
-    return bool(np.any(np.atleast_2d(co)[:, -1] != 0.0))
+    """Whether any coefficient set (rows of ``co``; the cubic coefficient third from last) has the cubic term."""
+    return bool(np.any(np.atleast_2d(co)[:, -3] != 0.0))
+
+
+def _has_hysteresis(co: np.ndarray) -> bool:
+    """Whether any coefficient set has the hysteresis term (its stiffness second from last)."""
+    return bool(np.any(np.atleast_2d(co)[:, -2] != 0.0))
 
 
 def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarray:
@@ -212,7 +283,10 @@ def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: in
     lengths = [len(r) for r in records]
     starts = np.cumsum([0, *lengths[:-1]]).astype(np.int64)
     u = np.ascontiguousarray(np.concatenate([np.asarray(r, dtype=float).ravel() for r in records]))
-    x = (_simulate_records_cubic if _has_cubic(co) else _simulate_records)(co, u, starts, n_states)
+    if _has_hysteresis(co):
+        x = _records_with_hysteresis(co, u, starts, n_states, _has_cubic(co))
+    else:
+        x = (_simulate_records_cubic if _has_cubic(co) else _simulate_records)(co, u, starts, n_states)
     return np.split(x, np.cumsum(lengths)[:-1], axis=1)
 
 

@@ -152,12 +152,18 @@ def model_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any]:
 
 def beyond_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any] | None:
     """An identified model's terms beyond eq. (4) as a config `beyond_eq4` section (None without any)."""
-    if not (mp.cubic or mp.second_mode):
+    if not (mp.cubic or mp.second_mode or mp.hysteresis):
         return None
-    d: dict[str, Any] = {"cubic": float(f"{mp.cubic:.{digits}g}")}
+
+    def r(v: float) -> float:
+        return float(f"{v:.{digits}g}")
+
+    d: dict[str, Any] = {"cubic": r(mp.cubic)}
     if mp.second_mode:
         mode = mode_summary(mp)
-        d["second_mode"] = {k: float(f"{mode[k]:.{digits}g}") for k in ("frequency_hz", "damping_ratio", "mass_ratio")}
+        d["second_mode"] = {k: r(mode[k]) for k in ("frequency_hz", "damping_ratio", "mass_ratio")}
+    if mp.hysteresis:
+        d["hysteresis"] = {"stiffness": r(mp.hysteresis[0]), "yield_m": r(mp.hysteresis[1])}
     return d
 
 
@@ -323,6 +329,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "structure_yaml": yaml.safe_dump(res.structure) if res.structure else "fixed",
             "second_mode_yaml": yaml.safe_dump(mode_summary(res.model)) if res.model.second_mode else "none",
             "cubic": res.model.cubic,  # N/m^3, beyond eq. (4); 0: none
+            "hysteresis": list(res.model.hysteresis) or [0.0, 0.0],  # Bouc-Wen stiffness N/m, yield m; 0: none
             "poorly_constrained": (u.not_determined if u else []) or ["(none)"],
             "determined_combinations": [
                 f"{c.name} = {c.value:.6g} [{c.low95:.6g}, {c.high95:.6g}]" for c in (u.combinations if u else [])

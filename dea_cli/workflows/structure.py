@@ -1,7 +1,7 @@
 """`identify.structure: auto` for one axis of a case: the candidate structures (1 to MAX_UNITS units, and beside the
 best of them a second mode when `identify.bounds.second_mode` is given, cubic stiffening when `identify.bounds.cubic`
-is, and both when both are), each identified in a study of its own, judged by penalized held-out error
-(:mod:`dea_cli.identify.structure`)."""
+is, hysteresis when `identify.bounds.hysteresis` is, and all of them together), each identified in a study of its
+own, judged by penalized held-out error (:mod:`dea_cli.identify.structure`)."""
 
 from __future__ import annotations
 
@@ -14,18 +14,20 @@ from ..config.case import CaseConfig
 from ..errors import DeaError
 from ..identify.fitting import CUBIC, ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
+from ..identify.space import HYSTERESIS_NAMES
 from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
 from ..model import SCALAR_NAMES
 
 __all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "nested_starts"]
 
-TERM_LABELS = {"second_mode": "a second mode", "cubic": "cubic stiffening"}
+TERM_LABELS = {"second_mode": "a second mode", "cubic": "cubic stiffening", "hysteresis": "hysteresis"}
 """The terms beyond eq. (4) that structure selection may add, as the progress names them."""
 
 
-NEUTRAL = {CUBIC: 0.0}
-"""The values at which a term beyond eq. (4) leaves the model as it is. A second mode has none, and a light, fast
-one as a start was measured to trap its candidate (`lab` conical: 1.55% held out against 0.71% from its own
+NEUTRAL = {CUBIC: 0.0, **dict.fromkeys(HYSTERESIS_NAMES, 0.0)}
+"""The values at which a term beyond eq. (4) leaves the model as it is, or (clipped into the bounds) nearly: the
+weakest hysteresis the bounds allow (least stiffness, saturating at the least yield). A second mode has none, and a
+light, fast one as a start was measured to trap its candidate (`lab` conical: 1.55% held out against 0.71% from its own
 search, the start's basin refined instead of the search's 3 Hz mode): its candidate gets no nested start."""
 
 
@@ -52,7 +54,8 @@ def auto_structure(
     stage: Callable[[str], None] | None,
 ) -> Identification:
     """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, and the best of them with the terms beyond
-    eq. (4) that ``identify.bounds`` gives ranges for (``second_mode``, ``cubic``: each, and both), each identified in
+    eq. (4) that ``identify.bounds`` gives ranges for (``second_mode``, ``cubic``, ``hysteresis``: each, and all
+    together), each identified in
     a study of its own; the one with the best penalized held-out error kept (its ``structure`` lists every
     candidate)."""
     ident = case.identify
@@ -63,7 +66,7 @@ def auto_structure(
     mp = case.axes[axis].model.parameters()
     fixed = {f: float(getattr(mp, f)) for f in ident.fixed if f in SCALAR_NAMES}
     bounds = ident.bounds.model_dump()
-    terms = [t for t in ("second_mode", "cubic") if bounds.get(t) is not None]
+    terms = [t for t in TERM_LABELS if bounds.get(t) is not None]
 
     def candidate(n: int, extra: tuple[str, ...] = (), nested: Sequence[Identification] = ()) -> Identification:
         space = search_space(fixed, unit_bounds(bounds | {t: None for t in terms if t not in extra}, n))
@@ -88,7 +91,7 @@ def auto_structure(
     res = results[best]
     res.structure = [
         {"units": float(r.space.n_units), "second_mode": float(r.space.second_mode), "cubic": float(r.space.cubic),
-         "held_out_e_rms": h, "score": sc, "chosen": float(i == best)}
+         "hysteresis": float(r.space.hysteresis), "held_out_e_rms": h, "score": sc, "chosen": float(i == best)}
         for i, (r, h, sc) in enumerate(zip(results, held, scores))
     ]  # fmt: skip
     return res

@@ -99,8 +99,9 @@ def _selected(case: CaseConfig) -> CaseConfig:
 def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, lag: bool = True) -> list[CaseConfig]:
     """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
     with ``lag``, every second perturbed plant also has one sample of sensor lag (the latency a model never has).
-    An axis's terms beyond eq. (4) (``beyond_eq4``: cubic stiffening, a second mode) are in every plant, their
-    cubic coefficient and mode frequency perturbed alike; the controllers, built on ``model``, never see them."""
+    An axis's terms beyond eq. (4) (``beyond_eq4``: cubic stiffening, a second mode, hysteresis) are in every
+    plant, their cubic coefficient, mode frequency and hysteresis stiffness perturbed alike; the controllers, built
+    on ``model``, never see them."""
     data = case.model_dump(mode="json")
     data["plant"].update(profile="twin", lab={}, paper={})
     out = [CaseConfig.model_validate(data)]
@@ -120,14 +121,17 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, 
 
 
 def _perturb_beyond(extra: dict[str, Any] | None, spread: float, rng: np.random.Generator) -> None:
-    """Scale a `beyond_eq4` section's cubic coefficient and second-mode frequency by exp(spread N(0,1)) each, in
-    place (two draws whichever terms it holds; none without the section: the eq. (4) draws stay as they were)."""
+    """Scale a `beyond_eq4` section's cubic coefficient, second-mode frequency and hysteresis stiffness by
+    exp(spread N(0,1)) each, in place (three draws whichever terms it holds; none without the section: the eq. (4)
+    draws stay as they were)."""
     if extra is None:
         return
-    f_cubic, f_mode = np.exp(spread * rng.standard_normal(2))
+    f_cubic, f_mode, f_hyst = np.exp(spread * rng.standard_normal(3))
     extra["cubic"] = float(extra.get("cubic", 0.0)) * float(f_cubic)
     if extra.get("second_mode"):
         extra["second_mode"]["frequency_hz"] *= float(f_mode)
+    if extra.get("hysteresis"):
+        extra["hysteresis"]["stiffness"] *= float(f_hyst)
 
 
 Refs = list[list[tuple[float, Reference, float]]]  # per tracking axis, per frequency: (f, reference, C1)
