@@ -14,6 +14,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+import pytest
 from udpserve import DEA, serving, stats
 
 from dea_cli.config import load_case
@@ -30,18 +31,36 @@ def _track(port: int, tmp_path: Path, *more: str) -> subprocess.CompletedProcess
                           text=True, timeout=120)  # fmt: skip
 
 
+MAX_GAPS = 10
+"""Samples (of 4000) the host may be late for in a run judged against the in-process rig: 26 late samples (seen on
+an otherwise idle but shared 2-core VM) already move the tracking error by 3.6 noise sigmas."""
+
+
 def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> None:
-    with serving() as (port, _):
-        res = _track(port, tmp_path)
-        assert res.returncode == 0, res.stdout + res.stderr
-        served = stats(port)
-    seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
+    """Closed-loop tracking through the udp backend agrees with the in-process rig within the sensor noise. The
+    target holds a command one more sample when the host is late for one (a gap in its sample counter), so the
+    two runs are not the same samples: a run with more than MAX_GAPS gaps (a loaded host) is repeated, at most
+    three runs, and the one with the fewest judged; with more in all three the test is skipped, saying so (on this
+    shared VM, idle but for the test: 158, 1745 and 247 late samples of 4000 in one sitting, 0-26 in others)."""
+    runs = []
+    for attempt in range(3):
+        out = tmp_path / f"run{attempt}"
+        out.mkdir()
+        with serving() as (port, _):
+            res = _track(port, out)
+            assert res.returncode == 0, res.stdout + res.stderr
+            served = stats(port)
+        seg = read_run(next(out.glob("*.h5"))).segments[0]
+        runs.append((int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1)), attempt, seg, served))
+        if runs[-1][0] <= MAX_GAPS:
+            break
+    gaps, _, seg, served = min(runs, key=lambda r: r[:2])
+    assert seg.n == 4000 and served["applied"] >= 0.95 * seg.n
+    if gaps > MAX_GAPS:  # the runs completed, but the host could not keep 1 kHz: their agreement cannot be judged
+        pytest.skip(f"the host was late for {[r[0] for r in runs]} of {seg.n} samples in 3 runs (CPU steal or load)")
     local = run_track(load_case(case="conical", overrides=TRACK[1:]), "sine").segment
-    assert seg.n == local.n and served["applied"] >= 0.95 * seg.n
+    assert seg.n == local.n
     noise = load_case(case="conical").plant.sensor.noise_std
-    # the target holds a command one more sample when the host is late for one (a gap in its sample counter), so
-    # the two runs are not the same samples; their tracking errors agree within the sensor noise
-    gaps = int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1))
     e_udp = np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2))
     e_local = np.sqrt(np.mean((local["x"] - local["x_r"])[2000:] ** 2))
     assert abs(e_udp - e_local) < 3 * noise, (e_udp, e_local, gaps)
