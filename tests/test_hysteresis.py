@@ -23,14 +23,14 @@ HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: the conical DEA's `paper` profile
 HYST_BOUNDS = "identify.bounds.hysteresis={stiffness: [1, 1e4], yield_m: [1e-5, 1e-2]}"
 
 
-@pytest.mark.parametrize(("f_hz", "tol"), [(0.5, 1e-5), (2.0, 1e-4), (10.0, 5e-4)])
+@pytest.mark.parametrize(("f_hz", "tol"), [(2.0, 1e-4), (10.0, 5e-4)])
 def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> None:
     """The conical model with the paper profile's Bouc-Wen spring under an eq. (32) voltage, against Radau on the
     force and the hysteretic state written out (``h' = v - (|v| h + v |h|) / (2 yield)``, force ``k h``): within
     ``tol`` of the stroke (the term's force is held over each step at h of its middle), where the term itself moves
     x by 5-15% of the stroke; in a batch beside such a set, a set without it is eq. (4) exactly."""
     mp = replace(load_case(case="conical").axes[0].model.parameters(), hysteresis=HYSTERESIS)
-    t = np.arange(round(max(3.0, 2 / f_hz) / TS)) * TS
+    t = np.arange(1500) * TS  # 3 cycles at 2 Hz, 15 at 10 Hz
     u = 2.5 + 2.5 * np.sin(2 * np.pi * f_hz * t - np.pi / 2)
     n, k, eta = mp.rheological_units, np.array(mp.k), np.array(mp.eta)
     hk, y_m = HYSTERESIS

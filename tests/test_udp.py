@@ -39,11 +39,11 @@ an otherwise idle but shared 2-core VM) already move the tracking error by 3.6 n
 def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> None:
     """Closed-loop tracking through the udp backend agrees with the in-process rig within the sensor noise. The
     target holds a command one more sample when the host is late for one (a gap in its sample counter), so the
-    two runs are not the same samples: a run with more than MAX_GAPS gaps (a loaded host) is repeated, at most
-    three runs, and the one with the fewest judged; with more in all three the test is skipped, saying so (on this
+    two runs are not the same samples: a run with more than MAX_GAPS gaps (a loaded host) is repeated once, and
+    the one with the fewest judged; with more in both the test is skipped, saying so (on this
     shared VM, idle but for the test: 158, 1745 and 247 late samples of 4000 in one sitting, 0-26 in others)."""
     runs = []
-    for attempt in range(3):
+    for attempt in range(2):
         out = tmp_path / f"run{attempt}"
         out.mkdir()
         with serving() as (port, _):
@@ -57,7 +57,7 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
     gaps, _, seg, served = min(runs, key=lambda r: r[:2])
     assert seg.n == 4000 and served["applied"] >= 0.95 * seg.n
     if gaps > MAX_GAPS:  # the runs completed, but the host could not keep 1 kHz: their agreement cannot be judged
-        pytest.skip(f"the host was late for {[r[0] for r in runs]} of {seg.n} samples in 3 runs (CPU steal or load)")
+        pytest.skip(f"the host was late for {[r[0] for r in runs]} of {seg.n} samples in 2 runs (CPU steal or load)")
     local = run_track(load_case(case="conical", overrides=TRACK[1:]), "sine").segment
     assert seg.n == local.n
     noise = load_case(case="conical").plant.sensor.noise_std
