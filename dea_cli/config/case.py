@@ -203,9 +203,7 @@ class CaseConfig(Strict):
         if self.plant.profile != "twin":
             return self.plant.effects(axis.name)
         extra = axis.beyond_eq4
-        if extra is None:
-            return Unmodeled()
-        return Unmodeled(cubic=extra.cubic, second_mode=extra.second_mode, hysteresis=extra.hysteresis)
+        return Unmodeled(**dict(extra)) if extra else Unmodeled()  # its fields are a subset of Unmodeled's
 
     def effects_field(self, i: int) -> str:
         """Where axis ``i``'s :meth:`effects` are configured (for messages)."""

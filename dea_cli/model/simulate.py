@@ -164,16 +164,11 @@ def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
     out = np.empty((u.shape[0] + 1, ns))
     y = y0.copy()
     ey = np.empty(ns)
-    o_n = co.shape[0] - 7
-    hk, hy = co[o_n + 5], co[o_n + 6]
     hl = np.zeros(2)
     for i in range(ns):
         out[0, i] = y[i]
-    for t in range(u.shape[0]):
-        if hk > 0.0:
-            _hysteretic_step(y, ey, u[t], co, ns, cubic, hk, hy, hl)
-        else:
-            _step(y, ey, u[t], co, ns, cubic, 0.0)
+    for t in range(u.shape[0]):  # without the term (k = 0) its force is 0.0: an eq. (4) step
+        _hysteretic_step(y, ey, u[t], co, ns, cubic, co[-2], co[-1], hl)
         for i in range(ns):
             out[t + 1, i] = y[i]
     return out
@@ -183,19 +178,14 @@ def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
 def _simulate_batch(co, u, ns, cubic):  # pragma: no cover - compiled
     n_sets = co.shape[0]
     x = np.empty((n_sets, u.shape[0] + 1))
-    o_n = co.shape[1] - 7
     for b in numba.prange(n_sets):
         y = np.zeros(ns)
         ey = np.empty(ns)
         cb = co[b]
-        hk, hy = cb[o_n + 5], cb[o_n + 6]
         hl = np.zeros(2)
         x[b, 0] = 0.0
-        for t in range(u.shape[0]):
-            if hk > 0.0:
-                _hysteretic_step(y, ey, u[t], cb, ns, cubic, hk, hy, hl)
-            else:
-                _step(y, ey, u[t], cb, ns, cubic, 0.0)
+        for t in range(u.shape[0]):  # without the term (k = 0) its force is 0.0: an eq. (4) step
+            _hysteretic_step(y, ey, u[t], cb, ns, cubic, cb[-2], cb[-1], hl)
             x[b, t + 1] = y[0]
     return x
 
@@ -237,10 +227,9 @@ def _records_with_hysteresis(co, u, starts, ns, cubic):  # pragma: no cover - co
     """:func:`_simulate_records` for sets with the hysteresis term (:func:`_hysteretic_step`; a set without it
     steps as eq. (4))."""
     x = np.empty((co.shape[0], u.shape[0]))
-    o_n = co.shape[1] - 7
     for b in numba.prange(co.shape[0]):
         cb = co[b]
-        hk, hy = cb[o_n + 5], cb[o_n + 6]
+        hk, hy = cb[-2], cb[-1]
         y = np.zeros(ns)
         ey = np.empty(ns)
         hl = np.zeros(2)
