@@ -1,6 +1,7 @@
 """Do `dea identify`'s intervals tell the truth? Coverage on the twin (issue 12).
 
 Run: python bench/bench_intervals.py [--seeds 20] [--cases planar,conical,mes,2dof] [--jobs 2] [--set KEY=VALUE]
+     [--intervals bootstrap [--replicates 20] [--fixed-starts]]
 Per case, ``--seeds`` identifications on the twin (the plant is eq. (4) with the config's parameters), each with
 its own sensor-noise and sampler seed. The identified units are compared with the true ones after matching
 (:func:`dea_cli.identify.compare.matched_values`: units within a factor 1.5 in tau merged, then paired by tau; a
@@ -11,6 +12,9 @@ with the true unit of the same rank in tau instead, as this bench did before. Pr
 - for every parameter reported as not determined, how much it varies across the fits (max / min, or the range
   for parameters that may be 0): target, it really varies (more than 10 %);
 - the parameters flagged near a bound, and the time per identification.
+With ``--intervals bootstrap`` each fit's intervals come from a parametric bootstrap of ``--replicates`` replicates,
+and the same replicates are judged as each kind of bootstrap interval (basic, percentile, normal), each printed as
+above, so that the kind is chosen by coverage on the same fits.
 """
 
 from __future__ import annotations
@@ -23,8 +27,10 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from dea_cli.config import CASES, load_case
+from dea_cli.identify import bootstrap
+from dea_cli.identify.bootstrap import Replicates, bootstrap_intervals
 from dea_cli.identify.compare import matched_values
-from dea_cli.identify.intervals import _catalogue
+from dea_cli.identify.intervals import _catalogue, uncertainty
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import ModelParameters
 from dea_cli.workflows import characterize as E
@@ -43,9 +49,10 @@ def truth_by_rank(true: ModelParameters, ident: ModelParameters, names: tuple[st
     return {n: d[n] for n in (*names, "m")}
 
 
-def one_seed(job: tuple[str, int, list[str], bool]) -> list[dict]:
+def one_seed(job: tuple[str, int, list[str], bool, bool]) -> list[dict]:
     """One identification per axis on the twin recorded with noise seed ``1000 + s``: what the report needs."""
-    name, s, overrides, by_rank = job
+    name, s, overrides, by_rank, fixed_starts = job
+    bootstrap.VARIED_STARTS = not fixed_starts
     case = load_case(case=name, overrides=overrides)
     run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
     exps = experiments_from_run(run, case)
@@ -59,15 +66,27 @@ def one_seed(job: tuple[str, int, list[str], bool]) -> list[dict]:
         true = a.model.parameters()
         truth = truth_by_rank(true, res.model, u.names) if by_rank else matched_values(res.model, true)
         fns = {c: f for c, _, f in _catalogue(res.space)}
-        combos = [(c.name, bool(c.low95 <= fns[c.name](truth) <= c.high95)) for c in u.combinations]
-        out.append(
-            {"key": case.axis_key(a), "u": u, "truth": truth, "combos": combos, "seconds": time.perf_counter() - t0,
-             "floor_ratio": res.floor_ratio}
-        )  # fmt: skip
+        kinds = {"": u}
+        if u.samples is not None and res.fit is not None:
+            reps = Replicates(u.samples, np.zeros(len(u.samples)), 1.0, u.seconds, len(u.samples))  # the kept ones
+            linear = uncertainty(res.space, [r for r in res.records if r.role == "fit"], res.fit)
+            kinds = {"linearized: ": linear}
+            kinds |= {f"bootstrap {k}: ": bootstrap_intervals(res.space, res.fit, linear, reps, k) for k in KINDS}
+        for label, uk in kinds.items():
+            combos = [(c.name, bool(c.low95 <= fns[c.name](truth) <= c.high95)) for c in uk.combinations]
+            out.append(
+                {"key": label + case.axis_key(a), "u": uk, "truth": truth, "combos": combos,
+                 "seconds": time.perf_counter() - t0, "floor_ratio": res.floor_ratio}
+            )  # fmt: skip
     return out
 
 
-def run_case(name: str, seeds: int, jobs: int, overrides: list[str], by_rank: bool = False) -> list[bool]:
+KINDS = ("basic", "percentile", "normal", "hull")
+
+
+def run_case(
+    name: str, seeds: int, jobs: int, overrides: list[str], by_rank: bool = False, fixed_starts: bool = False
+) -> list[bool]:
     covered: dict[str, list[bool]] = defaultdict(list)
     missed: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     combo_cov: dict[str, list[bool]] = defaultdict(list)
@@ -76,7 +95,7 @@ def run_case(name: str, seeds: int, jobs: int, overrides: list[str], by_rank: bo
     near: dict[str, set[str]] = defaultdict(set)
     seconds, ratios = [], []
     with ProcessPoolExecutor(jobs) as pool:
-        per_seed = list(pool.map(one_seed, [(name, s, overrides, by_rank) for s in range(seeds)]))
+        per_seed = list(pool.map(one_seed, [(name, s, overrides, by_rank, fixed_starts) for s in range(seeds)]))
     for r in (r for rs in per_seed for r in rs):
         u, key, truth = r["u"], r["key"], r["truth"]
         seconds.append(r["seconds"])
@@ -126,10 +145,14 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--set", action="append", default=[], help="a config override for every case (repeatable)")
     ap.add_argument("--by-rank", action="store_true", help="match units by rank of tau (no merging)")
+    ap.add_argument("--intervals", default="linearized", choices=("linearized", "bootstrap"))
+    ap.add_argument("--replicates", type=int, default=20, help="bootstrap replicates per fit")
+    ap.add_argument("--fixed-starts", action="store_true", help="bootstrap replicates refined from the fit's starts")
     args = ap.parse_args()
+    sets = [*args.set, f"identify.intervals={args.intervals}", f"identify.bootstrap_replicates={args.replicates}"]
     ok = []
     for name in args.cases.split(","):
-        ok += run_case(name, args.seeds, args.jobs, args.set, args.by_rank)
+        ok += run_case(name, args.seeds, args.jobs, sets, args.by_rank, args.fixed_starts)
     print(f"{sum(ok)} of {len(ok)} checks hold")
 
 

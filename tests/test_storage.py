@@ -355,6 +355,28 @@ def test_refined_result_is_recorded_in_the_study(fast_dir: Path, data: Path) -> 
     assert attrs["refined_loss"] == pytest.approx(res.fit.loss)
     assert attrs["refined_params"] == pytest.approx(dict(zip(res.space.free, res.fit.free_values)))
     assert attrs["refined_loss"] <= res.search_loss
+    assert attrs["intervals_method"] == "linearized"
+
+
+def test_bootstrap_intervals_replace_the_studys_linearized_ones(fast_dir: Path, data: Path) -> None:
+    storage = f"sqlite:///{fast_dir / 'b.db'}"
+    fast = [*FAST, "identify.refine_starts=1", "identify.refine_max_nfev=10"]
+    case = load_case(
+        case="planar", overrides=[*fast, "identify.intervals=bootstrap", "identify.bootstrap_replicates=2"]
+    )
+    _, exps = _exps(data)
+    res = identify_axis(case, 0, exps, trials=8, storage=storage, study_name="b")
+    assert res.unc is not None and res.unc.method == "bootstrap (percentile, 2 replicates)" and res.unc.seconds > 0
+    attrs = optuna.load_study(study_name="b", storage=storage).user_attrs
+    assert attrs["intervals_method"] == res.unc.method
+    expected = {
+        n: [lo, hi] if d else "not determined"
+        for n, lo, hi, d in zip(res.space.free, res.unc.low95, res.unc.high95, res.unc.determined)
+    }
+    got = {n: v for n, v in attrs["refined_intervals"].items() if n in expected}
+    assert got.keys() == expected.keys()
+    for n, v in expected.items():
+        assert got[n] == (pytest.approx(v) if isinstance(v, list) else v), n
 
 
 # A real PostgreSQL server

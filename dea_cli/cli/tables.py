@@ -180,7 +180,8 @@ def identify_tables(report: Any) -> list[Table]:
 
 def _parameter_table(report: Any, res: Any) -> Table:
     """The identified parameters of one axis: intervals where the records determine them, notes, combinations."""
-    p = Table(title=f"axis {res.axis}: identified parameters (95% CI where these records determine them)")
+    how = f", {res.unc.method}" if res.unc is not None else ""
+    p = Table(title=f"axis {res.axis}: identified parameters (95% CI{how}, where these records determine them)")
     for h in ("parameter", "identified", "95% CI low", "95% CI high", "config model", "note"):
         p.add_column(h, justify="right")
     cfg = (

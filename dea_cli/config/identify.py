@@ -12,7 +12,17 @@ from ..model import SCALAR_NAMES
 from ..validated import FieldProblem, Pos, Strict
 from .sections import check_range
 
-__all__ = ["HysteresisBounds", "IdentifyBounds", "IdentifySection", "ModeBounds", "ValidationSection"]
+__all__ = [
+    "INTERVAL_METHODS",
+    "HysteresisBounds",
+    "IdentifyBounds",
+    "IdentifySection",
+    "ModeBounds",
+    "ValidationSection",
+]
+
+INTERVAL_METHODS = ("linearized", "bootstrap")
+"""How `dea identify` gives its 95% intervals (`identify.intervals`, `--intervals`)."""
 
 Range = tuple[float, float]
 
@@ -140,6 +150,12 @@ class IdentifySection(Strict):
     )
     refine_starts: int = Field(2, ge=0, le=20, description="least-squares refinements from the best distinct trials")
     refine_max_nfev: int = Field(600, ge=1, description="residual evaluations per refinement")
+    intervals: Literal[INTERVAL_METHODS] = Field(  # type: ignore[valid-type]
+        "linearized",
+        description="95% intervals: linearized (the Jacobian's singular values; fast) or bootstrap (a parametric "
+        "bootstrap over the sensor noise, each replicate refined again: about one refinement per replicate)",
+    )
+    bootstrap_replicates: int = Field(20, ge=2, le=1000, description="replicates of `intervals: bootstrap`")
 
     @model_validator(mode="after")
     def _fixed(self) -> IdentifySection:

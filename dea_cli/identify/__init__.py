@@ -1,9 +1,11 @@
 """Parameter identification of eq. (4) (Section IV-B ii): the parameter space, the loss of eq. (33), the
-Bayesian search (optuna), the least-squares refinement and the linearized uncertainty. No config needed."""
+Bayesian search (optuna), the least-squares refinement, the linearized uncertainty and the parametric bootstrap
+(:func:`with_bootstrap`). No config needed."""
 
 from __future__ import annotations
 
 from .arrays import identify_model
+from .bootstrap import with_bootstrap
 from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, loss, refine, search_space
 from .intervals import Combination, Uncertainty, uncertainty
 from .samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
@@ -27,4 +29,5 @@ __all__ = [
     "refine",
     "search_space",
     "uncertainty",
+    "with_bootstrap",
 ]

@@ -65,6 +65,9 @@ class Uncertainty:
     effect_m: np.ndarray  # largest change of x, m, from a 10 % change of the parameter
     open_directions: list[dict[str, float]] = field(default_factory=list)  # per open direction: name -> loading
     combinations: list[Combination] = field(default_factory=list)
+    method: str = "linearized"  # or "bootstrap (basic, 20 replicates)"
+    seconds: float = 0.0  # what the intervals cost beyond the linearization
+    samples: np.ndarray | None = None  # the bootstrap's replicate values (replicates, free), if any
 
     @property
     def not_determined(self) -> list[str]:

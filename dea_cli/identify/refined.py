@@ -10,10 +10,10 @@ import optuna
 
 from .fitting import Fit
 from .intervals import Uncertainty
-from .samplers import worker_id
+from .samplers import open_storage, worker_id
 from .space import ParameterSpace
 
-__all__ = ["REFINED_ATTR", "WORKER_ATTR", "distributions", "record_refined"]
+__all__ = ["REFINED_ATTR", "WORKER_ATTR", "distributions", "record_intervals", "record_refined"]
 
 REFINED_ATTR = "refined"
 """User attribute of a trial that holds a refinement's result, not a sample of the search."""
@@ -59,3 +59,16 @@ def record_refined(study: optuna.Study, space: ParameterSpace, fit: Fit | None, 
     study.set_user_attr("refined_loss", float(fit.loss))
     study.set_user_attr("refined_params", params)
     study.set_user_attr("refined_intervals", intervals)
+    study.set_user_attr("intervals_method", unc.method if unc is not None else "")
+
+
+def record_intervals(storage: str | None, study_name: str, space: ParameterSpace, fit: Fit, unc: Uncertainty) -> None:
+    """Replace the study's ``refined_intervals`` (and ``intervals_method``) by ``unc`` when ``fit`` is the study's
+    best refinement (the intervals computed after it was recorded, e.g. by the bootstrap)."""
+    if storage is None:
+        return
+    study = optuna.load_study(study_name=study_name, storage=open_storage(storage))
+    best = study.user_attrs.get("refined_loss")
+    if isinstance(best, (int, float)) and best == float(fit.loss):
+        study.set_user_attr("refined_intervals", _intervals(space, unc))
+        study.set_user_attr("intervals_method", unc.method)

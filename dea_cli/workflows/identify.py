@@ -15,6 +15,7 @@ from ..config.case import CaseConfig
 from ..config.identify import IdentifySection
 from ..config.yamlfile import load_yaml
 from ..errors import ConfigError, DataError, DeaError
+from ..identify.bootstrap import with_bootstrap
 from ..identify.fitting import ParameterSpace, Record, search_space
 from ..identify.samplers import make_sampler, safe_url
 from ..identify.samplers import open_storage as _check_storage
@@ -132,6 +133,8 @@ def identify_axis(
             res = auto_structure(case, axis, records, options, progress, stage)
         else:
             res = identify_records(parameter_space(case, axis), records, options, progress=progress, stage=stage)
+        if ident.intervals == "bootstrap":
+            res = with_bootstrap(res, options, ident.bootstrap_replicates, stage)
     except DeaError as e:
         raise DeaError(f"axis {a.name}: {e}") from None
     res.axis, res.key = a.name, case.axis_key(a)
@@ -330,6 +333,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             "second_mode_yaml": yaml.safe_dump(mode_summary(res.model)) if res.model.second_mode else "none",
             "cubic": res.model.cubic,  # N/m^3, beyond eq. (4); 0: none
             "hysteresis": list(res.model.hysteresis) or [0.0, 0.0],  # Bouc-Wen stiffness N/m, yield m; 0: none
+            "intervals_method": u.method if u else "none",
             "poorly_constrained": (u.not_determined if u else []) or ["(none)"],
             "determined_combinations": [
                 f"{c.name} = {c.value:.6g} [{c.low95:.6g}, {c.high95:.6g}]" for c in (u.combinations if u else [])
@@ -350,6 +354,7 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
                     "determined": u.determined.astype(float),
                     "near_bound": u.near_bound.astype(float),
                 }
+                | ({"bootstrap_values": u.samples} if u.samples is not None else {})
                 if u
                 else {}
             ),

@@ -1,0 +1,90 @@
+"""What `dea identify` prints: the Table II form and the parameters, per axis its study, stages, structure and the
+parameters the records leave open; the identified model saved beside the run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ..identify.structure import mode_summary
+from .common import write_new
+from .console import console, err_console
+from .tables import floor_line, identify_tables, realtime_line
+
+__all__ = ["report_identify", "say_run_file"]
+
+
+def _structure_lines(r: Any) -> list[str]:
+    """What structure selection chose for one axis, and the terms beyond eq. (4) it identified."""
+    out = []
+    if r.structure:
+        cands = [
+            f"{int(c['units'])} units" + " + mode" * bool(c.get("second_mode")) + " + cubic" * bool(c.get("cubic"))
+            + " + hysteresis" * bool(c.get("hysteresis")) + f" {c['held_out_e_rms']:.3g}%"
+            + " (chosen)" * bool(c["chosen"])
+            for c in r.structure
+        ]  # fmt: skip
+        out.append(f"structure auto, held-out e_rms: {', '.join(cands)}")
+    beyond = "(beyond eq. (4), for prediction; the model section below is eq. (4))"
+    if r.model.second_mode:
+        d = mode_summary(r.model)
+        out.append(
+            f"second mode {beyond}: {d['frequency_hz']:.4g} Hz, damping ratio {d['damping_ratio']:.3g}, "
+            f"mass ratio {d['mass_ratio']:.3g}"
+        )
+    if r.model.cubic:
+        out.append(f"cubic stiffening {beyond}: {r.model.cubic:.4g} N/m^3")
+    if r.model.hysteresis:
+        k, y = r.model.hysteresis
+        out.append(f"hysteresis {beyond}: Bouc-Wen stiffness {k:.4g} N/m, yield {y * 1e3:.4g} mm")
+    return out
+
+
+def report_identify(report: Any, path: Path, write_config: Path | None) -> None:
+    """Print what identification found (Table II form, parameters, studies, warnings) and save the models."""
+    for t in identify_tables(report):
+        console.print(t)
+    fixed = ", ".join(f"{k} = {v:g}" for k, v in report.results[0].space.fixed.items()) if report.results else ""
+    console.print(f"fixed: {fixed} (eq. 4 is invariant to scaling every force coefficient, so one is held)")
+    for r in report.results:
+        better = (
+            ""
+            if r.fit is None
+            else f", refined {r.fit.loss:.3g} ({r.search_loss / max(r.fit.loss, 1e-300):.3g}x lower)"
+        )
+        console.print(
+            f"axis {r.axis}: study {r.study_name!r}: {r.new_trials} trials run now, "
+            f"{len(r.trial_losses)} complete in the study, "
+            f"search loss {r.search_loss:.3g}{better}, {r.seconds:.1f} s ({_stages(r.stage_seconds)})"
+        )
+        if r.fit is not None and r.noise_floor > 0:
+            console.print(f"axis {r.axis}: {floor_line(r.floor_ratio)}")
+        for line in _structure_lines(r):
+            console.print(f"axis {r.axis}: {line}")
+        u = r.unc
+        if u is not None and u.not_determined:
+            combos = "; determined instead: " + ", ".join(c.name for c in u.combinations) if u.combinations else ""
+            err_console.print(
+                f"[yellow]note[/yellow]: axis {r.axis}: these records do not determine {', '.join(u.not_determined)} "
+                f"(their 95% interval spans more than a factor e, or they sit near a bound){combos}",
+                soft_wrap=True,
+            )
+    model_path = path.with_suffix(".model.yaml")
+    write_new(model_path, report.model_yaml)
+    console.print("identified model (drops into a config's axes):")
+    console.print(report.model_yaml, markup=False, highlight=False)
+    say_run_file(path, report.run, f"\nmodel:    {model_path}")
+    if write_config is not None:
+        write_new(write_config, report.identified.to_yaml())
+        console.print(f"config:   {write_config}")
+
+
+def _stages(seconds: dict[str, float]) -> str:
+    return ", ".join(f"{k} {v:.1f} s" for k, v in seconds.items() if v >= 0.05) or "-"
+
+
+def say_run_file(path: Path, run: Any, more: str = "") -> None:
+    """Where the run was written (and what else), and its real-time pacing when it was paced."""
+    console.print(f"run file: {path}{more}")
+    if line := realtime_line(run):
+        console.print(line)

@@ -1,0 +1,232 @@
+"""Parametric bootstrap intervals over the sensor noise (`dea identify --intervals bootstrap`).
+
+The identified model's predictions of the fitted records, plus white Gaussian noise of each record's residual RMS
+(at least its sensor noise, :func:`.race.noise_sigma`), make a replicate of the records; each replicate is identified
+again the way the records were after the search: refined from the same starts (the search's best trials, and its
+spare ones) by the same race (:func:`.race.refine_from_starts`), not from the fit itself (refits warm-started at the
+fit stay in the sloppy valleys they start in: 31 % coverage on the conical twin). The spread of the replicates'
+values in theta gives each parameter its 95 % interval (:data:`BOOTSTRAP_KIND`), and a parameter whose interval
+spans more than a natural unit either way (a factor e for a log parameter), or that the linearization finds open
+(:mod:`.intervals`), is not determined. The cost is about one refinement per replicate.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+
+from ..model.simulate import one_blas_thread
+from .fitting import Fit, ParameterSpace, Record, predictions
+from .intervals import DETERMINED_WIDTH, Combination, Uncertainty, _catalogue, _derivative, _natural_scale
+from .race import FLOOR_SLACK, SPARE_STARTS, noise_floor, noise_sigma, refine_from_starts
+from .refined import record_intervals
+from .search import Identification, SearchOptions
+
+__all__ = [
+    "BOOTSTRAP_KIND",
+    "BootstrapKind",
+    "Replicates",
+    "bootstrap_intervals",
+    "bootstrap_replicates",
+    "with_bootstrap",
+]
+
+BootstrapKind = Literal["percentile", "basic", "normal", "hull"]
+BOOTSTRAP_KIND: BootstrapKind = "percentile"
+"""How the replicates make an interval (chosen by coverage, bench/bench_intervals.py): ``percentile`` takes their
+2.5-97.5 % quantiles; ``basic`` reflects them about the fit (corrects a shift of the estimator, to first order);
+``normal``: the fit +- 1.96 standard deviations of the replicates; ``hull``: the smallest interval holding both the
+``basic`` one and the linearized one."""
+
+INFORMATIVE_SHARE = 0.3
+"""A combination says something its determined parts do not when its open parts carry this share of its gradient."""
+VARIED_STARTS = True
+"""Each replicate refined from a trial of the search of its own (the next best after those the fit used), the fit's
+starts its spare ones: replicates that share their starts end near them along the directions the records leave
+flat, and their spread there is the optimizer's, not the data's."""
+
+
+@dataclass(frozen=True)
+class Replicates:
+    """The free values identified on each replicate of the records (replicates, free), each one's loss over its
+    records' noise floor (:func:`.race.noise_floor`), the fit's own, the time, and how many were asked for."""
+
+    values: np.ndarray
+    floor_ratios: np.ndarray
+    fit_ratio: float
+    seconds: float
+    asked: int
+
+    @property
+    def cut_short(self) -> bool:
+        return len(self.values) < self.asked
+
+    @property
+    def kept(self) -> np.ndarray:
+        """The replicates whose refinement reached the fit's depth: at most :data:`.race.FLOOR_SLACK` times their
+        noise floor, or 1.05 times the fit's own ratio when the fit stayed above it (a replicate ended in a worse
+        basin is a failure of the optimizer on that replicate, not a spread of the data)."""
+        return self.floor_ratios <= max(FLOOR_SLACK, 1.05 * self.fit_ratio)
+
+
+def replicate_records(
+    space: ParameterSpace, exps: Sequence[Record], values: np.ndarray, rng: np.random.Generator
+) -> list[Record]:
+    """The fitted model's x of each record plus white noise of the record's residual RMS (at least its sensor noise)."""
+    out = []
+    for ex, p in zip(exps, predictions(space, exps, values[None])):
+        sigma = max(float(np.sqrt(np.mean((p[0] - ex.x) ** 2))), noise_sigma(ex))
+        out.append(replace(ex, x=p[0] + rng.normal(0.0, sigma, len(ex.x))))
+    return out
+
+
+def bootstrap_replicates(
+    space: ParameterSpace,
+    exps: Sequence[Record],
+    fit: Fit,
+    starts: np.ndarray,
+    spare: np.ndarray | None,
+    budget: int,
+    replicates: int,
+    seed: int,
+    stage: Callable[[str], None] | None = None,
+    varied: np.ndarray | None = None,
+) -> Replicates:
+    """``replicates`` identifications of replicates of ``exps`` (noise seeds ``(seed, i)``), each refined from
+    ``starts`` (and ``spare``) as the fit was, or with ``varied`` (rows: points, e.g. the search's next trials)
+    from ``varied[i % len(varied)]`` alone, ``starts`` its spare ones; a Ctrl-C keeps the ones done (``cut_short``)."""
+    t0 = time.perf_counter()
+    vals, ratios = [], []
+    try:
+        for i in range(replicates):
+            recs = replicate_records(space, exps, fit.free_values, np.random.default_rng([seed, i]))
+            if varied is not None and len(varied):
+                ref = refine_from_starts(space, recs, varied[i % len(varied)][None], budget, None, starts)
+            else:
+                ref = refine_from_starts(space, recs, starts, budget, None, spare)
+            if ref.fit is None:  # interrupted within the refinement
+                break
+            vals.append(ref.fit.free_values)
+            ratios.append(ref.fit.loss / ref.noise_floor if ref.noise_floor > 0 else np.inf)
+            if stage:
+                stage(f"bootstrap replicate {i + 1} of {replicates}")
+    except KeyboardInterrupt:
+        pass  # the replicates done are kept; cut_short says the rest is missing
+    floor = noise_floor(exps)
+    fit_ratio = fit.loss / floor if floor > 0 else np.inf
+    values = np.reshape(vals, (-1, len(space.free)))
+    return Replicates(values, np.asarray(ratios, dtype=float), fit_ratio, time.perf_counter() - t0, replicates)
+
+
+def _interval(th: np.ndarray, samples: np.ndarray, kind: BootstrapKind) -> tuple[np.ndarray, np.ndarray]:
+    """The 95 % interval (theta) of each column of ``samples`` about ``th``."""
+    q_lo, q_hi = np.quantile(samples, [0.025, 0.975], axis=0)
+    if kind == "percentile":
+        return q_lo, q_hi
+    if kind == "basic":
+        return 2 * th - q_hi, 2 * th - q_lo
+    sd = np.std(samples, axis=0, ddof=1)
+    return th - 1.959964 * sd, th + 1.959964 * sd
+
+
+def _combinations(
+    space: ParameterSpace, values: np.ndarray, samples: np.ndarray, det: np.ndarray, kind: BootstrapKind
+) -> list[Combination]:
+    """The catalogue combinations with a part not determined, carrying at least :data:`INFORMATIVE_SHARE` of the
+    combination's sensitivity (its gradient in natural units, as :func:`.intervals.uncertainty` judges them), that the
+    replicates determine (log half-width within one); the tightest per set of such parts."""
+    open_ = {n for n, d in zip(space.free, det) if not d}
+    th, scale = space.to_theta(values), _natural_scale(space, values)
+    found: list[tuple[float, frozenset[str], Combination]] = []
+    for name, parts, f in _catalogue(space):
+        und = frozenset(open_ & set(parts))
+        f0 = f(space.values(values))
+        fb = np.array([f(space.values(s)) for s in samples])
+        if not und or not f0 > 0 or not np.all(fb > 0):
+            continue
+        g = np.array([_derivative(space, th, f, j) if n in parts else 0.0 for j, n in enumerate(space.free)]) * scale
+        if np.linalg.norm(g[[n in und for n in space.free]]) < INFORMATIVE_SHARE * np.linalg.norm(g):
+            continue  # the determined parts carry it (e.g. eta0 + eta3 with eta3 = 13 and eta0 = 0.08)
+        lo, hi = _interval(np.log(f0), np.log(fb)[:, None], kind)
+        hw = float(hi[0] - lo[0]) / 2
+        if hw <= DETERMINED_WIDTH:
+            found.append((hw, und, Combination(name, parts, f0, float(np.exp(lo[0])), float(np.exp(hi[0])))))
+    out: dict[frozenset[str], Combination] = {}
+    for _, und, c in sorted(found, key=lambda x: x[0]):
+        out.setdefault(und, c)
+    return list(out.values())
+
+
+def bootstrap_intervals(
+    space: ParameterSpace, fit: Fit, linear: Uncertainty, reps: Replicates, kind: BootstrapKind = BOOTSTRAP_KIND
+) -> Uncertainty:
+    """``linear`` (the linearized uncertainty of ``fit``: its open directions and effects kept) with each parameter's
+    interval and standard error from the replicates. A parameter is determined when both say so: replicates refined
+    from the same starts do not travel a direction the records leave flat (two units with one relaxation time:
+    k3 came out "determined" by 12 replicates, each ending where it started along k2 + k3 = const), which the
+    Jacobian's singular values see; a parameter near a bound is never determined. Fewer than 2 replicates:
+    ``linear`` as it is."""
+    kept = reps.values[reps.kept]
+    if len(kept) < 2:
+        return linear
+    v = np.asarray(fit.free_values, dtype=float)
+    th, samples = space.to_theta(v), space.to_theta(kept)
+    scale = _natural_scale(space, v)
+    lo_t, hi_t = _interval(th, samples, "basic" if kind == "hull" else kind)
+    if kind == "hull":
+        with np.errstate(invalid="ignore"):
+            lo_t = np.fmin(lo_t, np.where(linear.determined, space.to_theta(linear.low95), np.nan))
+            hi_t = np.fmax(hi_t, np.where(linear.determined, space.to_theta(linear.high95), np.nan))
+    hw = np.maximum(th - lo_t, hi_t - th) / scale
+    det = (hw <= DETERMINED_WIDTH) & linear.determined
+    lo = np.where(det, space.from_theta(lo_t), np.nan)
+    hi = np.where(det, space.from_theta(hi_t), np.nan)
+    rel_se = np.std(samples, axis=0, ddof=1) / scale
+    combos = _combinations(space, v, kept, det, kind)
+    dropped = (
+        f"; {len(reps.values) - len(kept)} that stayed above the noise floor dropped"
+        if len(kept) < len(reps.values)
+        else ""
+    )
+    return replace(
+        linear, low95=lo, high95=hi, determined=det, rel_se=rel_se, combinations=combos,
+        method=f"bootstrap ({kind}, {len(kept)} replicates{dropped})", seconds=reps.seconds, samples=kept,
+    )  # fmt: skip
+
+
+def with_bootstrap(
+    res: Identification,
+    options: SearchOptions,
+    replicates: int,
+    stage: Callable[[str], None] | None = None,
+    kind: BootstrapKind = BOOTSTRAP_KIND,
+) -> Identification:
+    """``res`` with its intervals from ``replicates`` bootstrap replicates of its fitted records, each refined from
+    the starts its own refinement had (``options``: refine_starts, refine_max_nfev, the seed); their cost added to
+    ``stage_seconds['intervals']``; with a storage, the study's ``refined_intervals`` updated when this fit is the
+    study's best. Cut short, ``res`` keeps its linearized intervals and says so in ``interrupted``."""
+    if res.fit is None or res.unc is None or res.interrupted or replicates < 2:
+        return res
+    exps = [r for r in res.records if r.role == "fit"]
+    used = options.refine_starts + SPARE_STARTS
+    starts, spare = np.split(res.trial_params[:used], [options.refine_starts])
+    varied = res.trial_params[used : used + replicates] if VARIED_STARTS else None
+    with one_blas_thread():
+        reps = bootstrap_replicates(
+            res.space, exps, res.fit, starts, spare, options.refine_max_nfev, replicates, options.seed, stage, varied
+        )
+    res.stage_seconds["intervals"] = res.stage_seconds.get("intervals", 0.0) + reps.seconds
+    res.seconds += reps.seconds
+    if reps.cut_short:
+        res.interrupted = (
+            f"the bootstrap was cut short after {len(reps.values)} of {replicates} replicates "
+            "(the linearized intervals are kept)"
+        )
+        return res
+    res.unc = bootstrap_intervals(res.space, res.fit, res.unc, reps, kind)
+    record_intervals(options.storage, res.study_name, res.space, res.fit, res.unc)
+    return res
