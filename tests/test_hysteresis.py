@@ -28,7 +28,7 @@ def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> 
     """The conical model with the paper profile's Bouc-Wen spring under an eq. (32) voltage, against Radau on the
     force and the hysteretic state written out (``h' = v - (|v| h + v |h|) / (2 yield)``, force ``k h``): within
     ``tol`` of the stroke (the term's force is held over each step at h of its middle), where the term itself moves
-    x by 5-15% of the stroke; in a batch beside such a set, a set without it is eq. (4) exactly."""
+    x by 5-15% of the stroke; in a batch beside such a set, a set without it is eq. (4) (to rounding)."""
     mp = replace(load_case(case="conical").axes[0].model.parameters(), hysteresis=HYSTERESIS)
     t = np.arange(1500) * TS  # 3 cycles at 2 Hz, 15 at 10 Hz
     u = 2.5 + 2.5 * np.sin(2 * np.pi * f_hz * t - np.pi / 2)
@@ -51,8 +51,10 @@ def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> 
     assert np.max(np.abs(got - x)) < tol * np.ptp(x)
     plain = replace(mp, hysteresis=())
     both = simulate_records(batch_coefficients([mp, plain], TS), [u], mp.n_states)[0]
-    np.testing.assert_array_equal(both[0], got[:-1])
-    np.testing.assert_array_equal(both[1], simulate_states(plain, u, TS)[:-1, 0])
+    # the records kernel and simulate_states are compiled apart with fastmath: equal to rounding, not bit for bit
+    # (one ulp apart on some CPUs)
+    np.testing.assert_allclose(both[0], got[:-1], rtol=0, atol=1e-12 * np.ptp(x))
+    np.testing.assert_allclose(both[1], simulate_states(plain, u, TS)[:-1, 0], rtol=0, atol=1e-12 * np.ptp(x))
     assert 0.05 * np.ptp(x) < np.max(np.abs(both[1] - x[:-1])) < 0.2 * np.ptp(x)
 
 
