@@ -2,12 +2,12 @@
 
 The identified model's predictions of the fitted records, plus white Gaussian noise of each record's residual RMS
 (at least its sensor noise, :func:`.race.noise_sigma`), make a replicate of the records; each replicate is identified
-again the way the records were after the search: refined from the same starts (the search's best trials, and its
-spare ones) by the same race (:func:`.race.refine_from_starts`), not from the fit itself (refits warm-started at the
-fit stay in the sloppy valleys they start in: 31 % coverage on the conical twin). The spread of the replicates'
-values in theta gives each parameter its 95 % interval (:data:`BOOTSTRAP_KIND`), and a parameter whose interval
-spans more than a natural unit either way (a factor e for a log parameter), or that the linearization finds open
-(:mod:`.intervals`), is not determined. The cost is about one refinement per replicate.
+again by the same race as the records were (:func:`.race.refine_from_starts`), from a search trial of its own with
+the fit's starts as spares (:data:`VARIED_STARTS`), not from the fit itself (refits warm-started at the fit stay in
+the sloppy valleys they start in: 31 % coverage on the conical twin; refits that share the fit's starts, 78 %).
+The spread of the replicates' values in theta gives each parameter its 95 % interval (:data:`BOOTSTRAP_KIND`), and
+a parameter whose interval spans more than a natural unit either way (a factor e for a log parameter), or that the
+linearization finds open (:mod:`.intervals`), is not determined. The cost is about one refinement per replicate.
 """
 
 from __future__ import annotations
@@ -21,7 +21,16 @@ import numpy as np
 
 from ..model.simulate import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, predictions
-from .intervals import DETERMINED_WIDTH, Combination, Uncertainty, _catalogue, _derivative, _natural_scale
+from .intervals import (
+    DETERMINED_WIDTH,
+    INFORMATIVE_SHARE,
+    Z95,
+    Combination,
+    Uncertainty,
+    _catalogue,
+    _derivative,
+    _natural_scale,
+)
 from .race import FLOOR_SLACK, SPARE_STARTS, noise_floor, noise_sigma, refine_from_starts
 from .refined import record_intervals
 from .search import Identification, SearchOptions
@@ -42,8 +51,6 @@ BOOTSTRAP_KIND: BootstrapKind = "percentile"
 ``normal``: the fit +- 1.96 standard deviations of the replicates; ``hull``: the smallest interval holding both the
 ``basic`` one and the linearized one."""
 
-INFORMATIVE_SHARE = 0.3
-"""A combination says something its determined parts do not when its open parts carry this share of its gradient."""
 VARIED_STARTS = True
 """Each replicate refined from a trial of the search of its own (the next best after those the fit used), the fit's
 starts its spare ones: replicates that share their starts end near them along the directions the records leave
@@ -130,7 +137,7 @@ def _interval(th: np.ndarray, samples: np.ndarray, kind: BootstrapKind) -> tuple
     if kind == "basic":
         return 2 * th - q_hi, 2 * th - q_lo
     sd = np.std(samples, axis=0, ddof=1)
-    return th - 1.959964 * sd, th + 1.959964 * sd
+    return th - Z95 * sd, th + Z95 * sd
 
 
 def _combinations(

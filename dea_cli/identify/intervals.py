@@ -34,6 +34,8 @@ __all__ = ["Combination", "Uncertainty", "combinations", "polish", "uncertainty"
 Z95 = 1.959964
 DETERMINED_WIDTH = 1.0
 """A 95 % half-width of at most one natural unit (a factor e for a log parameter): determined."""
+INFORMATIVE_SHARE = 0.3
+"""A combination says something its determined parts do not when its open parts carry this share of its gradient."""
 NEAR_BOUND = 0.01
 """Within this fraction of its (theta) bound range of a bound: flagged, not reported as determined."""
 
@@ -185,7 +187,7 @@ def _informative(
         und = frozenset(n for n, o, gi in zip(space.free, open_, g) if o and gi != 0.0)
         if not und or und in out:
             continue
-        if np.linalg.norm(g[open_]) >= 0.3 * np.linalg.norm(g):
+        if np.linalg.norm(g[open_]) >= INFORMATIVE_SHARE * np.linalg.norm(g):
             out[und] = c
     return list(out.values())
 
