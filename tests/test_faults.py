@@ -187,14 +187,15 @@ def test_a_failing_write_stops_the_run_safely_and_keeps_what_was_flushed(
     from dea_cli import load_case
     from dea_cli.workflows.characterize import run_sinusoid
 
-    calls = {"n": 0}
+    calls = {"n": 0, "size": 0}
     resize = h5py.Dataset.resize
 
-    def failing(self: h5py.Dataset, *a: object, **k: object) -> None:
+    def failing(self: h5py.Dataset, size: int, axis: int = 0) -> None:
         calls["n"] += 1
-        if calls["n"] > 2 * 8:  # 8 datasets per flush (t, u_cmd, u_sent, u, x, x_true, v_true, z_true): the 3rd fails
+        if calls["n"] > 2 * 8:  # 8 datasets per write (t, u_cmd, u_sent, u, x, x_true, v_true, z_true): the 3rd fails
             raise OSError(28, "No space left on device (injected)")
-        resize(self, *a, **k)
+        resize(self, size, axis)
+        calls["size"] = size
 
     monkeypatch.setattr(h5py.Dataset, "resize", failing)
     with pytest.raises(DataError, match=r"cannot write the run file .*No space left on device"):
@@ -202,7 +203,7 @@ def test_a_failing_write_stops_the_run_safely_and_keeps_what_was_flushed(
     monkeypatch.setattr(h5py.Dataset, "resize", resize)
     run = read_run(tmp_path / "r.h5")
     assert run.status == "aborted" and "cannot write the run file" in run.abort_reason
-    assert run.segments[0].n == 2000 and np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
+    assert 2000 <= run.segments[0].n == calls["size"] and np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
 
 
 # ---------------------------------------------------------------------------------------- bad values and limits

@@ -145,14 +145,17 @@ def test_hard_killed_run_still_opens_and_is_recognized(tmp_path: Path) -> None:
     path = tmp_path / "killed.h5"
     code = textwrap.dedent(f"""
         import os
+        import time
         import numpy as np
-        from dea_cli.io.runfile import RunFileWriter
+        from dea_cli.io.runfile import WRITE_EVERY_S, RunFileWriter
         from dea_cli.results import Run
         run = Run({{"command": "x", "channels": ["x"]}}, [RunFileWriter({str(path)!r})], chunk=100)
         seg = run.begin_segment("s", {{"kind": "test"}}, {{"t": ((), "s"), "x": ((1,), "m")}}, 250)
         for k in range(250):
+            if k == 150:
+                time.sleep(WRITE_EVERY_S + 0.1)  # rows 100-199 then wait longer than a write may: written at 200
             seg.append(t=k * 1e-3, x=[float(k)])
-        os._exit(9)  # no close, no flush of the last 50 samples: as after kill -9
+        os._exit(9)  # no close, no write of the last 50 samples: as after kill -9
     """)
     subprocess.run([sys.executable, "-c", code], check=False)
     run = read_run(path)

@@ -18,7 +18,9 @@ import os
 import shutil
 from pathlib import Path
 
-__all__ = ["free_bytes", "release", "reserve"]
+from ..errors import DataError
+
+__all__ = ["check_writable", "free_bytes", "release", "reserve"]
 
 _KEEP_SIZE = 1  # FALLOC_FL_KEEP_SIZE: allocate blocks without changing the file's size
 
@@ -61,3 +63,21 @@ def free_bytes(path: Path) -> int:
     while not path.exists() and path != path.parent:
         path = path.parent
     return shutil.disk_usage(path).free
+
+
+def _existing_parent(path: Path) -> Path:
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    return parent
+
+
+def check_writable(path: Path, what: str) -> None:
+    """Refuse, before any work, an output whose directory cannot be made or written (``what`` names it)."""
+    parent = _existing_parent(path)
+    if not parent.is_dir():
+        raise DataError(f"{path}: cannot create {what}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise DataError(f"{path}: cannot create {what}: {parent} is not writable")
+    if path.is_dir():
+        raise DataError(f"{path}: is a directory; {what} needs a file name")

@@ -18,8 +18,9 @@ Layout (readable with h5py alone)::
 
 In memory every per-axis dataset is (N, axes) (a one-axis record (N, 1)); the file keeps the documented
 shapes, squeezing the axis of one-axis data on the way out and restoring it on the way in. Sample data are
-chunked, gzip-compressed (with byte shuffling) and flushed every ``CHUNK`` samples, so a run killed part way
-still opens and holds what was recorded; its status stays ``running`` (a hard kill) or becomes ``aborted``.
+chunked, gzip-compressed (with byte shuffling) and written and flushed at least every ``WRITE_EVERY_S`` of wall
+time (each ``CHUNK`` of a real-time run), so a run killed part way still opens and holds what was recorded; its
+status stays ``running`` (a hard kill) or becomes ``aborted``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -36,7 +38,7 @@ import numpy as np
 
 from ..errors import DataError
 from ..results import CHUNK, Group, Run, Segment, Subscriber, utc_now
-from .diskspace import free_bytes, release, reserve
+from .diskspace import check_writable, free_bytes, release, reserve
 
 __all__ = ["COMPRESSION", "DISK_RESERVE", "RunFileWriter", "check_writable", "new_run_path", "read_run", "run_state"]
 
@@ -45,6 +47,9 @@ COMPRESSION: dict[str, Any] | None = {"compression": "gzip", "compression_opts":
 """Filter of the sample datasets: gzip (every HDF5 reader has it) level 1 with shuffling; None for none."""
 DISK_RESERVE = 4 << 20
 """Bytes kept free on the run file's disk (closing an HDF5 file writes its metadata): a run stops before."""
+WRITE_EVERY_S, WRITE_ROWS = 0.5, 20 * CHUNK
+"""Rows reach the file once this much wall time has passed since the last write, or this many are waiting (a
+simulated run records faster than real time: fewer, larger writes; a process killed outright loses at most that)."""
 
 
 def _attr(v: Any) -> Any:
@@ -86,6 +91,8 @@ class RunFileWriter(Subscriber):
         self.failed = ""  # why writing stopped (a full disk, a write error); the run is then stopped
         self.reserved: int | None = None  # bytes reserved on the disk from the file's start (None: not possible)
         self._fd = -1
+        self._pending: tuple[Segment, int, int] | None = None  # rows recorded, not yet written
+        self._written = 0.0  # time.monotonic() of the last write
 
     def _refuse_existing(self) -> None:
         if self.path.exists() or self.path.is_symlink():
@@ -205,6 +212,17 @@ class RunFileWriter(Subscriber):
     def rows(self, run: Run, seg: Segment, lo: int, hi: int) -> None:
         if self.failed:
             return
+        if self._pending is not None and self._pending[0] is not seg:
+            self._write_pending()
+        self._pending = (seg, self._pending[1] if self._pending else lo, hi)
+        if hi - self._pending[1] >= WRITE_ROWS or time.monotonic() - self._written >= WRITE_EVERY_S:
+            self._write_pending()
+
+    def _write_pending(self) -> None:
+        """Write (and flush) the rows recorded since the last write."""
+        if self._pending is None or self.failed:
+            return
+        (seg, lo, hi), self._pending = self._pending, None
         self._check_space(2 * sum(seg[k][lo:hi].nbytes for k in seg.columns))
 
         def write() -> None:
@@ -217,8 +235,11 @@ class RunFileWriter(Subscriber):
             self.file.flush()
 
         self._guarded(f"samples {lo}-{hi} of {seg.name}", write)
+        self._written = time.monotonic()
 
     def segment_end(self, run: Run, seg: Segment) -> None:
+        self._write_pending()
+
         def end() -> None:
             g = self.file["segments"][seg.name]
             for k, v in seg.attrs.items():  # also what was learned while it ran (e.g. its real-time summary)
@@ -229,6 +250,8 @@ class RunFileWriter(Subscriber):
         self._guarded(f"end of {seg.name}", end)
 
     def update(self, run: Run, path: str, attrs: Mapping[str, Any], data: Mapping[str, tuple[np.ndarray, str]]) -> None:
+        self._write_pending()
+
         def add() -> None:
             g = self.file if not path else self.file.require_group(path)
             for k, v in attrs.items():
@@ -246,6 +269,8 @@ class RunFileWriter(Subscriber):
         """Write the final status and close; after a failed write, say so in the status and close what can be."""
         if self.file is None or not self.file.id.valid:
             return
+        with contextlib.suppress(DataError):  # a failed write is said in the status below
+            self._write_pending()
         status = {k: run.attrs[k] for k in ("status", "abort_reason", "finished_utc")}
         if self.failed:  # what the run did after writing stopped: how it ended, and that the voltage is at 0 kV
             status.update({k: run.attrs[k] for k in ("voltage_at_stop_kv", "clamped_samples") if k in run.attrs})
@@ -333,24 +358,6 @@ def _read_groups(f: h5py.File) -> dict[str, Group]:
 
     f.visititems(visit)
     return out
-
-
-def _existing_parent(path: Path) -> Path:
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    return parent
-
-
-def check_writable(path: Path, what: str) -> None:
-    """Refuse, before any work, an output whose directory cannot be made or written (``what`` names it)."""
-    parent = _existing_parent(path)
-    if not parent.is_dir():
-        raise DataError(f"{path}: cannot create {what}: {parent} is a file, not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise DataError(f"{path}: cannot create {what}: {parent} is not writable")
-    if path.is_dir():
-        raise DataError(f"{path}: is a directory; {what} needs a file name")
 
 
 def new_run_path(out: Path, kind: str, case: str) -> Path:
