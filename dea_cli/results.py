@@ -28,7 +28,7 @@ from .errors import interruption
 __all__ = ["CHUNK", "BetweenSegments", "Group", "Run", "Segment", "Subscriber", "utc_now"]
 
 CHUNK = 1000
-"""Samples between two ``rows`` notifications (the run file is flushed at each)."""
+"""Samples between two ``rows`` notifications (the run file writes them at least every half second)."""
 
 Columns = Mapping[str, tuple[tuple[int, ...], str]]  # dataset name -> (per-sample shape, units)
 
