@@ -9,11 +9,19 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from scipy.stats import chi2
 from typer.testing import CliRunner
 
 from dea_cli import signals
 from dea_cli.cli import app
-from dea_cli.identify.bootstrap import bootstrap_intervals, bootstrap_replicates, replicate_records
+from dea_cli.identify.bootstrap import (
+    Replicates,
+    bootstrap_intervals,
+    bootstrap_replicates,
+    depth_slack,
+    matched_units,
+    replicate_records,
+)
 from dea_cli.identify.fitting import DEFAULT_BOUNDS, Record, refine, search_space
 from dea_cli.identify.intervals import _natural_scale, polish, uncertainty
 from dea_cli.identify.race import noise_sigma
@@ -88,6 +96,31 @@ def test_bootstrap_lies_between_the_jacobians_limits_and_leaves_open_what_the_re
     assert "k2 + k3" in combo  # the sum is known to a few percent (eight replicates make a rough 95 % interval)
     c = combo["k2 + k3"]
     assert c.value == pytest.approx(240.0, rel=0.01) and c.low95 <= c.value <= c.high95 and c.high95 / c.low95 < 1.2
+
+
+def test_replicates_with_the_units_in_each_others_bands_are_matched_back_and_those_in_another_basin_dropped(
+    fitted,
+) -> None:
+    """Units 2 and 3 share a tau band: a replicate that finds them swapped is the same model (matched back to the
+    fit's order before the spread is taken); a replicate whose refit ends above the loss of the model that made it by
+    more than the 95 % chi-square depth is dropped."""
+    space, recs, truth, _fit = fitted
+    free = list(space.free)
+    fast = truth.copy()
+    fast[free.index("tau2")] = 0.01  # the fit's unit 2 at 0.01 s, unit 3 at 0.03 s
+    swapped = fast.copy()
+    for s_ in ("k", "tau"):
+        i, j = free.index(f"{s_}2"), free.index(f"{s_}3")
+        swapped[[i, j]] = swapped[[j, i]]
+    out = matched_units(space, fast, np.stack([swapped, fast]))
+    np.testing.assert_array_equal(out, np.stack([fast, fast]))
+    n_samples = sum(len(r.x) for r in recs)
+    slack = depth_slack(len(free), n_samples)
+    assert slack == pytest.approx(chi2.ppf(0.95, len(free)) / n_samples)
+    reps = Replicates(
+        np.stack([swapped, fast, fast]), np.ones(3), 1.0, np.array([0.9998, 1.0, 1.0 + 2 * slack]), slack, 1.0, 3
+    )
+    assert reps.kept.tolist() == [True, True, False]
 
 
 def test_a_ctrl_c_keeps_the_replicates_done(fitted) -> None:

@@ -18,9 +18,11 @@ from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
+from scipy.stats import chi2
 
 from ..model.simulate import one_blas_thread
-from .fitting import Fit, ParameterSpace, Record, predictions
+from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import (
     DETERMINED_WIDTH,
     INFORMATIVE_SHARE,
@@ -31,7 +33,8 @@ from .intervals import (
     _derivative,
     _natural_scale,
 )
-from .race import FLOOR_SLACK, SPARE_STARTS, noise_floor, noise_sigma, refine_from_starts
+from .race import SPARE_STARTS, noise_floor, noise_sigma, refine_from_starts
+from .rearrange import unit_columns
 from .refined import record_intervals
 from .search import Identification, SearchOptions
 
@@ -60,11 +63,15 @@ flat, and their spread there is the optimizer's, not the data's."""
 @dataclass(frozen=True)
 class Replicates:
     """The free values identified on each replicate of the records (replicates, free), each one's loss over its
-    records' noise floor (:func:`.race.noise_floor`), the fit's own, the time, and how many were asked for."""
+    records' noise floor (:func:`.race.noise_floor`) and over the loss the model that made it (the fit) leaves on it,
+    how far above the latter a refit may end (:func:`depth_slack`), the fit's floor ratio, the time, and how many were
+    asked for."""
 
     values: np.ndarray
     floor_ratios: np.ndarray
     fit_ratio: float
+    truth_ratios: np.ndarray
+    slack: float
     seconds: float
     asked: int
 
@@ -74,10 +81,18 @@ class Replicates:
 
     @property
     def kept(self) -> np.ndarray:
-        """The replicates whose refinement reached the fit's depth: at most :data:`.race.FLOOR_SLACK` times their
-        noise floor, or 1.05 times the fit's own ratio when the fit stayed above it (a replicate ended in a worse
-        basin is a failure of the optimizer on that replicate, not a spread of the data)."""
-        return self.floor_ratios <= max(FLOOR_SLACK, 1.05 * self.fit_ratio)
+        """The replicates whose refinement reached the depth of the model that made them: a loss at most ``1 + slack``
+        times the fit's own loss on that replicate (a refit above it ended in another basin: a failure of the
+        optimizer on that replicate, not a spread of the data). Measured on the conical twin: refits 0.9994-1.00003
+        of it, those in another basin (k3, tau3 off by a factor 4-17) 1.0017-1.0031, all within 2 % of the floor."""
+        return self.truth_ratios <= 1.0 + self.slack
+
+
+def depth_slack(n_free: int, n_samples: int) -> float:
+    """How far above the loss of the model that made a replicate its refit may end, relative: the 95 % quantile of
+    chi-square with ``n_free`` degrees of freedom over ``n_samples`` (the loss is about chi-square / samples times the
+    noise variance: a refit within it is inside the joint 95 % confidence region of that model)."""
+    return float(chi2.ppf(0.95, n_free)) / max(n_samples, 1)
 
 
 def replicate_records(
@@ -107,7 +122,7 @@ def bootstrap_replicates(
     ``starts`` (and ``spare``) as the fit was, or with ``varied`` (rows: points, e.g. the search's next trials)
     from ``varied[i % len(varied)]`` alone, ``starts`` its spare ones; a Ctrl-C keeps the ones done (``cut_short``)."""
     t0 = time.perf_counter()
-    vals, ratios = [], []
+    vals, ratios, truth = [], [], []
     try:
         for i in range(replicates):
             recs = replicate_records(space, exps, fit.free_values, np.random.default_rng([seed, i]))
@@ -119,6 +134,7 @@ def bootstrap_replicates(
                 break
             vals.append(ref.fit.free_values)
             ratios.append(ref.fit.loss / ref.noise_floor if ref.noise_floor > 0 else np.inf)
+            truth.append(ref.fit.loss / float(loss(space, recs, fit.free_values[None])[0]))
             if stage:
                 stage(f"bootstrap replicate {i + 1} of {replicates}")
     except KeyboardInterrupt:
@@ -126,7 +142,29 @@ def bootstrap_replicates(
     floor = noise_floor(exps)
     fit_ratio = fit.loss / floor if floor > 0 else np.inf
     values = np.reshape(vals, (-1, len(space.free)))
-    return Replicates(values, np.asarray(ratios, dtype=float), fit_ratio, time.perf_counter() - t0, replicates)
+    slack = depth_slack(len(space.free), sum(len(r.x) for r in exps))
+    return Replicates(
+        values, np.asarray(ratios, dtype=float), fit_ratio, np.asarray(truth, dtype=float), slack,
+        time.perf_counter() - t0, replicates,
+    )  # fmt: skip
+
+
+def matched_units(space: ParameterSpace, fit_values: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """``samples`` (replicates, free) with each replicate's units reordered to match the fit's, each to the one nearest
+    in log tau (an optimal assignment): the units' tau bands overlap, and a replicate may find the fit's units in each
+    other's bands (the conical twin: 15 of 20 replicates of one fit had its 0.03 s and 0.005 s units swapped), the
+    same model under other labels. Samples as they are when a unit is fixed or there is one."""
+    cols = unit_columns(space)
+    if cols is None:
+        return samples
+    ik, it = cols
+    ref = np.log(np.asarray(fit_values, dtype=float)[it])
+    out = np.array(samples, dtype=float)
+    for row in out:
+        mine, slot = linear_sum_assignment(np.abs(np.log(row[it])[:, None] - ref[None, :]))
+        order = mine[np.argsort(slot)]  # the replicate's unit that goes to slot j
+        row[ik], row[it] = row[ik][order], row[it][order]
+    return out
 
 
 def _interval(th: np.ndarray, samples: np.ndarray, kind: BootstrapKind) -> tuple[np.ndarray, np.ndarray]:
@@ -177,10 +215,10 @@ def bootstrap_intervals(
     k3 came out "determined" by 12 replicates, each ending where it started along k2 + k3 = const), which the
     Jacobian's singular values see; a parameter near a bound is never determined. Fewer than 2 replicates:
     ``linear`` as it is."""
-    kept = reps.values[reps.kept]
+    v = np.asarray(fit.free_values, dtype=float)
+    kept = matched_units(space, v, reps.values[reps.kept])
     if len(kept) < 2:
         return linear
-    v = np.asarray(fit.free_values, dtype=float)
     th, samples = space.to_theta(v), space.to_theta(kept)
     scale = _natural_scale(space, v)
     lo_t, hi_t = _interval(th, samples, "basic" if kind == "hull" else kind)
@@ -195,9 +233,7 @@ def bootstrap_intervals(
     rel_se = np.std(samples, axis=0, ddof=1) / scale
     combos = _combinations(space, v, kept, det, kind)
     dropped = (
-        f"; {len(reps.values) - len(kept)} that stayed above the noise floor dropped"
-        if len(kept) < len(reps.values)
-        else ""
+        f"; {len(reps.values) - len(kept)} that ended in another basin dropped" if len(kept) < len(reps.values) else ""
     )
     return replace(
         linear, low95=lo, high95=hi, determined=det, rel_se=rel_se, combinations=combos,

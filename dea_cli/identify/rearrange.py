@@ -22,7 +22,7 @@ import numpy as np
 
 from .space import ParameterSpace
 
-__all__ = ["REDUNDANT", "SLACK", "damping_to_fast_unit", "unit_rearrangements"]
+__all__ = ["REDUNDANT", "SLACK", "damping_to_fast_unit", "unit_columns", "unit_rearrangements"]
 
 SLACK = 1.5
 """A unit may be dealt to a band whose tau bounds it is outside of by at most this factor (it is moved inside)."""
@@ -52,7 +52,7 @@ def _fewer(units: list[tuple[float, float]], heirs: list[str | None]) -> list[tu
     return out
 
 
-def _unit_columns(space: ParameterSpace) -> tuple[list[int], list[int]] | None:
+def unit_columns(space: ParameterSpace) -> tuple[list[int], list[int]] | None:
     """The free-vector indices of k_i and tau_i; None when fewer than two units or any of them is fixed."""
     n, free = space.n_units, list(space.free)
     if n < 2 or any(f"{s}{i + 1}" not in free for s in ("k", "tau") for i in range(n)):
@@ -67,7 +67,7 @@ Arrangement = tuple[list[tuple[float, float]], str | None, float]
 def _starts(
     space: ParameterSpace, values: np.ndarray, cols: tuple[list[int], list[int]], arrangements: list[Arrangement]
 ) -> np.ndarray:
-    """The arrangements as starts (sets, n free; ``cols``: :func:`_unit_columns`): only those that put each unit
+    """The arrangements as starts (sets, n free; ``cols``: :func:`unit_columns`): only those that put each unit
     within :data:`SLACK` of its band's tau bounds (moved inside), and that differ from ``values`` and from each
     other."""
     free = list(space.free)
@@ -90,7 +90,7 @@ def _starts(
 
 
 def _sorted_units(values: np.ndarray, cols: tuple[list[int], list[int]]) -> list[tuple[float, float]]:
-    """The units (k, tau) of ``values`` sorted by tau (``cols``: :func:`_unit_columns`)."""
+    """The units (k, tau) of ``values`` sorted by tau (``cols``: :func:`unit_columns`)."""
     ik, it = cols
     return sorted(zip(values[ik], values[it]), key=lambda u: u[1])
 
@@ -101,7 +101,7 @@ def unit_rearrangements(space: ParameterSpace, values: np.ndarray) -> np.ndarray
     or two neighbours merged) and each band, a fresh unit at the band's middle tau (geometric), as weak as the band
     allows or as stiff as the one set free, all sorted into the bands. Only arrangements that put each unit within
     :data:`SLACK` of its band's tau bounds, and that differ from ``values``; none when a unit's k or tau is fixed."""
-    cols = _unit_columns(space)
+    cols = unit_columns(space)
     if cols is None:
         return np.empty((0, len(space.free)))
     ik, it = cols
@@ -124,7 +124,7 @@ def damping_to_fast_unit(space: ParameterSpace, values: np.ndarray) -> np.ndarra
     without the true 3.5 ms unit, its damping in eta0 (0.44 against 0.041), true unit 2 split in two; 47-136
     noise variances of chi^2 above the fit started at the truth, which one such start reaches. None without a
     redundant pair or with eta0 fixed."""
-    cols = _unit_columns(space)
+    cols = unit_columns(space)
     if cols is None or "eta0" not in space.free:
         return np.empty((0, len(space.free)))
     t_lo, t_hi = space.lower[cols[1]], space.upper[cols[1]]
