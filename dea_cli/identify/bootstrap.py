@@ -25,15 +25,15 @@ from ..model.simulate import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import (
     DETERMINED_WIDTH,
-    INFORMATIVE_SHARE,
     Z95,
     Combination,
+    CombinationInterval,
     Uncertainty,
-    _catalogue,
-    _derivative,
     _natural_scale,
+    determined_combinations,
+    informative,
 )
-from .race import SPARE_STARTS, noise_floor, noise_sigma, refine_from_starts
+from .race import noise_floor, noise_sigma, refine_from_starts, split_starts
 from .rearrange import unit_columns
 from .refined import record_intervals
 from .search import Identification, SearchOptions
@@ -178,32 +178,19 @@ def _interval(th: np.ndarray, samples: np.ndarray, kind: BootstrapKind) -> tuple
     return th - Z95 * sd, th + Z95 * sd
 
 
-def _combinations(
-    space: ParameterSpace, values: np.ndarray, samples: np.ndarray, det: np.ndarray, kind: BootstrapKind
-) -> list[Combination]:
-    """The catalogue combinations with a part not determined, carrying at least :data:`INFORMATIVE_SHARE` of the
-    combination's sensitivity (its gradient in natural units, as :func:`.intervals.uncertainty` judges them), that the
-    replicates determine (log half-width within one); the tightest per set of such parts."""
-    open_ = {n for n, d in zip(space.free, det) if not d}
-    th, scale = space.to_theta(values), _natural_scale(space, values)
-    found: list[tuple[float, frozenset[str], Combination]] = []
-    for name, parts, f in _catalogue(space):
-        und = frozenset(open_ & set(parts))
-        f0 = f(space.values(values))
+def _replicates_interval(space: ParameterSpace, samples: np.ndarray, kind: BootstrapKind) -> CombinationInterval:
+    """A combination's interval from its values on the replicates (``kind``), on a log scale."""
+
+    def make(
+        name: str, parts: tuple[str, ...], f: Callable[[dict[str, float]], float], f0: float, grad: np.ndarray
+    ) -> tuple[float, Combination] | None:
         fb = np.array([f(space.values(s)) for s in samples])
-        if not und or not f0 > 0 or not np.all(fb > 0):
-            continue
-        g = np.array([_derivative(space, th, f, j) if n in parts else 0.0 for j, n in enumerate(space.free)]) * scale
-        if np.linalg.norm(g[[n in und for n in space.free]]) < INFORMATIVE_SHARE * np.linalg.norm(g):
-            continue  # the determined parts carry it (e.g. eta0 + eta3 with eta3 = 13 and eta0 = 0.08)
+        if not np.all(fb > 0):
+            return None
         lo, hi = _interval(np.log(f0), np.log(fb)[:, None], kind)
-        hw = float(hi[0] - lo[0]) / 2
-        if hw <= DETERMINED_WIDTH:
-            found.append((hw, und, Combination(name, parts, f0, float(np.exp(lo[0])), float(np.exp(hi[0])))))
-    out: dict[frozenset[str], Combination] = {}
-    for _, und, c in sorted(found, key=lambda x: x[0]):
-        out.setdefault(und, c)
-    return list(out.values())
+        return float(hi[0] - lo[0]) / 2, Combination(name, parts, f0, float(np.exp(lo[0])), float(np.exp(hi[0])))
+
+    return make
 
 
 def bootstrap_intervals(
@@ -231,7 +218,7 @@ def bootstrap_intervals(
     lo = np.where(det, space.from_theta(lo_t), np.nan)
     hi = np.where(det, space.from_theta(hi_t), np.nan)
     rel_se = np.std(samples, axis=0, ddof=1) / scale
-    combos = _combinations(space, v, kept, det, kind)
+    combos = informative(determined_combinations(space, v, _replicates_interval(space, kept, kind)), space, det, scale)
     dropped = (
         f"; {len(reps.values) - len(kept)} that ended in another basin dropped" if len(kept) < len(reps.values) else ""
     )
@@ -255,8 +242,8 @@ def with_bootstrap(
     if res.fit is None or res.unc is None or res.interrupted or replicates < 2:
         return res
     exps = [r for r in res.records if r.role == "fit"]
-    used = options.refine_starts + SPARE_STARTS
-    starts, spare = np.split(res.trial_params[:used], [options.refine_starts])
+    starts, spare = split_starts(res.trial_params, options.refine_starts)
+    used = len(starts) + len(spare)
     varied = res.trial_params[used : used + replicates] if VARIED_STARTS else None
     with one_blas_thread():
         reps = bootstrap_replicates(

@@ -31,7 +31,7 @@ from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
-from .race import SPARE_STARTS, floor_ratio, refine_from_starts
+from .race import floor_ratio, refine_from_starts, split_starts
 from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
 
@@ -294,7 +294,7 @@ def identify_records(
         params = np.array([[t.params[n] for n in space.free] for t in done])
         t1, fit, floor = time.perf_counter(), None, float("nan")
         if not interrupted and options.refine_starts > 0:
-            starts, spare = np.split(params[: options.refine_starts + SPARE_STARTS], [options.refine_starts])
+            starts, spare = split_starts(params, options.refine_starts)
             ref = refine_from_starts(space, fit_exps, starts, options.refine_max_nfev, stage, spare)
             fit, interrupted, floor = ref.fit, ref.interrupted, ref.noise_floor
         t2 = time.perf_counter()
