@@ -92,8 +92,9 @@ def test_bootstrap_lies_between_the_jacobians_limits_and_leaves_open_what_the_re
         assert 0.5 * alone[i] < u.rel_se[j] < 1.5 * linear.rel_se[j], (u.names[j], alone[i], u.rel_se[j])
     for name, lo, hi, d, t in zip(u.names, u.low95, u.high95, u.determined, truth):
         assert (lo <= t <= hi) if d else (np.isnan(lo) and np.isnan(hi)), name
+    assert u.combinations == linear.combinations  # the linearization's, interval and all
     combo = {c.name: c for c in u.combinations}
-    assert "k2 + k3" in combo  # the sum is known to a few percent (eight replicates make a rough 95 % interval)
+    assert "k2 + k3" in combo  # the sum is known to a few percent
     c = combo["k2 + k3"]
     assert c.value == pytest.approx(240.0, rel=0.01) and c.low95 <= c.value <= c.high95 and c.high95 / c.low95 < 1.2
 

@@ -5,9 +5,12 @@ The identified model's predictions of the fitted records, plus white Gaussian no
 again by the same race as the records were (:func:`.race.refine_from_starts`), from a search trial of its own with
 the fit's starts as spares (:data:`VARIED_STARTS`), not from the fit itself (refits warm-started at the fit stay in
 the sloppy valleys they start in: 31 % coverage on the conical twin; refits that share the fit's starts, 78 %).
-The spread of the replicates' values in theta gives each parameter its 95 % interval (:data:`BOOTSTRAP_KIND`), and
-a parameter whose interval spans more than a natural unit either way (a factor e for a log parameter), or that the
-linearization finds open (:mod:`.intervals`), is not determined. The cost is about one refinement per replicate.
+A replicate whose refit ends above the loss the fit leaves on it (beyond the chi-square depth of
+:func:`depth_slack`) ended in another basin and is dropped; the others' units are matched back to the fit's
+(:func:`matched_units`: the tau bands overlap). The spread of the replicates' values in theta gives each parameter its
+95 % interval (:data:`BOOTSTRAP_KIND`), and a parameter whose interval spans more than a natural unit either way (a
+factor e for a log parameter), or that the linearization finds open (:mod:`.intervals`), is not determined; the
+determined combinations are the linearization's. The cost is about one refinement per replicate.
 """
 
 from __future__ import annotations
@@ -23,16 +26,7 @@ from scipy.stats import chi2
 
 from ..model.simulate import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
-from .intervals import (
-    DETERMINED_WIDTH,
-    Z95,
-    Combination,
-    CombinationInterval,
-    Uncertainty,
-    _natural_scale,
-    determined_combinations,
-    informative,
-)
+from .intervals import DETERMINED_WIDTH, Z95, Uncertainty, _natural_scale
 from .race import noise_floor, noise_sigma, refine_from_starts, split_starts
 from .rearrange import unit_columns
 from .refined import record_intervals
@@ -178,26 +172,15 @@ def _interval(th: np.ndarray, samples: np.ndarray, kind: BootstrapKind) -> tuple
     return th - Z95 * sd, th + Z95 * sd
 
 
-def _replicates_interval(space: ParameterSpace, samples: np.ndarray, kind: BootstrapKind) -> CombinationInterval:
-    """A combination's interval from its values on the replicates (``kind``), on a log scale."""
-
-    def make(
-        name: str, parts: tuple[str, ...], f: Callable[[dict[str, float]], float], f0: float, grad: np.ndarray
-    ) -> tuple[float, Combination] | None:
-        fb = np.array([f(space.values(s)) for s in samples])
-        if not np.all(fb > 0):
-            return None
-        lo, hi = _interval(np.log(f0), np.log(fb)[:, None], kind)
-        return float(hi[0] - lo[0]) / 2, Combination(name, parts, f0, float(np.exp(lo[0])), float(np.exp(hi[0])))
-
-    return make
-
-
 def bootstrap_intervals(
     space: ParameterSpace, fit: Fit, linear: Uncertainty, reps: Replicates, kind: BootstrapKind = BOOTSTRAP_KIND
 ) -> Uncertainty:
-    """``linear`` (the linearized uncertainty of ``fit``: its open directions and effects kept) with each parameter's
-    interval and standard error from the replicates. A parameter is determined when both say so: replicates refined
+    """``linear`` (the linearized uncertainty of ``fit``: its open directions, effects and determined combinations kept)
+    with each parameter's interval and standard error from the replicates. The combinations stay the linearization's:
+    the replicates' spread of a combination with a part the records leave open is the spread about the fit, whose own
+    place along that valley is where the search left it (conical twin, 10 fits: the replicates' intervals of the
+    combinations held the truth in 31 of 53, the linearized ones in 20 of 21). A parameter is determined when both
+    say so: replicates refined
     from the same starts do not travel a direction the records leave flat (two units with one relaxation time:
     k3 came out "determined" by 12 replicates, each ending where it started along k2 + k3 = const), which the
     Jacobian's singular values see; a parameter near a bound is never determined. Fewer than 2 replicates:
@@ -218,12 +201,11 @@ def bootstrap_intervals(
     lo = np.where(det, space.from_theta(lo_t), np.nan)
     hi = np.where(det, space.from_theta(hi_t), np.nan)
     rel_se = np.std(samples, axis=0, ddof=1) / scale
-    combos = informative(determined_combinations(space, v, _replicates_interval(space, kept, kind)), space, det, scale)
     dropped = (
         f"; {len(reps.values) - len(kept)} that ended in another basin dropped" if len(kept) < len(reps.values) else ""
     )
     return replace(
-        linear, low95=lo, high95=hi, determined=det, rel_se=rel_se, combinations=combos,
+        linear, low95=lo, high95=hi, determined=det, rel_se=rel_se,
         method=f"bootstrap ({kind}, {len(kept)} replicates{dropped})", seconds=reps.seconds, samples=kept,
     )  # fmt: skip
 

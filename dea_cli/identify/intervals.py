@@ -143,7 +143,7 @@ def uncertainty(space: ParameterSpace, experiments: Sequence[Record], fit: Fit) 
     dtheta = np.where(space.log, np.log(1.1), 0.1 * np.abs(v))
     effect = np.max(np.abs(J * scale_x[:, None]), axis=0) * dtheta
     cov_theta = cov_n * np.outer(scale, scale)
-    combos = informative(determined_combinations(space, v, linearized_interval(cov_theta)), space, det, scale)
+    combos = _informative(_determined_combinations(space, v, cov_theta), space, det, scale)
     return Uncertainty(space.free, v, lo, hi, det, at_bound, near, hw / Z95, effect, open_dirs, combos)
 
 
@@ -174,12 +174,12 @@ def polish(space: ParameterSpace, experiments: Sequence[Record], fit: Fit, steps
     return Fit(space.from_theta(th), fit.loss_start, float(r @ r), J, r, nfev)
 
 
-def informative(
+def _informative(
     combos: list[tuple[Combination, np.ndarray]], space: ParameterSpace, det: np.ndarray, scale: np.ndarray
 ) -> list[Combination]:
     """The combinations that say something the parameters do not: at least one part not determined, carrying
-    at least :data:`INFORMATIVE_SHARE` of the combination's sensitivity (its gradient in natural units); the tightest
-    one per set of such parts (``combos``: tightest first)."""
+    at least 30 % of the combination's sensitivity (its gradient in natural units); the tightest one per set of
+    such parts."""
     open_ = ~np.asarray(det, dtype=bool)
     out: dict[frozenset[str], Combination] = {}
     for c, grad in combos:  # tightest first
@@ -220,33 +220,13 @@ def _catalogue(space: ParameterSpace) -> list[tuple[str, tuple[str, ...], Callab
 def combinations(space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarray) -> list[Combination]:
     """Every catalogue combination the covariance determines (95 % half-width within a factor e), with its
     interval; the tightest first."""
-    return [c for c, _ in determined_combinations(space, values, linearized_interval(cov_theta))]
+    return [c for c, _ in _determined_combinations(space, values, cov_theta)]
 
 
-CombinationInterval = Callable[
-    [str, tuple[str, ...], Callable[[dict[str, float]], float], float, np.ndarray], tuple[float, Combination] | None
-]
-"""How a combination's 95 % interval is made: from (name, parts, f, its value, its gradient in theta), the interval's
-half-width in log and the combination, or None when it cannot be made."""
-
-
-def linearized_interval(cov_theta: np.ndarray) -> CombinationInterval:
-    """A combination's interval from the parameters' covariance (theta) by its gradient, on a log scale."""
-
-    def make(
-        name: str, parts: tuple[str, ...], f: Callable[[dict[str, float]], float], f0: float, grad: np.ndarray
-    ) -> tuple[float, Combination]:
-        hw = Z95 * float(np.sqrt(max(grad @ cov_theta @ grad, 0.0))) / f0  # relative: on a log scale
-        return hw, Combination(name, parts, f0, f0 * np.exp(-hw), f0 * np.exp(hw))
-
-    return make
-
-
-def determined_combinations(
-    space: ParameterSpace, values: np.ndarray, interval: CombinationInterval
+def _determined_combinations(
+    space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarray
 ) -> list[tuple[Combination, np.ndarray]]:
-    """The catalogue combinations whose ``interval`` is within one natural unit either way (a factor e), each with
-    its gradient in theta; the tightest first."""
+    """:func:`combinations`, each with its gradient in theta."""
     d0 = space.values(values)
     th = space.to_theta(values)
     found = []
@@ -255,7 +235,8 @@ def determined_combinations(
         if not f0 > 0:
             continue
         grad = np.array([_derivative(space, th, f, j) if n in parts else 0.0 for j, n in enumerate(space.free)])
-        made = interval(name, parts, f, f0, grad)
-        if made is not None and made[0] <= DETERMINED_WIDTH:
-            found.append((made[0], made[1], grad))
+        sd = float(np.sqrt(max(grad @ cov_theta @ grad, 0.0))) / f0  # relative: on a log scale
+        if Z95 * sd <= DETERMINED_WIDTH:
+            c = Combination(name, parts, f0, f0 * np.exp(-Z95 * sd), f0 * np.exp(Z95 * sd))
+            found.append((sd, c, grad))
     return [(c, g) for _, c, g in sorted(found, key=lambda x: x[0])]
