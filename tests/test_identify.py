@@ -22,6 +22,7 @@ from dea_cli.model.simulate import simulate_states
 from dea_cli.signals.metrics import cross_coupling_errors, prediction_errors
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_space
+from dea_cli.workflows.structure import judged_error
 
 TS = 1e-3
 QUICK = [
@@ -333,6 +334,26 @@ def test_ctrl_c_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
     with h5py.File(tmp_path / "id.h5") as f:
         assert 32 <= f["identify/x/trial_loss"].shape[0] < 64
         assert np.isfinite(f["identify/x"].attrs["search_loss"])
+
+
+def test_structure_is_judged_on_the_held_out_records_within_the_fitted_time_span() -> None:
+    """A held-out record longer than the longest fitted one (the 150 s sweep beside 30 s sinusoids) is not part of
+    the score: it also measures creep the fitted records leave open; with only such records, they are all it has."""
+
+    def rec(role: str, seconds: float) -> Record:
+        n = int(seconds / 1e-3)
+        return Record(f"{role}{seconds}", np.zeros(n), np.zeros(n), 1e-3, role)
+
+    records = [
+        rec("fit", 30.0),
+        rec("fit", 10.0),
+        rec("validation", 10.0),
+        rec("validation", 30.0),
+        rec("validation", 150.0),
+    ]
+    errors = [{"role": r.role, "e_rms": e} for r, e in zip(records, [0.1, 0.1, 1.0, 2.0, 30.0])]
+    assert judged_error(records, errors) == pytest.approx(1.5)
+    assert judged_error(records[:2] + records[4:], errors[:2] + errors[4:]) == pytest.approx(30.0)
 
 
 def test_structure_auto_tries_1_to_6_units_and_keeps_the_best_held_out(tmp_path: Path) -> None:

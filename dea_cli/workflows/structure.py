@@ -1,7 +1,8 @@
 """`identify.structure: auto` for one axis of a case: the candidate structures (1 to MAX_UNITS units, and beside the
 best of them a second mode when `identify.bounds.second_mode` is given, cubic stiffening when `identify.bounds.cubic`
 is, hysteresis when `identify.bounds.hysteresis` is, and all of them together), each identified in a study of its
-own, judged by penalized held-out error (:mod:`dea_cli.identify.structure`)."""
+own, judged by penalized held-out error (:func:`judged_error`: of the held-out records within the fitted records'
+time span; :mod:`dea_cli.identify.structure`)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from ..identify.space import HYSTERESIS_NAMES
 from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
 from ..model import SCALAR_NAMES
 
-__all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "nested_starts"]
+__all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "judged_error", "nested_starts"]
 
 TERM_LABELS = {"second_mode": "a second mode", "cubic": "cubic stiffening", "hysteresis": "hysteresis"}
 """The terms beyond eq. (4) that structure selection may add, as the progress names them."""
@@ -43,6 +44,19 @@ def nested_starts(space: ParameterSpace, results: Sequence[Identification]) -> t
         if contained and all(n in d for n in space.free):
             out.append({n: float(np.clip(d[n], lo, hi)) for n, lo, hi in zip(space.free, space.lower, space.upper)})
     return tuple(out)
+
+
+def judged_error(records: Sequence[Record], errors: Sequence[dict[str, float]]) -> float:
+    """The mean e_rms of the held-out records no longer than the longest fitted one (of all held-out records when
+    none is): a longer record (the eq. (31) sweep, 150 s against 30 s) also measures the creep beyond the fitted
+    records' time span, where they leave p and the slow units open, so its error says where the search left them,
+    not which structure is right (`paper` 2-DOF Y: the hysteresis candidate 0.41 / 0.57% at 0.5 / 2 Hz, eq. (4)
+    3.6 / 2.8%, but the sweep's prediction drifting 30% of its range off over 150 s for the one and 14% for the
+    other, each with p at the bottom of its bounds)."""
+    longest = max((len(r.x) * r.Ts for r in records if r.role == "fit"), default=np.inf)
+    held = [(len(r.x) * r.Ts <= longest, e["e_rms"]) for r, e in zip(records, errors) if r.role != "fit"]
+    within = [e for ok, e in held if ok]
+    return float(np.mean(within or [e for _, e in held]))
 
 
 def auto_structure(
@@ -78,7 +92,7 @@ def auto_structure(
         return identify_records(space, records, opts, progress=progress, stage=stage)
 
     def held_out(r: Identification) -> float:
-        return float(np.mean([e["e_rms"] for e in r.errors if e["role"] != "fit"]))
+        return judged_error(r.records, r.errors)
 
     results = [candidate(n) for n in range(1, MAX_UNITS + 1)]
     held = [held_out(r) for r in results]
