@@ -47,39 +47,47 @@ def one_blas_thread() -> AbstractContextManager[Any]:
     return _blas().limit(limits=1, user_api="blas")
 
 
-def _phi_columns(X: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``expm(X)`` and ``[phi_1(X) w, phi_2(X) w, phi_3(X) w]`` from one augmented exponential."""
-    n = X.shape[0]
-    M = np.zeros((n + 3, n + 3))
-    M[:n, :n] = X
-    M[:n, n] = w
-    M[n, n + 1] = 1.0
-    M[n + 1, n + 2] = 1.0
-    E = expm(M)
-    return E[:n, :n], E[:n, n : n + 3]
+def _augmented(X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The matrices (..., n + 3, n + 3) whose exponential holds ``expm(X)`` and ``[phi_1(X) w, phi_2(X) w,
+    phi_3(X) w]`` (``X`` (..., n, n), ``w`` (..., n))."""
+    n = X.shape[-1]
+    M = np.zeros((*X.shape[:-2], n + 3, n + 3))
+    M[..., :n, :n] = X
+    M[..., :n, n] = w
+    M[..., n, n + 1] = 1.0
+    M[..., n + 1, n + 2] = 1.0
+    return M
 
 
 def zero_order_hold(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """``(e^{hA}, h phi_1(hA) B)``: the exact map over one step h of ``y' = A y + B f`` with f held."""
-    E, phi = _phi_columns(A * h, B * h)
-    return E, phi[:, 0]
+    n = A.shape[0]
+    E = expm(_augmented(A * h, B * h))
+    return E[:n, :n], E[:n, n]
 
 
 def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
     """Flat ETDRK4 coefficients of one parameter set for step ``h`` (see :func:`_step` for the layout)."""
-    A = params.linear_matrix()
-    ns = A.shape[0]
-    B = np.zeros(ns)
-    B[1] = 1.0 / params.m
-    E, phi = _phi_columns(A * h, B * h)  # phi[:, k-1] = h phi_k(hA) B
-    E2, phi_half = _phi_columns(A * h / 2, B * h / 2)
-    q2 = phi_half[:, 0]  # (h/2) phi_1(hA/2) B
-    F1 = phi[:, 0] - 3 * phi[:, 1] + 4 * phi[:, 2]
-    F2 = phi[:, 1] - 2 * phi[:, 2]
-    F3 = -phi[:, 1] + 4 * phi[:, 2]
-    hk, hy = params.hysteresis or (0.0, 1.0)
-    force = [params.a, params.b, params.c, params.q, params.cubic, hk, hy]
-    return np.concatenate([E.ravel(), E2[0], [q2[0], E2[0] @ q2], F1, F2, F3, force])
+    return _etd_batch([params], h)[0]
+
+
+def _etd_batch(models: Sequence[ModelParameters], h: float) -> np.ndarray:
+    """:func:`etd_coefficients` of many parameter sets with the same states, (sets, length): the augmented
+    exponentials of every set at h and h / 2 in one stacked ``expm`` call (0.4-0.5x the time of one call per set
+    for a Jacobian's 15 sets)."""
+    A = np.stack([mp.linear_matrix() for mp in models])  # (S, n, n)
+    S, n, _ = A.shape
+    B = np.zeros((S, n))
+    B[:, 1] = [1.0 / mp.m for mp in models]
+    E = expm(np.concatenate([_augmented(A * h, B * h), _augmented(A * h / 2, B * h / 2)]))
+    Ef, phi = E[:S, :n, :n], E[:S, :n, n : n + 3]  # phi[..., k-1] = h phi_k(hA) B
+    E2, q2 = E[S:, :n, :n], E[S:, :n, n]  # q2 = (h/2) phi_1(hA/2) B
+    F1 = phi[..., 0] - 3 * phi[..., 1] + 4 * phi[..., 2]
+    F2 = phi[..., 1] - 2 * phi[..., 2]
+    F3 = -phi[..., 1] + 4 * phi[..., 2]
+    force = np.array([[mp.a, mp.b, mp.c, mp.q, mp.cubic, *(mp.hysteresis or (0.0, 1.0))] for mp in models])
+    e2q = np.sum(E2[:, 0] * q2, axis=1)
+    return np.concatenate([Ef.reshape(S, -1), E2[:, 0], q2[:, :1], e2q[:, None], F1, F2, F3, force], axis=1)
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
@@ -260,7 +268,7 @@ def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarr
     if len(states) != 1:
         raise ValueError(f"all parameter sets need the same states (units, second mode), got {sorted(states)}")
     with one_blas_thread():
-        return np.ascontiguousarray(np.stack([etd_coefficients(mp, Ts) for mp in models]))
+        return np.ascontiguousarray(_etd_batch(models, Ts))
 
 
 def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: int) -> list[np.ndarray]:
