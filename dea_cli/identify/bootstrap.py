@@ -38,6 +38,8 @@ __all__ = [
     "Replicates",
     "bootstrap_intervals",
     "bootstrap_replicates",
+    "depth_slack",
+    "matched_units",
     "with_bootstrap",
 ]
 
@@ -180,11 +182,11 @@ def bootstrap_intervals(
     the replicates' spread of a combination with a part the records leave open is the spread about the fit, whose own
     place along that valley is where the search left it (conical twin, 10 fits: the replicates' intervals of the
     combinations held the truth in 31 of 53, the linearized ones in 20 of 21). A parameter is determined when both
-    say so: replicates refined
-    from the same starts do not travel a direction the records leave flat (two units with one relaxation time:
-    k3 came out "determined" by 12 replicates, each ending where it started along k2 + k3 = const), which the
-    Jacobian's singular values see; a parameter near a bound is never determined. Fewer than 2 replicates:
-    ``linear`` as it is."""
+    say so: replicates refined from the same starts do not travel a direction the records leave flat (two units
+    with one relaxation time: k3 came out "determined" by 12 replicates, each ending where it started along
+    k2 + k3 = const), which the Jacobian's singular values see; a parameter near a bound is never determined. Only
+    the :attr:`Replicates.kept` replicates count, their units matched to the fit's (:func:`matched_units`); fewer
+    than 2: ``linear`` as it is."""
     v = np.asarray(fit.free_values, dtype=float)
     kept = matched_units(space, v, reps.values[reps.kept])
     if len(kept) < 2:
