@@ -79,8 +79,9 @@ def test_packaged_case_loads(case: str) -> None:
     assert c.name == case
     assert len(c.axes) == (2 if case == "2dof" else 1)
     assert c.plant.profile == "twin"
-    # a loaded case dumps to YAML that loads back to the same config
-    assert CaseConfig.model_validate(yaml.safe_load(c.to_yaml())) == c
+    # a loaded case dumps to YAML that loads back to the same config, without empty sections of terms beyond eq. (4)
+    dumped = yaml.safe_load(c.to_yaml())
+    assert CaseConfig.model_validate(dumped) == c and all("beyond_eq4" not in a for a in dumped["axes"])
 
 
 def test_top_level_configs_are_the_packaged_ones() -> None:

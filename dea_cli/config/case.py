@@ -215,7 +215,12 @@ class CaseConfig(Strict):
         return self.name if len(self.axes) == 1 else f"{self.name}_{axis.name}"
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+        """The config as YAML (an axis without terms beyond eq. (4) written without its empty ``beyond_eq4``)."""
+        data = self.model_dump(mode="json")
+        for a in data["axes"]:
+            if a.get("beyond_eq4") is None:
+                a.pop("beyond_eq4", None)
+        return yaml.safe_dump(data, sort_keys=False)
 
     @classmethod
     def from_yaml(cls, text: str, source: str) -> CaseConfig:
