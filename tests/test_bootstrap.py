@@ -79,7 +79,7 @@ def test_bootstrap_lies_between_the_jacobians_limits_and_leaves_open_what_the_re
     reps = bootstrap_replicates(space, recs, fit, truth[None], None, 60, 8, seed=0, varied=varied)
     assert len(reps.values) == 8 and not reps.cut_short and reps.seconds > 0 and np.all(reps.kept)
     u = bootstrap_intervals(space, fit, linear, reps)
-    assert u.method == "bootstrap (percentile, 8 replicates)" and u.samples is not None
+    assert u.method == "bootstrap (hull, 8 replicates)" and u.samples is not None
     det = dict(zip(u.names, u.determined))
     assert det["p"] and det["c"] and not det["k2"] and not det["k3"]
     held = [u.names.index(n) for n in ("p", "c", "k4", "tau4")]
@@ -149,8 +149,8 @@ def test_cli_bootstrap_intervals_in_the_output_and_the_run_file(tmp_path: Path) 
     res = CliRunner().invoke(app, [*args, *boot, "--out", str(tmp_path / "b.h5")])
     assert res.exit_code == 0, res.output
     text = " ".join(res.output.split())
-    assert "bootstrap (percentile, 3 replicates)" in text and "intervals " in text
+    assert "bootstrap (hull, 3 replicates)" in text and "intervals " in text
     with h5py.File(tmp_path / "b.h5") as f:
         g = f["identify/x"]
-        assert g.attrs["intervals_method"] == "bootstrap (percentile, 3 replicates)"
+        assert g.attrs["intervals_method"] == "bootstrap (hull, 3 replicates)"
         assert g["bootstrap_values"].shape == (3, len(g.attrs["param_names"]))

@@ -366,7 +366,7 @@ def test_bootstrap_intervals_replace_the_studys_linearized_ones(fast_dir: Path, 
     )
     _, exps = _exps(data)
     res = identify_axis(case, 0, exps, trials=8, storage=storage, study_name="b")
-    assert res.unc is not None and res.unc.method == "bootstrap (percentile, 2 replicates)" and res.unc.seconds > 0
+    assert res.unc is not None and res.unc.method == "bootstrap (hull, 2 replicates)" and res.unc.seconds > 0
     attrs = optuna.load_study(study_name="b", storage=storage).user_attrs
     assert attrs["intervals_method"] == res.unc.method
     expected = {

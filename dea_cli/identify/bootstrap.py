@@ -8,9 +8,10 @@ the sloppy valleys they start in: 31 % coverage on the conical twin; refits that
 A replicate whose refit ends above the loss the fit leaves on it (beyond the chi-square depth of
 :func:`depth_slack`) ended in another basin and is dropped; the others' units are matched back to the fit's
 (:func:`matched_units`: the tau bands overlap). The spread of the replicates' values in theta gives each parameter its
-95 % interval (:data:`BOOTSTRAP_KIND`), and a parameter whose interval spans more than a natural unit either way (a
-factor e for a log parameter), or that the linearization finds open (:mod:`.intervals`), is not determined; the
-determined combinations are the linearization's. The cost is about one refinement per replicate.
+95 % interval (:data:`BOOTSTRAP_KIND`: their reflected quantiles joined with the linearized interval), and a
+parameter whose interval spans more than a natural unit either way (a factor e for a log parameter), or that the
+linearization finds open (:mod:`.intervals`), is not determined; the determined combinations are the linearization's.
+The cost is about one refinement per replicate.
 """
 
 from __future__ import annotations
@@ -44,11 +45,13 @@ __all__ = [
 ]
 
 BootstrapKind = Literal["percentile", "basic", "normal", "hull"]
-BOOTSTRAP_KIND: BootstrapKind = "percentile"
+BOOTSTRAP_KIND: BootstrapKind = "hull"
 """How the replicates make an interval (chosen by coverage, bench/bench_intervals.py): ``percentile`` takes their
 2.5-97.5 % quantiles; ``basic`` reflects them about the fit (corrects a shift of the estimator, to first order);
 ``normal``: the fit +- 1.96 standard deviations of the replicates; ``hull``: the smallest interval holding both the
-``basic`` one and the linearized one."""
+``basic`` one and the linearized one. Measured on the same twin fits (10 seeds, 20 replicates), conical / planar:
+hull 98 % of 62 / 91 % of 32, percentile 97 / 84 %, normal 95 / 88 %, basic 65 / 59 % (linearized 97 % of 64 /
+94 % of 62): the only kind at or above 85 % on both."""
 
 VARIED_STARTS = True
 """Each replicate refined from a trial of the search of its own (the next best after those the fit used), the fit's
