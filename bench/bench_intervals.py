@@ -69,7 +69,7 @@ def one_seed(job: tuple[str, int, list[str], bool, bool]) -> list[dict]:
         kinds = {"": u}
         if u.samples is not None and res.fit is not None:
             n = len(u.samples)  # the kept ones
-            reps = Replicates(u.samples, np.zeros(n), 1.0, np.ones(n), 0.0, u.seconds, n)
+            reps = Replicates(u.samples, np.ones(n), 0.0, u.seconds, n)
             linear = uncertainty(res.space, [r for r in res.records if r.role == "fit"], res.fit)
             kinds = {"linearized: ": linear}
             kinds |= {f"bootstrap {k}: ": bootstrap_intervals(res.space, res.fit, linear, reps, k) for k in KINDS}

@@ -118,9 +118,7 @@ def test_replicates_with_the_units_in_each_others_bands_are_matched_back_and_tho
     n_samples = sum(len(r.x) for r in recs)
     slack = depth_slack(len(free), n_samples)
     assert slack == pytest.approx(chi2.ppf(0.95, len(free)) / n_samples)
-    reps = Replicates(
-        np.stack([swapped, fast, fast]), np.ones(3), 1.0, np.array([0.9998, 1.0, 1.0 + 2 * slack]), slack, 1.0, 3
-    )
+    reps = Replicates(np.stack([swapped, fast, fast]), np.array([0.9998, 1.0, 1.0 + 2 * slack]), slack, 1.0, 3)
     assert reps.kept.tolist() == [True, True, False]
 
 

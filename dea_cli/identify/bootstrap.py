@@ -28,7 +28,7 @@ from scipy.stats import chi2
 from ..model.simulate import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import DETERMINED_WIDTH, Z95, Uncertainty, _natural_scale
-from .race import noise_floor, noise_sigma, refine_from_starts, split_starts
+from .race import noise_sigma, refine_from_starts, split_starts
 from .rearrange import unit_columns
 from .refined import record_intervals
 from .search import Identification, SearchOptions
@@ -61,14 +61,11 @@ flat, and their spread there is the optimizer's, not the data's."""
 
 @dataclass(frozen=True)
 class Replicates:
-    """The free values identified on each replicate of the records (replicates, free), each one's loss over its
-    records' noise floor (:func:`.race.noise_floor`) and over the loss the model that made it (the fit) leaves on it,
-    how far above the latter a refit may end (:func:`depth_slack`), the fit's floor ratio, the time, and how many were
-    asked for."""
+    """The free values identified on each replicate of the records (replicates, free), each one's loss over the loss
+    the model that made it (the fit) leaves on it, how far above that a refit may end (:func:`depth_slack`), the time,
+    and how many were asked for."""
 
     values: np.ndarray
-    floor_ratios: np.ndarray
-    fit_ratio: float
     truth_ratios: np.ndarray
     slack: float
     seconds: float
@@ -121,7 +118,7 @@ def bootstrap_replicates(
     ``starts`` (and ``spare``) as the fit was, or with ``varied`` (rows: points, e.g. the search's next trials)
     from ``varied[i % len(varied)]`` alone, ``starts`` its spare ones; a Ctrl-C keeps the ones done (``cut_short``)."""
     t0 = time.perf_counter()
-    vals, ratios, truth = [], [], []
+    vals, truth = [], []
     try:
         for i in range(replicates):
             recs = replicate_records(space, exps, fit.free_values, np.random.default_rng([seed, i]))
@@ -132,20 +129,14 @@ def bootstrap_replicates(
             if ref.fit is None:  # interrupted within the refinement
                 break
             vals.append(ref.fit.free_values)
-            ratios.append(ref.fit.loss / ref.noise_floor if ref.noise_floor > 0 else np.inf)
             truth.append(ref.fit.loss / float(loss(space, recs, fit.free_values[None])[0]))
             if stage:
                 stage(f"bootstrap replicate {i + 1} of {replicates}")
     except KeyboardInterrupt:
         pass  # the replicates done are kept; cut_short says the rest is missing
-    floor = noise_floor(exps)
-    fit_ratio = fit.loss / floor if floor > 0 else np.inf
     values = np.reshape(vals, (-1, len(space.free)))
     slack = depth_slack(len(space.free), sum(len(r.x) for r in exps))
-    return Replicates(
-        values, np.asarray(ratios, dtype=float), fit_ratio, np.asarray(truth, dtype=float), slack,
-        time.perf_counter() - t0, replicates,
-    )  # fmt: skip
+    return Replicates(values, np.asarray(truth, dtype=float), slack, time.perf_counter() - t0, replicates)
 
 
 def matched_units(space: ParameterSpace, fit_values: np.ndarray, samples: np.ndarray) -> np.ndarray:
