@@ -47,15 +47,6 @@ FAR_ABOVE = 2.0
 on the planar twin: 7447x) has the next trials of the search raced too (``spare`` starts)."""
 SPARE_STARTS = 2
 """How many of the next trials the search offers as ``spare`` starts."""
-
-
-def split_starts(trials: np.ndarray, refine_starts: int) -> tuple[np.ndarray, np.ndarray]:
-    """The search's trials (rows, best first) as the starts a refinement races (the best ``refine_starts``) and its
-    spare ones (the next :data:`SPARE_STARTS`)."""
-    starts, spare = np.split(trials[: refine_starts + SPARE_STARTS], [refine_starts])
-    return starts, spare
-
-
 REARRANGED_STARTS = 6
 """After every start, a fit still above the floor races at most this many of its unit rearrangements
 (:func:`.rearrange.unit_rearrangements`, lowest loss first) until one reaches the floor."""
@@ -65,6 +56,13 @@ FAST_UNIT = "a fast unit for eta0's damping"
 """The stage of a fit at the floor offered :func:`.rearrange.damping_to_fast_unit`: always refined in full (from the
 conical fits of that basin the coarse race stalls 330 noise variances above the fit; on every sample it ends 47
 below, at the truth's optimum)."""
+
+
+def split_starts(trials: np.ndarray, refine_starts: int) -> tuple[np.ndarray, np.ndarray]:
+    """The search's trials (rows, best first) as the starts a refinement races (the best ``refine_starts``) and its
+    spare ones (the next :data:`SPARE_STARTS`)."""
+    starts, spare = np.split(trials[: refine_starts + SPARE_STARTS], [refine_starts])
+    return starts, spare
 
 
 def noise_sigma(record: Record) -> float:
