@@ -1,4 +1,4 @@
-"""Calibrate the `paper` plant profile (issue 11): search the magnitudes of the effects eq. (4) lacks so that the
+"""Calibrate the `paper` plant profile: search the magnitudes of the effects eq. (4) lacks so that the
 simulated actuators are as far from eq. (4) as the paper's real ones, then verify with `dea`'s own pipeline.
 
 Per case an optuna study (TPE, seeded) searches relative magnitudes, shared by the axes of a case:
@@ -13,10 +13,15 @@ Per case an optuna study (TPE, seeded) searches relative magnitudes, shared by t
   conical only: the second mode near 3 Hz of Fig. 6B (frequency, damping, mass ratio).
 stroke is eq. (4)'s static displacement at the sinusoid's peak voltage, p the axis's linear stiffness.
 
+Every magnitude is searched within a physically stated range (RANGES: the range and where it comes from), written
+beside the values in the configs.
+
 Objective (a fast proxy of the identification): the records `dea identify` fits, recorded on the candidate
 plant; eq. (4) refined by least squares from the config's model (the pipeline's own refinement); Table II
-e_rms of that fit and the open loop of `dea control` (Tables IV / V), as squared log-ratios to the paper's
-over their target band's half-width; for the conical DEA also the sweep's resonances against Fig. 6B.
+e_rms of that fit, the open loop of `dea control` and the paper's law (the config's selected EERLSMC gains,
+built on that refined model) in closed loop (Tables IV / V), as squared log-ratios to the paper's over their
+target band's half-width; for the conical DEA also the sweep's resonances against Fig. 6B. The open and closed
+loop weigh more than Table II, which also measures the authors' optimizer.
 
 Verification (always, for the written or packaged magnitudes): the full `dea identify` (Bayesian search
 and refinement, packaged settings), `dea control`'s open loop and the eq. (31) sweep, with the targets of
@@ -30,6 +35,7 @@ Run:  python bench/calibrate_paper.py                    # verify the packaged `
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import multiprocessing as mp
 import re
@@ -47,6 +53,9 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.equations import static_equilibrium
 from dea_cli.report.calibration import (
     BANDS,
+    CLOSED_LOOP,
+    IDENTIFIED,
+    IDENTIFIED_WIDE,
     CalibrationCell,
     calibration_cells,
     calibration_checks,
@@ -55,7 +64,7 @@ from dea_cli.report.calibration import (
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.control import run_control
-from dea_cli.workflows.identify import identify_plans, parameter_space, run_identify
+from dea_cli.workflows.identify import identify_plans, model_section, parameter_space, run_identify
 
 CASES = ("planar", "conical", "mes", "2dof")
 CONFIGS = Path(__file__).resolve().parent.parent / "dea_cli" / "configs"
@@ -65,6 +74,33 @@ ABOUT = (
     "  # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'"
 )
 PROXY_SWEEP_T = 60.0  # s: the conical proxy's sweep (the packaged one is 150 s)
+LOSS_BANDS = {**BANDS, IDENTIFIED: IDENTIFIED_WIDE}
+"""The band each kind of cell is pulled into: Table II's wide band (it also measures the authors' optimizer)."""
+WEIGHTS = {IDENTIFIED: 0.5, CLOSED_LOOP: 1.0}
+"""Cell weights in the loss (others 1): where the targets pull against each other, the loops come first."""
+
+RANGES: dict[str, tuple[float, float, bool, str]] = {
+    # name: (low, high, log scale, where the range comes from)
+    "hk": (0.05, 3.0, True, "hysteresis stiffness / p: a loop's initial slope up to a few times the linear spring"),
+    "hy": (0.003, 0.3, True, "hysteresis yield / stroke: loops from a few um to a third of the stroke wide"),
+    "ck": (0.02, 1.0, True, "creep unit k / p: up to the linear spring itself (VHB creeps by tens of %)"),
+    "tau": (3.0, 100.0, True, "creep time constant, s: seconds to minutes (VHB creep, Wissler & Mazza 2007)"),
+    "cubic": (0.0, 1.0, False, "cubic stiffening at full stroke / p: up to doubling the spring (Gent stiffening)"),
+    "lag": (
+        0.0,
+        1.0e-3,
+        False,
+        "sensor lag, s: the LK-H085 averaging over at most one 1 kHz loop sample (half its window, 0.5 ms), "
+        "plus the analog output's and the DAQ's filters",
+    ),
+    "drift": (0.0, 0.3, False, "actuation force drift with use: up to 30 % as a film warms (Plante & Dubowsky 2006)"),
+    "drift_tau": (30.0, 600.0, True, "drift time constant, s: a film warming over minutes"),
+    "f2": (1.5, 40.0, True, "second mode, Hz: the frame's or membrane's (conical: 2.5-3.5, Fig. 6B)"),
+    "z2": (0.02, 0.3, True, "second mode damping ratio: lightly to well damped elastomer modes"),
+    "m2": (0.02, 0.5, True, "second mode mass / m: up to half the end effector moving apart"),
+}
+CONICAL_F2 = (2.5, 3.5)
+"""Hz: the conical DEA's second mode, near 3 Hz (Fig. 6B)."""
 
 
 def _stroke(case: CaseConfig, i: int) -> float:
@@ -123,10 +159,12 @@ def with_paper(case: CaseConfig, paper: dict[str, dict[str, Any]]) -> CaseConfig
 
 
 def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[float] | None]:
-    """Table II cells of eq. (4) refined from the config's model, open-loop cells, and the sweep's resonances."""
+    """Table II cells of eq. (4) refined from the config's model, open-loop and paper's-law cells (the config's
+    selected EERLSMC gains on that refined model), and the sweep's resonances."""
     plans = [p for p in identify_plans(case) if p.attrs.get("role") == "fit"]
     exps = experiments_from_run(E.record(case, "identify", plans), case)
     cells: list[CalibrationCell] = []
+    data = case.model_dump(mode="json")
     for i, a in enumerate(case.axes):
         recs = [r for r in exps[a.name] if r.role == "fit"]
         space = parameter_space(case, i)
@@ -134,7 +172,9 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         preds = predictions(space, recs, fit.free_values[None])
         t2 = {float(r.frequency_hz): prediction_errors(r.x, pr[0])[1] for r, pr in zip(recs, preds)}
         cells += identified_cells(case.axis_key(a), t2)
-    cells += calibration_cells(None, run_control(case, controllers=[]).rows)
+        data["axes"][i].update(model=model_section(space.model(fit.free_values)), beyond_eq4=None)
+    refined = CaseConfig.model_validate(data)
+    cells += calibration_cells(None, run_control(case, controllers=["eerlsmc"], model=refined).rows)
     res = None
     if sweep:
         data = case.model_dump(mode="json")
@@ -148,11 +188,11 @@ def loss(cells: list[CalibrationCell], resonances: list[float] | None, targets: 
     """Squared log-ratios over the band's half-width, and ten times that again outside the band."""
     total = 0.0
     for c in cells:
-        lo, hi = BANDS[c.kind]
-        r = c.ratio if c.ratio > 0 and math.isfinite(c.ratio) else 1e-3
+        lo, hi = LOSS_BANDS[c.kind]
+        r = c.ratio if c.ratio > 0 and math.isfinite(c.ratio) else 1e3
         hw = 0.5 * math.log(hi / lo)
         outside = max(0.0, math.log(lo) - math.log(r), math.log(r) - math.log(hi))
-        total += (math.log(r) / hw) ** 2 + 10 * (outside / hw) ** 2
+        total += WEIGHTS.get(c.kind, 1.0) * ((math.log(r) / hw) ** 2 + 10 * (outside / hw) ** 2)
     if resonances is not None:
         for t in targets:
             near = min((abs(math.log(f / t)) for f in resonances), default=1.0)
@@ -160,22 +200,22 @@ def loss(cells: list[CalibrationCell], resonances: list[float] | None, targets: 
     return total / len(cells)
 
 
+def _range(name: str, conical: bool) -> tuple[float, float, bool]:
+    lo, hi, log, _why = RANGES[name]
+    return (*CONICAL_F2, log) if conical and name == "f2" else (lo, hi, log)
+
+
 def _suggest(trial: optuna.Trial, conical: bool) -> dict[str, float]:
-    th = {
-        "hk": trial.suggest_float("hk", 0.05, 3.0, log=True),
-        "hy": trial.suggest_float("hy", 0.003, 0.3, log=True),
-        "ck": trial.suggest_float("ck", 0.02, 1.0, log=True),
-        "tau": trial.suggest_float("tau", 3.0, 100.0, log=True),
-        "cubic": trial.suggest_float("cubic", 0.0, 1.0),
-        "lag": trial.suggest_float("lag", 0.0, 8e-3),
-        "drift": trial.suggest_float("drift", 0.0, 0.3),
-        "drift_tau": trial.suggest_float("drift_tau", 30.0, 600.0, log=True),
-    }
-    lo, hi = (2.5, 3.5) if conical else (1.5, 40.0)  # conical: Fig. 6B's mode near 3 Hz; others: anywhere
-    th["f2"] = trial.suggest_float("f2", lo, hi, log=True)
-    th["z2"] = trial.suggest_float("z2", 0.02, 0.3, log=True)
-    th["m2"] = trial.suggest_float("m2", 0.02, 0.5, log=True)
-    return th
+    out = {}
+    for name in RANGES:
+        lo, hi, log = _range(name, conical)
+        out[name] = trial.suggest_float(name, lo, hi, log=log)
+    return out
+
+
+def _within_ranges(th: dict[str, float], conical: bool) -> dict[str, float]:
+    """``th`` with each magnitude moved into its searched range (a start found with wider ranges)."""
+    return {k: min(max(v, _range(k, conical)[0]), _range(k, conical)[1]) for k, v in th.items()}
 
 
 START = {"hk": 0.9, "hy": 0.05, "ck": 0.2, "tau": 20.0, "cubic": 0.0, "lag": 5e-4, "drift": 0.05, "drift_tau": 120.0}
@@ -200,6 +240,7 @@ def search(name: str, trials: int, seed: int, local: bool) -> tuple[str, dict[st
         return loss(cells, res, targets)
 
     packaged = packaged_theta(base)
+    packaged = _within_ranges(packaged, conical) if packaged is not None else None
     if local and packaged is None:
         raise SystemExit(f"{name}: --local needs packaged plant.paper magnitudes to start from")
     if local:  # sigma0 in the unit cube of the (log-)transformed space
@@ -234,7 +275,14 @@ def _search(job: tuple[str, int, int, bool]) -> tuple[str, dict[str, dict[str, A
 def _yaml_block(paper: dict[str, dict[str, Any]], note: str) -> str:
     """The `plant.paper` block, indented as a key of `plant`, between the marker comments."""
     body = yaml.safe_dump({"paper": paper}, default_flow_style=None, sort_keys=False)
-    lines = [BEGIN + f" (written by bench/calibrate_paper.py: {note})", ABOUT, *("  " + ln for ln in body.splitlines())]
+    ranges = [f"  #   {k} {lo:g}-{hi:g}: {why}" for k, (lo, hi, _log, why) in RANGES.items()]
+    lines = [
+        BEGIN + f" (written by bench/calibrate_paper.py: {note})",
+        ABOUT,
+        "  # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):",
+        *ranges,
+        *("  " + ln for ln in body.splitlines()),
+    ]
     return "\n".join([*lines, END])
 
 
@@ -253,7 +301,8 @@ def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, f
     """The packaged config on profile paper through `dea`'s own identification, open loop and sweep."""
     t0 = time.perf_counter()
     case = load_case(case=name, overrides=["plant.profile=paper"])
-    cells = calibration_cells(run_identify(case), run_control(case, controllers=[]).rows)
+    report = run_identify(case)
+    cells = calibration_cells(report, run_control(case, controllers=["eerlsmc"], model=report.identified).rows)
     res_hz = E.sweep_summary(E.run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
     return name, cells, res_hz, time.perf_counter() - t0
 
@@ -280,21 +329,23 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=80)
     ap.add_argument("--local", action="store_true", help="search around the packaged magnitudes (CMA-ES)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (1: all in this one)")
     ap.add_argument("--write", action="store_true", help="write the searched magnitudes into dea_cli/configs")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    with mp.get_context("spawn").Pool(args.jobs) as pool:
+    with contextlib.ExitStack() as stack:  # --jobs 1: in this process, no pool
+        pool = stack.enter_context(mp.get_context("spawn").Pool(args.jobs)) if args.jobs > 1 else None
+        imap = pool.imap_unordered if pool is not None else map
         if args.search:
             method = "CMA-ES around the packaged magnitudes" if args.local else "TPE"
             jobs = [(n, args.trials, args.seed, args.local) for n in args.cases]
-            for name, paper, best, n in pool.imap_unordered(_search, jobs):  # each case written as it ends
+            for name, paper, best, n in imap(_search, jobs):  # each case written as it ends
                 print(f"{name}: plant.paper = {paper}", flush=True)
                 if args.write:
                     write_config(name, paper, f"optuna {method}, {n} trials, seed {args.seed}, proxy loss {best:.3f}")
             if not args.write:
                 return
-        verified = pool.map(verify, args.cases)
+        verified = list(imap(verify, args.cases))
     cells: list[CalibrationCell] = []
     resonances = None
     for name, c, res, secs in verified:

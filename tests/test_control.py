@@ -19,7 +19,7 @@ from dea_cli.control.controllers.sliding import reaching_time_bound
 from dea_cli.control.loop import run_closed_loop
 from dea_cli.control.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 from dea_cli.io.runfile import RunFileWriter, read_run
-from dea_cli.model import required_voltage
+from dea_cli.model import required_voltage, static_equilibrium
 from dea_cli.model.simulate import simulate_states
 from dea_cli.results import Run
 from dea_cli.rig import open_rig
@@ -176,6 +176,45 @@ def test_cli_control_end_to_end(tmp_path: Path) -> None:
     assert len(figs) == 2 and figs[0].endswith("_eerlsmc_x.png") and figs[1].endswith("_pid_x.png")
 
 
+def test_references_lie_in_the_range_the_actuator_reached_at_01_hz(tmp_path: Path) -> None:
+    from dea_cli.workflows.control import run_control
+    from dea_cli.workflows.references import after_first_cycle
+
+    # the paper profile's actuator is stiffer than its eq. (4) model: the model's static range is out of its reach
+    case = load_case(case="conical", overrides=["plant.profile=paper", "control.cycles=2"])
+    res = run_control(case, controllers=["eerlsmc"], frequencies=[1.0])
+    (s01,) = [s for s in res.run.of_kind("open_loop", "x") if s.attrs["frequency_hz"] == 0.1]
+    x01 = s01["x"][after_first_cycle(s01.n, 0.1, TS), 0]
+    lo, hi = res.ranges_m["x"]
+    assert (lo, hi) == (x01.min(), x01.max())
+    (seg,) = res.run.of_kind("tracking", "x")
+    C1, C2 = seg.attrs["C1"], seg.attrs["C2"]
+    span = case.control.span  # type: ignore[union-attr]
+    assert pytest.approx((lo + hi) / 2) == C2
+    assert C1 - span * (hi - lo) / 2 <= 1e-12
+    xr = seg["x_r"][:, 0]
+    assert lo <= xr.min() and xr.max() <= hi
+    model_hi = static_equilibrium(case.axes[0].model.parameters(), 5.0)
+    assert hi < 0.9 * model_hi  # it mattered: the model's range would ask more than the actuator reached
+    assert "reference_ranges_m_yaml" in res.run.attrs
+    out = CliRunner().invoke(
+        app,
+        [
+            "control",
+            "--case",
+            "conical",
+            "--freq",
+            "1",
+            "--set",
+            "control.cycles=2",
+            "--no-plot",
+            "--out",
+            str(tmp_path),
+        ],
+    )
+    assert out.exit_code == 0 and "references within the 0.1 Hz open-loop range: x 0.1" in out.output, out.output
+
+
 @pytest.mark.parametrize(
     "name", ["sine", "triangle", "chirp", "step", "circle", "butterfly", "flower", "xsine-ytriangle", "xstep-ysine"]
 )
@@ -286,10 +325,12 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
     run = read_run(next((tmp_path / "o").glob("*.h5")))
     segs = [s for s in run.segments if str(s.attrs.get("controller", "")).startswith("eerlsmc")]
     assert {s.attrs["controller"] for s in segs} == {"eerlsmc:table_iii", "eerlsmc:retuned"}
+    (open_loop,) = [r["e_rms"] for r in yaml.safe_load(run.attrs["rows_yaml"]) if r["controller"] == "open loop"]
     for seg in segs:
         err = np.sqrt(np.mean((seg.data["x"][1000:] - seg.data["x_r"][1000:]) ** 2)) / np.ptp(seg.data["x_r"])
-        # still tracks with a 20 % stiffness error (measured 4.6 % e_rms with Table III; open loop is ~10 %)
-        assert err < 0.07 and np.all(seg.data["u_sent"] <= 5.0) and np.all(seg.data["u_sent"] >= 0.0)
+        # still tracks with a 20 % stiffness error, in the range the actuator reached (measured 7.6 % e_rms with
+        # Table III, 3.7 % retuned; the open loop 11.5 %)
+        assert err < 0.75 * open_loop / 100 and np.all(seg.data["u_sent"] <= 5.0) and np.all(seg.data["u_sent"] >= 0.0)
     src.write_text(yaml.safe_dump({"axes": [{"name": "y", "model": m}]}))
     with pytest.raises(DataError, match="no model for axis x"):
         case_with_models(case, src)

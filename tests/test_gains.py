@@ -85,6 +85,26 @@ def test_robust_tuning_starts_from_table_iii_and_never_does_worse() -> None:
         assert r.table_iii[k] * SPAN[0] <= v <= r.table_iii[k] * SPAN[1]
 
 
+def test_a_tuned_set_is_used_only_if_it_does_as_well_on_the_rig() -> None:
+    from dea_cli.workflows.tune import TuneResult, _checked_on_rig, _references, _selected
+
+    over = ["control.frequencies_hz=[1.0]", "control.retuned={}", "control.gains=table_iii"]
+    case = load_case(case="planar", overrides=over)
+    rig = load_case(case="planar", overrides=[*over, "plant.profile=paper"])  # the actuator, harder than its model
+    r = tune_axis(case, 0, trials=3, seed=1, ensemble=1, rig=rig)
+    assert np.isfinite(r.rig_objective) and np.isfinite(r.rig_objective_start)
+    assert r.gains == r.table_iii if r.kept_start else r.rig_objective <= r.rig_objective_start
+    assert np.isnan(tune_axis(case, 0, trials=1, ensemble=1).rig_objective)  # no rig: not checked
+    model = _selected(case)
+    refs, base = _references(model, [1.0]), r.table_iii
+    weak = {k: v * (SPAN[1] if k == "omega" else SPAN[0]) for k, v in base.items()}  # a boundary layer 30x wider
+    for tuned, kept in ((weak, True), (base, False)):
+        res = TuneResult("x", dict(tuned), base, 0.0, 1.0, 1, 1, 0.05)
+        res = _checked_on_rig(res, rig, model, [base, weak] if not kept else [base], refs, (0.02, 10.0), "eerlsmc")
+        assert res.kept_start == kept and res.gains == base
+        assert (res.rig_objective > res.rig_objective_start) == kept
+
+
 def test_cli_tune_saves_gains_that_load_back_as_the_retuned_set(tmp_path: Path) -> None:
     res = CliRunner().invoke(
         app,

@@ -14,10 +14,13 @@ from dea_cli.cli import app
 from dea_cli.config import CASES, load_case
 from dea_cli.report.batch import BatchFile, merge_plan
 from dea_cli.report.calibration import (
+    CLOSED_LOOP,
     IDENTIFIED,
     OPEN_LOOP,
     CalibrationCell,
+    calibration_cells,
     calibration_checks,
+    closed_loop_cells,
     identified_cells,
     open_loop_cells,
     resonance_check,
@@ -75,6 +78,32 @@ def test_calibration_targets_count_cells_in_their_bands() -> None:
     out = calibration_checks(bad, [6.4])
     assert [c.ok for c in out] == [False, False, False, False]
     assert "15 of 20" in out[0].detail and "2.10x" in out[1].detail and "0.79" in out[2].detail
+
+
+def test_the_papers_law_must_hold_16_of_20_cells_and_never_lose_track() -> None:
+    ok = _cells([1.0] * 16 + [0.4, 2.5, 2.9, 0.3], CLOSED_LOOP)
+    res = calibration_checks(ok, None)
+    assert [c.ok for c in res] == [True, True], res
+    assert "16 of 20" in res[0].detail and "0 of 20 above" in res[1].detail
+    bad = calibration_checks(_cells([1.0] * 15 + [0.4, 2.5, 2.9, 0.3, 3.2], CLOSED_LOOP), None)
+    assert [c.ok for c in bad] == [False, False]
+    assert "15 of 20" in bad[0].detail and "planar 19 Hz at 3.20x" in bad[1].detail
+    assert not calibration_checks(_cells([float("nan")], CLOSED_LOOP), None)[1].ok  # a NaN cell has lost track
+
+
+def test_closed_loop_cells_are_the_result_controllers_rows_against_the_eerlsmc_column() -> None:
+    rows = [
+        ControlRow("x", "conical", 1.0, "open loop", 20.0, 16.9),
+        ControlRow("x", "conical", 1.0, "eerlsmc:table_iii", 3.0, 2.88),
+        ControlRow("x", "conical", 1.0, "eerlsmc:retuned", 1.0, 0.72),
+        ControlRow("x", "conical", 1.0, "eerlsmc_adaptive", 1.0, 0.1),
+    ]
+    cells = {c.kind: c for c in calibration_cells(None, rows)}
+    assert set(cells) == {OPEN_LOOP, CLOSED_LOOP}
+    assert cells[CLOSED_LOOP].e_rms == 0.72 and cells[CLOSED_LOOP].ratio == pytest.approx(0.5)  # retuned ran
+    assert cells[OPEN_LOOP].ratio == pytest.approx(1.0)
+    (only_iii,) = [c for c in calibration_cells(None, rows[:2]) if c.kind == CLOSED_LOOP]
+    assert only_iii.e_rms == 2.88 and only_iii.paper_e_rms == closed_loop_cells("conical", {1.0: 1.0})[0].paper_e_rms
 
 
 def test_resonances_must_be_near_both_of_fig_6b() -> None:

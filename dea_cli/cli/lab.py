@@ -46,9 +46,12 @@ from .identify_report import report_identify, say_run_file
 from .tables import control_table, track_table
 
 
-def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: str = "eerlsmc") -> CaseConfig:
+def _tuned(
+    mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: str = "eerlsmc", rig: CaseConfig | None = None
+) -> CaseConfig:
     """Tune every axis's ``controller`` (dea control --tune), print the gains beside the configured ones, save
-    them as ``<run>.gains.yaml``, return the config with them (for the EERLSMC selected as ``control.retuned``)."""
+    them as ``<run>.gains.yaml``, return the config with them (for the EERLSMC selected as ``control.retuned``).
+    ``rig``: the simulated rig's case, on which the tuned set is checked against the configured one first."""
     import yaml
     from rich.table import Table
 
@@ -61,7 +64,14 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: s
     source = f"{_command()} ({trials} trials, ensemble {ensemble}, spread 0.05)"
     try:
         mc, results = tune_case(
-            mc, controller=controller, trials=trials, ensemble=ensemble, spread=0.05, source=source, progress=bars
+            mc,
+            controller=controller,
+            trials=trials,
+            ensemble=ensemble,
+            spread=0.05,
+            source=source,
+            progress=bars,
+            rig=rig,
         )
     finally:
         bars.close()
@@ -73,6 +83,10 @@ def _tuned(mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: s
         for k in r.gains:
             t.add_row(r.axis, k, f"{r.table_iii[k]:.4g}", f"{r.gains[k]:.4g}")
         t.add_row(r.axis, "objective", f"{r.objective_table_iii:.3g}", f"{r.objective:.3g}")
+        if r.rig_objective == r.rig_objective:  # checked on the rig
+            t.add_row(r.axis, "on the rig", f"{r.rig_objective_start:.3g}", f"{r.rig_objective:.3g}")
+        if r.kept_start:
+            t.add_row(r.axis, "used", f"{start} (the tuned set did worse on the rig)", "")
     r0 = results[0]
     t.caption = (
         f"objective: mean e_rms (%) (+ C_rms of held axes) over axes, frequencies and {r0.ensemble} plants (the "
@@ -252,7 +266,7 @@ def control(
     if tune:  # every controller asked for that has gains of its own (the EERLSMC by default)
         for name in dict.fromkeys(n.partition(":")[0] for n in controller or ["eerlsmc"]):
             if controller_spec(name).tunable:
-                mc = _tuned(mc, tune_trials, tune_ensemble, path, name)
+                mc = _tuned(mc, tune_trials, tune_ensemble, path, name, rig=c if backend == "sim" else None)
     bar = ProgressBar(f"control {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
         result = run_control(
@@ -266,6 +280,10 @@ def control(
             subscribers=[writer, bar],
         )
     console.print(control_table(result.rows, c.name))
+    console.print(
+        "references within the 0.1 Hz open-loop range: "
+        + ", ".join(f"{a} {1e3 * lo:.3g}-{1e3 * hi:.3g} mm" for a, (lo, hi) in result.ranges_m.items())
+    )
     say_run_file(writer.path, result.run)
     if plot:
         save_figures(result.plot(), writer.path, fmt, dpi)

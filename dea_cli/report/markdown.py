@@ -97,15 +97,16 @@ def _calibration_checks(rep: Reproduction) -> list[Check]:
 
 
 def _calibration(rep: Reproduction) -> list[str]:
-    """How far the simulated actuator is from eq. (4), against the paper's actuators (issue 11)."""
+    """How far the simulated actuator is from eq. (4), against the paper's actuators."""
     lines = [
         "## Calibration: how hard the simulated actuator is",
         "",
         "Two errors are properties of the actuator, not of a controller: the identified eq. (4) model's prediction "
-        "error (Table II) and the open-loop error (Tables IV, V). Their ratios to the paper's say how close the "
-        "simulated actuator is to the authors' real ones; the `paper` profile is calibrated to bring them into the "
-        "target bands (bench/calibrate_paper.py). Below 1: the simulated actuator is easier than the paper's, so a "
-        "controller result better than the paper's says less.",
+        "error (Table II) and the open-loop error (Tables IV, V). A third measures it for control: the paper's law "
+        "(the EERLSMC with the gains this run selected, on the identified model) in closed loop. Their ratios to "
+        "the paper's say how close the simulated actuator is to the authors' real ones; the `paper` profile is "
+        "calibrated to bring them into the target bands (bench/calibrate_paper.py). Below 1: the simulated actuator "
+        "is easier than the paper's, so a controller result better than the paper's says less.",
         "",
     ]
     for o in rep.outcomes:
@@ -263,7 +264,7 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
         "## Fidelity of the simulated rig",
         "",
         "- Open loop ('No controller' rows of Tables IV and V): ratio to the paper per cell, `near` within x1.5.",
-        "- Rows of a controller beyond the paper (e.g. `eerlsmc_adaptive`, issue 13) stand beside the paper's law,"
+        "- Rows of a controller beyond the paper (e.g. `eerlsmc_adaptive`) stand beside the paper's law,"
         " compared with the paper's EERLSMC values; the checks above judge the paper's law only.",
         *[line for o in rep.outcomes for line in resonances(o)],
         "",

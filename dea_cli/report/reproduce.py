@@ -51,6 +51,7 @@ class CaseOutcome:
     identified: CaseConfig | None = None
     tuned: list[TuneResult] = field(default_factory=list)
     control_rows: list[ControlRow] = field(default_factory=list)
+    reference_ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)  # axis -> 0.1 Hz open loop
     tracks: list[TrackResult] = field(default_factory=list)
     figures: dict[int, list[Path]] = field(default_factory=dict)
     runs: list[Path] = field(default_factory=list)
@@ -159,7 +160,7 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
         ens = plan.quick.tune_ensemble if rep.quick else plan.control.tune_ensemble
         say(f"{name}: tuning EERLSMC on the identified model ({n} trials, ensemble {ens})")
         mc, o.tuned = _timed(
-            o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)")
+            o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)", rig=c)
         )
         o.identified = mc
     say(f"{name}: eq. (34) tracking, open loop, EERLSMC" + "".join(f", {v}" for v in plan.control.variants))
@@ -170,6 +171,7 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
         o, "control", lambda: run_control(c, controllers=names, command="dea reproduce", model=mc, path=path)
     )
     o.control_rows = result.rows
+    o.reference_ranges_m = result.ranges_m
     o.add_figures(10, save_figures(control_figures(result.run), rep.out / "figures" / f"fig10-control-{name}"))
     return mc
 
@@ -181,7 +183,8 @@ def _track_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, traj: str, sa
     say(f"{name}: tracking {traj}")
     path = rep.out / "runs" / f"track-{name}-{traj}.h5"
     o.runs.append(path)
-    r = _timed(o, "track", lambda: run_track(c, traj, command="dea reproduce", model=mc, path=path))
+    ranges = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else None
+    r = _timed(o, "track", lambda: run_track(c, traj, command="dea reproduce", model=mc, ranges_m=ranges, path=path))
     o.tracks.append(r)
     number = 13 if len(c.axes) == 2 else 12
     figs = track_figures(r.run, r.segment, f"{name}: EERLSMC, {traj} (Fig. {number})")

@@ -191,6 +191,17 @@ def table_iii(o: CaseOutcome) -> list[str]:
             )
         if a.name in start:
             rows.append([key, "note", "", "", "no trial beat Table III: it is kept"])
+        for r in (r for r in o.tuned if r.axis == a.name and r.kept_start):
+            rows.append(
+                [
+                    key,
+                    "note",
+                    "",
+                    "",
+                    f"the tuned set did worse on the rig (objective {r.rig_objective:.3g} against "
+                    f"{r.rig_objective_start:.3g}): Table III is kept",
+                ]
+            )
         if used is not None:
             rows.append([key, "form", "(eq. 12 / 13)", used.form, used.form])
     return md_table(["axis", "gain", "paper (Table III)", "used as Table III", "tuned on the identified model"], rows)
@@ -238,7 +249,7 @@ def tracking(o: CaseOutcome) -> list[str]:
 
 
 def _open_loop_ratio(r: object, paper: float) -> str:
-    """The actuator's hardness at this frequency: its open-loop e_rms over the paper's (issue 11's calibration)."""
+    """The actuator's hardness at this frequency: its open-loop e_rms over the paper's (the calibration's)."""
     mine = getattr(r, "e_rms", float("nan"))
     return f"{mine / paper:.2f}x" if math.isfinite(mine) and paper > 0 else "-"
 

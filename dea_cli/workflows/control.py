@@ -4,9 +4,10 @@ Open loop ("No controller", as the paper computes it): eq. (32) on the axis, the
 min/max of the 0.1 Hz record, the voltage by its own min/max, and e_m / e_rms of eq. (35) of the normalized
 displacement against the normalized voltage (in % of full scale). Closed loop: eq. (34) on the axis while the
 other axes hold ``control.hold_m``; e_m / e_rms of x against x_r, and C_m / C_rms of eq. (36) on the other axes.
-Every metric leaves out the first cycle (the start from rest), and the reference amplitude at each frequency is
-the largest (up to ``control.span`` of the 0.1 Hz stroke) whose model inverse needs at most ``u_margin`` of the
-voltage limit and never a negative U^2.
+Every metric leaves out the first cycle (the start from rest). The references are centred in the range the
+actuator reached in its 0.1 Hz open-loop record (measured in the same run, as the paper normalizes), and the
+amplitude at each frequency is the largest (up to ``control.span`` of that range) whose model inverse needs at
+most ``u_margin`` of the voltage limit and never a negative U^2.
 """
 
 from __future__ import annotations
@@ -54,10 +55,12 @@ class ControlRow:
 
 @dataclass
 class ControlResult:
-    """What `dea control` measured: the rows of Tables IV / V and the run they were computed from."""
+    """What `dea control` measured: the rows of Tables IV / V, the open-loop range each axis's references were
+    built in (axis name -> (min, max) of x in m, the 0.1 Hz record after its first cycle) and the run."""
 
     rows: list[ControlRow]
     run: Run
+    ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     def plot(self) -> list[Any]:
         """Figs. 10, 11: per axis and controller, one row per tracking frequency (matplotlib Figures)."""
@@ -66,8 +69,9 @@ class ControlResult:
 
 def _open_loop_rows(
     case: CaseConfig, c: ControlSection, rig: SafeRig, run: Run, i: int, freqs: list[float]
-) -> list[ControlRow]:
-    """Eq. (32) on axis ``i`` at 0.1 Hz (the normalization) and every frequency: the paper's 'No controller'.
+) -> tuple[list[ControlRow], tuple[float, float]]:
+    """Eq. (32) on axis ``i`` at 0.1 Hz (the normalization) and every frequency: the paper's 'No controller',
+    and the range x covered at 0.1 Hz.
 
     x is normalized by its range at 0.1 Hz and U by its own range, both after the first cycle (the start from
     rest is not part of the steady response the paper normalizes by), then compared by eq. (35)."""
@@ -95,15 +99,23 @@ def _open_loop_rows(
         if len(case.axes) > 1:
             row.c_m, row.c_rms = cross_coupling_errors(np.delete(s["x"][keep], i, axis=1), 0.0)
         rows.append(row)
-    return rows
+    return rows, (x_lo, x_hi)
 
 
 def _tracking_row(
-    case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run, i: int, f: float, name: str, per_axis: list[Controller]
+    case: CaseConfig,
+    mc: CaseConfig,
+    rig: SafeRig,
+    run: Run,
+    i: int,
+    f: float,
+    name: str,
+    per_axis: list[Controller],
+    range_m: tuple[float, float],
 ) -> ControlRow:
-    """Eq. (34) at ``f`` on axis ``i`` with one controller (the other axes hold ``hold_m``)."""
+    """Eq. (34) at ``f`` on axis ``i`` with one controller (the other axes hold ``hold_m``), in ``range_m``."""
     c, a, Ts = control_section(mc), case.axes[i], case.rig.Ts
-    ref, C1, C2, u_need = tracking_reference(mc, i, f, record_duration(c, f))
+    ref, C1, C2, u_need = tracking_reference(mc, i, f, record_duration(c, f), range_m)
     attrs = {"kind": "tracking", "axis": a.name, "controller": name, "frequency_hz": f, "C1": C1, "C2": C2}
     seg = run_closed_loop(
         rig, per_axis, make_observers(mc), ref, run, f"{name}_{a.name}_{f:g}Hz", {**attrs, "u_needed_kv": u_need}
@@ -153,8 +165,8 @@ def run_control(
     Returns
     -------
     ControlResult
-        ``rows`` (e_m, e_rms in %, C_m, C_rms in m, clamping, chattering) and the ``run``; ``.plot()`` draws
-        Figs. 10, 11.
+        ``rows`` (e_m, e_rms in %, C_m, C_rms in m, clamping, chattering), the measured open-loop range the
+        references were built in (``ranges_m``) and the ``run``; ``.plot()`` draws Figs. 10, 11.
     """
     mc = model or case
     c = control_section(mc)
@@ -162,6 +174,7 @@ def run_control(
     freqs = list(frequencies or c.frequencies_hz)
     ctls = [[make_controller(mc, i, n) for i in range(len(case.axes))] for n in controllers]  # fail early
     rows: list[ControlRow] = []
+    ranges: dict[str, tuple[float, float]] = {}
     backend, seed = recording.get("backend", "sim"), recording.get("seed")
     attrs = {**run_attrs(case, "control", backend, recording.get("command", ""), seed=seed), "controllers": controllers}
     per_axis_samples = [round(record_duration(c, f) / case.rig.Ts) for f in freqs]
@@ -172,18 +185,25 @@ def run_control(
         open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig,
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
-        for i in range(len(case.axes)):
-            rows += _open_loop_rows(case, c, rig, run, i, freqs)
+        for i, a in enumerate(case.axes):
+            open_rows, ranges[a.name] = _open_loop_rows(case, c, rig, run, i, freqs)
+            rows += open_rows
             for name, per_axis in zip(controllers, ctls):
-                rows += [_tracking_row(case, mc, rig, run, i, f, name, per_axis) for f in freqs]
-        run.set_attrs(rows_yaml=_rows_yaml(rows))
-    return ControlResult(rows, run)
+                rows += [_tracking_row(case, mc, rig, run, i, f, name, per_axis, ranges[a.name]) for f in freqs]
+        run.set_attrs(rows_yaml=_rows_yaml(rows), reference_ranges_m_yaml=_ranges_yaml(ranges))
+    return ControlResult(rows, run, ranges)
 
 
 def result_controller(rows: Sequence[ControlRow]) -> str:
     """The EERLSMC set a run's result stands on: the retuned one when it ran, else Table III's."""
     names = {r.controller for r in rows}
     return next((n for n in ("eerlsmc:retuned", "eerlsmc:table_iii") if n in names), "eerlsmc")
+
+
+def _ranges_yaml(ranges: dict[str, tuple[float, float]]) -> str:
+    import yaml
+
+    return yaml.safe_dump({k: [float(lo), float(hi)] for k, (lo, hi) in ranges.items()}, sort_keys=False)
 
 
 def _rows_yaml(rows: list[ControlRow]) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -56,8 +57,13 @@ class TrackResult:
         return self.run.plot()
 
 
-def build_reference(case: CaseConfig, traj: str, x_unit: str = "m") -> tuple[np.ndarray, int, int]:
-    """The reference (N, axes) with its lead-in, the lead-in length, and samples per period (0 if none)."""
+def build_reference(
+    case: CaseConfig, traj: str, x_unit: str = "m", ranges_m: Sequence[tuple[float, float]] | None = None
+) -> tuple[np.ndarray, int, int]:
+    """The reference (N, axes) with its lead-in, the lead-in length, and samples per period (0 if none).
+
+    A named trajectory spans ``control.span`` of each axis's range: ``ranges_m`` (min, max of x per axis, m), the
+    range the actuator reached in its 0.1 Hz open-loop record, or by default the model's static range."""
     c = _section(case)
     Ts = case.rig.Ts
     if traj.lower().endswith(".csv"):
@@ -76,7 +82,7 @@ def build_reference(case: CaseConfig, traj: str, x_unit: str = "m") -> tuple[np.
             )
         centre, half = [], []
         for i in range(len(case.axes)):
-            C1, C2, _ = reference_amplitude(case, i, 1.0 / c.track_period_s)
+            C1, C2, _ = reference_amplitude(case, i, 1.0 / c.track_period_s, ranges_m[i] if ranges_m else None)
             centre.append(C2)
             half.append(C1)
         try:
@@ -98,6 +104,7 @@ def run_track(
     controller: str = "eerlsmc",
     x_unit: str = "m",
     model: CaseConfig | None = None,
+    ranges_m: Sequence[tuple[float, float]] | None = None,
     **recording: Unpack[Recording],
 ) -> TrackResult:
     """Track a named or tabulated trajectory with one controller after a 2 s lead-in (`dea track`).
@@ -114,6 +121,9 @@ def run_track(
         Unit of the displacements in a CSV trajectory: m or mm.
     model : CaseConfig, optional
         The config whose models the controllers and observers use (default: ``case``).
+    ranges_m : sequence of (float, float), optional
+        Per axis, the range (min, max of x, m) a named trajectory spans ``control.span`` of: the one the actuator
+        reached in its 0.1 Hz open-loop record (``ControlResult.ranges_m``); default: the model's static range.
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -126,7 +136,7 @@ def run_track(
     mc = model or case
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
-    x_r, n0, period = build_reference(mc, traj, x_unit)
+    x_r, n0, period = build_reference(mc, traj, x_unit, ranges_m)
     ref = Reference.from_samples(x_r, Ts)
     feas = _feasibility(mc, ref, n0)
     ctls = [make_controller(mc, i, controller) for i in range(len(names))]

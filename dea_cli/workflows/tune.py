@@ -13,6 +13,11 @@ per trial: the mean over the ensemble, the axes and the control frequencies (two
 after the first cycle) of the tracking axis's e_rms (%), the holding axes' C_rms (in % of the reference span),
 ``chatter_weight`` times the chattering of every axis's applied voltage (V) and ``clamp_weight`` times its
 fraction of clamped samples.
+
+A set tuned on the model can still lose track on the actuator the model was identified on. Given that rig
+(``rig``: the simulated rig's case), the tuned set and the starting sets are each run once on it with the same
+references and objective, and the tuned set is used only if it does at least as well there as the best start;
+otherwise that start is kept and the result says so.
 """
 
 from __future__ import annotations
@@ -63,6 +68,9 @@ class TuneResult:
     spread: float
     from_start: bool = False  # no search trial beat a starting set (Table III or the config's retuned one)
     controller: str = "eerlsmc"
+    rig_objective: float = float("nan")  # the tuned set's objective on the rig (NaN: not checked on one)
+    rig_objective_start: float = float("nan")  # the best starting set's there
+    kept_start: bool = False  # the tuned set did worse on the rig than a starting set, which is used instead
 
 
 def with_gains(case: CaseConfig, axis: str, gains: dict[str, float], section: str = "eerlsmc") -> CaseConfig:
@@ -227,10 +235,12 @@ def tune_axis(
     ensemble: int = 6,
     spread: float = 0.05,
     progress: Callable[[int, int, float], None] | None = None,
+    rig: CaseConfig | None = None,
 ) -> TuneResult:
     """Tune one axis's ``controller`` (its ``tunable`` gains, log scale within :data:`SPAN` of the configured
     values) on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the other axes keep
-    their gains (tune them in turn, passing the result on: :func:`tune_case`)."""
+    their gains (tune them in turn, passing the result on: :func:`tune_case`). With ``rig`` (a simulated rig's
+    case), the tuned set is checked on it against the starting sets before it is returned."""
     spec = controller_spec(controller)
     if not spec.tunable:
         raise DeaError(f"--tune: controller {controller!r} has no tunable gains (it shares the {spec.gains_section}'s)")
@@ -260,7 +270,7 @@ def tune_axis(
             progress(k + 1, trials, study.best_value)
     best = study.best_trial
     from_start = best.number < len(starts)
-    return TuneResult(
+    result = TuneResult(
         name,
         dict(best.params),
         base,
@@ -272,6 +282,36 @@ def tune_axis(
         from_start,
         spec.name,
     )
+    return _checked_on_rig(result, rig, model, starts, refs, weights, section) if rig is not None else result
+
+
+def _checked_on_rig(
+    result: TuneResult,
+    rig: CaseConfig,
+    model: CaseConfig,
+    starts: list[dict[str, float]],
+    refs: Refs,
+    weights: tuple[float, float],
+    section: str,
+) -> TuneResult:
+    """The tuned set and each start run once on ``rig`` (same references and objective); the best start replaces
+    the tuned set when the tuned one does worse there."""
+    controller, name = result.controller, result.axis
+
+    def on_rig(gains: dict[str, float]) -> float:
+        try:
+            value = _objective(with_gains(model, name, gains, section), [rig], refs, weights, controller)
+        except (DeaError, ValidationError):
+            value = 1e3
+        return value if math.isfinite(value) else 1e3
+
+    tuned = on_rig(result.gains)
+    start_values = [on_rig(s) for s in starts]
+    k = int(np.argmin(start_values))
+    result.rig_objective, result.rig_objective_start = tuned, start_values[k]
+    if start_values[k] < tuned:
+        result.gains, result.kept_start = dict(starts[k]), True
+    return result
 
 
 def tune_case(
@@ -284,17 +324,27 @@ def tune_case(
     seed: int = 0,
     source: str = "",
     progress: Callable[[str], Callable[[int, int, float], None]] | None = None,
+    rig: CaseConfig | None = None,
 ) -> tuple[CaseConfig, list[TuneResult]]:
     """Tune every axis in turn (each on the gains already tuned for the ones before it); returns the config with
     the tuned gains (for the EERLSMC as its selected ``control.retuned`` set, for another controller in its
-    own section), and the per-axis results."""
+    own section), and the per-axis results. With ``rig`` (the simulated rig's case), each axis's tuned set is
+    checked on it first and a starting set kept where the tuned one does worse there (``TuneResult.kept_start``)."""
     section = controller_spec(controller).gains_section
     case = _own_section(case, controller)
     results = []
     for i, a in enumerate(case.axes):
         bar = progress(a.name) if progress is not None else None
         r = tune_axis(
-            case, i, controller=controller, trials=trials, ensemble=ensemble, spread=spread, seed=seed, progress=bar
+            case,
+            i,
+            controller=controller,
+            trials=trials,
+            ensemble=ensemble,
+            spread=spread,
+            seed=seed,
+            progress=bar,
+            rig=rig,
         )
         results.append(r)
         if section == "eerlsmc":
