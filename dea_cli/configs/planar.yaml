@@ -84,16 +84,28 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 5.99e+07
       second_mode: {frequency_hz: 40.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 0.327)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 30 trials, seed 0, proxy loss 0.401)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
+  # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
+  #   hk 0.05-3: hysteresis stiffness / p: a loop's initial slope up to a few times the linear spring
+  #   hy 0.003-0.3: hysteresis yield / stroke: loops from a few um to a third of the stroke wide
+  #   ck 0.02-1: creep unit k / p: up to the linear spring itself (VHB creeps by tens of %)
+  #   tau 3-100: creep time constant, s: seconds to minutes (VHB creep, Wissler & Mazza 2007)
+  #   cubic 0-1: cubic stiffening at full stroke / p: up to doubling the spring (Gent stiffening)
+  #   lag 0-0.001: sensor lag, s: the LK-H085 averaging over at most one 1 kHz loop sample (half its window, 0.5 ms), plus the analog output's and the DAQ's filters
+  #   drift 0-0.3: actuation force drift with use: up to 30 % as a film warms (Plante & Dubowsky 2006)
+  #   drift_tau 30-600: drift time constant, s: a film warming over minutes
+  #   f2 1.5-40: second mode, Hz: the frame's or membrane's (conical: 2.5-3.5, Fig. 6B)
+  #   z2 0.02-0.3: second mode damping ratio: lightly to well damped elastomer modes
+  #   m2 0.02-0.5: second mode mass / m: up to half the end effector moving apart
   paper:
     x:
-      hysteresis: {stiffness: 728.5, yield_m: 2.432e-05}
+      hysteresis: {stiffness: 739.9, yield_m: 1.808e-05}
       extra_units:
-        - {k: 21.31, eta: 1372}
-      cubic: 6.378e+07
-      second_mode: {frequency_hz: 20.17, damping_ratio: 0.03001, mass_ratio: 0.1376}
-      sensor_lag_s: 0.003372
-      drift: {gain: 0.06901, time_constant_s: 34.05, voltage_kv: 5}
+      - {k: 44.75, eta: 2469.0}
+      cubic: 77550000.0
+      sensor_lag_s: 0.0006485
+      drift: {gain: 0.05143, time_constant_s: 34.39, voltage_kv: 5.0}
+      second_mode: {frequency_hz: 16.59, damping_ratio: 0.02966, mass_ratio: 0.05469}
   # paper profile: end
