@@ -84,16 +84,28 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 6.4e+04
       second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0; kept by a second TPE search, 40 trials, seed 1, hinge loss 0.900)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 30 trials, seed 0, proxy loss 2.062)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
+  # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
+  #   hk 0.05-3: hysteresis stiffness / p: a loop's initial slope up to a few times the linear spring
+  #   hy 0.003-0.3: hysteresis yield / stroke: loops from a few um to a third of the stroke wide
+  #   ck 0.02-1: creep unit k / p: up to the linear spring itself (VHB creeps by tens of %)
+  #   tau 3-100: creep time constant, s: seconds to minutes (VHB creep, Wissler & Mazza 2007)
+  #   cubic 0-1: cubic stiffening at full stroke / p: up to doubling the spring (Gent stiffening)
+  #   lag 0-0.001: sensor lag, s: the LK-H085 averaging over at most one 1 kHz loop sample (half its window, 0.5 ms), plus the analog output's and the DAQ's filters
+  #   drift 0-0.3: actuation force drift with use: up to 30 % as a film warms (Plante & Dubowsky 2006)
+  #   drift_tau 30-600: drift time constant, s: a film warming over minutes
+  #   f2 1.5-40: second mode, Hz: the frame's or membrane's (conical: 2.5-3.5, Fig. 6B)
+  #   z2 0.02-0.3: second mode damping ratio: lightly to well damped elastomer modes
+  #   m2 0.02-0.5: second mode mass / m: up to half the end effector moving apart
   paper:
     x:
-      hysteresis: {stiffness: 202.5, yield_m: 0.0007543}
+      hysteresis: {stiffness: 147.8, yield_m: 8.512e-05}
       extra_units:
-        - {k: 31.44, eta: 579.2}
-      cubic: 188100
-      second_mode: {frequency_hz: 16.04, damping_ratio: 0.02696, mass_ratio: 0.4704}
-      sensor_lag_s: 0.00192
-      drift: {gain: 0.02507, time_constant_s: 433.1, voltage_kv: 5}
+      - {k: 36.58, eta: 186.2}
+      cubic: 766800.0
+      sensor_lag_s: 0.0006885
+      drift: {gain: 0.2421, time_constant_s: 119.7, voltage_kv: 5.0}
+      second_mode: {frequency_hz: 17.91, damping_ratio: 0.03229, mass_ratio: 0.05837}
   # paper profile: end
