@@ -108,24 +108,36 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 1.4e+06
       second_mode: {frequency_hz: 25.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 50 trials, seed 0, proxy loss 1.048; CMA-ES and a second TPE search scored lower by their loss but had fewer cells in band)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 30 trials, seed 0, proxy loss 0.823)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
+  # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
+  #   hk 0.05-3: hysteresis stiffness / p: a loop's initial slope up to a few times the linear spring
+  #   hy 0.003-0.3: hysteresis yield / stroke: loops from a few um to a third of the stroke wide
+  #   ck 0.02-1: creep unit k / p: up to the linear spring itself (VHB creeps by tens of %)
+  #   tau 3-100: creep time constant, s: seconds to minutes (VHB creep, Wissler & Mazza 2007)
+  #   cubic 0-1: cubic stiffening at full stroke / p: up to doubling the spring (Gent stiffening)
+  #   lag 0-0.001: sensor lag, s: the LK-H085 averaging over at most one 1 kHz loop sample (half its window, 0.5 ms), plus the analog output's and the DAQ's filters
+  #   drift 0-0.3: actuation force drift with use: up to 30 % as a film warms (Plante & Dubowsky 2006)
+  #   drift_tau 30-600: drift time constant, s: a film warming over minutes
+  #   f2 1.5-40: second mode, Hz: the frame's or membrane's (conical: 2.5-3.5, Fig. 6B)
+  #   z2 0.02-0.3: second mode damping ratio: lightly to well damped elastomer modes
+  #   m2 0.02-0.5: second mode mass / m: up to half the end effector moving apart
   paper:
     x:
-      hysteresis: {stiffness: 127.5, yield_m: 0.0002655}
+      hysteresis: {stiffness: 100.3, yield_m: 0.0004465}
       extra_units:
-        - {k: 15.62, eta: 291.5}
-      cubic: 2.881e+06
-      second_mode: {frequency_hz: 28.62, damping_ratio: 0.06385, mass_ratio: 0.1122}
-      sensor_lag_s: 0.00534
-      drift: {gain: 0.1904, time_constant_s: 164.9, voltage_kv: 4}
+      - {k: 4.395, eta: 76.9}
+      cubic: 1468000.0
+      sensor_lag_s: 0.0001185
+      drift: {gain: 0.2163, time_constant_s: 100.6, voltage_kv: 4.0}
+      second_mode: {frequency_hz: 4.787, damping_ratio: 0.02007, mass_ratio: 0.09102}
     y:
-      hysteresis: {stiffness: 114.3, yield_m: 0.0002625}
+      hysteresis: {stiffness: 89.89, yield_m: 0.0004414}
       extra_units:
-        - {k: 14.01, eta: 261.4}
-      cubic: 2.643e+06
-      second_mode: {frequency_hz: 28.62, damping_ratio: 0.06385, mass_ratio: 0.1122}
-      sensor_lag_s: 0.00534
-      drift: {gain: 0.1904, time_constant_s: 164.9, voltage_kv: 4}
+      - {k: 3.941, eta: 68.95}
+      cubic: 1346000.0
+      sensor_lag_s: 0.0001185
+      drift: {gain: 0.2163, time_constant_s: 100.6, voltage_kv: 4.0}
+      second_mode: {frequency_hz: 4.787, damping_ratio: 0.02007, mass_ratio: 0.09102}
   # paper profile: end
