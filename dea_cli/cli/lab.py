@@ -46,6 +46,12 @@ from .identify_report import report_identify, say_run_file
 from .tables import control_table, track_table
 
 
+def _reference_ranges(ranges_m: dict[str, tuple[float, float]]) -> str:
+    """The range each axis's eq. (34) references were built in: what it reached in its 0.1 Hz open-loop record."""
+    spans = ", ".join(f"{a} {1e3 * lo:.3g}-{1e3 * hi:.3g} mm" for a, (lo, hi) in ranges_m.items())
+    return f"references within the 0.1 Hz open-loop range: {spans}"
+
+
 def _tuned(
     mc: CaseConfig, trials: int, ensemble: int, path: Path, controller: str = "eerlsmc", rig: CaseConfig | None = None
 ) -> CaseConfig:
@@ -279,11 +285,7 @@ def control(
             command=_command(),
             subscribers=[writer, bar],
         )
-    console.print(control_table(result.rows, c.name))
-    console.print(
-        "references within the 0.1 Hz open-loop range: "
-        + ", ".join(f"{a} {1e3 * lo:.3g}-{1e3 * hi:.3g} mm" for a, (lo, hi) in result.ranges_m.items())
-    )
+    console.print(control_table(result.rows, c.name), _reference_ranges(result.ranges_m), sep="\n")
     say_run_file(writer.path, result.run)
     if plot:
         save_figures(result.plot(), writer.path, fmt, dpi)

@@ -84,7 +84,7 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 6.4e+04
       second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 30 trials, seed 0, proxy loss 2.062)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna CMA-ES around the packaged magnitudes, 20 trials, seed 0, proxy loss 2.062)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
