@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -195,6 +195,25 @@ def _objective(
     return total / count
 
 
+def _score(
+    model: CaseConfig,
+    axis: str,
+    gains: dict[str, float],
+    section: str,
+    plants: list[CaseConfig],
+    refs: Refs,
+    weights: tuple[float, float],
+    controller: str,
+) -> float:
+    """:func:`_objective` of ``model`` with ``axis``'s gains replaced; 1e3 for gains the config rejects, a
+    reference the model cannot reach, or a non-finite value."""
+    try:
+        value = _objective(with_gains(model, axis, gains, section), plants, refs, weights, controller)
+    except (DeaError, ValidationError):
+        return 1e3
+    return value if math.isfinite(value) else 1e3
+
+
 def _own_section(case: CaseConfig, controller: str) -> CaseConfig:
     """The config with the gains a variant of the EERLSMC takes from it (where its own section has none) written
     into its own section, the slot its trials vary."""
@@ -259,11 +278,7 @@ def tune_axis(
     values = []
     for k in range(max(trials, len(starts))):
         tr = study.ask(dists)
-        try:
-            value = _objective(with_gains(model, name, dict(tr.params), section), plants, refs, weights, controller)
-        except (DeaError, ValidationError):  # gains the config rejects, or a reference the model cannot reach
-            value = 1e3
-        value = value if math.isfinite(value) else 1e3
+        value = _score(model, name, dict(tr.params), section, plants, refs, weights, controller)
         values.append(value)
         study.tell(tr, value)
         if progress is not None:
@@ -296,22 +311,13 @@ def _checked_on_rig(
 ) -> TuneResult:
     """The tuned set and each start run once on ``rig`` (same references and objective); the best start replaces
     the tuned set when the tuned one does worse there."""
-    controller, name = result.controller, result.axis
-
-    def on_rig(gains: dict[str, float]) -> float:
-        try:
-            value = _objective(with_gains(model, name, gains, section), [rig], refs, weights, controller)
-        except (DeaError, ValidationError):
-            value = 1e3
-        return value if math.isfinite(value) else 1e3
-
-    tuned = on_rig(result.gains)
-    start_values = [on_rig(s) for s in starts]
+    args = (section, [rig], refs, weights, result.controller)
+    tuned = _score(model, result.axis, result.gains, *args)
+    start_values = [_score(model, result.axis, st, *args) for st in starts]
     k = int(np.argmin(start_values))
-    result.rig_objective, result.rig_objective_start = tuned, start_values[k]
-    if start_values[k] < tuned:
-        result.gains, result.kept_start = dict(starts[k]), True
-    return result
+    kept = start_values[k] < tuned
+    gains = dict(starts[k]) if kept else result.gains
+    return replace(result, gains=gains, rig_objective=tuned, rig_objective_start=start_values[k], kept_start=kept)
 
 
 def tune_case(
