@@ -1,6 +1,12 @@
-"""Do the controllers track an actuator that is not their model? (issue 13)
+"""Do the controllers track an actuator that is not their model?
 
 Run: python bench/bench_robust.py [--plants 20] [--cases planar,conical,mes,2dof] [--controllers all] [--jobs 2]
+     python bench/bench_robust.py --profile paper --within 1.0   # the paper profile's actuators, perturbed
+
+With ``--profile paper`` the plants are the case's `paper` profile (eq. (4) of Table I plus the effects under
+``plant.paper``), each with p and c times U(0.8, 1.2), the sensor lag and the hysteresis stiffness times
+log-U(0.5, 2) (seeded), and the packaged paper-profile actuator itself; the controllers stay on the stock model.
+The feasibility check uses the plant's eq. (4) part only.
 
 Per case, every controller is built on the case's stock (Table I) model and its observer, and tracks eq. (34) at the
 Table IV / V frequencies on simulated plants that are not that model:
@@ -75,6 +81,28 @@ def scenarios(stock: CaseConfig, plants: int, seed: int) -> list[tuple[str, Case
             out.append((f"{key} x{factor:g}", CaseConfig.model_validate(d)))
     out.append((DRIFTING, drifting_plant(twin)))
     out.append(("twin", twin))
+    return out
+
+
+def paper_scenarios(stock: CaseConfig, plants: int, seed: int) -> list[tuple[str, CaseConfig]]:
+    """(label, plant): ``plants`` paper-profile actuators with p, c x U(0.8, 1.2) and the sensor lag, the hysteresis
+    stiffness x log-U(0.5, 2), then the packaged paper-profile actuator."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for j in range(plants + 1):
+        d = stock.model_dump(mode="json")
+        d["plant"].update(profile="paper", seed=int(stock.plant.seed) + j)
+        if j < plants:
+            f_p, f_c = rng.uniform(0.8, 1.2, 2)
+            f_lag, f_hyst = np.exp(rng.uniform(math.log(0.5), math.log(2.0), 2))
+            for ax in d["axes"]:
+                ax["model"]["p"] *= float(f_p)
+                ax["model"]["c"] *= float(f_c)
+            for e in d["plant"]["paper"].values():
+                e["sensor_lag_s"] = float(e.get("sensor_lag_s", 0.0)) * float(f_lag)
+                if e.get("hysteresis"):
+                    e["hysteresis"]["stiffness"] *= float(f_hyst)
+        out.append((f"perturbed {j}" if j < plants else "paper profile", CaseConfig.model_validate(d)))
     return out
 
 
@@ -171,27 +199,29 @@ def _feasible(plant: CaseConfig, axis: int, ref: object, f: float) -> bool:
     return bool(u2.min() >= 0 and u2.max() <= a.voltage_limit_kv**2)
 
 
-def report(case_name: str, labels: list[str], results: list[dict], controllers: Sequence[str]) -> list[bool]:
+def report(
+    case_name: str, labels: list[str], results: list[dict], controllers: Sequence[str], within: float = HALF
+) -> list[bool]:
     stock = load_case(case=case_name)
     freqs = stock.control.frequencies_hz
     ok = []
     for i, a in enumerate(stock.axes):
-        half = [HALF * e for e in paper_e_rms(stock, i)]
+        half = [within * e for e in paper_e_rms(stock, i)]
         key = stock.axis_key(a)
-        print(f"\n{key}: e_rms (%) on plants that are not the model; half the paper's: {half}")
+        print(f"\n{key}: e_rms (%) on plants that are not the model; {within:g}x the paper's: {half}")
         perturbed = [r for lab, r in zip(labels, results) if lab.startswith("perturbed")]
         best = 0.0
         for name in controllers:
             cells = [r[(i, name)] for r in perturbed]
             feas = [c for c in cells if all(math.isfinite(x.e_rms) or math.isinf(x.e_rms) for x in c)]
-            within = [all(x.e_rms <= h for x, h in zip(c, half)) for c in feas]
+            ins = [all(x.e_rms <= h for x, h in zip(c, half)) for c in feas]
             worst = max((x.e_rms for c in feas for x in c), default=math.nan)
             offset = max((abs(x.offset) for c in feas for x in c), default=math.nan)
             infeasible = len(cells) - len(feas)
-            frac = float(np.mean(within)) if within else math.nan
+            frac = float(np.mean(ins)) if ins else math.nan
             best = max(best, frac if math.isfinite(frac) else 0.0)
             print(
-                f"  {name:14s} within half the paper on {sum(within)}/{len(feas)} perturbed plants ({frac:.0%})"
+                f"  {name:14s} within {within:g}x the paper on {sum(ins)}/{len(feas)} perturbed plants ({frac:.0%})"
                 f"{f', {infeasible} infeasible' if infeasible else ''}; worst e_rms {worst:.3g}%, "
                 f"worst |offset| {offset:.3g}% of the span"
             )
@@ -220,7 +250,7 @@ def report(case_name: str, labels: list[str], results: list[dict], controllers: 
                         else ""
                     )
                 elif lab != "twin":
-                    flag = "  (within half the paper)" if all(c.e_rms <= h for c, h in zip(cells, half)) else ""
+                    flag = f"  (within {within:g}x the paper)" if all(c.e_rms <= h for c, h in zip(cells, half)) else ""
                 print(f"    {name:14s} {row}{flag}")
     return ok
 
@@ -232,17 +262,20 @@ def main() -> None:
     ap.add_argument("--controllers", default="all", help="comma-separated, or all (the registry, the paper's first)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--profile", choices=("twin", "paper"), default="twin", help="paper: perturbed paper plants")
+    ap.add_argument("--within", type=float, default=HALF, help="target: e_rms at most this times the paper's")
     args = ap.parse_args()
     names = list(CONTROLLERS.names()) if args.controllers == "all" else args.controllers.split(",")
     names = ["eerlsmc", *[n for n in names if n != "eerlsmc"]]
     ok = []
     for case_name in args.cases.split(","):
         stock = load_case(case=case_name)
-        sc = scenarios(stock, args.plants, args.seed)
+        make = paper_scenarios if args.profile == "paper" else scenarios
+        sc = make(stock, args.plants, args.seed)
         jobs = [(case_name, lab, plant, names) for lab, plant in sc]
         with ProcessPoolExecutor(args.jobs) as pool:
             results = list(pool.map(run_plant, jobs))
-        ok += report(case_name, [lab for lab, _ in sc], results, names)
+        ok += report(case_name, [lab for lab, _ in sc], results, names, args.within)
     print(f"\n{sum(ok)} of {len(ok)} axes reach the target")
 
 
