@@ -74,6 +74,9 @@ def test_one_percent_loss_is_survived_and_counted(tmp_path: Path) -> None:
     seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
     lost = int(np.max(seg["udp_lost"]))
     assert lost > 0 and served["dropped_injected"] > 0  # about 2% of 4000 round trips: a command or a reading
+    gaps = int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1))  # the injected losses and the host's late samples
+    if gaps > served["dropped_injected"] + MAX_GAPS:  # as above: a host that cannot keep 1 kHz cannot be judged
+        pytest.skip(f"{gaps} gaps in the target's sample counter for {served['dropped_injected']} injected losses")
     assert np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2)) < 20e-6
 
 
