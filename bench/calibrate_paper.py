@@ -215,7 +215,11 @@ def _suggest(trial: optuna.Trial, conical: bool) -> dict[str, float]:
 
 def _within_ranges(th: dict[str, float], conical: bool) -> dict[str, float]:
     """``th`` with each magnitude moved into its searched range (a start found with wider ranges)."""
-    return {k: min(max(v, _range(k, conical)[0]), _range(k, conical)[1]) for k, v in th.items()}
+    out = {}
+    for k, v in th.items():
+        lo, hi, _log = _range(k, conical)
+        out[k] = min(max(v, lo), hi)
+    return out
 
 
 START = {"hk": 0.9, "hy": 0.05, "ck": 0.2, "tau": 20.0, "cubic": 0.0, "lag": 5e-4, "drift": 0.05, "drift_tau": 120.0}
@@ -298,7 +302,8 @@ def write_config(name: str, paper: dict[str, dict[str, Any]], note: str) -> None
 
 
 def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, float]:
-    """The packaged config on profile paper through `dea`'s own identification, open loop and sweep."""
+    """The packaged config on profile paper through `dea`'s own identification, open loop, the paper's law on the
+    identified model, and sweep."""
     t0 = time.perf_counter()
     case = load_case(case=name, overrides=["plant.profile=paper"])
     report = run_identify(case)

@@ -83,17 +83,24 @@ def identified_cells(key: str, e_rms: Mapping[float, float]) -> list[Calibration
     return [CalibrationCell(key, IDENTIFIED, f, e, paper[f][1]) for f, e in sorted(e_rms.items()) if f in paper]
 
 
-def open_loop_cells(key: str, e_rms: Mapping[float, float], kind: str = OPEN_LOOP) -> list[CalibrationCell]:
-    """Tables IV / V open-loop cells (``kind`` CLOSED_LOOP: the EERLSMC column): e_rms per eq. (34) frequency
-    (those the paper has)."""
+_COLUMN = {OPEN_LOOP: "open_loop_e_rms", CLOSED_LOOP: "eerlsmc_e_rms"}
+"""The column of Tables IV / V each kind of tracking cell is compared with."""
+
+
+def _tracking_cells(key: str, e_rms: Mapping[float, float], kind: str) -> list[CalibrationCell]:
+    """Tables IV / V cells of ``kind``: e_rms per eq. (34) frequency (those the paper has)."""
     paper = paper_tracking(key)
-    column = "eerlsmc_e_rms" if kind == CLOSED_LOOP else "open_loop_e_rms"
-    return [CalibrationCell(key, kind, f, e, paper[f][column]) for f, e in sorted(e_rms.items()) if f in paper]
+    return [CalibrationCell(key, kind, f, e, paper[f][_COLUMN[kind]]) for f, e in sorted(e_rms.items()) if f in paper]
+
+
+def open_loop_cells(key: str, e_rms: Mapping[float, float]) -> list[CalibrationCell]:
+    """Tables IV / V open-loop cells: e_rms per eq. (34) frequency (those the paper has)."""
+    return _tracking_cells(key, e_rms, OPEN_LOOP)
 
 
 def closed_loop_cells(key: str, e_rms: Mapping[float, float]) -> list[CalibrationCell]:
     """Tables IV / V EERLSMC cells: the paper's law's e_rms per eq. (34) frequency (those the paper has)."""
-    return open_loop_cells(key, e_rms, CLOSED_LOOP)
+    return _tracking_cells(key, e_rms, CLOSED_LOOP)
 
 
 def fitted_errors(report: IdentifyReport | None) -> list[tuple[str, str, float, float, float]]:
@@ -120,7 +127,7 @@ def calibration_cells(report: IdentifyReport | None, control_rows: Sequence[Cont
         if kind is not None:
             loops[kind].setdefault(r.key, {})[r.frequency_hz] = r.e_rms
     return [c for k, d in ident.items() for c in identified_cells(k, d)] + [
-        c for kind, per_key in loops.items() for k, d in per_key.items() for c in open_loop_cells(k, d, kind)
+        c for kind, per_key in loops.items() for k, d in per_key.items() for c in _tracking_cells(k, d, kind)
     ]
 
 
