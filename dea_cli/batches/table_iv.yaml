@@ -9,4 +9,4 @@ control:
   tune: true              # Table III as the paper gives it, and gains tuned on the identified model (robust)
   tune_trials: 60
   tune_ensemble: 6
-  variants: [eerlsmc_adaptive]  # beyond the paper (issue 13), reported beside its EERLSMC
+  variants: [eerlsmc_adaptive]  # beyond the paper, reported beside its EERLSMC

@@ -1,4 +1,4 @@
-"""Extended-state observer (ESO) of the force the model of eq. (4) misses (issue 13).
+"""Extended-state observer (ESO) of the force the model of eq. (4) misses.
 
 The actuator is written as the model plus one lumped force d:
 

@@ -1,4 +1,4 @@
-"""Judging an identified eq. (4) model against a known one by what records can determine (issue 12).
+"""Judging an identified eq. (4) model against a known one by what records can determine.
 
 Parameter by parameter a comparison misleads: two units with near-equal relaxation times are one unit to any
 record, a unit faster than the sampling is a damper, a unit slower than the records is a spring. What the records

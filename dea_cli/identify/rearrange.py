@@ -1,4 +1,4 @@
-"""Starts that give a fit's rheological units other places in the tau bands (issue 12).
+"""Starts that give a fit's rheological units other places in the tau bands.
 
 The search space gives each unit its own decade band of relaxation time (:data:`.fitting.DEFAULT_BOUNDS`) to
 remove the units' permutation symmetry. The price is a trap: a refinement can end with the units in the wrong

@@ -1,4 +1,4 @@
-"""The controller of a case as dependency-free C99 for a real-time target (issue 14): the observer of
+"""The controller of a case as dependency-free C99 for a real-time target: the observer of
 Proposition 3 (with its velocity estimator), the EERLSMC of eqs. (5)-(13) or one of its model-error variants
 (spring terms on the reference, DOB, integral surface, adaptive p and c), and the clamp of U^2 to [0, U_max^2],
 with the model's parameters and the gains as constants. ``init / reset / step``, no allocation, no library

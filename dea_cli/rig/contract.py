@@ -1,4 +1,4 @@
-"""The contract every backend must keep (issue 14), as checks a backend's author runs against it:
+"""The contract every backend must keep, as checks a backend's author runs against it:
 ``check_backend(lambda: open_my_rig(case), case)`` raises :class:`ContractViolation` naming the broken clause.
 
 ``tests/test_backend_contract.py`` runs it against the simulated rig (plain and paced) and the example DAQ

@@ -1,4 +1,4 @@
-"""Real-time pacing of a rig (``--realtime``, issue 14): every sample ends at its instant on a monotonic clock.
+"""Real-time pacing of a rig (``--realtime``): every sample ends at its instant on a monotonic clock.
 
 :class:`PacedRig` wraps a backend beneath the safety layer. Each ``make_step`` hands the command to the backend,
 then waits for the sample's end, ``t0 + (k + 1) Ts`` (t0: the first command after ``arm()``): it sleeps while more

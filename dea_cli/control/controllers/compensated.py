@@ -1,4 +1,4 @@
-"""Variants of the paper's law for an actuator that is not its model (issue 13), beside the EERLSMC, never
+"""Variants of the paper's law for an actuator that is not its model, beside the EERLSMC, never
 instead of it: the same sliding surface (eq. 5) and reaching law (eq. 13), with the equivalent control of
 eq. (9) corrected by an extended-state observer's estimate of the force the model misses (DOB-SMC), and
 optionally an integral of the tracking error in the sliding surface.
