@@ -242,7 +242,7 @@ def test_cli_track_default_case_and_a_2d_drawing(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     run = read_run(next((tmp_path / "a").glob("*.h5")))
     assert run.attrs["case"] == "conical" and run.attrs["trajectory"] == "triangle"
-    s = run.segments[0]
+    s = run.segments[-1]  # after the 0.1 Hz open-loop record that measured the range
     n0 = s.attrs["lead_in_samples"]
     e_m, e_rms = (
         100 * np.max(np.abs(s.data["x"][n0:] - s.data["x_r"][n0:])) / np.ptp(s.data["x_r"][n0:]),
@@ -269,8 +269,52 @@ def test_cli_track_from_csv(tmp_path: Path) -> None:
         app, ["track", "--traj", str(p), "--x-unit", "mm", "--no-plot", "--out", str(tmp_path / "o")]
     )
     assert res.exit_code == 0, res.output
-    s = read_run(next((tmp_path / "o").glob("*.h5"))).segments[0]
+    s = read_run(next((tmp_path / "o").glob("*.h5"))).segments[-1]
     assert s.data["x_r"].max() == pytest.approx(1.6e-3, rel=1e-3)
+
+
+def test_track_spans_the_measured_open_loop_range_and_refuses_a_trajectory_beyond_it(tmp_path: Path) -> None:
+    """dea track measures the 0.1 Hz open-loop range first (as dea control does), builds a named trajectory in it
+    and prints it; a CSV beyond it is refused before it is played, one beyond the model's static range at the
+    limit before arming, and --allow-saturation plays it anyway."""
+    import yaml
+
+    from dea_cli.workflows.track import run_track
+
+    case = load_case(case="conical", overrides=["control.track_period_s=1"])
+    res = run_track(case, "sine", seed=2)
+    (open_loop,) = res.run.of_kind("open_loop")
+    x01 = open_loop["x"][10_000:, 0]  # after the first cycle at 0.1 Hz
+    assert res.ranges_m["x"] == (pytest.approx(x01.min()), pytest.approx(x01.max()))
+    lo, hi = res.ranges_m["x"]
+    mid, half = (lo + hi) / 2, case.control.span * (hi - lo) / 2  # type: ignore[union-attr]
+    xr = res.segment["x_r"][res.start :, 0]
+    assert xr.min() >= lo and xr.max() <= hi and np.ptp(xr) <= 2 * half + 1e-9
+    assert np.mean(xr) == pytest.approx(mid, abs=0.02 * (hi - lo))
+    assert yaml.safe_load(res.run.attrs["reference_ranges_m_yaml"]) == {"x": [lo, hi]}
+    model = run_track(case, "sine", seed=2, ranges_m="model").ranges_m["x"]
+    assert model != res.ranges_m["x"] and not list(run_track(case, "sine", ranges_m="model").run.of_kind("open_loop"))
+
+    t = np.arange(0, 2, 0.01)
+    runner = CliRunner()
+    for name, x_mm, where, rows in [
+        ("below", 0.6 * lo * 1e3 + 0 * t, "the range it reached in its 0.1 Hz open-loop record", 1),
+        ("ramp", 10 * t, "the model's static range at the voltage limit", 0),
+    ]:
+        p = tmp_path / f"{name}.csv"
+        np.savetxt(p, np.column_stack([t, x_mm]), delimiter=",", header="t,x", comments="")
+        out = tmp_path / name
+        r = runner.invoke(app, ["track", "--traj", str(p), "--x-unit", "mm", "--no-plot", "--out", str(out)])
+        assert r.exit_code == 2 and where in r.output and "--allow-saturation" in r.output, r.output
+        files = list(out.glob("*.h5")) if out.exists() else []
+        assert len(files) == rows  # refused after the range record (kept, aborted) or before arming (no file)
+        if files:
+            run = read_run(files[0])
+            assert run.attrs["status"] == "aborted" and [s.attrs["kind"] for s in run.segments if s.n] == ["open_loop"]
+        r = runner.invoke(
+            app, ["track", "--traj", str(p), "--x-unit", "mm", "--allow-saturation", "--no-plot", "--out", str(out)]
+        )
+        assert r.exit_code == 0 and "references within the 0.1 Hz open-loop range" in r.output, r.output
 
 
 def test_lead_in_joins_a_csv_trajectory_smoothly_within_the_voltage_limit(tmp_path: Path) -> None:

@@ -22,7 +22,8 @@ from dea_cli.io.runfile import read_run
 from dea_cli.rig import udp_protocol as P
 from dea_cli.workflows.track import run_track
 
-TRACK = ["--set", "control.track_period_s=1"]  # 2 s lead-in + 2 cycles of 1 s: 4 s of samples
+TRACK = ["--set", "control.track_period_s=1", "--model-range"]
+"""2 s lead-in + 2 cycles of 1 s: 4 s of samples, spanning the model's range (no 0.1 Hz record of 30 s first)."""
 
 
 def _track(port: int, tmp_path: Path, *more: str) -> subprocess.CompletedProcess[str]:
@@ -58,7 +59,7 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
     assert seg.n == 4000 and served["applied"] >= 0.95 * seg.n
     if gaps > MAX_GAPS:  # the runs completed, but the host could not keep 1 kHz: their agreement cannot be judged
         pytest.skip(f"the host was late for {[r[0] for r in runs]} of {seg.n} samples in 2 runs (CPU steal or load)")
-    local = run_track(load_case(case="conical", overrides=TRACK[1:]), "sine").segment
+    local = run_track(load_case(case="conical", overrides=TRACK[1:2]), "sine", ranges_m="model").segment
     assert seg.n == local.n
     noise = load_case(case="conical").plant.sensor.noise_std
     e_udp = np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2))

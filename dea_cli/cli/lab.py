@@ -46,10 +46,10 @@ from .identify_report import report_identify, say_run_file
 from .tables import control_table, track_table
 
 
-def _reference_ranges(ranges_m: dict[str, tuple[float, float]]) -> str:
-    """The range each axis's eq. (34) references were built in: what it reached in its 0.1 Hz open-loop record."""
+def _reference_ranges(ranges_m: dict[str, tuple[float, float]], source: str | None = None) -> str:
+    """The range each axis's references were built in: by default what it reached in its 0.1 Hz open-loop record."""
     spans = ", ".join(f"{a} {1e3 * lo:.3g}-{1e3 * hi:.3g} mm" for a, (lo, hi) in ranges_m.items())
-    return f"references within the 0.1 Hz open-loop range: {spans}"
+    return f"references within the {source or '0.1 Hz open-loop'} range: {spans}"
 
 
 def _tuned(
@@ -308,6 +308,19 @@ def track(
         str, typer.Option("--controller", help=f"one of {', '.join(controller_choices())}")
     ] = "eerlsmc",
     x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in a CSV trajectory: m or mm")] = "m",
+    model_range: Annotated[
+        bool,
+        typer.Option(
+            "--model-range",
+            help="span the model's static range at B2 -+ B1 instead of the range measured first at 0.1 Hz",
+        ),
+    ] = False,
+    allow_saturation: Annotated[
+        bool,
+        typer.Option(
+            "--allow-saturation", help="play a trajectory beyond the actuator's range (refused otherwise), saturated"
+        ),
+    ] = False,
     set_: SetOpt = None,
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
@@ -319,7 +332,10 @@ def track(
     dpi: DpiOpt = 110,
     model: ModelOpt = None,
 ) -> None:
-    """Track a trajectory with one controller (Figs. 10-13); the packaged conical DEA without a config."""
+    """Track a trajectory with one controller (Figs. 10-13); the packaged conical DEA without a config.
+
+    A 0.1 Hz open-loop record is played first: the trajectory spans control.span of the range it reached, and a
+    CSV trajectory beyond that range is refused before it is played."""
     from ..workflows.track import run_track
 
     choice("--format", fmt, FORMATS)
@@ -335,6 +351,8 @@ def track(
             controller=controller,
             x_unit=x_unit,
             model=_model_case(c, model),
+            ranges_m="model" if model_range else "measured",
+            allow_saturation=allow_saturation,
             backend=backend,
             realtime=realtime,
             command=_command(),
@@ -343,7 +361,9 @@ def track(
     path = writer.path
     for w in r.feasibility:
         err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
-    console.print(track_table(r.run))
+    console.print(
+        track_table(r.run), _reference_ranges(r.ranges_m, "model's static" if model_range else None), sep="\n"
+    )
     if r.closure is not None:
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
     say_run_file(path, r.run)

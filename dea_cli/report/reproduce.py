@@ -22,7 +22,7 @@ from ..workflows import characterize as E
 from ..workflows.control import ControlRow, run_control
 from ..workflows.controllers import default_controllers
 from ..workflows.identify import IdentifyReport, run_identify
-from ..workflows.track import TrackResult, run_track
+from ..workflows.track import RangeSource, TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
 from .batch import BatchFile, Plan, merge_plan
 
@@ -183,7 +183,7 @@ def _track_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, traj: str, sa
     say(f"{name}: tracking {traj}")
     path = rep.out / "runs" / f"track-{name}-{traj}.h5"
     o.runs.append(path)
-    ranges = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else None
+    ranges: RangeSource = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else "measured"
     r = _timed(o, "track", lambda: run_track(c, traj, command="dea reproduce", model=mc, ranges_m=ranges, path=path))
     o.tracks.append(r)
     number = 13 if len(c.axes) == 2 else 12

@@ -23,7 +23,7 @@ from ..config.control import ControlSection
 from ..control.controllers import Controller
 from ..control.loop import run_closed_loop
 from ..limits import MAX_RUN_SAMPLES, check_samples
-from ..results import Run
+from ..results import Run, Segment
 from ..rig import SafeRig, open_rig
 from ..signals import excitation as signals
 from ..signals.metrics import chattering, cross_coupling_errors, prediction_errors
@@ -35,7 +35,7 @@ from .references import after_first_cycle, record_duration, tracking_reference
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
-__all__ = ["ControlResult", "ControlRow", "result_controller", "run_control"]
+__all__ = ["ControlResult", "ControlRow", "open_loop_plan", "open_loop_range", "result_controller", "run_control"]
 
 
 @dataclass
@@ -67,6 +67,22 @@ class ControlResult:
         return self.run.plot()
 
 
+def open_loop_plan(case: CaseConfig, c: ControlSection, i: int, f: float) -> SegmentPlan:
+    """Eq. (32) on axis ``i`` at ``f`` for one record of :func:`record_duration`, the other axes at 0 kV."""
+    a, si = case.axes[i], case.experiments.sinusoid
+    t = signals.sample_times(record_duration(c, f), case.rig.Ts)
+    u = np.zeros((len(t), len(case.axes)))
+    u[:, i] = signals.sinusoid_voltage(t, si.B1, si.B2, f)
+    return SegmentPlan(f"open_{a.name}_{f:g}Hz", u, {"kind": "open_loop", "axis": a.name, "frequency_hz": f})
+
+
+def open_loop_range(seg: Segment, i: int, Ts: float) -> tuple[float, float]:
+    """(min, max) of x on axis ``i`` in an open-loop record, after its first cycle: the range the paper normalizes
+    by (at 0.1 Hz) and the references are built in."""
+    x = seg["x"][after_first_cycle(seg.n, seg.attrs["frequency_hz"], Ts), i]
+    return float(x.min()), float(x.max())
+
+
 def _open_loop_rows(
     case: CaseConfig, c: ControlSection, rig: SafeRig, run: Run, i: int, freqs: list[float]
 ) -> tuple[list[ControlRow], tuple[float, float]]:
@@ -75,18 +91,10 @@ def _open_loop_rows(
 
     x is normalized by its range at 0.1 Hz and U by its own range, both after the first cycle (the start from
     rest is not part of the steady response the paper normalizes by), then compared by eq. (35)."""
-    a, Ts, si = case.axes[i], case.rig.Ts, case.experiments.sinusoid
-    plans = []
-    for f in sorted({0.1, *freqs}):
-        t = signals.sample_times(record_duration(c, f), Ts)
-        u = np.zeros((len(t), len(case.axes)))
-        u[:, i] = signals.sinusoid_voltage(t, si.B1, si.B2, f)
-        plans.append(SegmentPlan(f"open_{a.name}_{f:g}Hz", u, {"kind": "open_loop", "axis": a.name, "frequency_hz": f}))
-    run_segments(rig, plans, run)
+    a, Ts = case.axes[i], case.rig.Ts
+    run_segments(rig, [open_loop_plan(case, c, i, f) for f in sorted({0.1, *freqs})], run)
     data = {s.attrs["frequency_hz"]: s for s in run.of_kind("open_loop", a.name)}
-    s01 = data[0.1]
-    x01 = s01["x"][after_first_cycle(s01.n, 0.1, Ts), i]
-    x_lo, x_hi = float(x01.min()), float(x01.max())
+    x_lo, x_hi = open_loop_range(data[0.1], i, Ts)
     rows = []
     for f in freqs:
         s = data[f]

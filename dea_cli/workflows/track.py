@@ -3,35 +3,37 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import yaml
 
 from ..config.case import CaseConfig
+from ..control.controllers import Controller
 from ..control.loop import run_closed_loop
 from ..errors import DeaError
 from ..io.tables import read_trajectory_csv
 from ..limits import check_samples
-from ..model import required_voltage
+from ..model import required_voltage, static_equilibrium
 from ..results import Run, Segment
-from ..rig import open_rig
+from ..rig import SafeRig, open_rig
 from ..signals.excitation import tabulated
 from ..signals.metrics import chattering, tracking_errors
 from ..signals.reference import Reference
 from ..signals.trajectories import TRAJECTORIES, lead_in, trajectory
-from .characterize import rig_attrs, run_attrs
+from .characterize import rig_attrs, run_attrs, run_segments
+from .control import open_loop_plan, open_loop_range
 from .controllers import control_section as _section
 from .controllers import make_controller, make_observers
 from .recording import Recording, recording_subscribers
-from .references import reference_amplitude
+from .references import record_duration, reference_amplitude
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
-__all__ = ["TrackResult", "build_reference", "run_track"]
+__all__ = ["RangeSource", "TrackResult", "build_reference", "reachable_span", "run_track"]
 
 
 @dataclass
@@ -47,6 +49,7 @@ class TrackResult:
     chattering_v: list[float]
     closure: float | None  # 2-D drawings: gap between the last period's ends / the drawing's size
     feasibility: list[str]
+    ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)  # axis -> the range used (min, max), m
 
     @property
     def path(self) -> Path | None:
@@ -96,7 +99,12 @@ def build_reference(
     return x_r, n0, period
 
 
-# long: a numpydoc docstring for each of the 10 parameters; the body is 25 lines
+RangeSource = Sequence[tuple[float, float]] | Literal["measured", "model"]
+"""Where a named trajectory's span and the reach check come from: ranges per axis (min, max of x, m), ``"measured"``
+(the 0.1 Hz open-loop record, played in the same run before the trajectory) or ``"model"`` (its static range)."""
+
+
+# long: a numpydoc docstring for each of the 11 parameters; the body is 30 lines
 def run_track(
     case: CaseConfig,
     traj: str,
@@ -104,7 +112,8 @@ def run_track(
     controller: str = "eerlsmc",
     x_unit: str = "m",
     model: CaseConfig | None = None,
-    ranges_m: Sequence[tuple[float, float]] | None = None,
+    ranges_m: RangeSource = "measured",
+    allow_saturation: bool = False,
     **recording: Unpack[Recording],
 ) -> TrackResult:
     """Track a named or tabulated trajectory with one controller after a 2 s lead-in (`dea track`).
@@ -121,54 +130,124 @@ def run_track(
         Unit of the displacements in a CSV trajectory: m or mm.
     model : CaseConfig, optional
         The config whose models the controllers and observers use (default: ``case``).
-    ranges_m : sequence of (float, float), optional
-        Per axis, the range (min, max of x, m) a named trajectory spans ``control.span`` of: the one the actuator
-        reached in its 0.1 Hz open-loop record (``ControlResult.ranges_m``); default: the model's static range.
+    ranges_m : sequence of (float, float), "measured" or "model"
+        Per axis, the range (min, max of x, m) the actuator can be asked to cover; a named trajectory spans
+        ``control.span`` of it. ``"measured"`` (default): what the actuator reached in a 0.1 Hz open-loop
+        record (eq. (32)) played first in the same run, as the paper normalizes; ``"model"``: the model's static
+        range at B2 -+ B1.
+    allow_saturation : bool
+        Play a trajectory that leaves that range (or the model's static range at the voltage limit) instead of
+        refusing it; it then runs saturated there.
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
     Returns
     -------
     TrackResult
-        e_m / e_rms per axis in %, chattering in V, the closure of a drawing, the run; ``.plot()`` draws
-        Figs. 10-13.
+        e_m / e_rms per axis in %, chattering in V, the closure of a drawing, the ranges used, the run;
+        ``.plot()`` draws Figs. 10-13.
     """
     mc = model or case
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
-    x_r, n0, period = build_reference(mc, traj, x_unit, ranges_m)
-    ref = Reference.from_samples(x_r, Ts)
-    feas = _feasibility(mc, ref, n0)
+    x_r, n0, _ = build_reference(mc, traj, x_unit, None if isinstance(ranges_m, str) else ranges_m)
+    if not allow_saturation:  # before arming: what no voltage within the limit holds, by the model
+        _refuse_beyond(x_r, n0, mc, reachable_span(mc), "the model's static range at the voltage limit", traj)
     ctls = [make_controller(mc, i, controller) for i in range(len(names))]
     obs = make_observers(mc)
     backend, seed = recording.get("backend", "sim"), recording.get("seed")
     attrs = {**run_attrs(case, "track", backend, recording.get("command", ""), seed=seed), "trajectory": traj}
-    attrs["planned_samples"] = len(ref.x)
+    attrs["planned_samples"] = len(x_r) + (_range_samples(case, mc) if ranges_m == "measured" else 0)
     seg_attrs = {"kind": "tracking", "controller": controller, "trajectory": traj, "lead_in_samples": n0}
     with (
         open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig,
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
+        ranges = _ranges(case, mc, rig, run, ranges_m)
+        run.set_attrs(reference_ranges_m_yaml=yaml.safe_dump({n: list(r) for n, r in zip(names, ranges)}))
+        x_r, n0, period = build_reference(mc, traj, x_unit, ranges)
+        if not allow_saturation and ranges_m == "measured":
+            _refuse_beyond(x_r, n0, mc, ranges, "the range it reached in its 0.1 Hz open-loop record", traj)
+        ref = Reference.from_samples(x_r, Ts)
         seg = run_closed_loop(rig, ctls, obs, ref, run, f"track_{Path(traj).stem}", seg_attrs)
-        x, xr, u = seg["x"], seg["x_r"], seg["u"]
-        measured = [tracking_errors(xr[n0:, i], x[n0:, i]) for i in range(len(names))]
-        errors = [(n, m["e_m"], m["e_rms"]) for n, m in zip(names, measured)]
-        closure = None
-        if len(names) == 2 and period and seg.n >= n0 + 2 * period:
-            p0, p1 = x[-period - 1, :2], x[-1, :2]
-            size = float(np.max(np.ptp(xr[n0:, :2], axis=0)))
-            closure = float(np.linalg.norm(p1 - p0) / size)
-        chatter = [1e3 * chattering(u[n0:, i]) for i in range(len(names))]
-        sensor_span = float(np.ptp(case.rig.sensor.range_m))
-        rows = [
-            {"axis": n, **m, "rms_sensor_pct": 100 * m["rms_abs_m"] / sensor_span, "chattering_v": ch}
-            | {"clamped": int(c.saturated)}
-            for n, m, ch, c in zip(names, measured, chatter, ctls)
+        errors, chatter, closure = _measured(case, run, seg, n0, period, ctls)
+    feas = _feasibility(mc, ref, n0)
+    return TrackResult(run, traj, controller, seg, n0, errors, chatter, closure, feas, dict(zip(names, ranges)))
+
+
+def _measured(
+    case: CaseConfig, run: Run, seg: Segment, n0: int, period: int, ctls: list[Controller]
+) -> tuple[list[tuple[str, float, float]], list[float], float | None]:
+    """e_m / e_rms per axis after the lead-in, chattering, the closure of a drawing; stored as the run's rows."""
+    names = [a.name for a in case.axes]
+    x, xr, u = seg["x"], seg["x_r"], seg["u"]
+    measured = [tracking_errors(xr[n0:, i], x[n0:, i]) for i in range(len(names))]
+    errors = [(n, m["e_m"], m["e_rms"]) for n, m in zip(names, measured)]
+    closure = None
+    if len(names) == 2 and period and seg.n >= n0 + 2 * period:
+        p0, p1 = x[-period - 1, :2], x[-1, :2]
+        size = float(np.max(np.ptp(xr[n0:, :2], axis=0)))
+        closure = float(np.linalg.norm(p1 - p0) / size)
+    chatter = [1e3 * chattering(u[n0:, i]) for i in range(len(names))]
+    sensor_span = float(np.ptp(case.rig.sensor.range_m))
+    rows = [
+        {"axis": n, **m, "rms_sensor_pct": 100 * m["rms_abs_m"] / sensor_span, "chattering_v": ch}
+        | {"clamped": int(c.saturated)}
+        for n, m, ch, c in zip(names, measured, chatter, ctls)
+    ]
+    run.set_attrs(errors_yaml=yaml.safe_dump(rows, sort_keys=False), closure=closure if closure is not None else -1.0)
+    return errors, chatter, closure
+
+
+def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:
+    return len(case.axes) * round(record_duration(_section(mc), 0.1) / case.rig.Ts)
+
+
+def _ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run, source: RangeSource) -> list[tuple[float, float]]:
+    """The range per axis: given, the model's static one at B2 -+ B1, or measured now at 0.1 Hz (eq. (32))."""
+    if not isinstance(source, str):
+        return [(float(lo), float(hi)) for lo, hi in source]
+    if source == "model":
+        si = mc.experiments.sinusoid
+        return [
+            (
+                static_equilibrium(a.model.parameters(), si.B2 - si.B1),
+                static_equilibrium(a.model.parameters(), si.B2 + si.B1),
+            )
+            for a in mc.axes
         ]
-        run.set_attrs(
-            errors_yaml=yaml.safe_dump(rows, sort_keys=False), closure=closure if closure is not None else -1.0
-        )
-    return TrackResult(run, traj, controller, seg, n0, errors, chatter, closure, feas)
+    c = _section(mc)
+    run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
+    return [open_loop_range(s, i, case.rig.Ts) for i, s in enumerate(run.of_kind("open_loop"))]
+
+
+def reachable_span(mc: CaseConfig) -> list[tuple[float, float]]:
+    """Per axis, the model's static range from 0 kV to the voltage limit (up to the instability, if it comes first)."""
+    out = []
+    for a in mc.axes:
+        try:
+            hi = static_equilibrium(a.model.parameters(), a.voltage_limit_kv)
+        except ValueError:  # electromechanical instability below the limit: no static bound from above
+            hi = float("inf")
+        out.append((0.0, hi))
+    return out
+
+
+def _refuse_beyond(
+    x_r: np.ndarray, n0: int, mc: CaseConfig, ranges: Sequence[tuple[float, float]], what: str, traj: str
+) -> None:
+    """Refuse a reference (after its lead-in) that leaves ``ranges`` on any axis, naming the first sample beyond."""
+    for i, a in enumerate(mc.axes):
+        lo, hi = ranges[i]
+        x = x_r[n0:, i]
+        beyond = np.flatnonzero((x < lo) | (x > hi))
+        if beyond.size:
+            k = int(beyond[0])
+            raise DeaError(
+                f"--traj {traj}: axis {a.name} leaves {what}, {1e3 * lo:.4g}-{1e3 * hi:.4g} mm, at t = "
+                f"{k * mc.rig.Ts:.4g} s of the trajectory (x = {1e3 * x[k]:.4g} mm; {beyond.size} of {len(x)} samples "
+                "beyond); pass --allow-saturation to play it anyway, saturated there"
+            )
 
 
 def _feasibility(mc: CaseConfig, ref: Reference, n0: int) -> list[str]:
@@ -180,6 +259,6 @@ def _feasibility(mc: CaseConfig, ref: Reference, n0: int) -> list[str]:
         if over > 0:
             out.append(
                 f"axis {a.name}: the model needs a voltage outside [0, {a.voltage_limit_kv:g}] kV on "
-                f"{int(round(over * len(u2)))} samples ({100 * over:.2g}% of the trajectory); expect saturation there"
+                f"{int(round(over * len(u2)))} samples ({100 * over:.3g}% of the trajectory); expect saturation there"
             )
     return out
