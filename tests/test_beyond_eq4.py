@@ -74,7 +74,7 @@ def test_an_identified_models_terms_go_to_the_config_and_come_back(tmp_path: Pat
 
 def test_tuning_ensembles_carry_the_terms_and_the_controller_model_does_not() -> None:
     """Every plant of a tuning ensemble has the axis's terms beyond eq. (4) (the perturbed ones with their cubic,
-    mode frequency and hysteresis stiffness perturbed too, beside the sensor lag of every second one); the
+    mode frequency and hysteresis stiffness perturbed too, beside a sensor lag drawn for each); the
     ensemble's first member, whose model the controllers are built on, keeps eq. (4) in `model`; without the terms
     the draws of the eq. (4) parameters are those of before."""
     case = load_case(case="conical", overrides=[BEYOND])
@@ -82,7 +82,7 @@ def test_tuning_ensembles_carry_the_terms_and_the_controller_model_does_not() ->
     first = plants[0]
     assert first.plant.profile == "twin" and first.axes[0].beyond_eq4 == case.axes[0].beyond_eq4
     assert first.axes[0].model == case.axes[0].model and first.axes[0].model.parameters().cubic == 0.0
-    for j, p in enumerate(plants[1:], start=1):
+    for p in plants[1:]:
         e = p.effects(p.axes[0])
         assert p.plant.profile == "lab" and p.axes[0].beyond_eq4 is None
         assert e.cubic != 3e7 and abs(np.log(e.cubic / 3e7)) < 4 * 0.05
@@ -90,7 +90,7 @@ def test_tuning_ensembles_carry_the_terms_and_the_controller_model_does_not() ->
         assert e.second_mode.frequency_hz != 3.0 and e.second_mode.mass_ratio == 0.2
         assert e.hysteresis is not None and abs(np.log(e.hysteresis.stiffness / 181.9)) < 4 * 0.05
         assert e.hysteresis.stiffness != 181.9 and e.hysteresis.yield_m == 3.194e-4
-        assert e.sensor_lag_s == (1e-3 if j % 2 == 0 else 0.0)
+        assert 0 <= e.sensor_lag_s <= 1e-3  # drawn from control.tune_sensor_lag_s
     plain = perturbed_plants(load_case(case="conical"), 3, 0.05, seed=0)
     assert plain[1].axes[0].model == plants[1].axes[0].model  # the first perturbed plant: same eq. (4) draws
     assert plain[1].effects(plain[1].axes[0]).cubic == 0.0

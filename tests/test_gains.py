@@ -29,10 +29,17 @@ def test_ensemble_is_the_twin_plus_seeded_perturbations() -> None:
     case = load_case(case="conical", overrides=["plant.profile=lab"])
     plants = perturbed_plants(case, 40, 0.05, seed=3)
     assert plants[0].plant.profile == "twin"  # no unmodeled effect: not the lab profile's (unknown to a user)
-    for j, p in enumerate(plants[1:], 1):  # every second one: only a sample of sensor lag
-        lag = [u.sensor_lag_s for u in p.plant.lab.values()] if p.plant.profile == "lab" else [0.0]
-        assert lag == ([case.rig.Ts] if j % 2 == 0 else [0.0])
+    lags = []
+    for p in plants[1:]:  # each with a sensor lag drawn from control.tune_sensor_lag_s, and nothing else
+        assert p.plant.profile == "lab"
+        lags += [u.sensor_lag_s for u in p.plant.lab.values()]
         assert all(not u.extra_units and u.cubic == 0 and u.second_mode is None for u in p.plant.lab.values())
+    assert 0 <= min(lags) < 0.2e-3 and 0.8e-3 < max(lags) <= 1e-3 and len(set(lags)) == 39  # 0-1 ms by default
+    wide = perturbed_plants(
+        load_case(case="conical", overrides=["control.tune_sensor_lag_s=[0.002, 0.004]"]), 4, 0.05, 3
+    )
+    assert all(0.002 <= u.sensor_lag_s <= 0.004 for p in wide[1:] for u in p.plant.lab.values())
+    assert np.array_equal(_flat(wide[1]), _flat(perturbed_plants(case, 4, 0.05, 3)[1]))  # same parameter draws
     assert np.array_equal(_flat(plants[0]), _flat(case))  # member 0 is the model's exact twin
     logs = np.concatenate([np.log(_flat(p)[_flat(case) != 0] / _flat(case)[_flat(case) != 0]) for p in plants[1:]])
     assert 0.04 < logs.std() < 0.06 and abs(logs.mean()) < 0.01

@@ -72,8 +72,8 @@ def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.
 
 def test_cli_track_realtime_prints_its_timing(tmp_path: Path) -> None:
     res = CliRunner().invoke(
-        app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--set", UNSTOPPED[0], "--realtime", "--model-range",
-              "--no-plot", "--out", str(tmp_path)],
+        app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--set", UNSTOPPED[0], "--realtime",
+              "--model-range", "--no-plot", "--out", str(tmp_path)],
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     assert "real time:" in res.output and "lateness p50" in res.output

@@ -45,6 +45,11 @@ class _ControlBase(Strict):
         2e-3, description="slope limit of triangle references (the paper: 0.5, 2.0, 3.0 mm/s), m/s"
     )
     track_period_s: Pos = Field(10.0, description="period of `dea track` trajectories, s")
+    tune_sensor_lag_s: tuple[float, float] = Field(
+        (0.0, 1e-3),
+        description="sensor lag range of the `--tune` ensemble's perturbed plants (each draws one, uniform), s; "
+        "a laser sensor's averaging and output filters (LK-H085: at most 1 ms at a 1 kHz loop)",
+    )
     retuned: dict[str, RetunedGains] = Field(
         default_factory=dict, description="per axis name: lambda, K1, K2, omega retuned for a 1 ms loop"
     )
@@ -54,6 +59,9 @@ class _ControlBase(Strict):
 
     @model_validator(mode="after")
     def _gain_sets(self) -> _ControlBase:
+        lo, hi = self.tune_sensor_lag_s
+        if not 0 <= lo <= hi <= 0.1:
+            raise FieldProblem("tune_sensor_lag_s", f"needs 0 <= min <= max <= 0.1 s, got [{lo:g}, {hi:g}]")
         eerlsmc = self.eerlsmc  # type: ignore[attr-defined]
         for name in self.retuned:
             if name not in eerlsmc:

@@ -8,7 +8,8 @@ as configured. Each trial runs the compiled loop of :mod:`dea_cli.fastloop` (the
 Tuning on the model's exact twin overfits it: gains that exploit a perfect model ring on a real actuator.
 So the loop is run on an *ensemble*: the twin plus ``ensemble - 1`` plants whose every parameter is the
 model's times ``exp(spread N(0, 1))`` (seeded, and each with its own sensor noise), while the controller and
-observer keep the nominal model; every second perturbed plant also gets one sample of sensor lag. Objective
+observer keep the nominal model; each perturbed plant also gets a sensor lag drawn uniformly from
+``control.tune_sensor_lag_s`` (the latency a model never has; by default 0-1 ms). Objective
 per trial: the mean over the ensemble, the axes and the control frequencies (two cycles each, at least 2 s,
 after the first cycle) of the tracking axis's e_rms (%), the holding axes' C_rms (in % of the reference span),
 ``chatter_weight`` times the chattering of every axis's applied voltage (V) and ``clamp_weight`` times its
@@ -106,7 +107,8 @@ def _selected(case: CaseConfig) -> CaseConfig:
 
 def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, lag: bool = True) -> list[CaseConfig]:
     """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
-    with ``lag``, every second perturbed plant also has one sample of sensor lag (the latency a model never has).
+    with ``lag``, each perturbed plant also has a sensor lag drawn uniformly from ``control.tune_sensor_lag_s``
+    (the latency a model never has; drawn apart, so the parameter draws do not depend on it).
     An axis's terms beyond eq. (4) (``beyond_eq4``: cubic stiffening, a second mode, hysteresis) are in every
     plant, their cubic coefficient, mode frequency and hysteresis stiffness perturbed alike; the controllers, built
     on ``model``, never see them."""
@@ -114,9 +116,12 @@ def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, 
     data["plant"].update(profile="twin", lab={}, paper={})
     out = [CaseConfig.model_validate(data)]
     rng = np.random.default_rng(seed)
+    lags = np.zeros(count)
+    if lag:
+        lags = np.random.default_rng([seed, 1]).uniform(*_section(case).tune_sensor_lag_s, size=count)
     for j in range(1, count):
         d = case.model_dump(mode="json")
-        lag_s = case.rig.Ts if j % 2 == 0 and lag else 0.0
+        lag_s = float(lags[j])
         for ax in d["axes"]:
             for key in PERTURBED:
                 v = np.asarray(ax["model"][key], dtype=float)
