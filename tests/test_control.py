@@ -387,6 +387,7 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
         ("2dof", "backward", "eerlsmc"),
         ("mes", "alpha_beta", "eerlsmc"),
         ("planar", "alpha_beta", "eerlsmc_xr"),
+        ("conical", "alpha_beta", "eerlsmc_hyst"),
     ],
 )
 def test_compiled_loop_reproduces_the_hal_loop_exactly(
@@ -398,7 +399,8 @@ def test_compiled_loop_reproduces_the_hal_loop_exactly(
     from dea_cli.workflows.controllers import make_controller
     from dea_cli.workflows.references import reference_amplitude
 
-    case = load_case(case=case_name, overrides=[f"control.velocity={velocity}", "plant.profile=lab"])
+    hyst = ["axes.0.beyond_eq4={hysteresis: {stiffness: 181.9, yield_m: 3.194e-4}}"] if "hyst" in controller else []
+    case = load_case(case=case_name, overrides=[f"control.velocity={velocity}", "plant.profile=lab", *hyst])
     c = case.control
     names = [a.name for a in case.axes]
     C1, C2, _ = reference_amplitude(case, 0, 1.0)

@@ -68,10 +68,12 @@ def compile_controller(files: dict[str, str], where: Path) -> Path:
         ("conical", "eerlsmc_dob_i"),
         ("2dof", "eerlsmc_dob"),
         ("mes", "eerlsmc_xr"),
+        ("conical", "eerlsmc_hyst"),
     ],
 )
 def test_the_c_controller_gives_the_python_commands(tmp_path: Path, case_name: str, controller: str) -> None:
-    case = load_case(case=case_name)
+    hyst = ["axes.0.beyond_eq4={hysteresis: {stiffness: 181.9, yield_m: 3.194e-4}}"] if "hyst" in controller else []
+    case = load_case(case=case_name, overrides=hyst)
     ref = tracking_reference(case, 0, 1.0, 3.0)[0]
     with open_rig(case, seed=7) as rig:
         seg = run_closed_loop(rig, make_controllers(case, controller), make_observers(case), ref)

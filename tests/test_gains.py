@@ -105,10 +105,15 @@ def test_a_tuned_set_is_used_only_if_it_does_as_well_on_the_rig() -> None:
     model = _selected(case)
     refs, base = _references(model, [1.0]), r.table_iii
     weak = {k: v * (SPAN[1] if k == "omega" else SPAN[0]) for k, v in base.items()}  # a boundary layer 30x wider
-    for tuned, kept in ((weak, True), (base, False)):
-        res = TuneResult("x", dict(tuned), base, 0.0, 1.0, 1, 1, 0.05)
-        res = _checked_on_rig(res, rig, model, [base, weak] if not kept else [base], refs, (0.02, 10.0), "eerlsmc")
+    # the search's finalists with their ensemble objective: the best on the rig is used, or a start that beats them
+    for finalists, starts, kept in (
+        ([(weak, 0.0)], [(base, 1.0)], True),
+        ([(weak, 0.0), (base, 0.5)], [(weak, 1.0)], False),
+    ):
+        res = TuneResult("x", dict(finalists[0][0]), base, 0.0, 1.0, 1, 1, 0.05)
+        res = _checked_on_rig(res, rig, model, starts, finalists, refs, (0.02, 10.0))
         assert res.kept_start == kept and res.gains == base
+        assert res.objective == (1.0 if kept else 0.5)  # the used set's own objective on the ensemble
         assert (res.rig_objective > res.rig_objective_start) == kept
 
 

@@ -89,3 +89,46 @@ def test_bad_hysteresis_bounds_are_one_error_naming_the_field(tmp_path) -> None:
     assert res.exit_code == 2, res.output
     assert "identify.bounds.hysteresis.stiffness" in res.output and "positive" in res.output
     assert not out.exists() or not any(out.iterdir())
+
+
+HYST_TERM = "axes.0.beyond_eq4={hysteresis: {stiffness: 181.9, yield_m: 3.194e-4}}"
+
+
+def test_the_bouc_wen_state_advanced_per_sample_matches_radau_along_a_path() -> None:
+    """The feedforward's Bouc-Wen state, advanced sample by sample on the path's increments (solved exactly per
+    increment), against Radau on ``h' = v - (|v| h + v |h|) / (2 yield)`` along the same piecewise-linear path:
+    two sines, so h reverses, saturates and crosses zero."""
+    from dea_cli.model.kernels import bouc_wen_advance
+
+    y_m, dt = HYSTERESIS[1], 0.01  # increments of up to a fifth of the yield
+    t = np.arange(301) * dt
+    x = 1e-3 * np.sin(2 * np.pi * t) + 2e-4 * np.sin(2 * np.pi * 3.3 * t)
+    v = np.diff(x) / dt  # the path between samples: constant velocity
+
+    def rate(_t: float, h: np.ndarray, vk: float) -> list[float]:
+        return [vk - (abs(vk) * h[0] + vk * abs(h[0])) / (2 * y_m)]
+
+    ref, h, got = [0.0], np.zeros(1), [0.0]
+    for k in range(len(v)):
+        h = solve_ivp(rate, (0, dt), h, method="Radau", rtol=1e-10, atol=1e-14, args=(v[k],)).y[:, -1]
+        ref.append(float(h[0]))
+        got.append(bouc_wen_advance(got[-1], x[k + 1] - x[k], y_m))
+    assert np.max(np.abs(ref)) > 0.9 * y_m and np.min(ref) < -0.5 * y_m  # it saturates and reverses
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7 * y_m)
+
+
+def test_hysteresis_feedforward_cancels_the_identified_term_on_an_actuator_that_has_it() -> None:
+    """`eerlsmc_hyst` on the conical DEA with the `paper` profile's Bouc-Wen spring in its model and its twin
+    plant: at most half the paper's law's e_rms at 0.1 and 1 Hz (the same gains); without the term in the model it is
+    refused, naming where the term comes from."""
+    from dea_cli.errors import DeaError
+    from dea_cli.workflows.control import run_control
+    from dea_cli.workflows.controllers import make_controller
+
+    case = load_case(case="conical", overrides=[HYST_TERM])
+    rows = run_control(case, controllers=["eerlsmc", "eerlsmc_hyst"], frequencies=[0.1, 1.0], seed=1).rows
+    e = {(r.controller, r.frequency_hz): r.e_rms for r in rows}
+    for f in (0.1, 1.0):
+        assert e["eerlsmc_hyst", f] <= 0.5 * e["eerlsmc", f], e
+    with pytest.raises(DeaError, match=r"beyond_eq4\.hysteresis.*identify\.bounds\.hysteresis"):
+        make_controller(load_case(case="conical"), 0, "eerlsmc_hyst")

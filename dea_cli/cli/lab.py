@@ -96,8 +96,9 @@ def _tuned(
     r0 = results[0]
     t.caption = (
         f"objective: mean e_rms (%) (+ C_rms of held axes) over axes, frequencies and {r0.ensemble} plants (the "
-        f"model's twin, {r0.ensemble - 1} with parameters scaled by exp({r0.spread:g} N(0,1)), every second one "
-        "with a sample of sensor lag) + chattering and clamp penalties"
+        f"model's twin, {r0.ensemble - 1} with parameters scaled by exp({r0.spread:g} N(0,1)), each with a sensor "
+        "lag from control.tune_sensor_lag_s) + chattering and clamp penalties; on the rig: the best of the search's "
+        "finalists there"
     )
     console.print(t)
     assert mc.control is not None
@@ -291,6 +292,7 @@ def control(
         save_figures(result.plot(), writer.path, fmt, dpi)
 
 
+# long: the signature is the command's 19 options; the body is 30 lines
 @app.command(epilog="Example: dea track --traj triangle   |   dea track --case 2dof --traj butterfly")
 @reports_errors
 def track(
@@ -312,7 +314,7 @@ def track(
         bool,
         typer.Option(
             "--model-range",
-            help="span the model's static range at B2 -+ B1 instead of the range measured first at 0.1 Hz",
+            help="span the range the model predicts for the 0.1 Hz open-loop record instead of measuring it first",
         ),
     ] = False,
     allow_saturation: Annotated[
@@ -362,7 +364,7 @@ def track(
     for w in r.feasibility:
         err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
     console.print(
-        track_table(r.run), _reference_ranges(r.ranges_m, "model's static" if model_range else None), sep="\n"
+        track_table(r.run), _reference_ranges(r.ranges_m, "model's predicted 0.1 Hz" if model_range else None), sep="\n"
     )
     if r.closure is not None:
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")

@@ -14,7 +14,7 @@ from enum import IntEnum
 import numba
 import numpy as np
 
-from ..model.kernels import PlantSlot, actuation_gain, plant_advance
+from ..model.kernels import PlantSlot, actuation_gain, bouc_wen_advance, plant_advance
 from ..rig.kernels import drive, sense
 
 __all__ = [
@@ -45,6 +45,8 @@ class CtlSlot(IntEnum):
     W_SCALE = 15  # 1 (printed form) or m / xi (delta_rate form)
     U_MAX = 16  # the controller's voltage limit, kV
     SPRING_REF = 17  # 1: eq. (9)'s spring terms p x + q x^2 on the reference x_r (0: on the measured x)
+    HYST_K = 18  # hysteresis feedforward: the Bouc-Wen term's stiffness, N/m (0: none)
+    HYST_Y = 19  # its yield displacement, m
 
 
 C = CtlSlot
@@ -111,7 +113,8 @@ def closed_loop(
     xr, vr, ar, cp, limits, od, og, ok, vkind, vab, Ts, rp, beta_s, scal, k, eta, kappa, h, nsub, noise
 ):  # pragma: no cover - compiled
     """The EERLSMC loop on the simulated rig: per sample the observer (velocity ``vkind`` 0: backward
-    difference, 1: alpha-beta with ``vab``), eq. (12) with the controller's U^2 clamp, the safety layer's
+    difference, 1: alpha-beta with ``vab``), the hysteresis feedforward where ``cp`` holds one, eq. (12) with the
+    controller's U^2 clamp, the safety layer's
     clamp to ``limits``, then DAC, amplifier, plant and sensor. Returns (x, u, delta, clamped, samples run)."""
     n, na = xr.shape
     ns = 6 + k.shape[1]  # the plant's state layout (dea_cli.model.kernels)
@@ -120,6 +123,7 @@ def closed_loop(
     amp, filt, xm = np.zeros(na), np.zeros(na), np.zeros(na)
     inr = np.zeros(na, dtype=np.bool_)
     xe, ve, last, u = np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na)
+    hf, xr_prev = np.zeros(na), np.zeros(na)  # hysteresis feedforward: its state along x_r, from rest
     z = np.zeros(od.shape)
     x_out, u_out, d_out = np.zeros((n, na)), np.zeros((n, na)), np.zeros((n, na))
     sat = np.zeros(na, dtype=np.int64)
@@ -137,7 +141,12 @@ def closed_loop(
                 xe[i], ve[i] = alpha_beta(xe[i], ve[i], xm[i], Ts, vab[0], vab[1])
                 v = ve[i]
             unit_update(z[i], od[i], og[i], v)
-            u2, delta = eerlsmc_u_squared(cp[i], xe[i], v, dot(ok[i], z[i]), xr[t, i], vr[t, i], ar[t, i])
+            visco = dot(ok[i], z[i])
+            if cp[i, C.HYST_K] > 0.0:
+                hf[i] = bouc_wen_advance(hf[i], xr[t, i] - xr_prev[i], cp[i, C.HYST_Y])
+                xr_prev[i] = xr[t, i]
+                visco = visco + cp[i, C.HYST_K] * hf[i]
+            u2, delta = eerlsmc_u_squared(cp[i], xe[i], v, visco, xr[t, i], vr[t, i], ar[t, i])
             hi = cp[i, C.U_MAX] * cp[i, C.U_MAX]
             if not math.isfinite(u2) or u2 < 0.0 or u2 > hi:
                 sat[i] += 1

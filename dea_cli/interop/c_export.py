@@ -1,8 +1,8 @@
 """The controller of a case as dependency-free C99 for a real-time target: the observer of
 Proposition 3 (with its velocity estimator), the EERLSMC of eqs. (5)-(13) or one of its model-error variants
-(spring terms on the reference, DOB, integral surface, adaptive p and c), and the clamp of U^2 to [0, U_max^2],
-with the model's parameters and the gains as constants. ``init / reset / step``, no allocation, no library
-beyond <math.h>.
+(spring terms on the reference, DOB, integral surface, adaptive p and c, hysteresis feedforward), and the clamp of
+U^2 to [0, U_max^2], with the model's parameters and the gains as constants. ``init / reset / step``, no
+allocation, no library beyond <math.h>.
 
 The C follows the Python controller operation by operation (same formulas, same order), so a recorded closed-loop
 run's inputs replayed through it give the Python commands to rounding (tested to 1e-9 relative). Nothing here
@@ -14,18 +14,19 @@ from __future__ import annotations
 from ..config.case import CaseConfig
 from ..control.controllers import EERLSMC
 from ..control.controllers.compensated import CompensatedSMC
+from ..control.controllers.hysteresis import HysteresisFeedforwardSMC
 from ..control.observer import AlphaBetaVelocity, RheologicalObserver
 from ..workflows.controllers import make_controller, make_observers
 
 __all__ = ["EXPORTABLE", "controller_sources"]
 
-EXPORTABLE = ("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive")
+EXPORTABLE = ("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive", "eerlsmc_hyst")
 """Controllers with a C twin (the EERLSMC's gain sets too: ``eerlsmc:table_iii``, ``eerlsmc:retuned``)."""
 
 FIELDS = (
     *("Ts", "m", "eta0", "p", "q", "a", "b", "c", "xi", "lam", "K1", "K2", "alpha", "beta", "gamma", "omega"),
     *("w_scale", "u_max", "ab_alpha", "ab_beta", "l1", "l2", "l3", "lam_i", "adapt_rate", "adapt_lo", "adapt_hi"),
-    "adapt_n0",
+    *("adapt_n0", "hyst_k", "hyst_y"),
 )
 """The scalar constants of an axis, in the order of the C struct."""
 
@@ -43,6 +44,7 @@ typedef struct {{
     double z[DEA_MAX_UNITS];      /* rheological states of Proposition 3, m */
     double eso_x, eso_v, eso_d;   /* extended-state observer: x, x', lumped force error (N) */
     double u2_prev, integral, theta_p, theta_c;
+    double h_ff, xr_prev;         /* hysteresis feedforward: the Bouc-Wen state along x_r, and the last x_r */
     int started;
     long saturated;               /* samples with U^2 clamped to [0, U_max^2] */
 }} dea_ctl_state;
@@ -92,11 +94,28 @@ void dea_ctl_reset(dea_ctl_state *s, double x0) {{
     s->eso_x = s->eso_v = s->eso_d = 0.0;
     s->u2_prev = s->integral = 0.0;
     s->theta_p = s->theta_c = 1.0;
+    s->h_ff = s->xr_prev = 0.0;  /* from rest */
     s->started = 0;
     s->saturated = 0;
 }}
 
 static double clamp(double v, double lo, double hi) {{ return v < lo ? lo : (v > hi ? hi : v); }}
+
+/* The Bouc-Wen state after x moves by dx in one direction, solved exactly (yield y): with u = h sgn(dx),
+   du = |dx| while u < 0, then du = (1 - u / y) |dx|. */
+static double bouc_wen_advance(double h, double dx, double y) {{
+    double sg, u, r;
+    if (dx == 0.0) return h;
+    sg = dx > 0.0 ? 1.0 : -1.0;
+    u = sg * h;
+    r = fabs(dx);
+    if (u < 0.0) {{
+        if (u + r <= 0.0) return sg * (u + r);
+        r += u;
+        u = 0.0;
+    }}
+    return sg * (y + (u - y) * exp(-r / y));
+}}
 
 double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r) {{
     const dea_axis_params *p = &P[s->axis];
@@ -114,6 +133,11 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
     s->v_hat = v;
     for (j = 0; j < p->n_units; j++) s->z[j] = p->decay[j] * s->z[j] + p->gain[j] * v;  /* Proposition 3 */
     for (j = 0; j < p->n_units; j++) visco += p->k[j] * s->z[j];
+    if (p->hyst_k > 0.0) {{  /* the identified hysteresis force along the reference (eerlsmc_hyst) */
+        s->h_ff = bouc_wen_advance(s->h_ff, x_r - s->xr_prev, p->hyst_y);
+        s->xr_prev = x_r;
+        visco = visco + p->hyst_k * s->h_ff;
+    }}
     if (!p->dob) {{  /* eqs. (5), (9), (12); the spring terms on x, or on x_r (eerlsmc_xr) */
         double delta = p->xi * (v - v_r) + p->lam * (x - x_r), xs = p->spring_ref ? x_r : x;
         double f_hat = p->eta0 * v + p->p * xs + p->q * xs * xs + visco + p->m * (a_r - p->lam / p->xi * (v - v_r));
@@ -196,10 +220,11 @@ def _num(v: float) -> str:
     return r if any(ch in r for ch in ".en") else r + ".0"
 
 
-def _axis_params(ctl: EERLSMC | CompensatedSMC, obs: RheologicalObserver, n: int) -> str:
+def _axis_params(ctl: EERLSMC | CompensatedSMC | HysteresisFeedforwardSMC, obs: RheologicalObserver, n: int) -> str:
     mp, law, vel = ctl.model, ctl.law, obs.velocity
     ab = isinstance(vel, AlphaBetaVelocity)
     dob = isinstance(ctl, CompensatedSMC)
+    hyst = getattr(ctl, "hysteresis", (0.0, 1.0))
     values = {
         "Ts": ctl.Ts, "m": mp.m, "eta0": mp.eta0, "p": mp.p, "q": mp.q, "a": mp.a, "b": mp.b, "c": mp.c,
         "xi": ctl.xi, "lam": ctl.lam, "K1": law.K1, "K2": law.K2, "alpha": law.alpha, "beta": law.beta,
@@ -209,6 +234,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC, obs: RheologicalObserver, n: int
         "lam_i": ctl.lam_i if dob else 0.0, "adapt_rate": ctl.adapt_rate if dob else 0.0,
         "adapt_lo": ctl.adapt_bounds[0] if dob else 1.0, "adapt_hi": ctl.adapt_bounds[1] if dob else 1.0,
         "adapt_n0": ctl.adapt_n0 if dob else 0.0,
+        "hyst_k": hyst[0], "hyst_y": hyst[1],
     }  # fmt: skip
     pad = n - len(obs.k)
     arrays = [list(obs.k) + [0.0] * pad, list(obs.decay) + [0.0] * pad, list(obs.gain) + [0.0] * pad]

@@ -13,7 +13,7 @@ from enum import IntEnum
 import numba
 import numpy as np
 
-__all__ = ["PlantSlot", "actuation_gain", "plant_advance", "plant_derivs", "plant_simulate"]
+__all__ = ["PlantSlot", "actuation_gain", "bouc_wen_advance", "plant_advance", "plant_derivs", "plant_simulate"]
 
 
 class PlantSlot(IntEnum):
@@ -45,6 +45,23 @@ S = PlantSlot
 def actuation_gain(a, b, c, x):  # pragma: no cover - compiled
     """``a x^2 + b x + c``: the actuation force of eq. (3) per U^2, N/kV^2."""
     return a * x * x + b * x + c
+
+
+@numba.njit(cache=True)
+def bouc_wen_advance(h, dx, yield_m):  # pragma: no cover - compiled
+    """The hysteretic state of the Bouc-Wen term (n = 1, A = 1, beta = gamma = 1 / (2 yield_m), as the plant has
+    it: ``h' = v - (|v| h + v |h|) / (2 yield_m)``) after x moves by ``dx`` in one direction, solved exactly: with
+    ``u = h sgn(dx)``, ``du = |dx|`` while u < 0, then ``du = (1 - u / yield_m) |dx|`` toward the yield."""
+    if dx == 0.0:
+        return h
+    s = 1.0 if dx > 0.0 else -1.0
+    u, r = s * h, abs(dx)
+    if u < 0.0:
+        if u + r <= 0.0:
+            return s * (u + r)
+        r += u
+        u = 0.0
+    return s * (yield_m + (u - yield_m) * np.exp(-r / yield_m))
 
 
 @numba.njit(cache=True, fastmath=True, inline="always")

@@ -86,7 +86,8 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     spec = controller_spec(name)
     where = f"--controller {name}, axis {a.name} (control.{spec.gains_section}.{a.name})"
     try:
-        ctl = spec.build(a.model.parameters(), gains, a.voltage_limit_kv, case.rig.Ts)
+        model = a.prediction_parameters() if spec.beyond_eq4 else a.model.parameters()
+        ctl = spec.build(model, gains, a.voltage_limit_kv, case.rig.Ts)
     except ValueError as e:  # a stability condition checked at construction
         raise DeaError(f"{where}: {e}") from None
     if isinstance(ctl, SlidingModeController) and ctl.spring_at == "x_r":  # nothing cancels the spring: check

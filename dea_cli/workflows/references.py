@@ -10,11 +10,11 @@ import numpy as np
 from ..config.case import CaseConfig
 from ..config.control import ControlSection
 from ..errors import DeaError
-from ..model import required_voltage, static_equilibrium
+from ..model import required_voltage, simulate_states
 from ..signals import excitation as signals
 from ..signals.reference import Reference
 
-__all__ = ["after_first_cycle", "record_duration", "reference_amplitude", "tracking_reference"]
+__all__ = ["after_first_cycle", "model_range", "record_duration", "reference_amplitude", "tracking_reference"]
 
 
 def _control(case: CaseConfig) -> ControlSection:
@@ -46,20 +46,32 @@ def record_duration(c: ControlSection, f: float) -> float:
     return max(c.cycles / f, c.min_duration_s, 2.0 / f)
 
 
+def model_range(case: CaseConfig, axis: int) -> tuple[float, float]:
+    """(min, max) of x the axis's model predicts for its 0.1 Hz open-loop record (eq. (32) at B2 -+ B1, one record
+    of :func:`record_duration`, after the first cycle): the range the actuator would be measured in.
+
+    Not the static equilibria at B2 -+ B1: the records that identify a model often leave its split between the
+    spring p and a slow rheological unit open (a unit of tau = 240 s is a spring over a 30 s record), and the
+    static range then lies far from anything the actuator reaches, while the predicted record does not."""
+    si, Ts = case.experiments.sinusoid, case.rig.Ts
+    t = signals.sample_times(record_duration(_control(case), 0.1), Ts)
+    x = simulate_states(case.axes[axis].prediction_parameters(), signals.sinusoid_voltage(t, si.B1, si.B2, 0.1), Ts)
+    keep = after_first_cycle(len(t), 0.1, Ts)
+    return float(x[keep, 0].min()), float(x[keep, 0].max())
+
+
 def reference_amplitude(
     case: CaseConfig, axis: int, f: float, range_m: tuple[float, float] | None = None
 ) -> tuple[float, float, float]:
     """``(C1, C2, peak voltage needed)`` of eq. (34) at frequency f: centred in the 0.1 Hz open-loop range,
     as wide as ``span`` of it allows while the model inverse stays within ``u_margin`` of the limit.
 
-    ``range_m``: the open-loop range (min, max of x, m) as measured on the actuator; by default the model's (its
-    static equilibria at B2 -+ B1)."""
+    ``range_m``: the open-loop range (min, max of x, m) as measured on the actuator; by default the model's
+    (:func:`model_range`)."""
     c = _control(case)
     a = case.axes[axis]
-    mp, si, Ts = a.model.parameters(), case.experiments.sinusoid, case.rig.Ts
-    if range_m is None:
-        range_m = (static_equilibrium(mp, si.B2 - si.B1), static_equilibrium(mp, si.B2 + si.B1))
-    lo, hi = range_m
+    mp, Ts = a.model.parameters(), case.rig.Ts
+    lo, hi = model_range(case, axis) if range_m is None else range_m
     C2, C1 = (lo + hi) / 2, c.span * (hi - lo) / 2
     t = signals.sample_times(record_duration(c, f), Ts)
     while 0.02 * (hi - lo) < C1:

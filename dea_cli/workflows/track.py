@@ -28,7 +28,7 @@ from .control import open_loop_plan, open_loop_range
 from .controllers import control_section as _section
 from .controllers import make_controller, make_observers
 from .recording import Recording, recording_subscribers
-from .references import record_duration, reference_amplitude
+from .references import model_range, record_duration, reference_amplitude
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -66,7 +66,7 @@ def build_reference(
     """The reference (N, axes) with its lead-in, the lead-in length, and samples per period (0 if none).
 
     A named trajectory spans ``control.span`` of each axis's range: ``ranges_m`` (min, max of x per axis, m), the
-    range the actuator reached in its 0.1 Hz open-loop record, or by default the model's static range."""
+    range the actuator reached in its 0.1 Hz open-loop record, or by default the one the model predicts for it."""
     c = _section(case)
     Ts = case.rig.Ts
     if traj.lower().endswith(".csv"):
@@ -101,7 +101,8 @@ def build_reference(
 
 RangeSource = Sequence[tuple[float, float]] | Literal["measured", "model"]
 """Where a named trajectory's span and the reach check come from: ranges per axis (min, max of x, m), ``"measured"``
-(the 0.1 Hz open-loop record, played in the same run before the trajectory) or ``"model"`` (its static range)."""
+(the 0.1 Hz open-loop record, played in the same run before the trajectory) or ``"model"`` (the record the model
+predicts)."""
 
 
 # long: a numpydoc docstring for each of the 11 parameters; the body is 30 lines
@@ -133,8 +134,8 @@ def run_track(
     ranges_m : sequence of (float, float), "measured" or "model"
         Per axis, the range (min, max of x, m) the actuator can be asked to cover; a named trajectory spans
         ``control.span`` of it. ``"measured"`` (default): what the actuator reached in a 0.1 Hz open-loop
-        record (eq. (32)) played first in the same run, as the paper normalizes; ``"model"``: the model's static
-        range at B2 -+ B1.
+        record (eq. (32)) played first in the same run, as the paper normalizes; ``"model"``: the range the model
+        predicts for that record (:func:`~dea_cli.workflows.references.model_range`).
     allow_saturation : bool
         Play a trajectory that leaves that range (or the model's static range at the voltage limit) instead of
         refusing it; it then runs saturated there.
@@ -204,18 +205,11 @@ def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:
 
 
 def _ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run, source: RangeSource) -> list[tuple[float, float]]:
-    """The range per axis: given, the model's static one at B2 -+ B1, or measured now at 0.1 Hz (eq. (32))."""
+    """The range per axis: given, the one the model predicts for the 0.1 Hz record, or measured now (eq. (32))."""
     if not isinstance(source, str):
         return [(float(lo), float(hi)) for lo, hi in source]
     if source == "model":
-        si = mc.experiments.sinusoid
-        return [
-            (
-                static_equilibrium(a.model.parameters(), si.B2 - si.B1),
-                static_equilibrium(a.model.parameters(), si.B2 + si.B1),
-            )
-            for a in mc.axes
-        ]
+        return [model_range(mc, i) for i in range(len(mc.axes))]
     c = _section(mc)
     run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
     return [open_loop_range(s, i, case.rig.Ts) for i, s in enumerate(run.of_kind("open_loop"))]

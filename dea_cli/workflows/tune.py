@@ -16,9 +16,9 @@ after the first cycle) of the tracking axis's e_rms (%), the holding axes' C_rms
 fraction of clamped samples.
 
 A set tuned on the model can still lose track on the actuator the model was identified on. Given that rig
-(``rig``: the simulated rig's case), the tuned set and the starting sets are each run once on it with the same
-references and objective, and the tuned set is used only if it does at least as well there as the best start;
-otherwise that start is kept and the result says so.
+(``rig``: the simulated rig's case), the search's best few sets (:data:`RIG_FINALISTS`) and the starting sets are
+each run once on it with the same references and objective, and the finalist that does best there is used, if it
+does at least as well as the best start; otherwise that start is kept and the result says so.
 """
 
 from __future__ import annotations
@@ -302,27 +302,49 @@ def tune_axis(
         from_start,
         spec.name,
     )
-    return _checked_on_rig(result, rig, model, starts, refs, weights, section) if rig is not None else result
+    if rig is None:
+        return result
+    finalists = _finalists(study, len(starts)) or [(result.gains, result.objective)]
+    return _checked_on_rig(result, rig, model, list(zip(starts, values)), finalists, refs, weights)
+
+
+RIG_FINALISTS = 4
+"""Search trials (the best by the ensemble's objective) run on the rig beside the starting sets when a tuning is
+checked there: the model's ranking of near-equal sets is not the actuator's, and one run each settles it."""
+
+Scored = list[tuple[dict[str, float], float]]  # gain sets with their objective on the tuning's ensemble
+
+
+def _finalists(study: optuna.Study, starts: int) -> Scored:
+    """The :data:`RIG_FINALISTS` best search trials (after the ``starts`` enqueued ones) by the ensemble's objective."""
+    done = [(dict(t.params), float(t.value)) for t in study.trials[starts:] if t.value is not None]
+    return sorted(done, key=lambda gv: gv[1])[:RIG_FINALISTS]
 
 
 def _checked_on_rig(
     result: TuneResult,
     rig: CaseConfig,
     model: CaseConfig,
-    starts: list[dict[str, float]],
+    starts: Scored,
+    finalists: Scored,
     refs: Refs,
     weights: tuple[float, float],
-    section: str,
 ) -> TuneResult:
-    """The tuned set and each start run once on ``rig`` (same references and objective); the best start replaces
-    the tuned set when the tuned one does worse there."""
-    args = (section, [rig], refs, weights, result.controller)
-    tuned = _score(model, result.axis, result.gains, *args)
-    start_values = [_score(model, result.axis, st, *args) for st in starts]
-    k = int(np.argmin(start_values))
-    kept = start_values[k] < tuned
-    gains = dict(starts[k]) if kept else result.gains
-    return replace(result, gains=gains, rig_objective=tuned, rig_objective_start=start_values[k], kept_start=kept)
+    """The search's finalists and each start run once on ``rig`` (same references and objective); the set that
+    does best there is used: a finalist, or a start when every finalist does worse there (``kept_start``)."""
+    args = (controller_spec(result.controller).gains_section, [rig], refs, weights, result.controller)
+    on_rig = [[_score(model, result.axis, g, *args) for g, _ in sets] for sets in (finalists, starts)]
+    j, k = int(np.argmin(on_rig[0])), int(np.argmin(on_rig[1]))
+    kept = on_rig[1][k] < on_rig[0][j]
+    gains, objective = starts[k] if kept else finalists[j]
+    return replace(
+        result,
+        gains=dict(gains),
+        objective=objective,
+        rig_objective=on_rig[0][j],
+        rig_objective_start=on_rig[1][k],
+        kept_start=kept,
+    )
 
 
 def tune_case(

@@ -82,6 +82,7 @@ class ControllerSpec:
     section: str = ""
     tunable: tuple[str, ...] = ()
     required: bool = False  # every control config must give these gains
+    beyond_eq4: bool = False  # built on the model with the axis's terms beyond eq. (4) (prediction_parameters)
 
     @property
     def gains_section(self) -> str:

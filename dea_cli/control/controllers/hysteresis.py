@@ -1,0 +1,63 @@
+"""The EERLSMC with hysteresis feedforward, beside the paper's law: the force of the axis's identified Bouc-Wen
+term (beyond eq. (4), ``axes[].beyond_eq4.hysteresis``) along the reference, added to the equivalent force of
+eq. (9), so the surface, the reaching law and the observer stay the paper's.
+
+The hysteretic state is driven by the reference x_r, not by the measured x: a rate-independent term integrated on
+noisy increments drifts toward zero (every |dx| of noise pulls it in), while x_r is clean and, when the loop
+tracks, is where the actuator is. It starts at rest (x = 0, h = 0), where the actuator starts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ...model import ModelParameters
+from ...model.kernels import bouc_wen_advance
+from .base import ControlInput, Controller, ControllerSpec
+from .sliding import EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
+
+__all__ = ["SPECS", "HysteresisFeedforwardSMC"]
+
+
+class HysteresisFeedforwardSMC(SlidingModeController):
+    """Eq. (12) with ``F_hat + k_h h(x_r)`` in place of eq. (9)'s ``F_hat``: ``h`` the Bouc-Wen state along the
+    reference (:func:`~dea_cli.model.kernels.bouc_wen_advance`), ``k_h`` and the yield from ``model.hysteresis``."""
+
+    name = "eerlsmc_hyst"
+
+    def __init__(self, model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> None:
+        if not model.hysteresis:
+            raise ValueError(
+                "needs the axis's hysteresis term (axes[].beyond_eq4.hysteresis: stiffness, yield_m); identify it "
+                "with identify.bounds.hysteresis, then pass the model (--model)"
+            )
+        law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
+        super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
+        self.hysteresis = (float(model.hysteresis[0]), float(model.hysteresis[1]))  # stiffness N/m, yield m
+        self.h, self._x_r = 0.0, 0.0
+
+    def reset(self) -> None:
+        super().reset()
+        self.h, self._x_r = 0.0, 0.0
+
+    def u_squared(self, s: ControlInput) -> float:
+        k_h, yield_m = self.hysteresis
+        self.h = float(bouc_wen_advance(self.h, s.x_r - self._x_r, yield_m))
+        self._x_r = s.x_r
+        return super().u_squared(replace(s, viscoelastic=s.viscoelastic + k_h * self.h))
+
+
+def _build(model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
+    return HysteresisFeedforwardSMC(model, g, u_max_kv, Ts)
+
+
+SPECS = (
+    ControllerSpec(
+        "eerlsmc_hyst",
+        "EERLSMC with the identified Bouc-Wen hysteresis force fed forward along the reference",
+        _build,
+        EerlsmcGains,
+        tunable=("lam", "K1", "K2", "omega"),
+        beyond_eq4=True,
+    ),
+)
