@@ -17,11 +17,12 @@ from ...model import ModelParameters
 from ...validated import Strict
 from ..eso import ExtendedStateObserver
 from .base import ControlInput, Controller, ControllerSpec
+from .sliding import TUNABLE as EERLSMC_TUNABLE
 from .sliding import EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController, equivalent_force
 
 __all__ = ["ADAPT_RATE", "SPECS", "CompensatedGains", "CompensatedSMC"]
 
-TUNABLE = ("lam", "K1", "K2", "omega", "omega_o")
+TUNABLE = (*EERLSMC_TUNABLE, "omega_o")
 
 
 class CompensatedGains(EerlsmcGains):

@@ -14,7 +14,7 @@ from dataclasses import replace
 from ...model import ModelParameters
 from ...model.kernels import bouc_wen_advance
 from .base import ControlInput, Controller, ControllerSpec
-from .sliding import EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
+from .sliding import TUNABLE, EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
 
 __all__ = ["SPECS", "HysteresisFeedforwardSMC"]
 
@@ -57,7 +57,7 @@ SPECS = (
         "EERLSMC with the identified Bouc-Wen hysteresis force fed forward along the reference",
         _build,
         EerlsmcGains,
-        tunable=("lam", "K1", "K2", "omega"),
+        tunable=TUNABLE,
         beyond_eq4=True,
     ),
 )

@@ -284,13 +284,16 @@ def _supertwisting(model: ModelParameters, e: EerlsmcGains, u_max_kv: float, Ts:
     return ctl
 
 
+TUNABLE = ("lam", "K1", "K2", "omega")
+"""The EERLSMC gains `--tune` searches (the surface's lambda, the reaching law's K1, K2 and boundary layer)."""
+
 SPECS = (
     ControllerSpec(
         "eerlsmc",
         "the paper's EERLSMC, eqs. (5)-(13)",
         _eerlsmc,
         EerlsmcGains,
-        tunable=("lam", "K1", "K2", "omega"),
+        tunable=TUNABLE,
         required=True,
     ),
     ControllerSpec(
@@ -298,7 +301,7 @@ SPECS = (
         "EERLSMC with eq. (9)'s spring terms on the reference x_r",
         partial(_eerlsmc, spring_at="x_r"),
         EerlsmcGains,
-        tunable=("lam", "K1", "K2", "omega"),
+        tunable=TUNABLE,
     ),
     ControllerSpec("smc", "sign-function SMC on the EERLSMC's surface", _smc, EerlsmcGains, section="eerlsmc"),
     ControllerSpec(
