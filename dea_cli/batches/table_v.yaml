@@ -5,6 +5,8 @@ title: "Table V: tracking and cross-coupling errors of the 2-DOF DEA"
 tables: [III, V]
 figures: [10]
 cases: [2dof]
+quick:  # --quick: two coupled axes, tuned in turn, need more trials than one (in 24, the lab profile's X axis,
+  tune_trials: 48  # holding 1 mm while Y tracks, keeps more than half its open-loop cross-coupling)
 control:
   tune: true
   tune_trials: 60
