@@ -184,3 +184,24 @@ def test_the_sampled_loop_check_takes_a_model_with_a_second_mode() -> None:
         for model in (mp, moded)
     ]
     assert radii[1] == pytest.approx(radii[0], abs=1e-3) and radii[0] < 1.0
+
+
+def test_the_sampled_loop_check_with_the_rigs_sensor_lag_agrees_with_the_simulated_loop() -> None:
+    """The conical DEA's Table III loop on the `paper` profile read through a laser sensor's lag: the check puts
+    it below 1 at 1 ms and above at 6.8 ms, `dea control`'s gain check warns only then, and the simulated rig
+    agrees: at 6.8 ms the loop rings (U^2 clamped on a third of the samples, tens of volts of chattering)."""
+    from dea_cli.workflows.control import run_control
+    from dea_cli.workflows.controllers import gain_warnings, make_controller, sampled_radius
+
+    rows = {}
+    for lag in (1e-3, 6.8e-3):
+        over = ["plant.profile=paper", f"plant.paper.x.sensor_lag_s={lag}", "control.gains=table_iii"]
+        case = load_case(case="conical", overrides=[*over, "control.cycles=2", "control.min_duration_s=3"])
+        radius = sampled_radius(case, 0, make_controller(case, 0, "eerlsmc"))  # type: ignore[arg-type]
+        warned = any("sensor lag has spectral radius" in w for w in gain_warnings(case))
+        assert (radius >= 1.0) == warned == (lag > 2e-3), (lag, radius)
+        res = run_control(case, controllers=["eerlsmc:table_iii"], frequencies=[1.0], seed=1)
+        (row,) = [r for r in res.rows if r.controller != "open loop"]
+        rows[lag] = row
+    assert rows[6.8e-3].saturation > 0.2 > 0.02 > rows[1e-3].saturation
+    assert rows[6.8e-3].chattering_v > 3 * rows[1e-3].chattering_v

@@ -27,6 +27,7 @@ __all__ = [
     "make_controller",
     "make_controllers",
     "make_observers",
+    "sampled_radius",
 ]
 
 DISCRETE_GAIN_LIMIT = 1.5  # g Ts of the boundary layer above which a 1 kHz loop rings (the Euler limit is 2)
@@ -92,7 +93,7 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
         raise DeaError(f"{where}: {e}") from None
     if isinstance(ctl, SlidingModeController) and ctl.spring_at == "x_r":  # nothing cancels the spring: check
         c = control_section(case)
-        radius = ctl.sampled_loop_radius(make_velocity(c.velocity, case.rig.Ts, c.velocity_bandwidth_hz))
+        radius = sampled_radius(case, axis, ctl)
         if not radius < 1.0:
             raise DeaError(
                 f"{where}: the sampled loop linearized at rest has spectral radius {radius:.4g} with the "
@@ -100,6 +101,14 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
                 f"or tune them (--controller {name} --tune)"
             )
     return ctl
+
+
+def sampled_radius(case: CaseConfig, axis: int, ctl: SlidingModeController) -> float:
+    """The sampled-loop check of one axis's sliding-mode controller (EERL law) on this case's loop: its velocity
+    estimator and the simulated rig's sensor lag (:func:`~dea_cli.control.stability.sampled_loop_radius`)."""
+    c = control_section(case)
+    velocity = make_velocity(c.velocity, case.rig.Ts, c.velocity_bandwidth_hz)
+    return ctl.sampled_loop_radius(velocity, case.effects(case.axes[axis]).sensor_lag_s)
 
 
 def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller]:
@@ -121,11 +130,19 @@ def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller
 
 
 def gain_warnings(case: CaseConfig) -> list[str]:
-    """The discrete-time check of every axis's EERLSMC: g Ts of the boundary layer, and an omega that fixes it."""
+    """The discrete-time checks of every axis's EERLSMC: g Ts of the boundary layer (and an omega that fixes it),
+    and the sampled loop with the rig's sensor lag (:func:`sampled_radius`), which rings from a radius of 1."""
     out = []
     for i, a in enumerate(case.axes):
         ctl = make_controller(case, i, "eerlsmc")
         assert isinstance(ctl, SlidingModeController)
+        radius, lag = sampled_radius(case, i, ctl), case.effects(a).sensor_lag_s
+        if not radius < 1.0:
+            out.append(
+                f"axis {a.name}: the EERLSMC's sampled loop with a {1e3 * lag:.3g} ms sensor lag has spectral radius "
+                f"{radius:.4g} (at least 1: it rings; {case.effects_field(i)}.sensor_lag_s); a shorter lag, or gains "
+                "tuned for it (--tune), settle it"
+            )
         gts = ctl.discrete_gain()
         if gts > DISCRETE_GAIN_LIMIT:
             e = control_section(case).gain_set(a.name)

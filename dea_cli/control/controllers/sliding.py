@@ -191,9 +191,9 @@ class SlidingModeController(Controller):
         """``g Ts`` of the boundary layer (delta' = -g delta): above about 2 the discrete loop oscillates."""
         return discrete_gain(self.law.boundary_gain(), self.xi, self.model.m, self.form, self.Ts)
 
-    def sampled_loop_radius(self, velocity: VelocityEstimator) -> float:
-        """Spectral radius of this loop sampled and linearized at rest with ``velocity`` (below 1: it settles),
-        the reaching law taken at its secant gain across the boundary layer (EERL law only); see
+    def sampled_loop_radius(self, velocity: VelocityEstimator, sensor_lag_s: float = 0.0) -> float:
+        """Spectral radius of this loop sampled and linearized at rest with ``velocity`` and a sensor lag (below 1:
+        it settles), the reaching law taken at its secant gain across the boundary layer (EERL law only); see
         :func:`dea_cli.control.stability.sampled_loop_radius`."""
         if not isinstance(self.law, EnhancedExponentialReachingLaw):
             raise ValueError("the sampled-loop check linearizes the EERL reaching law only")
@@ -206,6 +206,7 @@ class SlidingModeController(Controller):
             velocity=velocity,
             Ts=self.Ts,
             spring_on_reference=self.spring_at == "x_r",
+            sensor_lag_s=sensor_lag_s,
         )
 
 
