@@ -110,9 +110,10 @@ def test_a_tuned_set_is_used_only_if_it_does_as_well_on_the_rig() -> None:
         ([(weak, 0.0)], [(base, 1.0)], True),
         ([(weak, 0.0), (base, 0.5)], [(weak, 1.0)], False),
     ):
-        res = TuneResult("x", dict(finalists[0][0]), base, 0.0, 1.0, 1, 1, 0.05)
+        res = TuneResult("x", dict(finalists[0][0]), base, 0.0, 1.0, 1, 1, 0.05, from_start=True)
         res = _checked_on_rig(res, rig, model, starts, finalists, refs, (0.02, 10.0))
         assert res.kept_start == kept and res.gains == base
+        assert res.from_start == kept  # a finalist used is a search trial: the report must not say a start is kept
         assert res.objective == (1.0 if kept else 0.5)  # the used set's own objective on the ensemble
         assert (res.rig_objective > res.rig_objective_start) == kept
 

@@ -52,7 +52,6 @@ def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
     if not isinstance(law, EnhancedExponentialReachingLaw):
         raise ValueError("the compiled loop runs the EERLSMC reaching law only")
     c = np.zeros(max(CtlSlot) + 1)
-    hyst = getattr(ctl, "hysteresis", (0.0, 1.0))  # the hysteresis feedforward's (stiffness, yield), if any
     c[: CtlSlot.XI] = ctl.model.scalars()  # m, eta0, p, q, a, b, c: the PlantSlot order
     for slot, value in (
         (CtlSlot.XI, ctl.xi),
@@ -66,8 +65,8 @@ def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
         (CtlSlot.W_SCALE, ctl.w_scale),
         (CtlSlot.U_MAX, ctl.u_max),
         (CtlSlot.SPRING_REF, float(ctl.spring_at == "x_r")),
-        (CtlSlot.HYST_K, hyst[0]),
-        (CtlSlot.HYST_Y, hyst[1]),
+        (CtlSlot.HYST_K, ctl.hysteresis[0]),
+        (CtlSlot.HYST_Y, ctl.hysteresis[1]),
     ):
         c[slot] = value
     return c

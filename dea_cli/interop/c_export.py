@@ -224,7 +224,6 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC | HysteresisFeedforwardSMC, obs: 
     mp, law, vel = ctl.model, ctl.law, obs.velocity
     ab = isinstance(vel, AlphaBetaVelocity)
     dob = isinstance(ctl, CompensatedSMC)
-    hyst = getattr(ctl, "hysteresis", (0.0, 1.0))
     values = {
         "Ts": ctl.Ts, "m": mp.m, "eta0": mp.eta0, "p": mp.p, "q": mp.q, "a": mp.a, "b": mp.b, "c": mp.c,
         "xi": ctl.xi, "lam": ctl.lam, "K1": law.K1, "K2": law.K2, "alpha": law.alpha, "beta": law.beta,
@@ -234,7 +233,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC | HysteresisFeedforwardSMC, obs: 
         "lam_i": ctl.lam_i if dob else 0.0, "adapt_rate": ctl.adapt_rate if dob else 0.0,
         "adapt_lo": ctl.adapt_bounds[0] if dob else 1.0, "adapt_hi": ctl.adapt_bounds[1] if dob else 1.0,
         "adapt_n0": ctl.adapt_n0 if dob else 0.0,
-        "hyst_k": hyst[0], "hyst_y": hyst[1],
+        "hyst_k": ctl.hysteresis[0], "hyst_y": ctl.hysteresis[1],
     }  # fmt: skip
     pad = n - len(obs.k)
     arrays = [list(obs.k) + [0.0] * pad, list(obs.decay) + [0.0] * pad, list(obs.gain) + [0.0] * pad]

@@ -151,24 +151,32 @@ def run_track(
     mc = model or case
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
-    x_r, n0, _ = build_reference(mc, traj, x_unit, None if isinstance(ranges_m, str) else ranges_m)
+    given: list[tuple[float, float]] | None = None  # None: measured in the run
+    if not isinstance(ranges_m, str):
+        given = [(float(lo), float(hi)) for lo, hi in ranges_m]
+    elif ranges_m == "model":
+        given = [model_range(mc, i) for i in range(len(mc.axes))]
+    x_r, n0, period = build_reference(mc, traj, x_unit, given)  # until measured, on the model's range
     if not allow_saturation:  # before arming: what no voltage within the limit holds, by the model
         _refuse_beyond(x_r, n0, mc, reachable_span(mc), "the model's static range at the voltage limit", traj)
     ctls = [make_controller(mc, i, controller) for i in range(len(names))]
     obs = make_observers(mc)
     backend, seed = recording.get("backend", "sim"), recording.get("seed")
     attrs = {**run_attrs(case, "track", backend, recording.get("command", ""), seed=seed), "trajectory": traj}
-    attrs["planned_samples"] = len(x_r) + (_range_samples(case, mc) if ranges_m == "measured" else 0)
+    attrs["planned_samples"] = len(x_r) + (_range_samples(case, mc) if given is None else 0)
     seg_attrs = {"kind": "tracking", "controller": controller, "trajectory": traj, "lead_in_samples": n0}
     with (
         open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig,
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
-        ranges = _ranges(case, mc, rig, run, ranges_m)
+        if given is None:
+            ranges = _measured_ranges(case, mc, rig, run)
+            x_r, n0, period = build_reference(mc, traj, x_unit, ranges)
+            if not allow_saturation:
+                _refuse_beyond(x_r, n0, mc, ranges, "the range it reached in its 0.1 Hz open-loop record", traj)
+        else:
+            ranges = given
         run.set_attrs(reference_ranges_m_yaml=yaml.safe_dump({n: list(r) for n, r in zip(names, ranges)}))
-        x_r, n0, period = build_reference(mc, traj, x_unit, ranges)
-        if not allow_saturation and ranges_m == "measured":
-            _refuse_beyond(x_r, n0, mc, ranges, "the range it reached in its 0.1 Hz open-loop record", traj)
         ref = Reference.from_samples(x_r, Ts)
         seg = run_closed_loop(rig, ctls, obs, ref, run, f"track_{Path(traj).stem}", seg_attrs)
         errors, chatter, closure = _measured(case, run, seg, n0, period, ctls)
@@ -204,12 +212,8 @@ def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:
     return len(case.axes) * round(record_duration(_section(mc), 0.1) / case.rig.Ts)
 
 
-def _ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run, source: RangeSource) -> list[tuple[float, float]]:
-    """The range per axis: given, the one the model predicts for the 0.1 Hz record, or measured now (eq. (32))."""
-    if not isinstance(source, str):
-        return [(float(lo), float(hi)) for lo, hi in source]
-    if source == "model":
-        return [model_range(mc, i) for i in range(len(mc.axes))]
+def _measured_ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run) -> list[tuple[float, float]]:
+    """The range per axis measured now: each axis's 0.1 Hz open-loop record (eq. (32)), recorded in ``run``."""
     c = _section(mc)
     run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
     return [open_loop_range(s, i, case.rig.Ts) for i, s in enumerate(run.of_kind("open_loop"))]

@@ -331,7 +331,9 @@ def _checked_on_rig(
     weights: tuple[float, float],
 ) -> TuneResult:
     """The search's finalists and each start run once on ``rig`` (same references and objective); the set that
-    does best there is used: a finalist, or a start when every finalist does worse there (``kept_start``)."""
+    does best there is used: a finalist, or a start when every finalist does worse there (``kept_start``). A
+    finalist used is a search trial, so the result is then not ``from_start`` even where no trial beat a start on
+    the ensemble."""
     args = (controller_spec(result.controller).gains_section, [rig], refs, weights, result.controller)
     on_rig = [[_score(model, result.axis, g, *args) for g, _ in sets] for sets in (finalists, starts)]
     j, k = int(np.argmin(on_rig[0])), int(np.argmin(on_rig[1]))
@@ -341,6 +343,7 @@ def _checked_on_rig(
         result,
         gains=dict(gains),
         objective=objective,
+        from_start=result.from_start and kept,
         rig_objective=on_rig[0][j],
         rig_objective_start=on_rig[1][k],
         kept_start=kept,

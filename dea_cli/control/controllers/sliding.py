@@ -152,6 +152,7 @@ class SlidingModeController(Controller):
 
     name = "smc"
     compiled = True  # the compiled loop (dea_cli.control.fastloop) has a twin of it, with the EERL law
+    hysteresis: tuple[float, float] = (0.0, 1.0)  # a hysteresis feedforward's (stiffness N/m, yield m); 0: none
 
     def __init__(
         self,
