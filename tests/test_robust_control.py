@@ -165,24 +165,20 @@ def test_the_sampled_loop_check_predicts_which_gains_ring_with_the_springs_on_x_
     assert np.std(_loop(backward, backward, "eerlsmc_xr", ref).x[1000:, 0] - ref.x[1000:, 0]) < 2e-6
 
 
-def test_the_sampled_loop_check_takes_a_model_with_a_second_mode() -> None:
-    """A controller built on an identified model with a second mode (its plant states) and eq. (4)'s observer
+def test_the_sampled_loop_check_takes_a_plant_with_a_second_mode() -> None:
+    """A controller built on eq. (4) checked on a plant with a second mode (its states) and eq. (4)'s observer
     units: a stiff, light mode far above the loop's bandwidth leaves the radius where it was."""
     from dea_cli.control.controllers import EERLSMC
-    from dea_cli.control.observer import make_velocity
+    from dea_cli.control.stability import sampled_loop_radius
     from dea_cli.model import ModelParameters
+    from dea_cli.workflows.controllers import make_observers
 
     case = load_case(case="planar")
     mp, g = case.axes[0].model.parameters(), case.control.eerlsmc_xr["x"]
     m2, w = 1e-3 * mp.m, 2 * np.pi * 400.0
     moded = ModelParameters(mp.m, mp.eta0, mp.p, mp.q, mp.a, mp.b, mp.c, mp.k, mp.eta, (m2, m2 * w * w, 0.2 * m2 * w))
-    vel = make_velocity("alpha_beta", TS, case.control.velocity_bandwidth_hz)
-    radii = [
-        EERLSMC(
-            model, **g.model_dump(exclude={"form"}), u_max_kv=5.0, Ts=TS, form=g.form, spring_at="x_r"
-        ).sampled_loop_radius(vel)
-        for model in (mp, moded)
-    ]
+    ctl = EERLSMC(mp, **g.model_dump(exclude={"form"}), u_max_kv=5.0, Ts=TS, form=g.form, spring_at="x_r")
+    radii = [sampled_loop_radius(plant, ctl, make_observers(case)[0]) for plant in (mp, moded)]
     assert radii[1] == pytest.approx(radii[0], abs=1e-3) and radii[0] < 1.0
 
 
@@ -197,8 +193,8 @@ def test_the_sampled_loop_check_with_the_rigs_sensor_lag_agrees_with_the_simulat
     for lag in (1e-3, 6.8e-3):
         over = ["plant.profile=paper", f"plant.paper.x.sensor_lag_s={lag}", "control.gains=table_iii"]
         case = load_case(case="conical", overrides=[*over, "control.cycles=2", "control.min_duration_s=3"])
-        radius = sampled_radius(case, 0, make_controller(case, 0, "eerlsmc"))  # type: ignore[arg-type]
-        warned = any("sensor lag has spectral radius" in w for w in gain_warnings(case))
+        radius = sampled_radius(case, 0, make_controller(case, 0, "eerlsmc"))
+        warned = any("eerlsmc's sampled loop rings" in w for w in gain_warnings(case, ["eerlsmc"]))
         assert (radius >= 1.0) == warned == (lag > 2e-3), (lag, radius)
         res = run_control(case, controllers=["eerlsmc:table_iii"], frequencies=[1.0], seed=1)
         (row,) = [r for r in res.rows if r.controller != "open loop"]

@@ -208,15 +208,21 @@ def identify(
         raise typer.Exit(130)
 
 
-def _checked_gains(mc: CaseConfig, analyze: bool) -> bool:
-    """Warn where the EERLSMC's boundary layer rings on this loop; with ``analyze`` print the Section III-B
-    checks and T_R of eq. (27) (and say the command is done)."""
+def _checked_gains(mc: CaseConfig, analyze: bool, controllers: list[str] | None = None) -> bool:
+    """Warn where a controller's sampled loop or the EERLSMC's boundary layer rings on this loop; with ``analyze``
+    print the sampled-loop check of every controller, the Section III-B checks and T_R of eq. (27) (and say the
+    command is done)."""
     from ..workflows.controllers import analyze as analyze_case
-    from ..workflows.controllers import gain_warnings
+    from ..workflows.controllers import gain_warnings, loop_checks
 
-    for w in gain_warnings(mc):
+    for w in gain_warnings(mc, controllers):
         err_console.print(f"[yellow]warning[/yellow]: {escape(w)}", soft_wrap=True)
     if analyze:
+        for r in loop_checks(mc):
+            radius = r["radius"]
+            what = r["note"] if radius is None else f"spectral radius {radius:.6g}, " + _margin(r["lag_margin_s"])
+            eso = f"; observer bandwidth omega_o = {r['omega_o']:.4g} rad/s" if "omega_o" in r else ""
+            console.print(f"{r['controller']}, axis {r['axis']}: {escape(what)}{eso}", soft_wrap=True)
         for r in analyze_case(mc):
             console.print(
                 f"axis {r['axis']} ({r['form']} form): {r['conditions']}; g Ts = {r['gTs_printed']:.3g} "
@@ -224,6 +230,14 @@ def _checked_gains(mc: CaseConfig, analyze: bool) -> bool:
                 f"{r['T_R_s']:.3g} s for delta_0 = {r['delta0']:.3g} (eq. 27)"
             )
     return analyze
+
+
+def _margin(lag_s: float) -> str:
+    from ..control.stability import LAG_CHECKED_S
+
+    if lag_s >= LAG_CHECKED_S:
+        return f"settles with every sensor lag up to {1e3 * LAG_CHECKED_S:g} ms"
+    return f"rings from a sensor lag of {1e3 * lag_s:.3g} ms" if lag_s > 0 else "rings with no sensor lag"
 
 
 @app.command(
@@ -266,7 +280,7 @@ def control(
     choice("--format", fmt, FORMATS)
     c = _case(config, case, set_, profile, seed)
     mc = _model_case(c, model)
-    if _checked_gains(mc, analyze):
+    if _checked_gains(mc, analyze, controller or None):
         return
     writer = run_writer(out, "control", c, plot=plot, fmt=fmt)
     path = writer.path
@@ -344,6 +358,7 @@ def track(
     if config is None and case is None:
         case = "conical"
     c = _case(config, case, set_, profile, seed)
+    _checked_gains(_model_case(c, model), False, [controller])
     writer = run_writer(out, "track", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"track {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):

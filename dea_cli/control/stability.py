@@ -1,57 +1,92 @@
-"""Stability of the sampled closed loop: the model of eq. (4) linearized at rest under a sliding-mode controller
-with the observer of Proposition 3 and its velocity estimator, one force held per sample (ZOH).
+"""Stability of the sampled closed loop: the actuator linearized at rest under any controller that can be
+linearized there, with the observer of Proposition 3 and its velocity estimator, the sensor's lag, and one
+command held per sample (ZOH).
 
 Continuous-time reasoning says the surface of eq. (5) with a positive reaching gain is stable for any gains; on a
-1 ms loop it is not: the velocity estimator's lag and the sample hold can make the loop ring. The check here is
-the spectral radius of the one-sample map of the linearized loop (the model's states, the estimator's and the
-observer's), below 1 for a loop that settles. With eq. (9)'s springs on the reference (``eerlsmc_xr``) the
-actuator's own spring acts on the error, and the EERLSMC's retuned gains on the planar DEA give 1.018 here with
-the alpha-beta velocity (a 49 Hz mode; the simulated loop rings at 43 Hz, 44 um RMS), below 1 with the backward
-difference or with the variant's tuned gains (both track in simulation).
+1 ms loop it is not: the velocity estimator's lag, the sensor's and the sample hold can make the loop ring. The
+check here is the spectral radius of the one-sample map of the linearized loop (the plant's states, the sensor's
+filter, the estimator's, the observer's units and the controller's own states), below 1 for a loop that settles.
+
+A controller takes part through :meth:`~dea_cli.control.controllers.Controller.linearized`: given the rows of
+what it sees at a sample (:class:`LinearSignals`, each a row over the loop's state), it returns the row of the
+U^2 it commands and those of its own states at the next sample. Laws with a discontinuity at rest (the sign
+function, super-twisting) have no linearization: they chatter by design, and the check says so.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..model import ModelParameters
 from ..model.simulate import zero_order_hold
-from .observer import AlphaBetaVelocity, BackwardDifference, VelocityEstimator
+from .observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 
-__all__ = ["sampled_loop_radius"]
+if TYPE_CHECKING:
+    from .controllers.base import Controller
+
+__all__ = [
+    "BANDWIDTH_MARGIN",
+    "LAG_CHECKED_S",
+    "LinearSignals",
+    "NotLinearizable",
+    "eso_bandwidth",
+    "lag_margin",
+    "sampled_loop_map",
+    "sampled_loop_radius",
+]
 
 
-def sampled_loop_radius(
-    model: ModelParameters,
-    *,
-    xi: float,
-    lam: float,
-    gain: float,
-    w_scale: float,
-    velocity: VelocityEstimator,
-    Ts: float,
-    spring_on_reference: bool,
-    sensor_lag_s: float = 0.0,
-) -> float:
-    """Largest |eigenvalue| of the sampled loop linearized at x = x_r = 0, U^2 g(x) = the commanded force.
+class NotLinearizable(ValueError):
+    """The controller's law has no linearization at rest (a discontinuous reaching law)."""
 
-    The force held over a sample is eq. (9) plus ``w_scale`` times the reaching law linearized in its boundary
-    layer, ``-gain delta`` (``gain``: its secant slope across the layer for eq. (13)), on the estimator's
-    displacement and velocity and the observer's units; ``spring_on_reference`` drops eq. (9)'s ``p x`` (it
-    is ``p x_r = 0`` at rest). The plant is the model itself, integrated exactly over the sample, read through the
-    sensor's first-order lag of ``sensor_lag_s`` as the simulated rig's sensor has it (``f += b (x - f)``,
-    ``b = 1 - exp(-Ts / lag)``). With the EERLSMC's gains the loop settles with a lag of 0-2 ms and rings from about
-    3 ms (conical Table III: radius 0.9769 at 0, 0.9945 at 2 ms, 1.0020 at 3.4 ms).
+
+@dataclass(frozen=True)
+class LinearSignals:
+    """What a controller sees at sample k of the loop linearized at rest, each a row over the loop's state at k:
+    the sensor's reading, the estimator's displacement and velocity, the observer's ``sum_i k_i z_i``, and the
+    controller's own states (``own``, one row each). The reference is at rest (x_r = 0)."""
+
+    x_meas: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+    viscoelastic: np.ndarray
+    own: np.ndarray
+
+
+def sampled_loop_map(
+    plant: ModelParameters, controller: Controller, observer: RheologicalObserver, sensor_lag_s: float = 0.0
+) -> np.ndarray:
+    """The one-sample map of ``controller`` (with ``observer``) on ``plant``, linearized at x = x_r = 0 and
+    U^2 g(x) = the commanded force (the clamp at U = 0 ignored, as for a loop about rest): the loop's state at k+1
+    from that at k, ordered as the plant's states (:meth:`~dea_cli.model.ModelParameters.linear_matrix`), the
+    sensor's filter, the estimator's last displacement and velocity, the observer's units, the controller's own.
+
+    The plant is integrated exactly over the sample, with its second mode where it has one and its hysteresis
+    term at its initial slope (a spring of the term's stiffness: the small-signal limit, below the yield), and
+    read through the sensor's first-order lag of ``sensor_lag_s`` as the simulated rig's sensor has it
+    (``f += b (x - f)``, ``b = 1 - exp(-Ts / lag)``). The plant need not be the controller's model: give the
+    identified one (``prediction_parameters``) to check a controller built on eq. (4) against what identification
+    found. The EERLSMC's reaching law is taken at its secant gain across the boundary layer. Raises
+    :class:`NotLinearizable` for a discontinuous law.
     """
-    A = model.linear_matrix()
-    n, nz = A.shape[0], model.rheological_units  # the plant's states (a second mode too), the observer's units
+    Ts = controller.Ts
+    A = plant.linear_matrix()
+    if plant.hysteresis:
+        A[1, 0] -= plant.hysteresis[0] / plant.m
+    n, nz, no = A.shape[0], len(observer.k), controller.linear_states
     B = np.zeros(n)
-    B[1] = 1.0 / model.m
+    B[1] = 1.0 / plant.m
     Ad, Bd = zero_order_hold(A, B, Ts)
-    N = n + 3 + nz  # the plant, the sensor's filter, the estimator's last displacement and velocity, the units
-    f_last, x_last, v_last = np.eye(N)[n], np.eye(N)[n + 1], np.eye(N)[n + 2]
+    N = n + 3 + nz + no  # the plant, the sensor's filter, the estimator's last displacement and velocity, ...
+    eye = np.eye(N)
+    f_last, x_last, v_last = eye[n], eye[n + 1], eye[n + 2]
     b = 1.0 - np.exp(-Ts / sensor_lag_s) if sensor_lag_s > 0 else 1.0
-    x_meas = f_last + b * (np.eye(N)[0] - f_last)
+    x_meas = f_last + b * (eye[0] - f_last)
+    velocity = observer.velocity
     if isinstance(velocity, AlphaBetaVelocity):
         r = x_meas - (x_last + Ts * v_last)
         x_hat, v_hat = x_last + Ts * v_last + velocity.alpha * r, v_last + velocity.beta / Ts * r
@@ -59,14 +94,88 @@ def sampled_loop_radius(
         x_hat, v_hat = x_meas, (x_meas - x_last) / Ts
     else:
         raise ValueError(f"velocity estimator {type(velocity).__name__}: allowed are alpha_beta, backward")
-    decay, unit_gain = model.unit_coefficients(Ts)
-    z_hat = np.eye(N)[n + 3 :] * decay[:, None] + np.outer(unit_gain, v_hat)
-    delta = xi * v_hat + lam * x_hat
-    force = model.eta0 * v_hat + np.asarray(model.k) @ z_hat - model.m * lam / xi * v_hat - w_scale * gain * delta
-    if not spring_on_reference:
-        force = force + model.p * x_hat
+    z_hat = eye[n + 3 : n + 3 + nz] * observer.decay[:, None] + np.outer(observer.gain, v_hat)
+    signals = LinearSignals(x_meas, x_hat, v_hat, observer.k @ z_hat, eye[n + 3 + nz :])
+    lin = controller.linearized(signals)
+    if lin is None:
+        raise NotLinearizable(f"{controller.name}: its reaching law is discontinuous at rest (it chatters by design)")
+    u2, own_next = lin
     T = np.zeros((N, N))
     T[:n, :n] = Ad
-    T[:n] += np.outer(Bd, force)
-    T[n], T[n + 1], T[n + 2], T[n + 3 :] = x_meas, x_hat, v_hat, z_hat
-    return float(np.max(np.abs(np.linalg.eigvals(T))))
+    T[:n] += np.outer(Bd, plant.c * u2)
+    T[n], T[n + 1], T[n + 2], T[n + 3 : n + 3 + nz], T[n + 3 + nz :] = x_meas, x_hat, v_hat, z_hat, own_next
+    return T
+
+
+def sampled_loop_radius(
+    plant: ModelParameters, controller: Controller, observer: RheologicalObserver, sensor_lag_s: float = 0.0
+) -> float:
+    """Largest |eigenvalue| of :func:`sampled_loop_map`: below 1 the loop settles. A slow rheological unit (a
+    creep time of minutes) puts it just below 1 for any controller, since neither the loop nor the observer
+    speeds that unit up; :func:`lag_margin` says how far a loop is from ringing."""
+    return float(np.max(np.abs(np.linalg.eigvals(sampled_loop_map(plant, controller, observer, sensor_lag_s)))))
+
+
+LAG_CHECKED_S = 0.02
+"""The longest sensor lag :func:`lag_margin` looks at, s (20 loop samples at 1 kHz)."""
+
+
+def lag_margin(
+    plant: ModelParameters, controller: Controller, observer: RheologicalObserver, up_to_s: float = LAG_CHECKED_S
+) -> float:
+    """The sensor lag, s, from which the loop rings (:func:`sampled_loop_radius` at least 1), to 2 % or 20 us;
+    ``up_to_s`` when it settles with every lag up to there, 0 when it rings without one. With the conical DEA's
+    Table III gains it is about 3 ms (radius 0.9945 at 2 ms, 1.0020 at 3.4 ms)."""
+
+    def rings(lag: float) -> bool:
+        return not sampled_loop_radius(plant, controller, observer, lag) < 1.0
+
+    if rings(0.0):
+        return 0.0
+    grid = np.geomspace(1e-4, up_to_s, 24)
+    first = next((i for i, lag in enumerate(grid) if rings(float(lag))), None)
+    if first is None:
+        return up_to_s
+    lo, hi = (0.0 if first == 0 else float(grid[first - 1])), float(grid[first])
+    while hi - lo > max(0.02 * hi, 2e-5):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if rings(mid) else (mid, hi)
+    return hi
+
+
+BANDWIDTH_MARGIN = 2.0
+"""An observer's bandwidth is the highest at which the sampled loop settles divided by this (a gain margin of 2)."""
+
+
+def eso_bandwidth(
+    plant: ModelParameters,
+    controller_at: Callable[[float], Controller],
+    observer: RheologicalObserver,
+    sensor_lag_s: float,
+    Ts: float,
+    margin: float = BANDWIDTH_MARGIN,
+) -> float:
+    """An extended-state observer's bandwidth omega_o, rad/s, from the sampled-loop check: the highest at which
+    the loop of ``controller_at(omega_o)`` on ``plant`` settles with the sensor's lag (searched up to the Euler
+    bound ``omega_o Ts < 1``, to 1 %), divided by ``margin``. Raises ValueError when it rings at every bandwidth
+    down to 1 % of that bound. On the `paper` profiles' DEAs with the selected EERLSMC gains the highest is
+    700-950 rad/s (DEA-MES and 2-DOF ring at 800 with no lag)."""
+
+    def settles(omega_o: float) -> bool:
+        return sampled_loop_radius(plant, controller_at(omega_o), observer, sensor_lag_s) < 1.0
+
+    grid = np.geomspace(0.01, 0.99, 30) / Ts
+    ok = [settles(float(w)) for w in grid]
+    if not ok[0]:
+        raise ValueError(
+            f"the sampled loop rings at every observer bandwidth from {grid[0]:.3g} to {grid[-1]:.3g} rad/s "
+            f"with a {1e3 * sensor_lag_s:.3g} ms sensor lag"
+        )
+    first = ok.index(False) if False in ok else len(grid)
+    if first == len(grid):
+        return float(grid[-1]) / margin
+    lo, hi = float(grid[first - 1]), float(grid[first])
+    while hi - lo > 0.01 * lo:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if settles(mid) else (lo, mid)
+    return lo / margin

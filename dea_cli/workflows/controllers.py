@@ -9,8 +9,10 @@ from typing import Any
 from ..config.case import CaseConfig
 from ..config.control import GAIN_SETS, ControlSection
 from ..control.controllers import CONTROLLERS, Controller, ControllerSpec, EerlsmcGains, SlidingModeController
+from ..control.controllers.compensated import CompensatedGains
 from ..control.controllers.sliding import discrete_gain, reaching_time_bound
 from ..control.observer import RheologicalObserver, make_velocity
+from ..control.stability import NotLinearizable, eso_bandwidth, lag_margin, sampled_loop_radius
 from ..errors import DeaError
 from ..validated import Strict
 from .references import reference_amplitude
@@ -24,9 +26,11 @@ __all__ = [
     "controller_spec",
     "default_controllers",
     "gain_warnings",
+    "loop_checks",
     "make_controller",
     "make_controllers",
     "make_observers",
+    "observer_bandwidth",
     "sampled_radius",
 ]
 
@@ -64,7 +68,37 @@ def controller_spec(name: str) -> ControllerSpec:
 def controller_gains(case: CaseConfig, axis: int, name: str) -> Strict:
     """One axis's gains of controller ``name`` from the config: ``control.<section>.<axis>``; for the EERLSMC
     family the set ``control.gains`` selects (or the one named: ``eerlsmc:table_iii``, ``eerlsmc:retuned``), also
-    for its variants (e.g. ``eerlsmc_dob``) where their own section gives none for the axis."""
+    for its variants (e.g. ``eerlsmc_dob``) where their own section gives none for the axis. An observer bandwidth
+    the config leaves unset (``omega_o``) comes from the sampled-loop check (:func:`observer_bandwidth`)."""
+    gains = _configured_gains(case, axis, name)
+    if isinstance(gains, CompensatedGains) and gains.omega_o is None:
+        gains = gains.model_copy(update={"omega_o": observer_bandwidth(case, axis, name, gains)})
+    return gains
+
+
+def observer_bandwidth(case: CaseConfig, axis: int, name: str, gains: CompensatedGains) -> float:
+    """The extended-state observer's bandwidth of controller ``name`` on one axis, rad/s: half the highest at
+    which its sampled loop (:func:`sampled_radius`'s: the identified plant, the case's observer, the rig's lag)
+    settles (:func:`~dea_cli.control.stability.eso_bandwidth`)."""
+    a, spec, Ts = case.axes[axis], controller_spec(name), case.rig.Ts
+    model = a.prediction_parameters() if spec.beyond_eq4 else a.model.parameters()
+
+    def at(omega_o: float) -> Controller:
+        return spec.build(model, gains.model_copy(update={"omega_o": omega_o}), a.voltage_limit_kv, Ts)
+
+    lag = case.effects(a).sensor_lag_s
+    try:
+        return eso_bandwidth(a.prediction_parameters(), at, make_observers(case)[axis], lag, Ts)
+    except ValueError as e:
+        raise DeaError(
+            f"--controller {name}, axis {a.name}: no stable observer bandwidth: {e} "
+            f"({case.effects_field(axis)}.sensor_lag_s); give control.{spec.gains_section}.{a.name}.omega_o or "
+            "other gains"
+        ) from None
+
+
+def _configured_gains(case: CaseConfig, axis: int, name: str) -> Strict:
+    """:func:`controller_gains` as the config gives them."""
     c, a = control_section(case), case.axes[axis]
     spec, which = controller_spec(name), name.partition(":")[2]
     section = spec.gains_section
@@ -94,7 +128,7 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     if isinstance(ctl, SlidingModeController) and ctl.spring_at == "x_r":  # nothing cancels the spring: check
         c = control_section(case)
         radius = sampled_radius(case, axis, ctl)
-        if not radius < 1.0:
+        if radius is not None and not radius < 1.0:
             raise DeaError(
                 f"{where}: the sampled loop linearized at rest has spectral radius {radius:.4g} with the "
                 f"{c.velocity} velocity estimator (allowed: < 1; it would ring): lower K1, K2 / omega or lambda, "
@@ -103,12 +137,16 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
     return ctl
 
 
-def sampled_radius(case: CaseConfig, axis: int, ctl: SlidingModeController) -> float:
-    """The sampled-loop check of one axis's sliding-mode controller (EERL law) on this case's loop: its velocity
-    estimator and the simulated rig's sensor lag (:func:`~dea_cli.control.stability.sampled_loop_radius`)."""
-    c = control_section(case)
-    velocity = make_velocity(c.velocity, case.rig.Ts, c.velocity_bandwidth_hz)
-    return ctl.sampled_loop_radius(velocity, case.effects(case.axes[axis]).sensor_lag_s)
+def sampled_radius(case: CaseConfig, axis: int, ctl: Controller) -> float | None:
+    """The sampled-loop check of one axis's controller on this case's loop
+    (:func:`~dea_cli.control.stability.sampled_loop_radius`): on the axis's model with what identification found
+    beyond eq. (4) (``prediction_parameters``: a second mode, hysteresis), with the case's observer and velocity
+    estimator and the simulated rig's sensor lag; None for a law with no linearization at rest."""
+    plant = case.axes[axis].prediction_parameters()
+    try:
+        return sampled_loop_radius(plant, ctl, make_observers(case)[axis], case.effects(case.axes[axis]).sensor_lag_s)
+    except NotLinearizable:
+        return None
 
 
 def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller]:
@@ -129,20 +167,18 @@ def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller
     return [make_controller(case, i, name) for i in range(len(case.axes))]
 
 
-def gain_warnings(case: CaseConfig) -> list[str]:
-    """The discrete-time checks of every axis's EERLSMC: g Ts of the boundary layer (and an omega that fixes it),
-    and the sampled loop with the rig's sensor lag (:func:`sampled_radius`), which rings from a radius of 1."""
+def gain_warnings(case: CaseConfig, controllers: list[str] | None = None) -> list[str]:
+    """The discrete-time checks before arming: for each controller asked for (:func:`default_controllers` when
+    None) and axis, the sampled loop with the rig's sensor lag (:func:`sampled_radius`; it rings from a radius of 1),
+    naming the EERLSMC's gain sets that settle there or saying that none does; and g Ts of the selected EERLSMC's
+    boundary layer (and an omega that fixes it)."""
     out = []
+    for name in dict.fromkeys(controllers or default_controllers(case)):
+        for i in range(len(case.axes)):
+            out += _rings(case, i, name)
     for i, a in enumerate(case.axes):
         ctl = make_controller(case, i, "eerlsmc")
         assert isinstance(ctl, SlidingModeController)
-        radius, lag = sampled_radius(case, i, ctl), case.effects(a).sensor_lag_s
-        if not radius < 1.0:
-            out.append(
-                f"axis {a.name}: the EERLSMC's sampled loop with a {1e3 * lag:.3g} ms sensor lag has spectral radius "
-                f"{radius:.4g} (at least 1: it rings; {case.effects_field(i)}.sensor_lag_s); a shorter lag, or gains "
-                "tuned for it (--tune), settle it"
-            )
         gts = ctl.discrete_gain()
         if gts > DISCRETE_GAIN_LIMIT:
             e = control_section(case).gain_set(a.name)
@@ -159,6 +195,65 @@ def gain_warnings(case: CaseConfig) -> list[str]:
                 )
             )
     return out
+
+
+def _rings(case: CaseConfig, axis: int, name: str) -> list[str]:
+    """:func:`gain_warnings`' loop check of one controller on one axis (empty when it settles)."""
+    a, lag = case.axes[axis], case.effects(case.axes[axis]).sensor_lag_s
+    ctl = make_controller(case, axis, name)
+    radius = sampled_radius(case, axis, ctl)
+    if radius is None or radius < 1.0:
+        return []
+    margin = lag_margin(a.prediction_parameters(), ctl, make_observers(case)[axis])
+    family = name.partition(":")[0] == "eerlsmc"
+    sets = [g for g in (f"eerlsmc:{g}" for g in GAIN_SETS) if family and g != name and _has_gains(case, axis, g)]
+    settle = [g for g in sets if (r := sampled_radius(case, axis, make_controller(case, axis, g))) is None or r < 1]
+    tail = (
+        f"{' and '.join(settle)} settle{'s' if len(settle) == 1 else ''} there"
+        if settle
+        else f"no gain set of {'the EERLSMC' if family else name} settles there: gains tuned for this lag (--tune) "
+        "or a shorter lag would"
+    )
+    settles = f"it settles with a lag below {1e3 * margin:.3g} ms" if margin > 0 else "it rings with no lag too"
+    return [
+        f"axis {a.name}: {name}'s sampled loop rings with the rig's {1e3 * lag:.3g} ms sensor lag (spectral radius "
+        f"{radius:.4g}; {settles}; {case.effects_field(axis)}.sensor_lag_s): {tail}"
+    ]
+
+
+def loop_checks(case: CaseConfig) -> list[dict[str, Any]]:
+    """The sampled-loop check of every controller of the registry (and EERLSMC gain set) that the config gives
+    gains for, per axis: ``radius`` and ``lag_margin_s`` (the sensor lag from which it rings), None with a
+    ``note`` for a law with no linearization; ``omega_o`` where it has an observer bandwidth."""
+    rows = []
+    for name in controller_choices():
+        for i, a in enumerate(case.axes):
+            if not _has_gains(case, i, name):
+                continue
+            try:
+                ctl = make_controller(case, i, name)
+            except DeaError as e:
+                rows.append({"controller": name, "axis": a.name, "radius": None, "note": str(e)})
+                continue
+            radius = sampled_radius(case, i, ctl)
+            row: dict[str, Any] = {"controller": name, "axis": a.name, "radius": radius}
+            if radius is None:
+                row["note"] = "a discontinuous reaching law: it chatters by design, no linear check"
+            else:
+                row["lag_margin_s"] = lag_margin(a.prediction_parameters(), ctl, make_observers(case)[i])
+            gains = controller_gains(case, i, name)
+            if isinstance(gains, CompensatedGains):
+                row["omega_o"] = gains.omega_o
+            rows.append(row)
+    return rows
+
+
+def _has_gains(case: CaseConfig, axis: int, name: str) -> bool:
+    try:
+        controller_gains(case, axis, name)
+    except DeaError:
+        return False
+    return True
 
 
 def analyze(case: CaseConfig) -> list[dict[str, Any]]:

@@ -7,10 +7,15 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from ...model import ModelParameters
 from ...validated import Strict
+
+if TYPE_CHECKING:
+    from ..stability import LinearSignals
 
 __all__ = ["ControlInput", "Controller", "ControllerSpec"]
 
@@ -32,6 +37,7 @@ class Controller(ABC):
     clamped samples are counted (the rig's safety layer clamps again, whatever a controller asks)."""
 
     name = "?"
+    linear_states = 0  # states of its own in :meth:`linearized`
 
     def __init__(self, u_max_kv: float, Ts: float) -> None:
         if not u_max_kv > 0 or not Ts > 0:
@@ -59,6 +65,12 @@ class Controller(ABC):
             self.saturated += 1
             u2 = 0.0 if not math.isfinite(u2) or u2 < 0.0 else hi
         return math.sqrt(u2)
+
+    def linearized(self, s: LinearSignals) -> tuple[np.ndarray, np.ndarray] | None:
+        """The law linearized at rest for the sampled-loop check (:mod:`dea_cli.control.stability`): the row of the
+        U^2 it commands at sample k and the rows of its ``linear_states`` own states at k+1, from the rows of what
+        it sees; None for a law with no linearization there (a discontinuous one)."""
+        return None
 
     @property
     def saturation_fraction(self) -> float:

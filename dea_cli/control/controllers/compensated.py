@@ -10,7 +10,9 @@ their own, plus ``omega_o`` (the observer bandwidth) and ``lam_i`` (the integral
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
+import numpy as np
 from pydantic import Field
 
 from ...model import ModelParameters
@@ -20,6 +22,9 @@ from .base import ControlInput, Controller, ControllerSpec
 from .sliding import TUNABLE as EERLSMC_TUNABLE
 from .sliding import EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController, equivalent_force
 
+if TYPE_CHECKING:
+    from ..stability import LinearSignals
+
 __all__ = ["ADAPT_RATE", "SPECS", "CompensatedGains", "CompensatedSMC"]
 
 TUNABLE = (*EERLSMC_TUNABLE, "omega_o")
@@ -28,7 +33,12 @@ TUNABLE = (*EERLSMC_TUNABLE, "omega_o")
 class CompensatedGains(EerlsmcGains):
     """The EERLSMC's gains (Table III) and the compensation's."""
 
-    omega_o: float = Field(600.0, gt=0, description="extended-state observer bandwidth, rad/s (omega_o Ts < 1)")
+    omega_o: float | None = Field(
+        None,
+        gt=0,
+        description="extended-state observer bandwidth, rad/s (omega_o Ts < 1); unset: half the highest at which "
+        "the sampled loop settles with the rig's sensor lag (dea_cli.control.stability.eso_bandwidth)",
+    )
     lam_i: float = Field(0.0, ge=0, description="weight of the integral of the error in the sliding surface, 1/s^2")
     adapt_rate: float = Field(0.0, ge=0, description="adaptation rate of the p and c estimates, 1/s (0: none)")
     adapt_bounds: tuple[float, float] = Field(
@@ -51,6 +61,8 @@ class CompensatedSMC(SlidingModeController):
     def __init__(self, model: ModelParameters, g: CompensatedGains, u_max_kv: float, Ts: float) -> None:
         law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
         super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
+        if g.omega_o is None:
+            raise ValueError("omega_o unset: give it, or build through dea_cli.make_controllers (from the loop check)")
         self.eso = ExtendedStateObserver(model.m, g.omega_o, Ts)
         self.lam_i = g.lam_i
         if not g.adapt_bounds[0] <= 1.0 <= g.adapt_bounds[1]:
@@ -105,6 +117,31 @@ class CompensatedSMC(SlidingModeController):
         lo, hi = self.adapt_bounds
         self.theta_c = min(max(self.theta_c + k * phi_c, lo), hi)
         self.theta_p = min(max(self.theta_p - k * phi_p, lo), hi)
+
+    @property
+    def linear_states(self) -> int:  # type: ignore[override]
+        return 5 if self.lam_i else 4
+
+    def linearized(self, s: LinearSignals) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`u_squared` at rest: its own states the ESO's x, x' and d, the U^2 applied over the last sample and
+        (with ``lam_i``) the error's integral; the adaptation, a product of small signals there, drops out."""
+        mp, eso, Ts, law = self.model, self.eso, self.Ts, self.law
+        assert isinstance(law, EnhancedExponentialReachingLaw)
+        xe, ve, de, u2_last = s.own[:4]
+        integral = s.own[4] if self.lam_i else np.zeros_like(s.x)
+        err = s.x - xe
+        passive = mp.eta0 * ve + mp.p * s.x + s.viscoelastic
+        xe, ve, de = (
+            xe + Ts * (ve + eso.l1 * err),
+            ve + Ts * ((u2_last * mp.c - passive + de) / mp.m + eso.l2 * err),
+            de + Ts * eso.l3 * err,
+        )
+        integral = integral + s.x * Ts
+        delta = self.xi * ve + self.lam * s.x + self.lam_i * integral
+        f_hat = mp.eta0 * ve + mp.p * s.x + s.viscoelastic - mp.m * self.lam / self.xi * ve - de
+        f_hat = f_hat - mp.m * self.lam_i / self.xi * s.x
+        u2 = (f_hat - self.w_scale * law.layer_gain() * delta) / mp.c
+        return u2, np.stack([xe, ve, de, u2, integral][: self.linear_states])
 
     def make_step(self, s: ControlInput) -> float:
         u = super().make_step(s)

@@ -16,16 +16,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
+import numpy as np
 from pydantic import Field
 
 from ...model import ModelParameters
 from ...validated import Pos, Strict
 from .. import kernels as _k
-from ..observer import VelocityEstimator
-from ..stability import sampled_loop_radius
 from .base import ControlInput, Controller, ControllerSpec
+
+if TYPE_CHECKING:
+    from ..stability import LinearSignals
 
 __all__ = [
     "EERLSMC",
@@ -192,23 +194,18 @@ class SlidingModeController(Controller):
         """``g Ts`` of the boundary layer (delta' = -g delta): above about 2 the discrete loop oscillates."""
         return discrete_gain(self.law.boundary_gain(), self.xi, self.model.m, self.form, self.Ts)
 
-    def sampled_loop_radius(self, velocity: VelocityEstimator, sensor_lag_s: float = 0.0) -> float:
-        """Spectral radius of this loop sampled and linearized at rest with ``velocity`` and a sensor lag (below 1:
-        it settles), the reaching law taken at its secant gain across the boundary layer (EERL law only); see
-        :func:`dea_cli.control.stability.sampled_loop_radius`."""
+    def linearized(self, s: LinearSignals) -> tuple[np.ndarray, np.ndarray] | None:
+        """Eq. (12) at rest with the EERL law at its secant gain across the boundary layer (:meth:`~Enhanced
+        ExponentialReachingLaw.layer_gain`), eq. (9)'s ``p x`` dropped when the spring is on x_r (``p x_r = 0``
+        there); None for the sign and super-twisting laws."""
         if not isinstance(self.law, EnhancedExponentialReachingLaw):
-            raise ValueError("the sampled-loop check linearizes the EERL reaching law only")
-        return sampled_loop_radius(
-            self.model,
-            xi=self.xi,
-            lam=self.lam,
-            gain=self.law.layer_gain(),
-            w_scale=self.w_scale,
-            velocity=velocity,
-            Ts=self.Ts,
-            spring_on_reference=self.spring_at == "x_r",
-            sensor_lag_s=sensor_lag_s,
-        )
+            return None
+        mp = self.model
+        delta = self.xi * s.v + self.lam * s.x
+        force = mp.eta0 * s.v + s.viscoelastic - mp.m * self.lam / self.xi * s.v
+        if self.spring_at == "x":
+            force = force + mp.p * s.x
+        return (force - self.w_scale * self.law.layer_gain() * delta) / mp.c, s.own
 
 
 class EERLSMC(SlidingModeController):
