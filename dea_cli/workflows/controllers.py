@@ -214,11 +214,13 @@ def _rings(case: CaseConfig, axis: int, name: str) -> list[str]:
         else f"no gain set of {'the EERLSMC' if family else name} settles there: gains tuned for this lag (--tune) "
         "or a shorter lag would"
     )
-    settles = f"it settles with a lag below {1e3 * margin:.3g} ms" if margin > 0 else "it rings with no lag too"
-    return [
-        f"axis {a.name}: {name}'s sampled loop rings with the rig's {1e3 * lag:.3g} ms sensor lag (spectral radius "
-        f"{radius:.4g}; {settles}; {case.effects_field(axis)}.sensor_lag_s): {tail}"
-    ]
+    if lag > 0:
+        settles = f"it settles with a lag below {1e3 * margin:.3g} ms" if margin > 0 else "it rings with no lag too"
+        how = f"with the rig's {1e3 * lag:.3g} ms sensor lag (spectral radius {radius:.4g}; {settles}; "
+        how += f"{case.effects_field(axis)}.sensor_lag_s)"
+    else:
+        how = f"with no sensor lag (spectral radius {radius:.4g})"
+    return [f"axis {a.name}: {name}'s sampled loop rings {how}: {tail}"]
 
 
 def loop_checks(case: CaseConfig) -> list[dict[str, Any]]:
