@@ -358,7 +358,8 @@ def track(
     if config is None and case is None:
         case = "conical"
     c = _case(config, case, set_, profile, seed)
-    _checked_gains(_model_case(c, model), False, [controller])
+    mc = _model_case(c, model)
+    _checked_gains(mc, False, [controller])
     writer = run_writer(out, "track", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"track {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
@@ -367,7 +368,7 @@ def track(
             traj,
             controller=controller,
             x_unit=x_unit,
-            model=_model_case(c, model),
+            model=mc,
             ranges_m="model" if model_range else "measured",
             allow_saturation=allow_saturation,
             backend=backend,

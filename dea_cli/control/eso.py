@@ -13,6 +13,12 @@ it tracks an actuator that is not its model. Euler-discretized at Ts: the error 
 
 from __future__ import annotations
 
+from typing import TypeVar
+
+import numpy as np
+
+F = TypeVar("F", float, np.ndarray)
+
 __all__ = ["ExtendedStateObserver"]
 
 
@@ -47,8 +53,11 @@ class ExtendedStateObserver:
     def make_step(self, x_meas: float, model_force: float) -> None:
         """One sample: ``x_meas`` the displacement measured now, ``model_force`` the model's net force over the
         last sample (actuation at the voltage applied minus the passive forces), N."""
-        e = x_meas - self.x
-        acc = (model_force + self.d) / self.m
-        self.x += self.Ts * (self.v + self.l1 * e)
-        self.v += self.Ts * (acc + self.l2 * e)
-        self.d += self.Ts * self.l3 * e
+        self.x, self.v, self.d = self.advance(self.x, self.v, self.d, x_meas, model_force)
+
+    def advance(self, x: F, v: F, d: F, x_meas: F, model_force: F) -> tuple[F, F, F]:
+        """The estimates ``(x, v, d)`` one sample on (:meth:`make_step`'s update, linear: also on the rows of a
+        linearized loop, :mod:`dea_cli.control.stability`)."""
+        e = x_meas - x
+        acc = (model_force + d) / self.m
+        return x + self.Ts * (v + self.l1 * e), v + self.Ts * (acc + self.l2 * e), d + self.Ts * self.l3 * e

@@ -15,7 +15,7 @@ function, super-twisting) have no linearization: they chatter by design, and the
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -127,20 +127,31 @@ def lag_margin(
     ``up_to_s`` when it settles with every lag up to there, 0 when it rings without one. With the conical DEA's
     Table III gains it is about 3 ms (radius 0.9945 at 2 ms, 1.0020 at 3.4 ms)."""
 
-    def rings(lag: float) -> bool:
-        return not sampled_loop_radius(plant, controller, observer, lag) < 1.0
+    def settles(lag: float) -> bool:
+        return sampled_loop_radius(plant, controller, observer, lag) < 1.0
 
-    if rings(0.0):
-        return 0.0
-    grid = np.geomspace(1e-4, up_to_s, 24)
-    first = next((i for i, lag in enumerate(grid) if rings(float(lag))), None)
-    if first is None:
+    edge = _edge(settles, [0.0, *np.geomspace(1e-4, up_to_s, 24)], lambda lo, hi: hi - lo <= max(0.02 * hi, 2e-5))
+    if edge is None:
         return up_to_s
-    lo, hi = (0.0 if first == 0 else float(grid[first - 1])), float(grid[first])
-    while hi - lo > max(0.02 * hi, 2e-5):
+    return 0.0 if edge[0] is None else edge[1]
+
+
+def _edge(
+    settles: Callable[[float], bool], grid: Sequence[float], narrow: Callable[[float, float], bool]
+) -> tuple[float | None, float] | None:
+    """Where ``settles`` first turns False along the increasing ``grid``, bisected until ``narrow(lo, hi)``: the
+    last value that settles (None when the first grid value rings already) and the first that rings; None when
+    every grid value settles."""
+    first = next((i for i, v in enumerate(grid) if not settles(float(v))), None)
+    if first is None:
+        return None
+    if first == 0:
+        return None, float(grid[0])
+    lo, hi = float(grid[first - 1]), float(grid[first])
+    while not narrow(lo, hi):
         mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if rings(mid) else (mid, hi)
-    return hi
+        lo, hi = (mid, hi) if settles(mid) else (lo, mid)
+    return lo, hi
 
 
 BANDWIDTH_MARGIN = 2.0
@@ -165,17 +176,12 @@ def eso_bandwidth(
         return sampled_loop_radius(plant, controller_at(omega_o), observer, sensor_lag_s) < 1.0
 
     grid = np.geomspace(0.01, 0.99, 30) / Ts
-    ok = [settles(float(w)) for w in grid]
-    if not ok[0]:
+    edge = _edge(settles, list(grid), lambda lo, hi: hi - lo <= 0.01 * lo)
+    if edge is None:
+        return float(grid[-1]) / margin
+    if edge[0] is None:
         raise ValueError(
             f"the sampled loop rings at every observer bandwidth from {grid[0]:.3g} to {grid[-1]:.3g} rad/s "
             f"with a {1e3 * sensor_lag_s:.3g} ms sensor lag"
         )
-    first = ok.index(False) if False in ok else len(grid)
-    if first == len(grid):
-        return float(grid[-1]) / margin
-    lo, hi = float(grid[first - 1]), float(grid[first])
-    while hi - lo > 0.01 * lo:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if settles(mid) else (lo, mid)
-    return lo / margin
+    return edge[0] / margin

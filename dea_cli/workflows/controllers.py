@@ -9,11 +9,12 @@ from typing import Any
 from ..config.case import CaseConfig
 from ..config.control import GAIN_SETS, ControlSection
 from ..control.controllers import CONTROLLERS, Controller, ControllerSpec, EerlsmcGains, SlidingModeController
-from ..control.controllers.compensated import CompensatedGains
+from ..control.controllers.compensated import CompensatedGains, CompensatedSMC
 from ..control.controllers.sliding import discrete_gain, reaching_time_bound
 from ..control.observer import RheologicalObserver, make_velocity
 from ..control.stability import NotLinearizable, eso_bandwidth, lag_margin, sampled_loop_radius
 from ..errors import DeaError
+from ..model import ModelParameters
 from ..validated import Strict
 from .references import reference_amplitude
 
@@ -86,9 +87,9 @@ def observer_bandwidth(case: CaseConfig, axis: int, name: str, gains: Compensate
     def at(omega_o: float) -> Controller:
         return spec.build(model, gains.model_copy(update={"omega_o": omega_o}), a.voltage_limit_kv, Ts)
 
-    lag = case.effects(a).sensor_lag_s
+    plant, observer, lag = _loop_parts(case, axis)
     try:
-        return eso_bandwidth(a.prediction_parameters(), at, make_observers(case)[axis], lag, Ts)
+        return eso_bandwidth(plant, at, observer, lag, Ts)
     except ValueError as e:
         raise DeaError(
             f"--controller {name}, axis {a.name}: no stable observer bandwidth: {e} "
@@ -142,11 +143,18 @@ def sampled_radius(case: CaseConfig, axis: int, ctl: Controller) -> float | None
     (:func:`~dea_cli.control.stability.sampled_loop_radius`): on the axis's model with what identification found
     beyond eq. (4) (``prediction_parameters``: a second mode, hysteresis), with the case's observer and velocity
     estimator and the simulated rig's sensor lag; None for a law with no linearization at rest."""
-    plant = case.axes[axis].prediction_parameters()
     try:
-        return sampled_loop_radius(plant, ctl, make_observers(case)[axis], case.effects(case.axes[axis]).sensor_lag_s)
+        plant, observer, lag = _loop_parts(case, axis)
+        return sampled_loop_radius(plant, ctl, observer, lag)
     except NotLinearizable:
         return None
+
+
+def _loop_parts(case: CaseConfig, axis: int) -> tuple[ModelParameters, RheologicalObserver, float]:
+    """What the sampled-loop check of one axis runs on: the identified plant, the case's observer and the
+    simulated rig's sensor lag."""
+    a = case.axes[axis]
+    return a.prediction_parameters(), make_observers(case)[axis], case.effects(a).sensor_lag_s
 
 
 def make_controllers(case: CaseConfig, name: str = "eerlsmc") -> list[Controller]:
@@ -199,12 +207,13 @@ def gain_warnings(case: CaseConfig, controllers: list[str] | None = None) -> lis
 
 def _rings(case: CaseConfig, axis: int, name: str) -> list[str]:
     """:func:`gain_warnings`' loop check of one controller on one axis (empty when it settles)."""
-    a, lag = case.axes[axis], case.effects(case.axes[axis]).sensor_lag_s
+    a = case.axes[axis]
     ctl = make_controller(case, axis, name)
     radius = sampled_radius(case, axis, ctl)
     if radius is None or radius < 1.0:
         return []
-    margin = lag_margin(a.prediction_parameters(), ctl, make_observers(case)[axis])
+    plant, observer, lag = _loop_parts(case, axis)
+    margin = lag_margin(plant, ctl, observer)
     family = name.partition(":")[0] == "eerlsmc"
     sets = [g for g in (f"eerlsmc:{g}" for g in GAIN_SETS) if family and g != name and _has_gains(case, axis, g)]
     settle = [g for g in sets if (r := sampled_radius(case, axis, make_controller(case, axis, g))) is None or r < 1]
@@ -242,17 +251,17 @@ def loop_checks(case: CaseConfig) -> list[dict[str, Any]]:
             if radius is None:
                 row["note"] = "a discontinuous reaching law: it chatters by design, no linear check"
             else:
-                row["lag_margin_s"] = lag_margin(a.prediction_parameters(), ctl, make_observers(case)[i])
-            gains = controller_gains(case, i, name)
-            if isinstance(gains, CompensatedGains):
-                row["omega_o"] = gains.omega_o
+                plant, observer, _ = _loop_parts(case, i)
+                row["lag_margin_s"] = lag_margin(plant, ctl, observer)
+            if isinstance(ctl, CompensatedSMC):
+                row["omega_o"] = ctl.eso.omega_o
             rows.append(row)
     return rows
 
 
 def _has_gains(case: CaseConfig, axis: int, name: str) -> bool:
     try:
-        controller_gains(case, axis, name)
+        _configured_gains(case, axis, name)
     except DeaError:
         return False
     return True

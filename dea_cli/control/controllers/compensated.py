@@ -125,22 +125,16 @@ class CompensatedSMC(SlidingModeController):
     def linearized(self, s: LinearSignals) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`u_squared` at rest: its own states the ESO's x, x' and d, the U^2 applied over the last sample and
         (with ``lam_i``) the error's integral; the adaptation, a product of small signals there, drops out."""
-        mp, eso, Ts, law = self.model, self.eso, self.Ts, self.law
+        mp, law = self.model, self.law
         assert isinstance(law, EnhancedExponentialReachingLaw)
         xe, ve, de, u2_last = s.own[:4]
-        integral = s.own[4] if self.lam_i else np.zeros_like(s.x)
-        err = s.x - xe
+        integral = (s.own[4] if self.lam_i else np.zeros_like(s.x)) + s.x * self.Ts
         passive = mp.eta0 * ve + mp.p * s.x + s.viscoelastic
-        xe, ve, de = (
-            xe + Ts * (ve + eso.l1 * err),
-            ve + Ts * ((u2_last * mp.c - passive + de) / mp.m + eso.l2 * err),
-            de + Ts * eso.l3 * err,
-        )
-        integral = integral + s.x * Ts
-        delta = self.xi * ve + self.lam * s.x + self.lam_i * integral
-        f_hat = mp.eta0 * ve + mp.p * s.x + s.viscoelastic - mp.m * self.lam / self.xi * ve - de
-        f_hat = f_hat - mp.m * self.lam_i / self.xi * s.x
-        u2 = (f_hat - self.w_scale * law.layer_gain() * delta) / mp.c
+        xe, ve, de = self.eso.advance(xe, ve, de, s.x, u2_last * mp.c - passive)
+        eq12 = super().linearized(replace(s, v=ve))  # eq. (12) on the ESO's velocity, as u_squared builds it
+        assert eq12 is not None
+        extra = de + mp.m * self.lam_i / self.xi * s.x + self.w_scale * law.layer_gain() * self.lam_i * integral
+        u2 = eq12[0] - extra / mp.c
         return u2, np.stack([xe, ve, de, u2, integral][: self.linear_states])
 
     def make_step(self, s: ControlInput) -> float:
