@@ -15,7 +15,16 @@ from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.errors import DeaError
 from dea_cli.workflows.controllers import default_controllers, make_controller
-from dea_cli.workflows.tune import PERTURBED, SPAN, TUNED, perturbed_plants, tune_axis, with_retuned
+from dea_cli.workflows.tune import (
+    BANDWIDTH,
+    BANDWIDTH_SPAN,
+    PERTURBED,
+    SPAN,
+    TUNED,
+    perturbed_plants,
+    tune_axis,
+    with_retuned,
+)
 
 RETUNED = {"lam": 5.0, "K1": 0.8, "K2": 0.3, "omega": 3e-4}
 
@@ -81,15 +90,25 @@ def test_selecting_retuned_gains_that_are_not_there_is_a_config_error(tmp_path: 
 
 
 def test_robust_tuning_starts_from_table_iii_and_never_does_worse() -> None:
-    case = load_case(
-        case="planar", overrides=["control.frequencies_hz=[1.0]", "control.retuned={}", "control.gains=table_iii"]
-    )
-    r = tune_axis(case, 0, trials=16, seed=1, ensemble=3)
-    assert set(r.gains) == set(TUNED) and (r.ensemble, r.spread, r.trials) == (3, 0.05, 16)
+    over = ["control.frequencies_hz=[1.0]", "control.retuned={}", "control.gains=table_iii"]
+    case = load_case(case="planar", overrides=over)
+    r = tune_axis(case, 0, trials=24, seed=1, ensemble=3)
+    assert set(r.gains) == {*TUNED, BANDWIDTH} and (r.ensemble, r.spread, r.trials) == (3, 0.05, 24)
     assert r.objective <= r.objective_table_iii + 1e-9  # Table III is the first trial; every rig is seeded
     assert r.objective < 0.5 * r.objective_table_iii and not r.from_start  # planar: the search finds better
-    for k, v in r.gains.items():
-        assert r.table_iii[k] * SPAN[0] <= v <= r.table_iii[k] * SPAN[1]
+    for k in TUNED:
+        assert r.table_iii[k] * SPAN[0] <= r.gains[k] <= r.table_iii[k] * SPAN[1]
+    # the velocity estimator's bandwidth is searched with the gains, from the configured 40 Hz, within 10-250 Hz
+    assert r.table_iii[BANDWIDTH] == 40.0 and r.gains[BANDWIDTH] != 40.0
+    assert BANDWIDTH_SPAN[0] <= r.gains[BANDWIDTH] <= BANDWIDTH_SPAN[1] / case.rig.Ts
+    tuned = with_retuned(case, {"x": r.gains})
+    assert tuned.control is not None and tuned.control.velocity_bandwidth_hz == r.gains[BANDWIDTH]
+    assert tuned.control.gain_set("x").lam == r.gains["lam"]
+    # not for a backward difference (no bandwidth), nor on a second axis (the first axis's search sets it)
+    backward = load_case(case="planar", overrides=[*over, "control.velocity=backward"])
+    assert set(tune_axis(backward, 0, trials=2, ensemble=1).gains) == set(TUNED)
+    two = load_case(case="2dof", overrides=["control.frequencies_hz=[1.0]", "control.cycles=1"])
+    assert set(tune_axis(two, 1, trials=1, ensemble=1).gains) == set(TUNED)
 
 
 def test_a_tuned_set_is_used_only_if_it_does_as_well_on_the_rig() -> None:
@@ -134,12 +153,14 @@ def test_cli_tune_saves_gains_that_load_back_as_the_retuned_set(tmp_path: Path) 
     saved = yaml.safe_load(next(tmp_path.glob("*.gains.yaml")).read_text())["control"]
     assert saved["gains"] == "retuned" and set(saved["retuned"]["x"]) == {*TUNED, "source"}
     assert "(2 trials, ensemble 2, spread 0.05)" in saved["retuned"]["x"]["source"]
+    assert saved[BANDWIDTH] > 0  # tuned with the gains: saved with them
     data = load_case(case="conical").model_dump(mode="json")
     data["control"].update(saved)
     cfg = tmp_path / "tuned.yaml"
     cfg.write_text(yaml.safe_dump(data))
     tuned = load_case(cfg)
     assert tuned.control is not None and tuned.control.gain_set("x").lam == pytest.approx(saved["retuned"]["x"]["lam"])
+    assert tuned.control.velocity_bandwidth_hz == pytest.approx(saved[BANDWIDTH])
 
 
 PLUGIN = '''

@@ -102,7 +102,8 @@ def test_a_variant_is_tuned_into_its_own_section() -> None:
 
     case = load_case(case="conical", overrides=["control.frequencies_hz=[1.0]"])
     tuned, (r,) = tune_case(case, controller="eerlsmc_dob", trials=3, ensemble=1)
-    assert set(r.gains) == {"lam", "K1", "K2", "omega", "omega_o"} and r.trials == 3
+    assert set(r.gains) == {"lam", "K1", "K2", "omega", "omega_o", "velocity_bandwidth_hz"} and r.trials == 3
+    assert tuned.control.velocity_bandwidth_hz == pytest.approx(r.gains["velocity_bandwidth_hz"])
     own = tuned.control.eerlsmc_dob["x"]
     assert own.omega_o == pytest.approx(r.gains["omega_o"]) and own.lam == pytest.approx(r.gains["lam"])
     assert tuned.control.eerlsmc["x"] == case.control.eerlsmc["x"]  # the paper's law keeps its gains

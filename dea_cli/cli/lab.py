@@ -62,7 +62,7 @@ def _tuned(
     from rich.table import Table
 
     from ..workflows.controllers import controller_spec
-    from ..workflows.tune import tune_case
+    from ..workflows.tune import BANDWIDTH, tune_case
     from .console import TrialsBars
 
     section = controller_spec(controller).gains_section
@@ -108,6 +108,8 @@ def _tuned(
         text = {"control": {"gains": "retuned", "retuned": retuned}}
     else:
         text = {"control": {section: {n: g.model_dump() for n, g in mc.control.section_gains(section).items()}}}
+    if any(BANDWIDTH in r.gains for r in results):  # searched with the gains: they hold together
+        text["control"][BANDWIDTH] = mc.control.velocity_bandwidth_hz
     write_new(gains_path, yaml.safe_dump(text, sort_keys=False))
     console.print(f"tuned gains: {gains_path} (paste under the config's `control`)")
     return mc

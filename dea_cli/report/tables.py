@@ -11,6 +11,7 @@ from ..control.controllers import EerlsmcGains
 from ..identify.compare import MERGE, identifiable_errors, merge_groups
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..model import SCALAR_NAMES, ModelParameters
+from ..workflows.tune import BANDWIDTH
 from .calibration import CalibrationCell, fitted_errors
 from .reproduce import CaseOutcome
 
@@ -201,6 +202,11 @@ def table_iii(o: CaseOutcome) -> list[str]:
                     f"the tuned set did worse on the rig (objective {r.rig_objective:.3g} against "
                     f"{r.rig_objective_start:.3g}): Table III is kept",
                 ]
+            )
+        bw = tuned.get(a.name, {}).get(BANDWIDTH)
+        if bw is not None and c is not None:
+            rows.append(
+                [key, "velocity estimate (Hz)", "-", fmt_g(c.velocity_bandwidth_hz), f"{fmt_g(bw)} (both sets)"]
             )
         if used is not None:
             rows.append([key, "form", "(eq. 12 / 13)", used.form, used.form])

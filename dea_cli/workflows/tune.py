@@ -51,6 +51,10 @@ __all__ = ["SPAN", "TuneResult", "perturbed_plants", "tune_axis", "tune_case", "
 
 TUNED = CONTROLLERS.get("eerlsmc").tunable  # lam, K1, K2, omega: what control.retuned holds
 SPAN = (1 / 30, 30.0)  # every tuned gain is searched within these factors of its configured value (log scale)
+BANDWIDTH = "velocity_bandwidth_hz"
+"""The velocity estimator's bandwidth (``control.velocity_bandwidth_hz``), searched with the first axis's gains."""
+BANDWIDTH_SPAN = (10.0, 0.25)
+"""Hz, and fraction of the sampling rate: the alpha-beta bandwidth searched (10-250 Hz on a 1 kHz loop)."""
 PERTURBED = (*SCALAR_NAMES, "k", "eta")  # every parameter of eq. (4)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
@@ -76,19 +80,25 @@ class TuneResult:
 
 def with_gains(case: CaseConfig, axis: str, gains: dict[str, float], section: str = "eerlsmc") -> CaseConfig:
     """The config with some of an axis's gains under ``control.<section>`` replaced (for the EERLSMC, the
-    Table III slot)."""
+    Table III slot); a :data:`BANDWIDTH` among them is the velocity estimator's, ``control.velocity_bandwidth_hz``."""
     data = case.model_dump(mode="json")
-    data["control"][section][axis].update(gains)
+    own = dict(gains)
+    if BANDWIDTH in own:
+        data["control"][BANDWIDTH] = float(own.pop(BANDWIDTH))
+    data["control"][section][axis].update(own)
     return CaseConfig.model_validate(data)
 
 
 def with_retuned(case: CaseConfig, gains: dict[str, dict[str, float]], source: str = "") -> CaseConfig:
-    """The config with retuned gains for the given axes (the others keep theirs, or Table III's), selected."""
+    """The config with retuned gains for the given axes (the others keep theirs, or Table III's), selected; a
+    :data:`BANDWIDTH` among an axis's gains is written as ``control.velocity_bandwidth_hz``."""
     data = case.model_dump(mode="json")
     c = data["control"]
     for name, e in c["eerlsmc"].items():
         if name in gains:
             c["retuned"][name] = {**{k: float(gains[name][k]) for k in TUNED}, "source": source}
+            if BANDWIDTH in gains[name]:
+                c[BANDWIDTH] = float(gains[name][BANDWIDTH])
         elif name not in c["retuned"]:
             c["retuned"][name] = {**{k: e[k] for k in TUNED}, "source": "Table III"}
     c["gains"] = "retuned"
@@ -260,11 +270,15 @@ def tune_axis(
     spread: float = 0.05,
     progress: Callable[[int, int, float], None] | None = None,
     rig: CaseConfig | None = None,
+    bandwidth: bool | None = None,
 ) -> TuneResult:
     """Tune one axis's ``controller`` (its ``tunable`` gains, log scale within :data:`SPAN` of the configured
     values) on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the other axes keep
-    their gains (tune them in turn, passing the result on: :func:`tune_case`). With ``rig`` (a simulated rig's
-    case), the tuned set is checked on it against the starting sets before it is returned."""
+    their gains (tune them in turn, passing the result on: :func:`tune_case`). With ``bandwidth`` (default: on
+    the first axis, with the alpha-beta estimator) the velocity estimator's bandwidth is searched with the gains
+    (:data:`BANDWIDTH_SPAN`): the noise a faster estimate lets through against the lag a slower one adds is
+    settled by the same objective. With ``rig`` (a simulated rig's case), the tuned set is checked on it against
+    the starting sets before it is returned."""
     spec = controller_spec(controller)
     if not spec.tunable:
         raise DeaError(f"--tune: controller {controller!r} has no tunable gains (it shares the {spec.gains_section}'s)")
@@ -272,14 +286,20 @@ def tune_axis(
     plants = perturbed_plants(case, ensemble, spread, seed)
     model = _selected(plants[0])  # the controller's model: the twin, with the selected gains as trial slot
     name, section = model.axes[axis].name, spec.gains_section
+    c = _section(case)
     starts = _start_sets(case, section, name, spec.tunable)
+    dists = {n: FloatDistribution(starts[0][n] * SPAN[0], starts[0][n] * SPAN[1], log=True) for n in spec.tunable}
+    if bandwidth if bandwidth is not None else (axis == 0 and c.velocity == "alpha_beta"):
+        bw = float(c.velocity_bandwidth_hz)
+        lo, hi = min(BANDWIDTH_SPAN[0], bw), max(BANDWIDTH_SPAN[1] / case.rig.Ts, bw)
+        dists[BANDWIDTH] = FloatDistribution(lo, hi, log=True)
+        starts = [{**s, BANDWIDTH: bw} for s in starts]
     base = starts[0]
-    refs = _references(model, list(_section(case).frequencies_hz))
+    refs = _references(model, list(c.frequencies_hz))
     weights = (chatter_weight, clamp_weight)
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
     for s in starts:
         study.enqueue_trial(s)
-    dists = {n: FloatDistribution(base[n] * SPAN[0], base[n] * SPAN[1], log=True) for n in spec.tunable}
     values = []
     for k in range(max(trials, len(starts))):
         tr = study.ask(dists)
