@@ -17,7 +17,7 @@ from dea_cli.errors import DeaError
 from dea_cli.workflows.controllers import default_controllers, make_controller
 from dea_cli.workflows.tune import (
     BANDWIDTH,
-    BANDWIDTH_SPAN,
+    BANDWIDTH_CEILING,
     PERTURBED,
     SPAN,
     TUNED,
@@ -98,9 +98,9 @@ def test_robust_tuning_starts_from_table_iii_and_never_does_worse() -> None:
     assert r.objective < 0.5 * r.objective_table_iii and not r.from_start  # planar: the search finds better
     for k in TUNED:
         assert r.table_iii[k] * SPAN[0] <= r.gains[k] <= r.table_iii[k] * SPAN[1]
-    # the velocity estimator's bandwidth is searched with the gains, from the configured 40 Hz, within 10-250 Hz
+    # the velocity estimator's bandwidth is searched with the gains, from the configured 40 Hz up to 250 Hz
     assert r.table_iii[BANDWIDTH] == 40.0 and r.gains[BANDWIDTH] != 40.0
-    assert BANDWIDTH_SPAN[0] <= r.gains[BANDWIDTH] <= BANDWIDTH_SPAN[1] / case.rig.Ts
+    assert 40.0 <= r.gains[BANDWIDTH] <= BANDWIDTH_CEILING / case.rig.Ts == 250.0
     tuned = with_retuned(case, {"x": r.gains})
     assert tuned.control is not None and tuned.control.velocity_bandwidth_hz == r.gains[BANDWIDTH]
     assert tuned.control.gain_set("x").lam == r.gains["lam"]

@@ -53,8 +53,11 @@ TUNED = CONTROLLERS.get("eerlsmc").tunable  # lam, K1, K2, omega: what control.r
 SPAN = (1 / 30, 30.0)  # every tuned gain is searched within these factors of its configured value (log scale)
 BANDWIDTH = "velocity_bandwidth_hz"
 """The velocity estimator's bandwidth (``control.velocity_bandwidth_hz``), searched with the first axis's gains."""
-BANDWIDTH_SPAN = (10.0, 0.25)
-"""Hz, and fraction of the sampling rate: the alpha-beta bandwidth searched (10-250 Hz on a 1 kHz loop)."""
+BANDWIDTH_CEILING = 0.25
+"""The highest alpha-beta bandwidth searched, as a fraction of the sampling rate (250 Hz on a 1 kHz loop); the
+configured bandwidth is the lowest: a slower estimate only adds lag, and below it the observers of the other
+controllers, which share the estimate, were not checked (an identified planar paper-profile model tuned to 11 Hz,
+where the adaptive variant's observer settles at no bandwidth)."""
 PERTURBED = (*SCALAR_NAMES, "k", "eta")  # every parameter of eq. (4)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
@@ -276,9 +279,9 @@ def tune_axis(
     values) on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the other axes keep
     their gains (tune them in turn, passing the result on: :func:`tune_case`). With ``bandwidth`` (default: on
     the first axis, with the alpha-beta estimator) the velocity estimator's bandwidth is searched with the gains
-    (:data:`BANDWIDTH_SPAN`): the noise a faster estimate lets through against the lag a slower one adds is
-    settled by the same objective. With ``rig`` (a simulated rig's case), the tuned set is checked on it against
-    the starting sets before it is returned."""
+    (from the configured one up to :data:`BANDWIDTH_CEILING`): the noise a faster estimate lets through against
+    the lag it removes is settled by the same objective. With ``rig`` (a simulated rig's case), the tuned set is
+    checked on it against the starting sets before it is returned."""
     spec = controller_spec(controller)
     if not spec.tunable:
         raise DeaError(f"--tune: controller {controller!r} has no tunable gains (it shares the {spec.gains_section}'s)")
@@ -291,8 +294,7 @@ def tune_axis(
     dists = {n: FloatDistribution(starts[0][n] * SPAN[0], starts[0][n] * SPAN[1], log=True) for n in spec.tunable}
     if bandwidth if bandwidth is not None else (axis == 0 and c.velocity == "alpha_beta"):
         bw = float(c.velocity_bandwidth_hz)
-        lo, hi = min(BANDWIDTH_SPAN[0], bw), max(BANDWIDTH_SPAN[1] / case.rig.Ts, bw)
-        dists[BANDWIDTH] = FloatDistribution(lo, hi, log=True)
+        dists[BANDWIDTH] = FloatDistribution(bw, max(BANDWIDTH_CEILING / case.rig.Ts, bw), log=True)
         starts = [{**s, BANDWIDTH: bw} for s in starts]
     base = starts[0]
     refs = _references(model, list(c.frequencies_hz))
