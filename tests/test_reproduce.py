@@ -185,3 +185,20 @@ def test_interrupted_reproduce_keeps_what_ran_and_says_so(tmp_path: Path, monkey
     assert "runs/control-conical.h5" in text  # the run cut short is listed, and kept as aborted
     run = read_run(out / "runs" / "control-conical.h5")
     assert run.attrs["status"] == "aborted" and any(s.attrs.get("kind") == "open_loop" for s in run.segments)
+
+
+def test_a_variant_refused_before_arming_is_left_out_with_its_reason() -> None:
+    """A tuned set on which a variant beyond the paper settles at no observer bandwidth: the variant is not run,
+    the report says why, and the paper's law still runs (the reproduction does not stop)."""
+    from dea_cli.report.reproduce import _buildable
+    from dea_cli.report.tables import tracking
+
+    case = load_case(case="planar", overrides=["plant.profile=paper", "control.retuned.x.omega=0.0002"])
+    plan = merge_plan([BatchFile.model_validate({**TINY, "cases": ["planar"], "track": {}})])[0]
+    o, said = CaseOutcome(plan, case), []
+    assert _buildable(o, case, "pid", said.append)
+    assert not _buildable(o, case, "eerlsmc_adaptive", said.append)
+    assert list(o.not_run) == ["eerlsmc_adaptive"] and "no stable observer bandwidth" in o.not_run["eerlsmc_adaptive"]
+    assert said == [f"planar: eerlsmc_adaptive not run: {o.not_run['eerlsmc_adaptive']}"]
+    o.control_rows = [_row("x", 0.1, "open loop", 10.0, 0.0)]
+    assert tracking(o)[-1] == f"- eerlsmc_adaptive not run: {o.not_run['eerlsmc_adaptive']}"

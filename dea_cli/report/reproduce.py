@@ -20,7 +20,7 @@ from ..config.case import CaseConfig, load_case
 from ..errors import DeaError, interruption
 from ..workflows import characterize as E
 from ..workflows.control import ControlRow, run_control
-from ..workflows.controllers import default_controllers
+from ..workflows.controllers import default_controllers, make_controller
 from ..workflows.identify import IdentifyReport, run_identify
 from ..workflows.track import RangeSource, TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
@@ -51,6 +51,7 @@ class CaseOutcome:
     identified: CaseConfig | None = None
     tuned: list[TuneResult] = field(default_factory=list)
     control_rows: list[ControlRow] = field(default_factory=list)
+    not_run: dict[str, str] = field(default_factory=dict)  # a variant beyond the paper that was refused -> why
     reference_ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)  # axis -> 0.1 Hz open loop
     tracks: list[TrackResult] = field(default_factory=list)
     figures: dict[int, list[Path]] = field(default_factory=dict)
@@ -150,6 +151,19 @@ def _identify_step(o: CaseOutcome, rep: Reproduction, say: Say) -> IdentifyRepor
     return report
 
 
+def _buildable(o: CaseOutcome, mc: CaseConfig, variant: str, say: Say) -> bool:
+    """Whether a variant beyond the paper can be built on the tuned model (its checks before arming pass); if
+    not, it is left out of the case's tables with the reason (``CaseOutcome.not_run``) and the paper's law runs."""
+    try:
+        for i in range(len(mc.axes)):
+            make_controller(mc, i, variant)
+    except DeaError as e:
+        o.not_run[variant] = str(e)
+        say(f"{mc.name}: {variant} not run: {e}")
+        return False
+    return True
+
+
 def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -> CaseConfig:
     from .figures import control_figures, save_figures
 
@@ -163,10 +177,11 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
             o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)", rig=c)
         )
         o.identified = mc
-    say(f"{name}: eq. (34) tracking, open loop, EERLSMC" + "".join(f", {v}" for v in plan.control.variants))
+    variants = [v for v in plan.control.variants if _buildable(o, mc, v, say)]
+    say(f"{name}: eq. (34) tracking, open loop, EERLSMC" + "".join(f", {v}" for v in variants))
     path = rep.out / "runs" / f"control-{name}.h5"
     o.runs.append(path)
-    names = [*default_controllers(mc), *plan.control.variants]
+    names = [*default_controllers(mc), *variants]
     result = _timed(
         o, "control", lambda: run_control(c, controllers=names, command="dea reproduce", model=mc, path=path)
     )

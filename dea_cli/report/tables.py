@@ -251,7 +251,7 @@ def tracking(o: CaseOutcome) -> list[str]:
                         fmt(r.c_rms * 1e6 if r else float("nan"), 1),
                     ]
                 rows.append(row)
-    return md_table(head, rows)
+    return [*md_table(head, rows), *(f"- {v} not run: {why}" for v, why in o.not_run.items())]
 
 
 def _open_loop_ratio(r: object, paper: float) -> str:
