@@ -108,8 +108,7 @@ def _tuned(
         text = {"control": {"gains": "retuned", "retuned": retuned}}
     else:
         text = {"control": {section: {n: g.model_dump() for n, g in mc.control.section_gains(section).items()}}}
-    if any(BANDWIDTH in r.gains for r in results):  # searched with the gains: they hold together
-        text["control"][BANDWIDTH] = mc.control.velocity_bandwidth_hz
+    text["control"] |= {BANDWIDTH: mc.control.velocity_bandwidth_hz} if BANDWIDTH in results[0].gains else {}
     write_new(gains_path, yaml.safe_dump(text, sort_keys=False))
     console.print(f"tuned gains: {gains_path} (paste under the config's `control`)")
     return mc

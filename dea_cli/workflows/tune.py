@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 import optuna
@@ -38,16 +37,25 @@ from ..control.controllers import CONTROLLERS
 from ..control.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from ..control.loop import run_closed_loop
 from ..errors import DeaError, SafetyStop
-from ..model import SCALAR_NAMES
 from ..rig import open_rig
 from ..rig.sim import SimRig
 from ..signals.metrics import chattering, prediction_errors
 from ..signals.reference import Reference
 from .controllers import control_section as _section
 from .controllers import controller_gains, controller_spec, make_controller, make_observers
+from .ensemble import PERTURBED, perturbed_plants
 from .references import after_first_cycle, tracking_reference
 
-__all__ = ["SPAN", "TuneResult", "perturbed_plants", "tune_axis", "tune_case", "with_gains", "with_retuned"]
+__all__ = [
+    "PERTURBED",
+    "SPAN",
+    "TuneResult",
+    "perturbed_plants",
+    "tune_axis",
+    "tune_case",
+    "with_gains",
+    "with_retuned",
+]
 
 TUNED = CONTROLLERS.get("eerlsmc").tunable  # lam, K1, K2, omega: what control.retuned holds
 SPAN = (1 / 30, 30.0)  # every tuned gain is searched within these factors of its configured value (log scale)
@@ -58,7 +66,6 @@ BANDWIDTH_CEILING = 0.25
 configured bandwidth is the lowest: a slower estimate only adds lag, and below it the observers of the other
 controllers, which share the estimate, were not checked (an identified planar paper-profile model tuned to 11 Hz,
 where the adaptive variant's observer settles at no bandwidth)."""
-PERTURBED = (*SCALAR_NAMES, "k", "eta")  # every parameter of eq. (4)
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
@@ -116,48 +123,6 @@ def _selected(case: CaseConfig) -> CaseConfig:
         data["control"]["eerlsmc"][name] = c.gain_set(name).model_dump(mode="json")
     data["control"].update(retuned={}, gains="table_iii")
     return CaseConfig.model_validate(data)
-
-
-def perturbed_plants(case: CaseConfig, count: int, spread: float, seed: int, *, lag: bool = True) -> list[CaseConfig]:
-    """The twin of ``case`` and ``count - 1`` plants with every model parameter scaled by exp(spread N(0,1));
-    with ``lag``, each perturbed plant also has a sensor lag drawn uniformly from ``control.tune_sensor_lag_s``
-    (the latency a model never has; drawn apart, so the parameter draws do not depend on it).
-    An axis's terms beyond eq. (4) (``beyond_eq4``: cubic stiffening, a second mode, hysteresis) are in every
-    plant, their cubic coefficient, mode frequency and hysteresis stiffness perturbed alike; the controllers, built
-    on ``model``, never see them."""
-    data = case.model_dump(mode="json")
-    data["plant"].update(profile="twin", lab={}, paper={})
-    out = [CaseConfig.model_validate(data)]
-    rng = np.random.default_rng(seed)
-    lags = np.zeros(count)
-    if lag:
-        lags = np.random.default_rng([seed, 1]).uniform(*_section(case).tune_sensor_lag_s, size=count)
-    for j in range(1, count):
-        d = case.model_dump(mode="json")
-        lag_s = float(lags[j])
-        for ax in d["axes"]:
-            for key in PERTURBED:
-                v = np.asarray(ax["model"][key], dtype=float)
-                ax["model"][key] = (v * np.exp(spread * rng.standard_normal(v.shape))).tolist()
-            _perturb_beyond(ax.get("beyond_eq4"), spread, rng)
-        effects = {a["name"]: {"sensor_lag_s": lag_s, **(a.pop("beyond_eq4", None) or {})} for a in d["axes"]}
-        d["plant"].update(seed=int(case.plant.seed) + j, profile="lab", lab=effects, paper={})
-        out.append(CaseConfig.model_validate(d))
-    return out
-
-
-def _perturb_beyond(extra: dict[str, Any] | None, spread: float, rng: np.random.Generator) -> None:
-    """Scale a `beyond_eq4` section's cubic coefficient, second-mode frequency and hysteresis stiffness by
-    exp(spread N(0,1)) each, in place (three draws whichever terms it holds; none without the section: the eq. (4)
-    draws stay as they were)."""
-    if extra is None:
-        return
-    f_cubic, f_mode, f_hyst = np.exp(spread * rng.standard_normal(3))
-    extra["cubic"] = float(extra.get("cubic", 0.0)) * float(f_cubic)
-    if extra.get("second_mode"):
-        extra["second_mode"]["frequency_hz"] *= float(f_mode)
-    if extra.get("hysteresis"):
-        extra["hysteresis"]["stiffness"] *= float(f_hyst)
 
 
 Refs = list[list[tuple[float, Reference, float]]]  # per tracking axis, per frequency: (f, reference, C1)
@@ -260,6 +225,21 @@ def _start_sets(case: CaseConfig, section: str, name: str, tunable: tuple[str, .
     return starts
 
 
+def _search_space(
+    case: CaseConfig, section: str, name: str, tunable: tuple[str, ...], bandwidth: bool
+) -> tuple[list[dict[str, float]], dict[str, FloatDistribution]]:
+    """The starting sets and each searched value's range: the gains within :data:`SPAN` of the configured ones,
+    with ``bandwidth`` also the velocity estimator's, from the configured one up to :data:`BANDWIDTH_CEILING`:
+    the noise a faster estimate lets into U against the lag it removes is settled by the same objective."""
+    starts = _start_sets(case, section, name, tunable)
+    dists = {n: FloatDistribution(starts[0][n] * SPAN[0], starts[0][n] * SPAN[1], log=True) for n in tunable}
+    if bandwidth:
+        bw = float(_section(case).velocity_bandwidth_hz)
+        dists[BANDWIDTH] = FloatDistribution(bw, max(BANDWIDTH_CEILING / case.rig.Ts, bw), log=True)
+        starts = [{**s, BANDWIDTH: bw} for s in starts]
+    return starts, dists
+
+
 def tune_axis(
     case: CaseConfig,
     axis: int,
@@ -277,11 +257,9 @@ def tune_axis(
 ) -> TuneResult:
     """Tune one axis's ``controller`` (its ``tunable`` gains, log scale within :data:`SPAN` of the configured
     values) on an ensemble of plants around ``case``'s model (``ensemble=1``: its twin); the other axes keep
-    their gains (tune them in turn, passing the result on: :func:`tune_case`). With ``bandwidth`` (default: on
-    the first axis, with the alpha-beta estimator) the velocity estimator's bandwidth is searched with the gains
-    (from the configured one up to :data:`BANDWIDTH_CEILING`): the noise a faster estimate lets through against
-    the lag it removes is settled by the same objective. With ``rig`` (a simulated rig's case), the tuned set is
-    checked on it against the starting sets before it is returned."""
+    their gains (tune them in turn, passing the result on: :func:`tune_case`). ``bandwidth`` (default: on the
+    first axis, with the alpha-beta estimator): the velocity estimator's bandwidth too (:func:`_search_space`).
+    With ``rig`` (a simulated rig's case), the tuned set is checked on it against the starting sets first."""
     spec = controller_spec(controller)
     if not spec.tunable:
         raise DeaError(f"--tune: controller {controller!r} has no tunable gains (it shares the {spec.gains_section}'s)")
@@ -290,12 +268,8 @@ def tune_axis(
     model = _selected(plants[0])  # the controller's model: the twin, with the selected gains as trial slot
     name, section = model.axes[axis].name, spec.gains_section
     c = _section(case)
-    starts = _start_sets(case, section, name, spec.tunable)
-    dists = {n: FloatDistribution(starts[0][n] * SPAN[0], starts[0][n] * SPAN[1], log=True) for n in spec.tunable}
-    if bandwidth if bandwidth is not None else (axis == 0 and c.velocity == "alpha_beta"):
-        bw = float(c.velocity_bandwidth_hz)
-        dists[BANDWIDTH] = FloatDistribution(bw, max(BANDWIDTH_CEILING / case.rig.Ts, bw), log=True)
-        starts = [{**s, BANDWIDTH: bw} for s in starts]
+    searched = bandwidth if bandwidth is not None else (axis == 0 and c.velocity == "alpha_beta")
+    starts, dists = _search_space(case, section, name, spec.tunable, searched)
     base = starts[0]
     refs = _references(model, list(c.frequencies_hz))
     weights = (chatter_weight, clamp_weight)
@@ -312,18 +286,8 @@ def tune_axis(
             progress(k + 1, trials, study.best_value)
     best = study.best_trial
     from_start = best.number < len(starts)
-    result = TuneResult(
-        name,
-        dict(best.params),
-        base,
-        float(best.value),
-        values[0],
-        len(values),
-        ensemble,
-        spread,
-        from_start,
-        spec.name,
-    )
+    params = (dict(best.params), base, float(best.value), values[0], len(values), ensemble, spread, from_start)
+    result = TuneResult(name, *params, spec.name)
     if rig is None:
         return result
     finalists = _finalists(study, len(starts)) or [(result.gains, result.objective)]
