@@ -7,6 +7,6 @@ figures: [10, 11]
 cases: [planar, conical, mes]
 control:
   tune: true              # Table III as the paper gives it, and gains tuned on the identified model (robust)
-  tune_trials: 60
+  tune_trials: 150         # gains and velocity estimate (in 60, the planar paper-profile set lost to the open loop)
   tune_ensemble: 6
   variants: [eerlsmc_adaptive]  # beyond the paper, reported beside its EERLSMC
