@@ -18,13 +18,15 @@ beside the values in the configs.
 
 Objective (a fast proxy of the identification): the records `dea identify` fits, recorded on the candidate
 plant; eq. (4) refined by least squares from the config's model (the pipeline's own refinement); Table II
-e_rms of that fit, the open loop of `dea control` and the paper's law (the config's selected EERLSMC gains,
-built on that refined model) in closed loop (Tables IV / V), as squared log-ratios to the paper's over their
-target band's half-width; for the conical DEA also the sweep's resonances against Fig. 6B. The open and closed
-loop weigh more than Table II, which also measures the authors' optimizer.
+e_rms of that fit, the open loop of `dea control` and the paper's law (tuned on that refined model as the
+quick reproduction tunes it: gains and velocity estimate, checked on the candidate) in closed loop (Tables
+IV / V), as squared log-ratios to the paper's over their target band's half-width; for the conical DEA also
+the sweep's resonances against Fig. 6B. The open and closed loop weigh more than Table II, which also measures
+the authors' optimizer.
 
 Verification (always, for the written or packaged magnitudes): the full `dea identify` (Bayesian search
-and refinement, packaged settings), `dea control`'s open loop and the eq. (31) sweep, with the targets of
+and refinement, packaged settings), the paper's law tuned on that model as the full reproduction tunes it,
+`dea control`'s open loop and the eq. (31) sweep, with the targets of
 dea_cli.report.calibration printed.
 
 Run:  python bench/calibrate_paper.py                    # verify the packaged `plant.paper` magnitudes
@@ -51,6 +53,7 @@ from dea_cli.config import CaseConfig, load_case
 from dea_cli.identify.fitting import predictions, refine
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.equations import static_equilibrium
+from dea_cli.report.batch import load_batches, merge_plan, packaged_batches
 from dea_cli.report.calibration import (
     BANDS,
     CLOSED_LOOP,
@@ -61,10 +64,12 @@ from dea_cli.report.calibration import (
     calibration_checks,
     identified_cells,
 )
+from dea_cli.report.reproduce import table_iii_only
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.control import run_control
 from dea_cli.workflows.identify import identify_plans, model_section, parameter_space, run_identify
+from dea_cli.workflows.tune import tune_case
 
 CASES = ("planar", "conical", "mes", "2dof")
 CONFIGS = Path(__file__).resolve().parent.parent / "dea_cli" / "configs"
@@ -158,9 +163,22 @@ def with_paper(case: CaseConfig, paper: dict[str, dict[str, Any]]) -> CaseConfig
     return CaseConfig.model_validate(data)
 
 
+def tuned_law(case: CaseConfig, model: CaseConfig, quick: bool) -> CaseConfig:
+    """``model`` with the paper's law tuned on it as `dea reproduce` tunes it (from Table III, the trials and
+    ensemble of the packaged batches, ``quick``'s or the full run's, checked on the rig ``case``)."""
+    plan = next(p for p in merge_plan(load_batches(packaged_batches())) if p.case == case.name)
+    assert plan.control is not None
+    n, ens = (
+        (plan.quick.tune_trials, plan.quick.tune_ensemble)
+        if quick
+        else (plan.control.tune_trials, plan.control.tune_ensemble)
+    )
+    return tune_case(table_iii_only(model), trials=n, ensemble=ens, rig=case)[0]
+
+
 def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[float] | None]:
-    """Table II cells of eq. (4) refined from the config's model, open-loop and paper's-law cells (the config's
-    selected EERLSMC gains on that refined model), and the sweep's resonances."""
+    """Table II cells of eq. (4) refined from the config's model, open-loop and paper's-law cells (the EERLSMC
+    tuned on that refined model as the quick reproduction tunes it), and the sweep's resonances."""
     plans = [p for p in identify_plans(case) if p.attrs.get("role") == "fit"]
     exps = experiments_from_run(E.record(case, "identify", plans), case)
     cells: list[CalibrationCell] = []
@@ -173,7 +191,7 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         t2 = {float(r.frequency_hz): prediction_errors(r.x, pr[0])[1] for r, pr in zip(recs, preds)}
         cells += identified_cells(case.axis_key(a), t2)
         data["axes"][i].update(model=model_section(space.model(fit.free_values)), beyond_eq4=None)
-    refined = CaseConfig.model_validate(data)
+    refined = tuned_law(case, CaseConfig.model_validate(data), quick=True)
     cells += calibration_cells(None, run_control(case, controllers=["eerlsmc"], model=refined).rows)
     res = None
     if sweep:
@@ -307,7 +325,8 @@ def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, f
     t0 = time.perf_counter()
     case = load_case(case=name, overrides=["plant.profile=paper"])
     report = run_identify(case)
-    cells = calibration_cells(report, run_control(case, controllers=["eerlsmc"], model=report.identified).rows)
+    model = tuned_law(case, report.identified, quick=False)
+    cells = calibration_cells(report, run_control(case, controllers=["eerlsmc"], model=model).rows)
     res_hz = E.sweep_summary(E.run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
     return name, cells, res_hz, time.perf_counter() - t0
 

@@ -26,7 +26,7 @@ from ..workflows.track import RangeSource, TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
 from .batch import BatchFile, Plan, merge_plan
 
-__all__ = ["CaseOutcome", "Check", "Reproduction", "case_overrides", "check_out", "run_reproduce"]
+__all__ = ["CaseOutcome", "Check", "Reproduction", "case_overrides", "check_out", "run_reproduce", "table_iii_only"]
 
 Say = Callable[[str], None]
 
@@ -103,7 +103,7 @@ def _timed(outcome: CaseOutcome, step: str, fn: Callable[[], Any]) -> Any:
         outcome.seconds[step] = outcome.seconds.get(step, 0.0) + time.perf_counter() - t0
 
 
-def _table_iii_only(case: CaseConfig) -> CaseConfig:
+def table_iii_only(case: CaseConfig) -> CaseConfig:
     """The config with its shipped retuned gains dropped: those were tuned on the Table I model, which is the
     simulated plant itself; a reproduction must not start from knowledge of the plant it identifies."""
     data = case.model_dump(mode="json")
@@ -214,7 +214,7 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     report = _identify_step(o, rep, say)
     if report.interrupted:
         raise KeyboardInterrupt(report.interrupted)
-    mc = o.identified = _table_iii_only(report.identified)  # gains come from Table III and this run's tuning only
+    mc = o.identified = table_iii_only(report.identified)  # gains come from Table III and this run's tuning only
     if o.plan.control is not None:
         mc = _control_step(o, rep, mc, say)
     for traj in o.plan.track:
