@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import math
 import multiprocessing as mp
 import re
@@ -53,7 +54,7 @@ from dea_cli.config import CaseConfig, load_case
 from dea_cli.identify.fitting import predictions, refine
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.equations import static_equilibrium
-from dea_cli.report.batch import load_batches, merge_plan, packaged_batches
+from dea_cli.report.batch import Plan, load_batches, merge_plan, packaged_batches
 from dea_cli.report.calibration import (
     BANDS,
     CLOSED_LOOP,
@@ -163,16 +164,16 @@ def with_paper(case: CaseConfig, paper: dict[str, dict[str, Any]]) -> CaseConfig
     return CaseConfig.model_validate(data)
 
 
+@functools.cache
+def _packaged_plans() -> dict[str, Plan]:
+    """Each case's plan of the packaged batches (read once per process)."""
+    return {p.case: p for p in merge_plan(load_batches(packaged_batches()))}
+
+
 def tuned_law(case: CaseConfig, model: CaseConfig, quick: bool) -> CaseConfig:
     """``model`` with the paper's law tuned on it as `dea reproduce` tunes it (from Table III, the trials and
     ensemble of the packaged batches, ``quick``'s or the full run's, checked on the rig ``case``)."""
-    plan = next(p for p in merge_plan(load_batches(packaged_batches())) if p.case == case.name)
-    assert plan.control is not None
-    n, ens = (
-        (plan.quick.tune_trials, plan.quick.tune_ensemble)
-        if quick
-        else (plan.control.tune_trials, plan.control.tune_ensemble)
-    )
+    n, ens = _packaged_plans()[case.name].tuning(quick)
     return tune_case(table_iii_only(model), trials=n, ensemble=ens, rig=case)[0]
 
 

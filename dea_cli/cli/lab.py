@@ -101,17 +101,27 @@ def _tuned(
         "finalists there"
     )
     console.print(t)
-    assert mc.control is not None
     gains_path = path.with_suffix(f".{controller}.gains.yaml" if section != "eerlsmc" else ".gains.yaml")
-    if section == "eerlsmc":
-        retuned = {n: g.model_dump() for n, g in mc.control.retuned.items()}
-        text = {"control": {"gains": "retuned", "retuned": retuned}}
-    else:
-        text = {"control": {section: {n: g.model_dump() for n, g in mc.control.section_gains(section).items()}}}
-    text["control"] |= {BANDWIDTH: mc.control.velocity_bandwidth_hz} if BANDWIDTH in results[0].gains else {}
-    write_new(gains_path, yaml.safe_dump(text, sort_keys=False))
+    searched = [k for k in (BANDWIDTH,) if k in results[0].gains]
+    write_new(gains_path, yaml.safe_dump({"control": _tuned_section(mc, section, searched)}, sort_keys=False))
     console.print(f"tuned gains: {gains_path} (paste under the config's `control`)")
     return mc
+
+
+def _tuned_section(mc: CaseConfig, section: str, shared: list[str]) -> dict[str, object]:
+    """What a tuning saves under ``control``: the EERLSMC's retuned sets (selected) or the controller's section,
+    and the ``shared`` control settings searched with them (the velocity estimator's bandwidth)."""
+    assert mc.control is not None
+    if section == "eerlsmc":
+        out: dict[str, object] = {
+            "gains": "retuned",
+            "retuned": {n: g.model_dump() for n, g in mc.control.retuned.items()},
+        }
+    else:
+        out = {section: {n: g.model_dump() for n, g in mc.control.section_gains(section).items()}}
+    for k in shared:
+        out[k] = getattr(mc.control, k)
+    return out
 
 
 # long: the signature is the command's 20 options; the body is 30 lines

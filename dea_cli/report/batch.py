@@ -140,6 +140,13 @@ class Plan(Strict):
     figures: list[int] = Field(default_factory=list)
     quick: QuickSettings = QuickSettings()
 
+    def tuning(self, quick: bool) -> tuple[int, int]:
+        """Trials and ensemble of the case's EERLSMC tuning: ``--quick``'s or the full run's (it must tune)."""
+        if self.control is None:
+            raise ValueError(f"case {self.case}: the batches run no control step, so nothing is tuned")
+        steps = self.quick if quick else self.control
+        return steps.tune_trials, steps.tune_ensemble
+
 
 def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
     """Per case in first-seen order: the union of what the batches ask for; where two batches set the same

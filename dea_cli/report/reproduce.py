@@ -170,8 +170,7 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
     c, plan, name = o.config, o.plan, o.config.name
     assert plan.control is not None
     if plan.control.tune:
-        n = plan.quick.tune_trials if rep.quick else plan.control.tune_trials
-        ens = plan.quick.tune_ensemble if rep.quick else plan.control.tune_ensemble
+        n, ens = plan.tuning(rep.quick)
         say(f"{name}: tuning EERLSMC on the identified model ({n} trials, ensemble {ens})")
         mc, o.tuned = _timed(
             o, "tune", lambda: tune_case(mc, trials=n, ensemble=ens, source=f"dea reproduce ({n} trials)", rig=c)

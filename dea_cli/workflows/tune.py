@@ -62,10 +62,9 @@ SPAN = (1 / 30, 30.0)  # every tuned gain is searched within these factors of it
 BANDWIDTH = "velocity_bandwidth_hz"
 """The velocity estimator's bandwidth (``control.velocity_bandwidth_hz``), searched with the first axis's gains."""
 BANDWIDTH_CEILING = 0.25
-"""The highest alpha-beta bandwidth searched, as a fraction of the sampling rate (250 Hz on a 1 kHz loop); the
-configured bandwidth is the lowest: a slower estimate only adds lag, and below it the observers of the other
-controllers, which share the estimate, were not checked (an identified planar paper-profile model tuned to 11 Hz,
-where the adaptive variant's observer settles at no bandwidth)."""
+"""The highest alpha-beta bandwidth searched, fraction of the sampling rate (250 Hz at 1 kHz); the lowest is the
+configured one: a slower estimate only adds lag, and the other controllers share it (a planar paper-profile
+search allowed down to 10 Hz picks 11 Hz, where the adaptive variant's observer settles at no bandwidth)."""
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
@@ -240,6 +239,28 @@ def _search_space(
     return starts, dists
 
 
+def _search(
+    score: Callable[[dict[str, float]], float],
+    starts: list[dict[str, float]],
+    dists: dict[str, FloatDistribution],
+    trials: int,
+    seed: int,
+    progress: Callable[[int, int, float], None] | None,
+) -> tuple[optuna.Study, list[float]]:
+    """The seeded TPE search: the starting sets first, then trials up to ``trials``; the study and every value."""
+    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
+    for s in starts:
+        study.enqueue_trial(s)
+    values = []
+    for k in range(max(trials, len(starts))):
+        tr = study.ask(dists)
+        values.append(score(dict(tr.params)))
+        study.tell(tr, values[-1])
+        if progress is not None:
+            progress(k + 1, trials, study.best_value)
+    return study, values
+
+
 def tune_axis(
     case: CaseConfig,
     axis: int,
@@ -270,24 +291,27 @@ def tune_axis(
     c = _section(case)
     searched = bandwidth if bandwidth is not None else (axis == 0 and c.velocity == "alpha_beta")
     starts, dists = _search_space(case, section, name, spec.tunable, searched)
-    base = starts[0]
     refs = _references(model, list(c.frequencies_hz))
     weights = (chatter_weight, clamp_weight)
-    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
-    for s in starts:
-        study.enqueue_trial(s)
-    values = []
-    for k in range(max(trials, len(starts))):
-        tr = study.ask(dists)
-        value = _score(model, name, dict(tr.params), section, plants, refs, weights, controller)
-        values.append(value)
-        study.tell(tr, value)
-        if progress is not None:
-            progress(k + 1, trials, study.best_value)
+
+    def score(gains: dict[str, float]) -> float:
+        return _score(model, name, gains, section, plants, refs, weights, controller)
+
+    study, values = _search(score, starts, dists, trials, seed, progress)
     best = study.best_trial
     from_start = best.number < len(starts)
-    params = (dict(best.params), base, float(best.value), values[0], len(values), ensemble, spread, from_start)
-    result = TuneResult(name, *params, spec.name)
+    result = TuneResult(
+        name,
+        dict(best.params),
+        starts[0],
+        float(best.value),
+        values[0],
+        len(values),
+        ensemble,
+        spread,
+        from_start,
+        spec.name,
+    )
     if rig is None:
         return result
     finalists = _finalists(study, len(starts)) or [(result.gains, result.objective)]
