@@ -11,7 +11,8 @@ import time
 from pathlib import Path
 
 from dea_cli import load_case
-from dea_cli.io.runfile import COMPRESSION, RunFileWriter, read_run
+from dea_cli.io.runfile import COMPRESSION, read_run
+from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.results import Run
 from dea_cli.workflows.characterize import run_sweep
 

@@ -18,7 +18,8 @@ from dea_cli.control.controllers import EERLSMC, ControlInput
 from dea_cli.control.controllers.sliding import reaching_time_bound
 from dea_cli.control.loop import run_closed_loop
 from dea_cli.control.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
-from dea_cli.io.runfile import RunFileWriter, read_run
+from dea_cli.io.runfile import read_run
+from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.model import required_voltage, static_equilibrium
 from dea_cli.model.simulate import simulate_states
 from dea_cli.results import Run

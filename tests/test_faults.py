@@ -6,6 +6,7 @@ input), one clear message and the documented exit code; never a traceback."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -61,19 +62,25 @@ def _run_until(args: list[str], out: Path, samples: int, timeout: float = 90) ->
 
 
 @pytest.mark.parametrize(
-    ("sig", "code", "args"),
+    ("sig", "code", "args", "after"),
     [
-        (signal.SIGTERM, 143, ["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"]),
-        (signal.SIGHUP, 129, ["sinusoid", "--case", "2dof", "--freq", "0.001", "--no-plot"]),
-        (signal.SIGTERM, 143, ["track", "--traj", "sine", "--set", "control.track_period_s=150", "--no-plot"]),
-        (signal.SIGTERM, 143, ["identify", "--case", "planar", "--set", "identify.frequencies_hz=[0.01]", "--no-plot"]),
+        (signal.SIGTERM, 143, ["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"], 3000),
+        (signal.SIGHUP, 129, ["sinusoid", "--case", "2dof", "--freq", "0.001", "--no-plot"], 3000),
+        # after the 30 000 samples of its 0.1 Hz range record: the signal comes while the loop tracks
+        (signal.SIGTERM, 143, ["track", "--traj", "sine", "--set", "control.track_period_s=150", "--no-plot"], 33000),
+        (
+            signal.SIGTERM,
+            143,
+            ["identify", "--case", "planar", "--set", "identify.frequencies_hz=[0.01]", "--no-plot"],
+            3000,
+        ),
     ],
     ids=["sinusoid-SIGTERM", "2dof-SIGHUP", "track-SIGTERM", "identify-recording-SIGTERM"],
 )
 def test_a_termination_signal_stops_at_0_kV_and_closes_the_run(
-    tmp_path: Path, sig: signal.Signals, code: int, args: list[str]
+    tmp_path: Path, sig: signal.Signals, code: int, args: list[str], after: int
 ) -> None:
-    proc, path = _run_until(args, tmp_path, 3000)
+    proc, path = _run_until(args, tmp_path, after)
     seen = _samples(path)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
@@ -85,6 +92,10 @@ def test_a_termination_signal_stops_at_0_kV_and_closes_the_run(
         run.channels
     )  # the safety layer set 0 kV first
     assert sum(s.n for s in run.segments) >= seen  # every sample up to the signal is kept
+    last = run.segments[-1]  # cut short, with a last row at the 0 kV the stop set
+    assert not last.attrs.get("complete") and last.data["t"][-1] > 0
+    assert last.data["u"][-1].tolist() == last.data["u_sent"][-1].tolist() == [0.0] * len(run.channels)
+    assert np.any(last.data["u"][:-1] > 0)
 
 
 def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
@@ -176,6 +187,37 @@ def test_the_disk_filling_up_during_a_run_keeps_a_whole_file(small_disk: object)
     run = read_run(path)
     assert run.status in ("complete", "aborted") and np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
     assert sum(s.n for s in run.segments) >= 2000
+
+
+def test_a_disk_filled_while_tracking_keeps_every_sample_played(
+    small_disk: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On a file system that cannot reserve space ahead, another process takes the free space while `dea track`
+    records (at its 8000th tracking sample): the run stops before it plays samples the file could not take;
+    every sample it played is in the file, then a row at 0 kV."""
+    from dea_cli import load_case
+    from dea_cli.io import runwriter
+    from dea_cli.results import Subscriber
+    from dea_cli.workflows.track import run_track
+
+    disk = small_disk("16m")  # type: ignore[operator]
+    monkeypatch.setattr(runwriter, "reserve", lambda fd, nbytes: None)  # as where fallocate is missing
+
+    class Filler(Subscriber):  # the other process: leaves 5 MB, less than one write and the 4 MB kept free
+        def rows(self, run: object, seg: object, lo: int, hi: int) -> None:
+            if "track" in seg.name and hi >= 8000 and not (disk / "filler").exists():  # type: ignore[attr-defined]
+                free = shutil.disk_usage(disk).free
+                (disk / "filler").write_bytes(b"\0" * max(free - (5 << 20), 0))
+
+    with pytest.raises(DataError, match=r"disk is nearly full.*every sample played"):
+        run_track(load_case(case="conical"), "sine", path=disk / "t.h5", subscribers=[Filler()])
+    run = read_run(disk / "t.h5")
+    assert run.status == "aborted" and "disk is nearly full" in run.abort_reason
+    played, rows = run.attrs["played_samples"], sum(s.n for s in run.segments)
+    assert played >= 30000 + 8000 and rows == played + 1  # every sample played, and the stop's row
+    last = run.segments[-1].data
+    assert last["u"][-1].tolist() == last["u_sent"][-1].tolist() == [0.0] and last["u"][-2, 0] > 0
+    assert np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
 
 
 def test_a_failing_write_stops_the_run_safely_and_keeps_what_was_flushed(

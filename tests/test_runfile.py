@@ -16,7 +16,8 @@ import yaml
 
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import DataError, SafetyStop
-from dea_cli.io.runfile import RunFileWriter, read_run, run_state
+from dea_cli.io.runfile import read_run, run_state
+from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.io.tables import export_csv
 from dea_cli.results import Run, Segment, Subscriber
 from dea_cli.workflows import characterize as E
@@ -90,7 +91,7 @@ def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pyt
     calls = {"n": 0}
     play = SimRig.play_block
 
-    def play_block(self: SimRig, u: np.ndarray) -> object:
+    def play_block(self: SimRig, u: np.ndarray, stop: object = None) -> object:
         calls["n"] += 1
         if calls["n"] == 2:
             os.kill(os.getpid(), signal.SIGINT)
@@ -104,8 +105,33 @@ def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pyt
     assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
     assert run.attrs["finished_utc"]
     assert [s.attrs["complete"] for s in run.segments] == [True, False]
-    assert [s.n_samples for s in run.segments] == [1000, 1000]  # everything played up to the interrupt is kept
+    assert [s.n_samples for s in run.segments] == [1000, 1001]  # every sample played, then the stop's row
+    stop = run.segments[1].data
+    assert stop["u"][-1].tolist() == stop["u_sent"][-1].tolist() == stop["u_cmd"][-1].tolist() == [0.0]
+    assert stop["t"][-1] == pytest.approx(1.0) and stop["u"][-2, 0] > 0
     assert calls["n"] == 2
+
+
+def test_a_signal_stops_a_paced_block_at_the_next_sample(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """In real time (--realtime) a block of 1000 samples takes 1 s: Ctrl-C during its 300th sample stops it
+    after that sample, with a row at 0 kV, not 700 samples (0.7 s at kilovolts) later."""
+    from dea_cli.rig.pacing import PacedRig
+
+    case = _case("conical", ("rig.realtime.max_late_fraction=1",))  # a busy test machine may run late
+    step, played = PacedRig.make_step, {"n": 0}
+
+    def make_step(self: PacedRig, u: np.ndarray) -> object:
+        played["n"] += 1
+        if played["n"] == 300:
+            os.kill(os.getpid(), signal.SIGINT)
+        return step(self, u)
+
+    monkeypatch.setattr(PacedRig, "make_step", make_step)
+    with pytest.raises(KeyboardInterrupt):
+        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), path=tmp_path / "r.h5", realtime=True)
+    seg = read_run(tmp_path / "r.h5").segments[0]
+    assert played["n"] == 300 and seg.n_samples == 301
+    assert seg.data["u"][-1].tolist() == seg.data["u_sent"][-1].tolist() == [0.0] and seg.data["u"][-2, 0] > 0
 
 
 def test_a_subscriber_sees_the_run_as_it_is_recorded(tmp_path: Path) -> None:
@@ -147,7 +173,7 @@ def test_hard_killed_run_still_opens_and_is_recognized(tmp_path: Path) -> None:
         import os
         import time
         import numpy as np
-        from dea_cli.io.runfile import WRITE_EVERY_S, RunFileWriter
+        from dea_cli.io.runwriter import WRITE_EVERY_S, RunFileWriter
         from dea_cli.results import Run
         run = Run({{"command": "x", "channels": ["x"]}}, [RunFileWriter({str(path)!r})], chunk=100)
         seg = run.begin_segment("s", {{"kind": "test"}}, {{"t": ((), "s"), "x": ((1,), "m")}}, 250)

@@ -203,7 +203,8 @@ def run_writer(out: Path, kind: str, case: CaseConfig, *, plot: bool, fmt: str, 
     """The run file of a command, checked before any work: its directory writable, never over a file, and none
     of the files written beside it (figures, the identified model) there already. A default name (``--out``
     a directory) is taken exclusively: two commands started together get two files."""
-    from ..io.runfile import RunFileWriter, new_run_path
+    from ..io.runfile import new_run_path
+    from ..io.runwriter import RunFileWriter
 
     path = new_run_path(out, kind, case.name)
     writer = RunFileWriter(path, unique=out.suffix != ".h5")

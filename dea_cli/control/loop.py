@@ -3,13 +3,16 @@ recorded in a :class:`~dea_cli.results.Run`."""
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DeaError
+from ..errors import DataError
 from ..results import Run, Segment, Subscriber
 from ..rig import Reading, SafeRig
+from ..rig.interrupts import HeldSignals
 from ..rig.pacing import segment_timing
 from ..signals.reference import Reference
 from .controllers import ControlInput, Controller
@@ -58,40 +61,64 @@ def run_closed_loop(
     seg = run.begin_segment(
         name, {**(attrs or {}), "Ts": rig.Ts, "planned_samples": len(ref.x)}, {**cols, **extra}, len(ref.x)
     )
-    try:
-        for k in range(len(ref.x)):
-            for i, (c, o) in enumerate(zip(controllers, observers)):
-                o.make_step(float(r.x[i]))
-                s = ControlInput(
-                    o.x, o.v, o.viscoelastic_force, float(ref.x[k, i]), float(ref.v[k, i]), float(ref.a[k, i])
-                )
-                u[i] = c.make_step(s)
-            stopped: DeaError | None = None
-            try:
+
+    loop = _Tracking(rig, controllers, observers, ref, seg)
+    asked: np.ndarray | None = None  # a command the safety layer refused
+    with HeldSignals() as held:
+        try:
+            while seg.n < len(ref.x) and not held.pending:
+                k = seg.n
+                asked = loop.commands(k, r, u)
                 nxt = rig.make_step(u)
-            except DeaError as e:  # a safety stop: the last row records the 0 kV the layer set instead
-                stopped, nxt = e, Reading(r.x, np.zeros_like(r.u), r.in_range, r.extras)
-            seg.append(
-                t=k * rig.Ts,
-                x_r=ref.x[k],
-                u_cmd=u,
-                u_sent=rig.last_sent,
-                u=nxt.u,
-                x=r.x,
-                v_hat=[o.v for o in observers],
-                z_hat=[o.z for o in observers],
-                delta=[c.last_delta for c in controllers],
-                **r.extras,
-            )
-            if stopped is not None:
-                raise stopped
-            r = nxt
-        seg.attrs.update(segment_timing(seg, rig.Ts))
-        seg.close()
-    finally:
-        rig.safe_stop()
-        run.set_attrs(clamped_samples=rig.clamped.tolist(), voltage_at_stop_kv=rig.last_sent.tolist())
+                asked, before, r = None, r, nxt
+                loop.row(k, before, u, nxt.u)
+            if not held.pending:
+                rig.safe_stop()
+                seg.attrs.update(segment_timing(seg, rig.Ts))
+                seg.close()
+        finally:
+            if not seg.closed:  # cut short (a signal, a safety stop, a full disk): a row at the 0 kV the stop set
+                rig.safe_stop()
+                with contextlib.suppress(DataError):  # a run file that takes no more says so in its status
+                    loop.row(seg.n, r, asked if asked is not None else np.zeros_like(u), np.zeros_like(u))
+            rig.safe_stop()
+            run.set_attrs(**rig.tally())
     return seg
+
+
+@dataclass(frozen=True)
+class _Tracking:
+    """A tracking segment as it is recorded: one controller and observer per axis, the reference, the rig."""
+
+    rig: SafeRig
+    controllers: Sequence[Controller]
+    observers: Sequence[RheologicalObserver]
+    ref: Reference
+    seg: Segment
+
+    def commands(self, k: int, r: Reading, u: np.ndarray) -> np.ndarray:
+        """Sample k's commands into ``u`` from the reading ``r`` at t_k (each observer, then its controller)."""
+        ref = self.ref
+        for i, (c, o) in enumerate(zip(self.controllers, self.observers)):
+            o.make_step(float(r.x[i]))
+            s = ControlInput(o.x, o.v, o.viscoelastic_force, float(ref.x[k, i]), float(ref.v[k, i]), float(ref.a[k, i]))
+            u[i] = c.make_step(s)
+        return u
+
+    def row(self, k: int, r: Reading, u_cmd: np.ndarray, u_applied: np.ndarray) -> None:
+        """Row k: the reference, the command and the voltage over [t_k, t_k + Ts), the reading at t_k."""
+        self.seg.append(
+            t=k * self.rig.Ts,
+            x_r=self.ref.x[min(k, len(self.ref.x) - 1)],
+            u_cmd=u_cmd,
+            u_sent=self.rig.last_sent,
+            u=u_applied,
+            x=r.x,
+            v_hat=[o.v for o in self.observers],
+            z_hat=[o.z for o in self.observers],
+            delta=[c.last_delta for c in self.controllers],
+            **r.extras,
+        )
 
 
 def closed_loop(

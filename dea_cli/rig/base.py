@@ -7,6 +7,7 @@ A backend implements :class:`Rig`; experiments and controllers only ever see it 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import TracebackType
 from typing import ClassVar
@@ -109,13 +110,14 @@ class Rig(ABC):
     def safe_stop(self) -> None:
         """Set every output to 0 kV at once. Must be safe to call at any time, more than once."""
 
-    def play_block(self, u_kv: np.ndarray) -> Block:
+    def play_block(self, u_kv: np.ndarray, stop: Callable[[], bool] | None = None) -> Block:
         """Apply ``u_kv`` (samples, channels), one row per sample at ``Ts``; the readings at the end of each.
 
         A backend stops at the first reading that is out of range or not finite and returns the rows up to
-        and including it. This default plays the rows one :meth:`make_step` at a time; a backend with buffered,
-        hardware-timed I/O overrides it. When a step fails, the exception carries the readings before it as its
-        ``block`` attribute, so they can be recorded.
+        and including it, and, when ``stop()`` turns true (a signal arrived), after the sample it is playing:
+        a backend whose block takes no wall time (a simulation) may play it whole. This default plays the rows
+        one :meth:`make_step` at a time; a backend with buffered, hardware-timed I/O overrides it. When a step
+        fails, the exception carries the readings before it as its ``block`` attribute, so they can be recorded.
         """
         readings: list[Reading] = []
         try:
@@ -123,6 +125,8 @@ class Rig(ABC):
                 r = self.make_step(u)
                 readings.append(r)
                 if not (np.all(r.in_range) and np.all(np.isfinite(r.x))):
+                    break
+                if stop is not None and stop():
                     break
         except Exception as e:
             e.block = Block.of_readings(readings, len(self.channels))  # type: ignore[attr-defined]

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -19,8 +20,8 @@ class SafeRig(RigWrapper):
     ``voltage_limit_kv``), so a backend cannot raise it. A non-finite or wrong-sized command, a reading
     that is NaN or out of the sensor's range, or a backend call that fails sets every output to 0 kV and
     raises :class:`SafetyStop` (or :class:`BackendError`) with the reason; the layer then refuses every
-    command until the next ``arm()``. ``clamped`` counts the clamped samples per channel and ``last_sent``
-    is the command that last left the layer.
+    command until the next ``arm()``. ``clamped`` counts the clamped samples per channel, ``played`` the samples
+    the backend applied, and ``last_sent`` is the command that last left the layer.
     """
 
     def __init__(self, backend: Rig, limits_kv: Sequence[float] | None = None) -> None:
@@ -38,6 +39,7 @@ class SafeRig(RigWrapper):
         self.clamped = np.zeros(len(self._limits), dtype=np.int64)
         self.last_sent = np.zeros(len(self._limits))
         self._k = 0
+        self.played = 0  # samples the backend applied, over every segment (a run records them all)
         self._stopped: str | None = None
 
     @property
@@ -100,15 +102,18 @@ class SafeRig(RigWrapper):
         safe = self.clamp(u_kv)
         self.last_sent[:] = safe
         self._k += 1
-        return self._checked(self._call("make_step", self.backend.make_step, safe))
+        r = self._call("make_step", self.backend.make_step, safe)
+        self.played += 1
+        return self._checked(r)
 
-    def play_block(self, u_kv: np.ndarray) -> Block:
+    def play_block(self, u_kv: np.ndarray, stop: Callable[[], bool] | None = None) -> Block:
         """Play a block of commands (samples, channels) through the backend's buffered I/O.
 
         The whole block is checked before any of it is sent (a non-finite value or a wrong shape: nothing is
         played, the outputs go to 0 kV); every command is clamped to ``[0, limit]``. At the first invalid reading
         the outputs go to 0 kV and :class:`SafetyStop` is raised with the rows played before it as its
-        ``block`` attribute, so the caller can record them.
+        ``block`` attribute, so the caller can record them. When ``stop()`` turned true the backend may return
+        fewer rows than the block (the ones it played); the caller then stops the rig.
         """
         if self._stopped is not None:
             raise SafetyStop(f"the rig was stopped ({self._stopped}); arm() it again before commanding")
@@ -121,7 +126,7 @@ class SafeRig(RigWrapper):
             raise self._stop(f"non-finite voltage command {u[j].tolist()} at t = {(self._k + j) * self.Ts:.3f} s")
         safe = self.limited(u)
         try:
-            b = self._call("play_block", self.backend.play_block, safe)
+            b = self._call("play_block", functools.partial(self.backend.play_block, stop=stop), safe)
         except (BackendError, SafetyStop) as e:  # the rows the backend played before it failed or stopped are kept
             played_block = getattr(e.__cause__, "block", None)
             if played_block is not None:
@@ -137,7 +142,7 @@ class SafeRig(RigWrapper):
             err = self._bad_reading(b.x[played - 1], self._invalid(b.x[played - 1], b.in_range[played - 1]))
             err.block = b.head(played - 1)  # type: ignore[attr-defined]
             raise err
-        if b.rows != len(safe):
+        if b.rows > len(safe) or (b.rows < len(safe) and not (stop is not None and stop())):
             err = self._stop(
                 f"backend {self.name!r} returned {b.rows} readings for a block of {len(safe)} samples", BackendError
             )
@@ -145,9 +150,19 @@ class SafeRig(RigWrapper):
             raise err
         return b
 
+    def tally(self) -> dict[str, int | list[int] | list[float]]:
+        """What a run records of how its rig ended: samples played, clamped ones per channel, the voltage at the
+        stop."""
+        return {
+            "played_samples": self.played,
+            "clamped_samples": self.clamped.tolist(),
+            "voltage_at_stop_kv": self.last_sent.tolist(),
+        }
+
     def _count_played(self, safe: np.ndarray, requested: np.ndarray, rows: int) -> None:
         """The first ``rows`` of a block were played: advance the sample count and count their clamped commands."""
         self._k += rows
+        self.played += rows
         self.clamped += np.sum(safe[:rows] != requested[:rows], axis=0)
 
     def safe_stop(self) -> None:

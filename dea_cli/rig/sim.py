@@ -7,6 +7,7 @@ and is reported as ``Reading.u``: a recorded run can be replayed through the mod
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
@@ -172,8 +173,9 @@ class SimRig(Rig):
         self.stepper.step(self.amp_out)
         return self._reading(self.amp_out)
 
-    def play_block(self, u_kv: np.ndarray) -> Block:
-        """The block in one compiled loop: the same samples, noise and state as one make_step per row."""
+    def play_block(self, u_kv: np.ndarray, stop: Callable[[], bool] | None = None) -> Block:
+        """The block in one compiled loop: the same samples, noise and state as one make_step per row (played
+        whole: it takes no wall time, so ``stop`` is not asked)."""
         u = np.ascontiguousarray(u_kv, dtype=float)
         n, na = u.shape
         if n == 0:

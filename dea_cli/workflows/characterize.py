@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import re
-import signal
-import threading
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -18,16 +16,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..config.case import CaseConfig
-from ..errors import DeaError
+from ..errors import DataError, DeaError
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
 from ..rig import Block, Reading, SafeRig, open_rig
+from ..rig.interrupts import HeldSignals
 from ..rig.pacing import segment_timing
 from ..signals import analysis
 from ..signals import excitation as signals
 from .recording import Recording, recording_subscribers
 
-_HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 BLOCK_SAMPLES = 1000
 """Samples per buffered block of an open-loop record (1 s at 1 kHz): how often a Ctrl-C is seen and rows saved."""
 
@@ -173,67 +171,59 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
     Row k of a segment holds t_k, the command and the applied voltage over [t_k, t_k + Ts), and the
     reading at t_k, so the model replays a record as ``x[k+1] = step(x[k], u[k])`` from rest. The commands
     go to the rig in buffered blocks of ``BLOCK_SAMPLES`` (:meth:`Rig.play_block`), each recorded as it returns.
+    A segment cut short (a signal, a safety stop, a run file that can take no more) ends at the next sample
+    with a row at the 0 kV the stop set; a signal then goes on to its handler.
     """
-    cols = None
-    Ts = rig.Ts
-    try:
-        for plan in plans:
-            r = rig.arm()
-            cols = cols or recorded_columns(rig, r)
-            attrs = {**plan.attrs, "Ts": Ts, "planned_samples": len(plan.u_cmd)}
-            seg = run.begin_segment(plan.name, attrs, cols, len(plan.u_cmd))
-            for k in range(0, len(plan.u_cmd), BLOCK_SAMPLES):
-                cmd = plan.u_cmd[k : k + BLOCK_SAMPLES]
-                try:
-                    with _signals_held():  # a block the actuator played is recorded before a Ctrl-C stops the run
-                        block = rig.play_block(cmd)
-                        r = _record_block(seg, k, cmd, block, r, rig)
-                except DeaError as e:  # a safety stop: the rows played, then one with the 0 kV the layer set
-                    played = getattr(e, "block", None)
-                    j = k + (played.rows if played is not None else 0)
-                    if j > k:
-                        r = _record_block(seg, k, cmd, played, r, rig)
-                    u0 = np.zeros_like(r.u)
-                    seg.append(t=j * Ts, u_cmd=plan.u_cmd[j], u_sent=rig.last_sent, u=u0, x=r.x, **r.extras)
-                    raise
+    cols, seg = None, None
+    with HeldSignals() as held:
+        try:
+            for plan in plans:
+                if held.pending:
+                    break
+                r = rig.arm()
+                cols = cols or recorded_columns(rig, r)
+                attrs = {**plan.attrs, "Ts": rig.Ts, "planned_samples": len(plan.u_cmd)}
+                seg, k, asked = run.begin_segment(plan.name, attrs, cols, len(plan.u_cmd)), 0, None
+                while k < len(plan.u_cmd) and not held.pending:
+                    cmd, block = plan.u_cmd[k : k + BLOCK_SAMPLES], Block.of_readings([], len(rig.channels))
+                    try:
+                        block = rig.play_block(cmd, stop=held.requested)
+                    except DeaError as e:  # a safety stop: the rows played, then the stop's row
+                        block = getattr(e, "block", None) or block
+                        asked = plan.u_cmd[min(k + block.rows, len(plan.u_cmd) - 1)]
+                        raise
+                    finally:
+                        if block.rows:  # what the actuator played is recorded before anything else
+                            k0, k, before, r = k, k + block.rows, r, block.reading(block.rows - 1)
+                            _record_block(seg, k0, cmd, block, before, rig)
+                if held.pending:
+                    break
+                rig.safe_stop()
+                seg.attrs.update(segment_timing(seg, rig.Ts))
+                seg.close()
+                seg = None
+        finally:
+            if seg is not None:  # cut short at sample k: its row holds the 0 kV the stop set
+                _stop_row(seg, k, asked, rig, r)
             rig.safe_stop()
-            seg.attrs.update(segment_timing(seg, Ts))
-            seg.close()
-    finally:
-        rig.safe_stop()
-        run.set_attrs(clamped_samples=rig.clamped.tolist(), voltage_at_stop_kv=rig.last_sent.tolist())
+            run.set_attrs(**rig.tally())
 
 
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT, SIGTERM and SIGHUP held for a while (a block played and recorded), then delivered to their
-    handlers: Ctrl-C then stops the run as it would have, with nothing the actuator did missing from it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held: list[tuple[int, Any]] = []
-    previous = {s: signal.signal(s, lambda n, f: held.append((n, f))) for s in _HELD}
-    try:
-        yield
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
-        if held:
-            signum, frame = held[0]
-            handler = previous[signum]
-            if callable(handler):
-                handler(signum, frame)
-            elif handler == signal.SIG_DFL:
-                signal.raise_signal(signum)
+def _stop_row(seg: Segment, j: int, asked: np.ndarray | None, rig: SafeRig, r: Reading) -> None:
+    """Row ``j`` of a segment cut short: what was asked (a command the layer refused, else 0) and the 0 kV the
+    stop set, over the last reading. A run file that can take no more is said in the run's status."""
+    rig.safe_stop()
+    u0 = np.zeros_like(r.u)
+    with contextlib.suppress(DataError):
+        seg.append(t=j * rig.Ts, u_cmd=u0 if asked is None else asked, u_sent=rig.last_sent, u=u0, x=r.x, **r.extras)
 
 
-def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: Reading, rig: SafeRig) -> Reading:
-    """Rows k.. of a segment from a played block (each row: the reading at its start); the last reading."""
+def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: Reading, rig: SafeRig) -> None:
+    """Rows k.. of a segment from a played block (each row: the reading at its start, ``before`` for the first)."""
     n = block.rows
     x = np.concatenate([np.asarray(before.x)[None], block.x[: n - 1]])
     extras = {k_: np.concatenate([np.asarray(v)[None], block.extras[k_][: n - 1]]) for k_, v in before.extras.items()}
     seg.extend(t=(k + np.arange(n)) * rig.Ts, u_cmd=cmd[:n], u_sent=rig.limited(cmd[:n]), u=block.u, x=x, **extras)
-    return block.reading(n - 1)
 
 
 def record(case: CaseConfig, kind: str, plans: Sequence[SegmentPlan], **recording: Unpack[Recording]) -> Run:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TypedDict
 
-from ..io.runfile import RunFileWriter
+from ..io.runwriter import RunFileWriter
 from ..results import BetweenSegments, Subscriber
 
 __all__ = ["Recording", "recording_subscribers"]

@@ -1,0 +1,70 @@
+"""Termination signals held while a rig plays: the loop stops at its next sample, records the 0 kV it set,
+then lets the signal through to the handler it would have reached (Ctrl-C, SIGTERM, SIGHUP)."""
+
+from __future__ import annotations
+
+import signal
+import threading
+from types import FrameType, TracebackType
+from typing import Any
+
+__all__ = ["HELD_SIGNALS", "HeldSignals"]
+
+HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class HeldSignals:
+    """While entered (in the main thread), SIGINT, SIGTERM and SIGHUP only set :attr:`pending`; the loop checks
+    it every sample (a paced :meth:`Rig.play_block` through ``stop=held.requested``), stops the rig and records
+    the stop, and on leaving, the first signal goes to its own handler. A second signal goes through at once,
+    so a loop that does not check can still be interrupted."""
+
+    def __init__(self) -> None:
+        self._held: list[tuple[int, FrameType | None]] = []
+        self._previous: dict[int, Any] = {}
+
+    @property
+    def pending(self) -> bool:
+        """A signal arrived and waits to be delivered."""
+        return bool(self._held)
+
+    def requested(self) -> bool:
+        """:attr:`pending` as a call (the ``stop`` of :meth:`Rig.play_block`)."""
+        return bool(self._held)
+
+    def _hold(self, signum: int, frame: FrameType | None) -> None:
+        if not self._held:
+            self._held.append((signum, frame))
+            return
+        self._held.clear()  # asked twice: no more waiting
+        self._deliver(signum, frame)
+
+    def _deliver(self, signum: int, frame: FrameType | None) -> None:
+        handler = self._previous.get(signum, signal.SIG_DFL)
+        if callable(handler):
+            handler(signum, frame)
+        elif handler == signal.SIG_DFL:
+            self._restore()
+            signal.raise_signal(signum)
+
+    def _restore(self) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+        self._previous = {}
+
+    def __enter__(self) -> HeldSignals:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = {s: signal.signal(s, self._hold) for s in HELD_SIGNALS}
+        return self
+
+    def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
+        previous = dict(self._previous)
+        self._restore()
+        if self._held:
+            self._previous = previous
+            signum, frame = self._held[0]
+            self._held.clear()
+            try:
+                self._deliver(signum, frame)
+            finally:
+                self._previous = {}
