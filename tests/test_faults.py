@@ -440,15 +440,16 @@ def test_every_run_records_its_limits_and_the_safety_stop_records_0_kV(tmp_path:
 
 def test_a_password_in_the_command_line_is_masked_in_the_run(tmp_path: Path) -> None:
     args = ["sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--no-plot"]
+    url = "postgresql://user:secret@db.lab/dea?sslpassword=secret2"
     res = subprocess.run(
-        [DEA, *args, "--set", "description=postgresql://user:secret@db.lab/dea", "--out", str(tmp_path / "r.h5")],
+        [DEA, *args, "--set", f"description={url}", "--out", str(tmp_path / "r.h5")],
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert res.returncode == 0, res.stderr
     attrs = read_run(tmp_path / "r.h5", with_data=False).attrs
-    assert "secret" not in attrs["command"] and "user:***@db.lab" in attrs["command"]
+    assert "secret" not in attrs["command"] and "user:***@db.lab/dea?sslpassword=***" in attrs["command"]
 
 
 def test_yaml_aliases_that_expand_without_end_are_refused(tmp_path: Path) -> None:

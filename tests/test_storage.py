@@ -205,6 +205,38 @@ def test_unreachable_postgresql_fails_fast_without_the_password() -> None:
     assert "Connection refused" in msg or "no Python driver for postgresql" in msg, msg
 
 
+@pytest.mark.parametrize(
+    ("url", "masked"),
+    [
+        ("postgresql://u:secret@127.0.0.1:1/db", "postgresql://u:***@127.0.0.1:1/db"),
+        ("postgresql://u@127.0.0.1:1/db?password=secret", "postgresql://u@127.0.0.1:1/db?password=***"),
+        ("postgresql://u@127.0.0.1:1/db?connect_timeout=2&PassWord=secret", "connect_timeout=2&PassWord=***"),
+        ("postgresql://u@127.0.0.1:1/db?sslpassword=secret&sslmode=disable", "sslpassword=***&sslmode=disable"),
+        ("mysql://u:se%40cret@127.0.0.1:1/db", "mysql://u:***@127.0.0.1:1/db"),
+        ("redis://:secret@127.0.0.1:1/0", "redis://:***@127.0.0.1:1/0"),
+        ("host=127.0.0.1 port=1 password=secret", "host=127.0.0.1 port=1 password=***"),
+    ],
+)
+def test_every_form_of_credential_is_masked(url: str, masked: str) -> None:
+    from dea_cli.credentials import mask_credentials, mask_secrets_of, secrets_in
+
+    assert masked in mask_credentials(f"dea identify --storage {url} --out r") and "secret" not in masked
+    secrets = secrets_in(url)
+    assert secrets and all("cret" in x for x in secrets)
+    for x in secrets:  # echoed by a driver, as given or decoded
+        assert x not in mask_secrets_of(f"FATAL: password authentication failed ({x})", url)
+
+
+@pytest.mark.parametrize(
+    "url",
+    ["postgresql://u@127.0.0.1:1/x?password=secret", "postgresql://u:secret@127.0.0.1:1/x?sslpassword=secret"],
+)
+def test_a_storage_password_is_in_no_message(tmp_path: Path, url: str) -> None:
+    res = CliRunner().invoke(app, ["identify", "--case", "planar", "--storage", url, "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "error: --storage" in res.output and "***" in res.output, res.output
+    assert "secret" not in res.output and "Traceback" not in res.output
+
+
 @pytest.mark.parametrize("kind", ["sqlite", "journal"])
 def test_cli_refuses_a_bad_storage_before_recording(tmp_path: Path, kind: str) -> None:
     bad = _write(tmp_path / "d.csv", CSV)

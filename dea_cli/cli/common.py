@@ -234,7 +234,7 @@ def cut_short_kept(writer: Any) -> Iterator[None]:
 
 def _command() -> str:
     """The command line, recorded in the run (with any password in a URL masked)."""
-    from ..workflows.characterize import mask_credentials
+    from ..credentials import mask_credentials
 
     return mask_credentials("dea " + shlex.join(sys.argv[1:]))
 

@@ -31,6 +31,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from ..credentials import mask_credentials, mask_secrets_of
 from ..errors import DeaError
 from ..registry import Registry
 
@@ -128,14 +129,8 @@ def open_storage(url: str | None) -> Any:
 
 
 def safe_url(url: str | None) -> str:
-    """A storage URL without its password, for run files and messages."""
-    return re.sub(r"://([^:/@]+):[^/]*@", r"://\1:***@", url) if url else "in memory"
-
-
-def _masked(text: str, url: str) -> str:
-    """``text`` with the password of ``url`` replaced by ``***``."""
-    m = re.search(r"://[^:/@]+:([^/]*)@", url)
-    return text.replace(m.group(1), "***") if m and m.group(1) else text
+    """A storage URL without its credentials, for run files and messages."""
+    return mask_credentials(url) if url else "in memory"
 
 
 def _check_file(path: Path, where: str, example: str) -> None:
@@ -154,7 +149,7 @@ def _open_journal(url: str) -> Any:
     import optuna
     from optuna.storages.journal import JournalFileBackend
 
-    where = f"--storage {url!r}"
+    where = f"--storage {safe_url(url)!r}"
     path = Path(url.removeprefix("journal:"))
     if not str(path) or str(path) == ".":
         raise DeaError(f"{where}: no file; {STORAGE_FORMS}")
@@ -182,7 +177,7 @@ def _open_database(url: str) -> Any:
         hint = " (write postgresql://)" if scheme == "postgres" else ""
         raise DeaError(f"{where}: unknown database kind {scheme!r}{hint}; {STORAGE_FORMS}") from None
     except sqlalchemy.exc.ArgumentError as e:
-        raise DeaError(f"{where}: not a database URL ({_masked(str(e), url)}); {STORAGE_FORMS}") from None
+        raise DeaError(f"{where}: not a database URL ({mask_secrets_of(str(e), url)}); {STORAGE_FORMS}") from None
     backend = u.get_backend_name()
     if backend == "sqlite":
         return _open_sqlite(url, u.database, where)
@@ -201,7 +196,7 @@ def _reason(e: Exception, url: str) -> str:
     """The driver's words for a failed connection, on one line, without the password."""
     orig = getattr(e, "orig", None) or e
     lines = [ln.strip() for ln in str(orig).splitlines() if ln.strip() and not ln.startswith("(Background")]
-    return _masked("; ".join(lines[:3]) or type(orig).__name__, url)
+    return mask_secrets_of("; ".join(lines[:3]) or type(orig).__name__, url)
 
 
 def _open_sqlite(url: str, database: str | None, where: str) -> Any:

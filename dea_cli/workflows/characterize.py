@@ -8,7 +8,6 @@ subscribers (the run-file writer, a progress bar) follow as it is recorded.
 from __future__ import annotations
 
 import contextlib
-import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -16,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..config.case import CaseConfig
+from ..credentials import mask_credentials
 from ..errors import DataError, DeaError
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
@@ -34,7 +34,6 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SegmentPlan",
-    "mask_credentials",
     "record",
     "recorded_columns",
     "rig_attrs",
@@ -158,11 +157,6 @@ def run_attrs(
 def rig_attrs(rig: SafeRig) -> dict[str, Any]:
     """What a run records of its rig: the channel limits the safety layer enforces and the backend's facts."""
     return {"voltage_limits_kv": rig.limits_kv, **{f"backend_{k}": v for k, v in rig.info().items()}}
-
-
-def mask_credentials(text: str) -> str:
-    """``text`` with the password of every URL in it masked (``postgresql://user:***@host/db``)."""
-    return re.sub(r"(\w+://[^:/@\s]+):[^/\s]*@", r"\1:***@", text)
 
 
 def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
