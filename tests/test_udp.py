@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from udpserve import DEA, serving, stats
 
 from dea_cli.config import load_case
@@ -129,3 +131,120 @@ def test_malformed_corrupt_replayed_and_foreign_packets_are_rejected_and_counted
         st = stats(port)
     assert st["rejected_replay"] == 2 and st["rejected_malformed"] == 2, st
     assert st["rejected_crc"] == 1 and st["rejected_version"] == 1, st
+
+
+def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_holds_0_kV() -> None:
+    with serving("--watchdog-samples", "10000") as (port, _), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.settimeout(1.0)
+        to = ("127.0.0.1", port)
+        s.sendto(P.pack(P.ARM, 1), to)
+        assert P.parse(s.recv(65536)).type == P.READING
+        s.sendto(P.pack(P.COMMAND, 2, np.array([2.0])), to)
+        time.sleep(0.05)
+        assert stats(port)["u_kv"] == [2.0]  # a valid command is applied
+        s.sendto(P.pack(P.COMMAND, 3, np.array([np.inf])), to)
+        time.sleep(0.05)
+        s.sendto(P.pack(P.COMMAND, 4, np.array([3.0])), to)  # refused too, until ARM
+        time.sleep(0.05)
+        st = stats(port)
+        flags = [P.parse(s.recv(65536)).flags for _ in range(100)]  # the readings of the last 100 ms
+        s.sendto(P.pack(P.ARM, 1), to)
+        s.sendto(P.pack(P.COMMAND, 2, np.array([-0.5])), to)  # negative: refused
+        time.sleep(0.05)
+        after = stats(port)
+    assert st["u_kv"] == [0.0] and st["rejected_command"] == 1 and st["rejected_after_refusal"] == 1, st
+    assert any(f & P.FLAG_REFUSED for f in flags)
+    assert after["u_kv"] == [0.0] and after["rejected_command"] == 2, after
+
+
+def test_the_udp_host_stops_on_a_refused_command(tmp_path: Path) -> None:
+    from dea_cli.errors import BackendError
+    from dea_cli.rig.udp import UdpRig
+
+    with serving() as (port, _):
+        rig = UdpRig(load_case(case="conical"), "127.0.0.1", port)
+        try:
+            rig.arm()
+            rig.make_step(np.array([1.0]))
+            with pytest.raises(BackendError, match="refused a command"):
+                for _ in range(5):  # the reading that echoes it may come a sample later
+                    rig.make_step(np.array([np.nan]))
+        finally:
+            rig.close()
+
+
+_VALUES = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.sampled_from([0.0, -0.0, 1.0, 4.999, 5.0, 5.000001, -1e-300, 1e308, float("nan"), float("inf")]),
+)
+_FRAMED = st.fixed_dictionaries(
+    {
+        "kind": st.sampled_from([P.ARM, P.COMMAND, P.COMMAND, P.COMMAND, P.STOP, P.STATS, 0, 9, P.READING, 65535]),
+        "version": st.sampled_from([P.VERSION] * 6 + [0, 2, 65535]),
+        "seq": st.one_of(st.integers(0, 40), st.integers(0, 2**32 - 1)),
+        "values": st.lists(_VALUES, max_size=3),
+        "n_off": st.sampled_from([0] * 6 + [1, -1, 1000]),
+        "damage": st.sampled_from([None] * 6 + ["crc", "short", "long", "magic"]),
+    }
+)
+
+
+def _datagram(spec: dict[str, object]) -> tuple[bytes, np.ndarray | None]:
+    """The datagram of ``spec`` and, if it is a well-formed dea-udp v1 COMMAND of one finite voltage within
+    [0, 5] kV (the conical DEA's limit), its value: the only commands the target may apply."""
+    values = np.asarray(spec["values"], dtype="<f8")
+    n = max(len(values) + int(spec["n_off"]), 0) & 0xFFFF  # type: ignore[call-overload]
+    head = P._HEADER.pack(P.MAGIC, spec["version"], spec["kind"], spec["seq"], n) + values.tobytes()
+    data = head + P._CRC.pack(zlib.crc32(head))
+    damage = spec["damage"]
+    if damage == "crc":
+        data = data[:-1] + bytes([data[-1] ^ 0x5A])
+    elif damage == "short":
+        data = data[: len(data) // 2]
+    elif damage == "long":
+        data += b"\0\1"
+    elif damage == "magic":
+        data = b"DEAV" + data[4:]
+    ok = (
+        damage is None
+        and spec["kind"] == P.COMMAND
+        and spec["version"] == P.VERSION
+        and spec["n_off"] == 0
+        and len(values) == 1
+        and bool(np.isfinite(values[0]))
+        and 0.0 <= values[0] <= 5.0
+    )
+    return data, (values.copy() if ok else None)
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.one_of(_FRAMED, st.binary(max_size=80).map(lambda b: {"raw": b})), max_size=25))
+def test_the_targets_parser_never_fails_and_never_applies_a_bad_packet(packets: list[dict[str, object]]) -> None:
+    """Short, long, foreign, corrupt, out-of-order packets and NaN, infinite, huge or negative voltages, a
+    datagram at a time into the target with a tick after each: no exception, the output always finite and within
+    [0, 5] kV, and never a voltage that no valid COMMAND carried."""
+    from dea_cli.rig.udp_server import RigServer
+
+    server = RigServer(_CONICAL)
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        peer.bind(("127.0.0.1", 0))
+        addr, allowed = peer.getsockname(), [0.0]
+        for i, spec in enumerate(packets):
+            if "raw" in spec:
+                data, good = spec["raw"], None
+            else:
+                data, good = _datagram(spec)
+            if good is not None:
+                allowed.append(float(good[0]))
+            server.handle(data, addr, now=i * 1e-3)  # type: ignore[arg-type]
+            server.tick(now=i * 1e-3)
+            u = server.cmd
+            assert np.all(np.isfinite(u)) and np.all((u >= 0) & (u <= 5.0)), u
+            assert float(u[0]) in allowed, (u, allowed)
+    finally:
+        peer.close()
+        server.close()
+
+
+_CONICAL = load_case(case="conical")

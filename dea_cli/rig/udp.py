@@ -71,6 +71,11 @@ class UdpRig(Rig):
             except P.ProtocolError as e:
                 self.rejected[e.kind] = self.rejected.get(e.kind, 0) + 1
                 continue
+            if p.type == P.READING and p.flags & P.FLAG_REFUSED:
+                raise BackendError(
+                    "the udp target refused a command (not finite, or outside its channel limits) and holds 0 kV "
+                    "until the next arm"
+                )
             if p.type == P.READING and p.seq == seq and p.x is not None and len(p.x) == len(self.channels):
                 return p
         return None

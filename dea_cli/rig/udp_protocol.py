@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "ARM", "COMMAND", "FLAG_CLAMPED", "FLAG_WATCHDOG", "MAGIC", "READING", "STATS", "STATS_REPLY", "STOP", "VERSION",
+    "ARM", "COMMAND", "FLAG_REFUSED", "FLAG_WATCHDOG", "MAGIC", "READING", "STATS", "STATS_REPLY", "STOP", "VERSION",
     "Packet", "ProtocolError", "pack", "pack_reading", "parse",
 ]  # fmt: skip
 
@@ -25,7 +25,7 @@ VERSION = 1
 ARM, COMMAND, STOP, STATS = 1, 2, 3, 4  # host -> target
 READING, STATS_REPLY = 16, 17  # target -> host
 FLAG_WATCHDOG = 1  # the target's watchdog has set the outputs to 0 kV (no valid command for N samples)
-FLAG_CLAMPED = 2  # the target clamped the command to its own limits
+FLAG_REFUSED = 4  # the target refused a command (not finite, or outside [0, limit]): 0 kV until the next ARM
 _HEADER = struct.Struct("<4sHHIH")
 _CRC = struct.Struct("<I")
 _READING_HEAD = struct.Struct("<QHH")  # sample counter, flags, in-range bit mask (bit i: channel i)

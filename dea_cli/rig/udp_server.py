@@ -1,16 +1,18 @@
 """The reference real-time I/O target of the `udp` backend (`dea rig-serve`): the simulated rig of a case served
 over dea-udp v1, ticking on its own clock at Ts with a watchdog, and optional injected loss, delay and jitter.
 
-Each tick (sample k): the newest valid COMMAND that arrived since the last tick is applied (clamped to the
-channel limits); when none has for ``watchdog_samples`` ticks in a row, the outputs go to 0 kV (FLAG_WATCHDOG)
-until a valid command arrives; the plant advances one sample; a READING (sample counter k, the echoed sequence
-number of the command applied, x, u, in-range bits, flags) goes to the host that armed it. Packets that are
-malformed, fail their CRC, speak another version, or repeat an old sequence number (replays) are rejected and
-counted; STATS returns the counters as JSON.
+Each tick (sample k): the newest valid COMMAND that arrived since the last tick is applied; when none has for
+``watchdog_samples`` ticks in a row, the outputs go to 0 kV (FLAG_WATCHDOG) until a valid command arrives. The
+plant advances one sample; a READING (sample counter k, the echoed sequence number of the command applied, x, u,
+in-range bits, flags) goes to the host that armed it. A COMMAND with a value that is not finite or outside
+[0, limit] is refused: the outputs go to 0 kV and stay there, every later COMMAND refused, until the next ARM
+(FLAG_REFUSED). Packets that are malformed, fail their CRC, speak another version, or repeat an old sequence
+number (replays) are rejected and counted; STATS returns the counters as JSON.
 """
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import socket
 import time
@@ -61,6 +63,7 @@ class RigServer:
         self.cmd = np.zeros(len(self.limits))
         self.pending: np.ndarray | None = None
         self.misses = 0
+        self.refused = False  # a command was refused: 0 kV until the next ARM
         self._out: list[tuple[float, int, bytes]] = []  # delayed packets: (due, order, data)
 
     @property
@@ -92,31 +95,47 @@ class RigServer:
                 data, addr = self.sock.recvfrom(65536)
             except (BlockingIOError, InterruptedError):
                 return
-            try:
-                p = P.parse(data)
-            except P.ProtocolError as e:
-                self.stats[f"rejected_{e.kind}"] += 1
-                continue
-            if p.type == P.STATS:
+            self.handle(data, addr, now)
+
+    def handle(self, data: bytes, addr: Any, now: float) -> None:
+        """One datagram from ``addr``: rejected and counted, or accepted (a command then waits for the next tick)."""
+        try:
+            p = P.parse(data)
+        except P.ProtocolError as e:
+            self.stats[f"rejected_{e.kind}"] += 1
+            return
+        if p.type == P.STATS:
+            with contextlib.suppress(OSError):
                 self.sock.sendto(P.pack(P.STATS_REPLY, p.seq, stats=self.counters()), addr)
-                continue
-            if p.type not in (P.ARM, P.COMMAND, P.STOP) or (p.type == P.COMMAND and len(p.values) != len(self.limits)):
-                self.stats["rejected_malformed"] += 1
-                continue
-            if self.loss and self.rng.random() < self.loss:
-                self.stats["dropped_injected"] += 1
-                continue
-            if p.seq <= self.last_seq and p.type != P.ARM:
-                self.stats["rejected_replay"] += 1
-                continue
-            self._accept(p, addr, now)
+            return
+        if p.type not in (P.ARM, P.COMMAND, P.STOP) or (p.type == P.COMMAND and len(p.values) != len(self.limits)):
+            self.stats["rejected_malformed"] += 1
+            return
+        if self.loss and self.rng.random() < self.loss:
+            self.stats["dropped_injected"] += 1
+            return
+        if p.seq <= self.last_seq and p.type != P.ARM:
+            self.stats["rejected_replay"] += 1
+            return
+        if p.type == P.COMMAND and self.refused:
+            self.stats["rejected_after_refusal"] += 1
+            return
+        if p.type == P.COMMAND and not self._within_limits(p.values):
+            self.stats["rejected_command"] += 1  # as the host's safety layer: 0 kV, and no command until ARM
+            self.cmd[:], self.pending, self.refused = 0.0, None, True
+            return
+        self._accept(p, addr, now)
+
+    def _within_limits(self, u_kv: np.ndarray) -> bool:
+        """Every value finite and within [0, limit] of its channel."""
+        return bool(np.all(np.isfinite(u_kv)) and np.all((u_kv >= 0.0) & (u_kv <= self.limits)))
 
     def _accept(self, p: P.Packet, addr: Any, now: float) -> None:
         self.stats["received"] += 1
         self.last_seq, self.applied_seq, self.peer = p.seq, p.seq, addr
         if p.type == P.ARM:
             r = self.rig.arm()
-            self.armed, self.cmd[:], self.pending, self.misses = True, 0.0, None, 0
+            self.armed, self.cmd[:], self.pending, self.misses, self.refused = True, 0.0, None, 0, False
             self._send(P.pack_reading(p.seq, self.sample, r.x, r.u, r.in_range), now)
         elif p.type == P.STOP:
             self.cmd[:], self.pending = 0.0, None
@@ -130,10 +149,10 @@ class RigServer:
         if not self.armed:
             return
         flags = 0
-        if self.pending is not None:
-            want = np.nan_to_num(self.pending, nan=0.0)
-            self.cmd = np.clip(want, 0.0, self.limits)
-            flags |= P.FLAG_CLAMPED if np.any(self.cmd != want) else 0
+        if self.refused:
+            flags |= P.FLAG_REFUSED
+        elif self.pending is not None:  # finite and within [0, limit]: checked as it arrived
+            self.cmd[:] = self.pending
             self.pending, self.misses = None, 0
             self.stats["applied"] += 1
         else:
