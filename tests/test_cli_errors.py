@@ -323,3 +323,63 @@ def test_schema_is_json_with_the_config_sections(runner: CliRunner) -> None:
 def test_message_with_brackets_is_printed_verbatim(runner: CliRunner, tmp_path: Path) -> None:
     path = tmp_path / "a[/b]" / "c.yaml"
     assert_error(runner.invoke(app, ["sinusoid", str(path)]), f"{path}: no such file")
+
+
+# ------------------------------------------------------------------------------------------- rig-serve
+
+
+def test_rig_serve_on_a_port_in_use_or_an_address_not_here_says_which_option(runner: CliRunner) -> None:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        res = runner.invoke(app, ["rig-serve", "--case", "conical", "--port", str(port), "--seconds", "0.1"])
+        assert_error(res, f"--port {port}: port {port} is in use on 127.0.0.1")
+    res = runner.invoke(app, ["rig-serve", "--case", "conical", "--host", "192.0.2.1", "--seconds", "0.1"])
+    assert_error(res, "--host 192.0.2.1: not an address of this machine")
+    res = runner.invoke(app, ["rig-serve", "--case", "conical", "--host", "no-such-host.invalid", "--seconds", "0.1"])
+    assert_error(res, "--host no-such-host.invalid: no such host or address")
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["rig-serve", "--case", "conical", "--delay-ms", "inf"], "'--delay-ms': must be a finite number, not inf"),
+        (["rig-serve", "--case", "conical", "--jitter-ms", "inf"], "'--jitter-ms': must be a finite number, not inf"),
+        (["rig-serve", "--case", "conical", "--jitter-ms", "nan"], "'--jitter-ms': must be a finite number, not nan"),
+        (["rig-serve", "--case", "conical", "--seconds", "nan"], "'--seconds': must be a finite number, not nan"),
+        (["rig-serve", "--case", "conical", "--loss", "1.5"], "'--loss': must be between 0 and 0.99, not 1.5"),
+        (["sinusoid", "--case", "conical", "--dpi", "nan"], "'--dpi': must be a finite number, not nan"),
+    ],
+)
+def test_a_number_option_that_is_not_finite_says_so(runner: CliRunner, args: list[str], says: str) -> None:
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and flat(says) in flat(res.output), res.output
+
+
+def test_export_controller_to_a_file_says_out_must_be_a_directory(runner: CliRunner, tmp_path: Path) -> None:
+    (tmp_path / "existing.csv").write_text("t,x\n")
+    res = runner.invoke(app, ["export-controller", "--out", str(tmp_path / "existing.csv"), _packaged("conical")])
+    assert_error(res, f"--out {tmp_path / 'existing.csv'}: is a file; give a directory")
+    assert (tmp_path / "existing.csv").read_text() == "t,x\n"
+
+
+def _packaged(case: str) -> str:
+    return str(resources.files("dea_cli") / "configs" / f"{case}.yaml")
+
+
+def test_show_on_a_directory_lists_the_good_runs_and_names_the_bad(runner: CliRunner, tmp_path: Path) -> None:
+    for _ in range(2):
+        assert runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--out", str(tmp_path)]).exit_code == 0
+    (tmp_path / "broken.h5").write_bytes(b"not hdf5")
+    res = runner.invoke(app, ["show", str(tmp_path)])
+    assert_error(res, "1 of 3 files are not readable run files", "broken.h5")
+    assert res.output.count("sinusoid") >= 2  # both good runs are in the table
+
+
+def test_the_disk_space_refusal_shows_the_digits_that_tell_the_sizes_apart() -> None:
+    from dea_cli.io.runwriter import _mb
+
+    assert (_mb(13.1e6, 12.96e6), _mb(12.96e6, 13.1e6)) == ("13.1", "13.0")
+    assert (_mb(13.04e6, 13.0e6), _mb(5e6, 20e6)) == ("13.04", "5")

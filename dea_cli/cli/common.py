@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import shlex
 import signal
 import sys
@@ -51,6 +52,25 @@ def _main(
     """Model, identify and control dielectric elastomer actuators on a simulated or real rig."""
 
 
+def number(lo: float | None = None, hi: float | None = None) -> Callable[[float | None], float | None]:
+    """The callback of a float option: a finite number (NaN and infinity refused as such), within [lo, hi]."""
+
+    def check(value: float | None) -> float | None:
+        if value is None:
+            return value
+        if not math.isfinite(value):
+            raise typer.BadParameter(f"must be a finite number, not {value}")
+        if (lo is not None and value < lo) or (hi is not None and value > hi):
+            if lo is not None and hi is not None:
+                span = f"between {lo:g} and {hi:g}"
+            else:
+                span = f"at least {lo:g}" if lo is not None else f"at most {hi:g}"
+            raise typer.BadParameter(f"must be {span}, not {value:g}")
+        return value
+
+    return check
+
+
 ConfigArg = Annotated[Path | None, typer.Argument(help="case config YAML (or use --case)", show_default=False)]
 CaseOpt = Annotated[str | None, typer.Option("--case", help=f"packaged case: {', '.join(CASES)}")]
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a config field: KEY.PATH=VALUE")]
@@ -66,7 +86,9 @@ OutOpt = Annotated[Path, typer.Option("--out", help="directory for the run file 
 AxisOpt = Annotated[list[str] | None, typer.Option("--axis", help="excite only this axis (repeatable)")]
 PlotOpt = Annotated[bool, typer.Option("--plot/--no-plot", help="write the figures beside the run file")]
 FormatOpt = Annotated[str, typer.Option("--format", help=f"figure file format: {', '.join(FORMATS)}")]
-DpiOpt = Annotated[float, typer.Option("--dpi", min=20, max=1200, help="figure resolution (raster formats)")]
+DpiOpt = Annotated[
+    float, typer.Option("--dpi", callback=number(20, 1200), help="figure resolution (raster formats), 20-1200")
+]
 ModelOpt = Annotated[
     Path | None, typer.Option("--model", help="build the controller on an identified model (identify run .h5 or YAML)")
 ]

@@ -10,7 +10,7 @@ import typer
 from ..config.case import CaseConfig, load_case
 from ..errors import DataError
 from ..interop.c_export import EXPORTABLE
-from .common import app, reports_errors, write_new
+from .common import app, number, reports_errors, write_new
 from .console import console
 
 __all__ = ["export_controller", "rig_serve"]
@@ -52,6 +52,8 @@ def export_controller(
     from ..errors import DeaError
     from ..interop.c_export import controller_sources
 
+    if out.exists() and not out.is_dir():
+        raise DataError(f"--out {out}: is a file; give a directory for dea_controller.c / .h (made if missing)")
     case = _source_case(source, list(set_ or []))
     try:
         files = controller_sources(case, controller)
@@ -79,10 +81,18 @@ def rig_serve(
     watchdog: Annotated[
         int, typer.Option("--watchdog-samples", min=1, help="0 kV after this many samples without a valid command")
     ] = 20,
-    loss: Annotated[float, typer.Option("--loss", min=0.0, max=0.99, help="injected packet loss, 0-0.99")] = 0.0,
-    delay_ms: Annotated[float, typer.Option("--delay-ms", min=0.0, help="injected delay of readings, ms")] = 0.0,
-    jitter_ms: Annotated[float, typer.Option("--jitter-ms", min=0.0, help="injected jitter (uniform), ms")] = 0.0,
-    seconds: Annotated[float | None, typer.Option("--seconds", min=0.0, help="stop after this long")] = None,
+    loss: Annotated[
+        float, typer.Option("--loss", callback=number(0.0, 0.99), help="injected packet loss, 0-0.99")
+    ] = 0.0,
+    delay_ms: Annotated[
+        float, typer.Option("--delay-ms", callback=number(0.0, 1e4), help="injected delay of readings, 0-10000 ms")
+    ] = 0.0,
+    jitter_ms: Annotated[
+        float, typer.Option("--jitter-ms", callback=number(0.0, 1e4), help="injected jitter (uniform), 0-10000 ms")
+    ] = 0.0,
+    seconds: Annotated[
+        float | None, typer.Option("--seconds", callback=number(0.0), help="stop after this long, s")
+    ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="seed of the sensor noise and the injections")] = None,
 ) -> None:
     """Serve the simulated rig of a case over UDP in real time (dea-udp v1, dea_cli/rig/UDP_PROTOCOL.md): the reference

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from ..config.case import load_case
+from ..errors import DataError
 from .common import FORMATS, DpiOpt, FormatOpt, PlotOpt, app, choice, expand_paths, reports_errors, save_figures
 from .console import console
 from .tables import print_results, print_run, runs_table
@@ -33,7 +34,16 @@ def show(
 
     files = _run_files(runs)
     if len(files) > 1 and not details:
-        console.print(runs_table([read_run(p, with_data=False) for p in files]))
+        good, bad = [], []
+        for p in files:
+            try:
+                good.append(read_run(p, with_data=False))
+            except DataError as e:
+                bad.append(str(e))
+        if good:
+            console.print(runs_table(good))
+        if bad:
+            raise DataError(f"{len(bad)} of {len(files)} files are not readable run files: " + "; ".join(bad))
         return
     for p in files:
         run = read_run(p, with_data=False)

@@ -120,10 +120,11 @@ class RunFileWriter(Subscriber):
         planned = int(run.attrs.get("planned_samples") or 0)
         needed = int(planned * 8 * (1 + 18 * max(len(run.channels), 1)) * 0.7)  # compressed, with the sim's states
         free = free_bytes(self.path)
-        if needed and free < needed + DISK_RESERVE:
+        total = needed + DISK_RESERVE
+        if needed and free < total:
             raise DataError(
-                f"{self.path}: the run needs about {needed / 1e6:.0f} MB ({planned} samples, and "
-                f"{DISK_RESERVE >> 20} MB kept free) but the disk has {free / 1e6:.0f} MB free; free some space or "
+                f"{self.path}: the run needs about {_mb(total, free)} MB ({planned} samples and the "
+                f"{DISK_RESERVE >> 20} MB kept free) but the disk has {_mb(free, total)} MB free; free some space or "
                 "choose another --out"
             )
         self.file = self._create()
@@ -252,3 +253,11 @@ class RunFileWriter(Subscriber):
             with contextlib.suppress(OSError, RuntimeError):
                 self.file.close()
             release(self.path)
+
+
+def _mb(a: float, b: float) -> str:
+    """``a`` bytes in MB with the digits that tell it apart from ``b`` (13.1 against 12.9, not 13 against 13)."""
+    for digits in range(4):
+        if f"{a / 1e6:.{digits}f}" != f"{b / 1e6:.{digits}f}":
+            break
+    return f"{a / 1e6:.{digits}f}"

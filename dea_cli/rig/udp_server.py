@@ -13,6 +13,7 @@ number (replays) are rejected and counted; STATS returns the counters as JSON.
 from __future__ import annotations
 
 import contextlib
+import errno
 import heapq
 import socket
 import time
@@ -22,11 +23,33 @@ from typing import Any
 import numpy as np
 
 from ..config.case import CaseConfig
+from ..errors import BackendError
 from . import udp_protocol as P
 from .pacing import wait_until
 from .sim import SimRig
 
 __all__ = ["RigServer"]
+
+
+def _bound(host: str, port: int) -> socket.socket:
+    """A UDP socket listening on ``host:port``, or one :class:`BackendError` naming the option to change."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind((host, port))
+    except OSError as e:
+        sock.close()
+        if isinstance(e, socket.gaierror):
+            why = f"--host {host}: no such host or address ({e.strerror}); give an address of this machine"
+        elif e.errno == errno.EADDRINUSE:
+            why = f"--port {port}: port {port} is in use on {host}; choose another --port (0: any free one)"
+        elif e.errno == errno.EADDRNOTAVAIL:
+            why = f"--host {host}: not an address of this machine (127.0.0.1: this machine only)"
+        elif e.errno == errno.EACCES:
+            why = f"--port {port}: not allowed for this user (ports below 1024 need privileges)"
+        else:
+            why = f"--host {host} --port {port}: cannot listen there ({e.strerror or e})"
+        raise BackendError(why) from None
+    return sock
 
 
 class RigServer:
@@ -51,8 +74,7 @@ class RigServer:
         self.limits = np.array([a.voltage_limit_kv for a in case.axes])
         self.watchdog, self.loss, self.delay, self.jitter = watchdog_samples, loss, delay_s, jitter_s
         self.rng = np.random.default_rng(0 if seed is None else seed)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((host, port))
+        self.sock = _bound(host, port)
         self.sock.setblocking(False)
         self.stats: Counter[str] = Counter()
         self.peer: Any = None
