@@ -3,6 +3,7 @@ policy's safe stop when the loop cannot keep the pace (a backend slower than Ts)
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -137,3 +138,11 @@ def test_a_realtime_priority_is_taken_while_paced_and_given_back_or_refused_clea
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 2 and "rig.realtime.spin_s: must be at most 0.8 Ts" in res.output
     assert not (tmp_path / "t").exists()
+
+
+def test_a_cpu_this_process_may_not_use_is_refused_before_anything_is_made(tmp_path: Path) -> None:
+    cpus = sorted(os.sched_getaffinity(0))
+    args = ["sinusoid", "--case", "conical", "--freq", "5", "--realtime", "--set", "rig.realtime.cpu=99", "--no-plot"]
+    res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "rig.realtime.cpu = 99: no CPU 99" in " ".join(res.output.split()), res.output
+    assert f"may use CPUs {cpus[0]}" in res.output and not (tmp_path / "out").exists()

@@ -74,6 +74,9 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realti
     backends = available_backends()
     if name not in backends:
         raise BackendError(f"--backend {name!r}: unknown backend; installed: {', '.join(sorted(backends))}")
+    policy = RealtimePolicy(**case.rig.realtime.model_dump()) if realtime else None
+    if policy is not None:
+        policy.check()  # before the backend is made
     factory = _load(name, backends[name])
     try:
         rig = factory(case, seed=seed)
@@ -88,6 +91,6 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realti
     if channels != axes:
         rig.safe_stop()
         raise BackendError(f"backend {name!r} has channels {channels}, the config's axes are {axes}")
-    if realtime:
-        rig = PacedRig(rig, RealtimePolicy(**case.rig.realtime.model_dump()))
+    if policy is not None:
+        rig = PacedRig(rig, policy)
     return SafeRig(rig, limits_kv=[a.voltage_limit_kv for a in case.axes])

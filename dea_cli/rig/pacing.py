@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SafetyStop
+from ..errors import ConfigError, SafetyStop
 from .base import Reading, Rig, RigWrapper
 
 __all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing", "wait_until"]
@@ -50,6 +50,27 @@ class RealtimePolicy:
     def __post_init__(self) -> None:
         if self.priority is not None and not 1 <= self.priority <= 99:
             raise ValueError(f"priority {self.priority}: allowed are 1-99 (SCHED_FIFO)")
+
+    def check(self) -> None:
+        """Refuse, before anything is made, a CPU this process may not run on (:class:`ConfigError`)."""
+        if self.cpu is None or not hasattr(os, "sched_getaffinity"):
+            return
+        cpus = sorted(os.sched_getaffinity(0))
+        if self.cpu not in cpus:
+            raise ConfigError(
+                f"rig.realtime.cpu = {self.cpu}: no CPU {self.cpu}; this process may use CPUs {_spans(cpus)}"
+            )
+
+
+def _spans(cpus: list[int]) -> str:
+    """CPU numbers as ranges: 0-3, 6, 8-9."""
+    out: list[str] = []
+    for c in cpus:
+        if out and int(out[-1].split("-")[-1]) == c - 1:
+            out[-1] = f"{out[-1].split('-')[0]}-{c}"
+        else:
+            out.append(str(c))
+    return ", ".join(out)
 
 
 def lateness_summary(lateness_s: np.ndarray, Ts: float, late_after_s: float | None = None) -> dict[str, float]:
@@ -96,6 +117,7 @@ class PacedRig(RigWrapper):
     """``backend`` paced in real time (see the module's docstring)."""
 
     def __init__(self, backend: Rig, policy: RealtimePolicy = RealtimePolicy()) -> None:
+        policy.check()
         super().__init__(backend)
         self.policy = policy
         self.extra_units = {**backend.extra_units, **_EXTRA_UNITS}
