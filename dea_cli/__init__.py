@@ -19,13 +19,18 @@ Names are imported on first use, so ``import dea_cli`` stays light; the subpacka
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
-try:
-    __version__ = version("dea-cli")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.1.0+src"
+
+def _version() -> str:
+    """The installed distribution's version (looked up on first use: the package's import does nothing)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("dea-cli")
+    except PackageNotFoundError:  # running from a source tree
+        return "0.1.0+src"
+
 
 _API = {
     "CASES": "dea_cli.config.case",
@@ -83,6 +88,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, imported eagerly
+    __version__: str
     from .config.case import CASES, CaseConfig, load_case
     from .control.controllers.sliding import EERLSMC
     from .control.loop import closed_loop
@@ -105,6 +111,9 @@ if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, 
 
 
 def __getattr__(name: str) -> Any:
+    if name == "__version__":
+        globals()[name] = value = _version()
+        return value
     if name in _API:
         value = getattr(import_module(_API[name]), name)
         globals()[name] = value

@@ -474,3 +474,20 @@ def test_a_seed_out_of_range_is_refused_before_anything_runs(tmp_path: Path) -> 
         res = runner.invoke(app, ["identify", "--case", "planar", *args, "--out", str(tmp_path / "i.h5")])
         _clean_error(res, "4294967295")
         assert not (tmp_path / "i.h5").exists(), args
+
+
+@pytest.mark.parametrize("after_s", [0.1, 0.3, 0.8, 1.5])
+def test_ctrl_c_while_the_command_line_starts_is_interrupted_without_a_traceback(
+    tmp_path: Path, after_s: float
+) -> None:
+    """SIGINT while `dea` still imports (or parses, or has just started the run): 'interrupted', exit 130."""
+    proc = subprocess.Popen(
+        [DEA, "sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err and "Traceback" not in err, (proc.returncode, err)

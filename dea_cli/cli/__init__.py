@@ -5,9 +5,4 @@ from __future__ import annotations
 from . import batch, characterize, deploy, info, lab, runs  # noqa: F401  (each module registers its commands)
 from .common import app
 
-__all__ = ["app", "main"]
-
-
-def main() -> None:
-    """Entry point of the console script ``dea``."""
-    app()
+__all__ = ["app"]

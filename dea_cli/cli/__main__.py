@@ -1,5 +1,5 @@
 """``python -m dea_cli.cli``: the `dea` command."""
 
-from . import main
+from ..entry import main
 
 main()
