@@ -61,8 +61,8 @@ def slow_rig(case, seed=None):  # type: ignore[no-untyped-def]
 
 def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setitem(dea_cli.rig._BUILTIN, "slow", f"{__name__}:slow_rig")
-    case = load_case(case="conical", overrides=["rig.realtime.window=10"])
-    with pytest.raises(SafetyStop, match="real time lost"):
+    case = load_case(case="conical")  # every sample late: the 11th is more than 1% of a 1000-sample window
+    with pytest.raises(SafetyStop, match="real time lost: 11 of the last"):
         E.record(case, "sinusoid", _plan(case, 2.0), backend="slow", realtime=True, path=tmp_path / "r.h5")
     run = read_run(tmp_path / "r.h5")
     seg = run.segments[0]
@@ -146,3 +146,38 @@ def test_a_cpu_this_process_may_not_use_is_refused_before_anything_is_made(tmp_p
     res = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "out")])
     assert res.exit_code == 2 and "rig.realtime.cpu = 99: no CPU 99" in " ".join(res.output.split()), res.output
     assert f"may use CPUs {cpus[0]}" in res.output and not (tmp_path / "out").exists()
+
+
+class _LateAt(SimRig):
+    """A backend that takes 6 ms over the samples numbered in ``late`` (1, 2, ...), on time otherwise."""
+
+    def __init__(self, case, late: set[int]) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(case)
+        self.late, self.k = late, 0
+
+    def make_step(self, u_kv: np.ndarray):  # type: ignore[no-untyped-def]
+        self.k += 1
+        if self.k in self.late:
+            time.sleep(0.006)
+        return super().make_step(u_kv)
+
+
+def test_the_real_time_rule_is_more_than_1_percent_of_a_1000_sample_window() -> None:
+    """Two stalls among the first 130 samples (each makes a sample or two late) are within the rule (10 of
+    1000); the stall that makes the 11th late sample stops the run."""
+    from dea_cli.rig.pacing import PacedRig, RealtimePolicy
+
+    case = load_case(case="conical")
+    policy = RealtimePolicy(late_after_s=0.004)  # window 1000, 1%; late beyond 4 ms: no busy machine's jitter
+    rig = PacedRig(_LateAt(case, {50, 120}), policy)
+    rig.arm()
+    for _ in range(300):
+        rig.make_step(np.zeros(1))
+    rig.safe_stop()
+    late = set(range(20, 400, 20))
+    rig = PacedRig(_LateAt(case, late), policy)
+    rig.arm()
+    with pytest.raises(SafetyStop, match=r"real time lost: 11 of the last \d+ samples .* of a 1000-sample window"):
+        for _ in range(400):
+            rig.make_step(np.zeros(1))
+    rig.safe_stop()

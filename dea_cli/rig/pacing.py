@@ -176,14 +176,14 @@ class PacedRig(RigWrapper):
             self._late -= self._recent.popleft()
 
     def _check(self) -> None:
+        """Stop when more than ``max_late_fraction`` of a ``window`` were late among the last ``window`` samples
+        (the first samples of a segment count against a whole window's allowance, not a fraction of a few)."""
         p = self.policy
-        if len(self._recent) < min(p.window, 100):
-            return
-        late = self._late
-        if late > p.max_late_fraction * len(self._recent):
+        if self._late > p.max_late_fraction * p.window:
             raise SafetyStop(
-                f"real time lost: {late} of the last {len(self._recent)} samples ended more than "
-                f"{self._late_after * 1e3:g} ms late (rig.realtime.max_late_fraction = {p.max_late_fraction:g})"
+                f"real time lost: {self._late} of the last {len(self._recent)} samples ended more than "
+                f"{self._late_after * 1e3:g} ms late (rig.realtime.max_late_fraction = {p.max_late_fraction:g} of "
+                f"a {p.window}-sample window)"
             )
 
     def safe_stop(self) -> None:
