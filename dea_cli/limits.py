@@ -4,11 +4,13 @@ from __future__ import annotations
 
 __all__ = [
     "MAX_CONFIG_BYTES",
+    "MAX_ENSEMBLE",
     "MAX_LIST",
     "MAX_RECORD_SAMPLES",
     "MAX_RUN_SAMPLES",
     "MAX_SEED",
     "MAX_SUBSTEPS",
+    "MAX_TRIALS",
     "MAX_YAML_DEPTH",
     "MAX_YAML_VALUES",
     "check_samples",
@@ -27,6 +29,10 @@ MAX_RECORD_SAMPLES = 10_000_000
 """Most samples of one record (2.8 h at 1 kHz)."""
 MAX_RUN_SAMPLES = 30_000_000
 """Most samples of one run, all records together (8.3 h at 1 kHz; about 3 GB in memory for one axis)."""
+MAX_TRIALS = 100_000
+"""Most optimizer trials per axis (identification, tuning): a packaged search takes 300; 100 000 take days."""
+MAX_ENSEMBLE = 1000
+"""Most plants a tuning ensemble may hold (the packaged runs use 6)."""
 MAX_SUBSTEPS = 1000
 """Most RK4 sub-steps per sample of the simulated plant (a 150 s sweep of one axis then takes about 90 s)."""
 MAX_SEED = 2**32 - 1

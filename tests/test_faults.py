@@ -357,6 +357,79 @@ def test_data_in_the_wrong_units_is_refused_with_the_flag_that_fixes_it(
     assert not (tmp_path / "o").exists()
 
 
+def test_the_tools_own_export_is_read_back_with_its_units(tmp_path: Path) -> None:
+    """`dea export` writes t_s, u_kV, x_m: `dea identify --data` reads them, units from the header."""
+    rec = tmp_path / "rec.h5"
+    res = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--no-plot", "--out", str(rec)])
+    assert res.exit_code == 0, res.output
+    assert runner.invoke(app, ["export", str(rec), "--csv", str(tmp_path / "csv")]).exit_code == 0
+    (csv,) = tmp_path.glob("csv/*.csv")
+    assert csv.read_text().startswith("t_s,u_cmd_kV,u_sent_kV,u_kV,x_m,")
+    res = runner.invoke(
+        app,
+        [
+            "identify",
+            "--case",
+            "conical",
+            "--data",
+            str(csv),
+            "--trials",
+            "4",
+            "--no-plot",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+
+
+def test_csv_inputs_read_as_written(tmp_path: Path) -> None:
+    """A byte-order mark before the header; t in ms named t_ms; t in ms given as t (refused, as --data does)."""
+    t = np.arange(3000) * 1e-3
+    x = 1e-3 * (1.2 + 0.2 * np.sin(2 * np.pi * t))
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + b"t,x\n" + "".join(f"{a:.6g},{b:.9g}\n" for a, b in zip(t, x)).encode())
+    common = ["--case", "conical", "--model-range", "--no-plot"]
+    res = runner.invoke(app, ["track", "--traj", str(bom), *common, "--out", str(tmp_path / "a")])
+    assert res.exit_code == 0, res.output
+    ms = tmp_path / "ms.csv"
+    ms.write_text("t,x\n" + "".join(f"{1e3 * a:.6g},{b:.9g}\n" for a, b in zip(t, x)))
+    res = runner.invoke(app, ["track", "--traj", str(ms), *common, "--out", str(tmp_path / "b")])
+    _clean_error(res, "ms.csv", "t looks like milliseconds; name the column t_ms")
+    ms.write_text(ms.read_text().replace("t,x", "t_ms,x", 1))
+    res = runner.invoke(app, ["track", "--traj", str(ms), *common, "--out", str(tmp_path / "c")])
+    assert res.exit_code == 0, res.output
+    u = 3 - 2 * np.cos(2 * np.pi * t)
+    data = _csv(tmp_path / "d.csv", u, x)
+    data.write_bytes(b"\xef\xbb\xbf" + data.read_bytes())
+    args = ["identify", "--case", "conical", "--data", str(data), "--trials", "4", "--no-plot"]
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "d")])
+    assert res.exit_code == 0, res.output
+
+
+def test_times_that_go_back_and_a_directory_for_data_say_so(tmp_path: Path) -> None:
+    t = np.arange(20) * 1e-3
+    t[7] = t[5]  # back by a sample at row 8
+    p = tmp_path / "back.csv"
+    p.write_text("t,u,x\n" + "".join(f"{a:.6g},2,0.001\n" for a in t))
+    res = runner.invoke(app, ["identify", "--case", "conical", "--data", str(p), "--out", str(tmp_path / "o")])
+    _clean_error(res, "back.csv: t decreases at row 8 (0.006 s, then 0.005 s)")
+    res = runner.invoke(app, ["identify", "--case", "conical", "--data", str(tmp_path), "--out", str(tmp_path / "o")])
+    _clean_error(res, f"{tmp_path}: is a directory; give the run files (.h5) or CSV files in it")
+
+
+def test_a_track_of_the_limit_and_its_lead_in_and_endless_trials_are_refused(tmp_path: Path) -> None:
+    p = tmp_path / "limit.csv"
+    p.write_text("t,x\n0,1.0\n10000,1.2\n")  # 10 000 001 samples, and 2000 of the lead-in
+    res = runner.invoke(app, ["track", "--traj", str(p), "--x-unit", "mm", "--out", str(tmp_path / "o")])
+    _clean_error(res, "limit.csv", "after a 2 s lead-in", "1e+07 samples; at most 1e+07")
+    res = runner.invoke(
+        app, ["identify", "--case", "planar", "--trials", "1000000000000", "--out", str(tmp_path / "o")]
+    )
+    assert res.exit_code == 2 and "--trials" in res.output and "100000" in res.output, res.output
+    assert not (tmp_path / "o").exists()
+
+
 # ---------------------------------------------------------------------------------------- outputs
 
 

@@ -14,6 +14,7 @@ from ..config.identify import INTERVAL_METHODS
 from ..errors import DeaError
 from ..identify.samplers import SAMPLER_NAMES
 from ..io.runfile import check_writable
+from ..limits import MAX_ENSEMBLE, MAX_TRIALS
 from ..signals.trajectories import TRAJECTORIES
 from ..workflows.controllers import controller_choices
 from .common import (
@@ -143,7 +144,12 @@ def identify(
     u_unit: Annotated[str, typer.Option("--u-unit", help="unit of u in CSV files: kV or V")] = "kV",
     trials: Annotated[
         int | None,
-        typer.Option("--trials", min=1, help="optimizer trials per axis, all of them (no stop at a plateau)"),
+        typer.Option(
+            "--trials",
+            min=1,
+            max=MAX_TRIALS,
+            help="optimizer trials per axis, all of them (no stop at a plateau)",
+        ),
     ] = None,
     sampler: Annotated[
         str | None, typer.Option("--sampler", help=f"optuna sampler: {', '.join(SAMPLER_NAMES)} (gp needs PyTorch)")
@@ -279,9 +285,14 @@ def control(
     analyze: Annotated[bool, typer.Option("--analyze", help="print the stability checks and T_R of eq. (27)")] = False,
     model: ModelOpt = None,
     tune: Annotated[bool, typer.Option("--tune", help="tune the EERLSMC gains on the model's simulated loop")] = False,
-    tune_trials: Annotated[int, typer.Option("--tune-trials", min=1, help="optuna trials per axis")] = 60,
+    tune_trials: Annotated[
+        int, typer.Option("--tune-trials", min=1, max=MAX_TRIALS, help="optuna trials per axis")
+    ] = 60,
     tune_ensemble: Annotated[
-        int, typer.Option("--tune-ensemble", min=1, help="plants tuned on: the model's twin + perturbed ones")
+        int,
+        typer.Option(
+            "--tune-ensemble", min=1, max=MAX_ENSEMBLE, help="plants tuned on: the model's twin + perturbed ones"
+        ),
     ] = 6,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""

@@ -7,7 +7,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from ..identify.samplers import SAMPLER_NAMES
-from ..limits import MAX_LIST, MAX_SEED
+from ..limits import MAX_LIST, MAX_SEED, MAX_TRIALS
 from ..model import SCALAR_NAMES
 from ..validated import FieldProblem, Pos, Strict
 from .sections import check_range
@@ -137,7 +137,7 @@ class IdentifySection(Strict):
         description="fixed: the units of `bounds`; auto: 1 to 6 units (bounds spread over the configured ranges), "
         "chosen by the held-out error with a complexity penalty",
     )
-    trials: int = Field(300, ge=1, le=100_000, description="Bayesian-optimization trials per axis")
+    trials: int = Field(300, ge=1, le=MAX_TRIALS, description="Bayesian-optimization trials per axis")
     batch: int = Field(16, ge=1, le=1024, description="trials proposed and simulated together")
     sampler: Literal[SAMPLER_NAMES] = Field("tpe", description="optuna sampler")  # type: ignore[valid-type]
     seed: int = Field(0, ge=0, le=MAX_SEED, description="seed of the sampler")

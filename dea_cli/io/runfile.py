@@ -94,6 +94,8 @@ def read_run(path: str | Path, *, with_data: bool = True) -> Run:
         ``.plot()`` draws its figures.
     """
     p = Path(path)
+    if p.is_dir():
+        raise DataError(f"{p}: is a directory; give a run file (.h5) in it, or several")
     if not p.is_file():
         raise DataError(f"{p}: no such run file")
     try:

@@ -17,7 +17,7 @@ from ..errors import DataError
 from ..identify.fitting import Record
 from ..results import Run
 from .runfile import read_run
-from .tables import read_csv_columns
+from .tables import TIME_UNITS, check_increasing, read_csv_columns, read_csv_header, unit_column
 
 __all__ = ["experiments_from_csv", "experiments_from_files", "experiments_from_run"]
 
@@ -56,6 +56,7 @@ def _check_record(where: str, t: np.ndarray | None, u: np.ndarray, x: np.ndarray
                 f"{int(np.argmax(bad))}); remove or repair them"
             )
     if t is not None:
+        check_increasing(where, t)
         dt = np.diff(t)
         if np.any(np.abs(dt - Ts) > 1e-6 * Ts + 1e-9):
             hint = " (t looks like milliseconds: give t in seconds)" if abs(np.median(dt) / Ts - 1000) < 1 else ""
@@ -105,7 +106,8 @@ def experiments_from_csv(
     path: Path, case: CaseConfig, x_unit: str, role: str = "fit", u_unit: str = "kV"
 ) -> dict[str, list[Record]]:
     """A CSV with a header: ``t`` (s) and, for one axis, ``u`` and ``x``; for several axes ``u_<axis>`` and
-    ``x_<axis>`` per axis. ``x_unit`` (m or mm) and ``u_unit`` (kV or V) say how x and u are given."""
+    ``x_<axis>`` per axis. ``x_unit`` (m or mm) and ``u_unit`` (kV or V) say how x and u are given, unless a
+    column names its unit (``t_s``, ``t_ms``, ``u_kV``, ``u_V``, ``x_m``, ``x_mm``, as `dea export` writes)."""
     if x_unit not in X_UNITS:
         raise DataError(f"--x-unit {x_unit!r}: allowed are {', '.join(X_UNITS)}")
     if u_unit not in U_UNITS:
@@ -113,16 +115,22 @@ def experiments_from_csv(
     names = [a.name for a in case.axes]
     cols = {n: ("u", "x") if len(names) == 1 else (f"u_{n}", f"x_{n}") for n in names}
     need = ["t", *(c for pair in cols.values() for c in pair)]
-    header, data = read_csv_columns(path, need)
-    absent = [c for c in need if c not in header]
+    header = read_csv_header(path)
+    units = {"t": TIME_UNITS, **{c: U_UNITS if c.startswith("u") else X_UNITS for c in need[1:]}}
+    given = {"t": 1.0, **{c: (U_UNITS[u_unit] if c.startswith("u") else X_UNITS[x_unit]) for c in need[1:]}}
+    found = {c: unit_column(header, c, units[c]) for c in need}
+    absent = [c for c, f in found.items() if f is None]
     if absent:
         raise DataError(
-            f"{path}: missing column(s) {', '.join(absent)}; needs {', '.join(need)} (t in s, u in kV, x in --x-unit)"
+            f"{path}: missing column(s) {', '.join(absent)}; needs {', '.join(need)} (t in s, u in kV, x in "
+            "--x-unit; or with the unit in the name, as dea export writes them: t_s, u_kV, x_m, x_mm, u_V)"
         )
+    header, data = read_csv_columns(path, [found[c][0] for c in need])  # type: ignore[index]
+    data = data * np.array([f[1] if f[1] is not None else given[c] for c, f in found.items()])  # type: ignore[union-attr]
     t = data[:, 0]
     out: dict[str, list[Record]] = {}
     for i, n in enumerate(names):
-        u, x = data[:, 1 + 2 * i] * U_UNITS[u_unit], data[:, 2 + 2 * i] * X_UNITS[x_unit]
+        u, x = data[:, 1 + 2 * i], data[:, 2 + 2 * i]
         _check_record(str(path), t, u, x, case.rig.Ts)
         _check_plausible(f"{path} (axis {n})", u, x, case.axes[i].voltage_limit_kv, case.rig.sensor.range_m)
         out[n] = [Record(f"{path.stem}", u, x, case.rig.Ts, role, "csv")]
@@ -135,6 +143,8 @@ def experiments_from_files(
     """Records of many run files (.h5) and CSV files, per axis."""
     out: dict[str, list[Record]] = {a.name: [] for a in case.axes}
     for p in paths:
+        if p.is_dir():
+            raise DataError(f"{p}: is a directory; give the run files (.h5) or CSV files in it (--data each)")
         if p.suffix.lower() == ".csv":
             got = experiments_from_csv(p, case, x_unit, role or "fit", u_unit)
         else:

@@ -11,7 +11,16 @@ from ..errors import DataError
 from ..limits import MAX_RECORD_SAMPLES
 from ..results import Run, Segment
 
-__all__ = ["export_csv", "read_csv_columns", "read_trajectory_csv", "segment_columns"]
+__all__ = [
+    "TIME_UNITS",
+    "check_increasing",
+    "export_csv",
+    "read_csv_columns",
+    "read_csv_header",
+    "read_trajectory_csv",
+    "segment_columns",
+    "unit_column",
+]
 
 
 def segment_columns(seg: Segment, channels: list[str]) -> tuple[list[str], np.ndarray]:
@@ -50,25 +59,67 @@ def export_csv(run: Run, out_dir: Path) -> list[Path]:
     return written
 
 
-def read_trajectory_csv(path: Path, *, x_unit: str = "m") -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Read a CSV with a header: column ``t`` (s) and one or more displacement columns.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+"""Units a time column may name in its header (``t_s``, ``t_ms``), in s."""
 
-    Returns ``(t, values (N, columns), names)`` with values converted to m from ``x_unit`` (m or mm).
+
+def unit_column(header: list[str], name: str, units: dict[str, float]) -> tuple[str, float | None] | None:
+    """The column of quantity ``name`` in ``header``: ``name`` itself (unit: the caller's option; scale None) or
+    ``name_<unit>`` for a unit of ``units`` (as `dea export` writes them: ``t_s``, ``u_kV``, ``x_m``), with the
+    factor to the base unit; None when there is neither."""
+    if name in header:
+        return name, None
+    for unit, scale in units.items():
+        if f"{name}_{unit}" in header:
+            return f"{name}_{unit}", scale
+    return None
+
+
+def check_increasing(where: str, t: np.ndarray) -> None:
+    """Refuse sample times that do not increase, naming the first row (data rows counted from 1)."""
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.argmax(dt <= 0))
+        how = "decreases" if dt[i] < 0 else "repeats"
+        raise DataError(f"{where}: t {how} at row {i + 2} ({t[i]:.9g} s, then {t[i + 1]:.9g} s); t must increase")
+
+
+def read_trajectory_csv(
+    path: Path, *, x_unit: str = "m", Ts: float | None = None
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Read a CSV with a header: column ``t`` (s; or ``t_s`` / ``t_ms``) and one or more displacement columns.
+
+    Returns ``(t, values (N, columns), names)`` with t in s and values converted to m from ``x_unit`` (m or mm).
+    With ``Ts``, a ``t`` column that steps by 1000 Ts (milliseconds given as seconds) is refused.
     """
     scale = {"m": 1.0, "mm": 1e-3}.get(x_unit)
     if scale is None:
         raise DataError(f"x unit {x_unit!r}: allowed are m, mm")
     header, data = read_csv_columns(path, None, min_rows=2)
-    if "t" not in header or len(header) < 2:
+    found = unit_column(header, "t", TIME_UNITS)
+    if found is None or len(header) < 2:
         raise DataError(f"{path}: header must name a column 't' (s) and at least one displacement column")
     if not np.all(np.isfinite(data)):
         raise DataError(f"{path}: every row needs {len(header)} finite numbers")
-    ti = header.index("t")
-    t = data[:, ti]
-    if np.any(np.diff(t) <= 0):
-        raise DataError(f"{path}: column t must increase strictly")
+    ti = header.index(found[0])
+    t = data[:, ti] * (found[1] or 1.0)
+    check_increasing(str(path), t)
+    if Ts is not None and found[1] is None and abs(np.median(np.diff(t)) / Ts - 1000) < 1:
+        raise DataError(
+            f"{path}: t steps by {np.median(np.diff(t)):g} s, 1000 samples of Ts = {Ts:g} s: t looks like "
+            "milliseconds; name the column t_ms if it is (or t_s if it is seconds after all)"
+        )
     others = [j for j in range(len(header)) if j != ti]
     return t, data[:, others] * scale, [header[j] for j in others]
+
+
+def read_csv_header(path: Path) -> list[str]:
+    """The column names of a CSV file's header row (a byte-order mark skipped); DataError if it cannot be read."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            return [h.strip() for h in next(csv.reader(fh), [])]
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise DataError(f"{path}: cannot read as CSV text ({e})") from None
 
 
 def read_csv_columns(path: Path, columns: list[str] | None, *, min_rows: int = 1) -> tuple[list[str], np.ndarray]:
@@ -77,7 +128,7 @@ def read_csv_columns(path: Path, columns: list[str] | None, *, min_rows: int = 1
     table (not UTF-8 text, a short row, a value that is not a number, over 10 million rows) is one DataError
     naming the file and the line."""
     try:
-        with open(path, newline="", encoding="utf-8") as fh:
+        with open(path, newline="", encoding="utf-8-sig") as fh:  # a byte-order mark before the header is skipped
             reader = csv.reader(fh)
             header = [h.strip() for h in next(reader, [])]
             idx = list(range(len(header))) if columns is None else [header.index(c) for c in columns if c in header]

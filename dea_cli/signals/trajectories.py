@@ -16,7 +16,7 @@ import numpy as np
 from ..registry import Registry
 from . import excitation as signals
 
-__all__ = ["ONE_AXIS", "TRAJECTORIES", "TWO_AXES", "TrajectorySpec", "lead_in", "trajectory"]
+__all__ = ["LEAD_IN_S", "ONE_AXIS", "TRAJECTORIES", "TWO_AXES", "TrajectorySpec", "lead_in", "trajectory"]
 
 Builder = Callable[[np.ndarray, np.ndarray, np.ndarray, float, np.ndarray], np.ndarray]
 
@@ -107,7 +107,11 @@ ONE_AXIS = tuple(s.name for s in TRAJECTORIES if s.axes == 1)
 TWO_AXES = tuple(s.name for s in TRAJECTORIES if s.axes == 2)
 
 
-def lead_in(x_r: np.ndarray, Ts: float, seconds: float = 2.0) -> tuple[np.ndarray, int]:
+LEAD_IN_S = 2.0
+"""Seconds of the lead-in from rest before a trajectory (at most: see :func:`lead_in`)."""
+
+
+def lead_in(x_r: np.ndarray, Ts: float, seconds: float = LEAD_IN_S) -> tuple[np.ndarray, int]:
     """Prepend a lead-in from rest to the trajectory; returns (reference, lead-in samples).
 
     The lead-in is the quintic from rest (x, v, a = 0) to the trajectory's first position, velocity and acceleration

@@ -22,7 +22,7 @@ from ..rig import SafeRig, open_rig
 from ..signals.excitation import tabulated
 from ..signals.metrics import chattering, tracking_errors
 from ..signals.reference import Reference
-from ..signals.trajectories import TRAJECTORIES, lead_in, trajectory
+from ..signals.trajectories import LEAD_IN_S, TRAJECTORIES, lead_in, trajectory
 from .characterize import rig_attrs, run_attrs, run_segments
 from .control import open_loop_plan, open_loop_range
 from .controllers import control_section as _section
@@ -70,10 +70,13 @@ def build_reference(
     c = _section(case)
     Ts = case.rig.Ts
     if traj.lower().endswith(".csv"):
-        t, values, _ = read_trajectory_csv(Path(traj), x_unit=x_unit)
+        t, values, _ = read_trajectory_csv(Path(traj), x_unit=x_unit, Ts=Ts)
         if values.shape[1] != len(case.axes):
             raise DeaError(f"{traj}: {values.shape[1]} displacement columns for {len(case.axes)} axes")
-        check_samples((t[-1] - t[0]) / Ts, f"{traj}: t from {t[0]:g} to {t[-1]:g} s at Ts = {Ts:g} s")
+        check_samples(
+            (t[-1] - t[0]) / Ts + 1 + LEAD_IN_S / Ts,
+            f"{traj}: t from {t[0]:g} to {t[-1]:g} s at Ts = {Ts:g} s, after a {LEAD_IN_S:g} s lead-in",
+        )
         ts = np.arange(int(round((t[-1] - t[0]) / Ts)) + 1) * Ts + t[0]
         x_r = tabulated(ts, t, values).reshape(len(ts), -1)
         period = 0
