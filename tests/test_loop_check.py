@@ -138,12 +138,13 @@ def test_the_observer_bandwidth_is_half_the_highest_that_settles_and_the_simulat
 
 
 def test_control_warns_before_arming_naming_a_gain_set_that_settles_or_saying_none_does() -> None:
-    """The conical DEA's retuned set rings with the `paper` profile's 1 ms lag and Table III settles there; on
-    the 2-DOF DEA's lab profile no EERLSMC set settles on axis X. `--analyze` runs the check for every controller
-    of the registry."""
+    """The conical DEA's retuned set rings with the `paper` profile's sensor lag (about 1 ms) and Table III
+    settles there; on the 2-DOF DEA's lab profile no EERLSMC set settles on axis X. `--analyze` runs the check for
+    every controller of the registry."""
     conical = load_case(case="conical", overrides=["plant.profile=paper"])
+    lag_ms = 1e3 * conical.plant.paper["x"].sensor_lag_s
     (w,) = [w for w in gain_warnings(conical, ["eerlsmc:retuned"]) if "sampled loop" in w]
-    assert "rings with the rig's 1 ms sensor lag" in w and "eerlsmc:table_iii settles there" in w
+    assert f"rings with the rig's {lag_ms:.3g} ms sensor lag" in w and "eerlsmc:table_iii settles there" in w
     assert "plant.paper.x.sensor_lag_s" in w
     two = load_case(case="2dof", overrides=["plant.profile=lab"])
     (w,) = [w for w in gain_warnings(two, ["eerlsmc:table_iii"]) if "sampled loop" in w]
