@@ -248,3 +248,29 @@ def test_the_targets_parser_never_fails_and_never_applies_a_bad_packet(packets: 
 
 
 _CONICAL = load_case(case="conical")
+
+
+def test_a_second_host_cannot_arm_while_a_session_is_active() -> None:
+    """Host A arms and commands; host B's ARM is refused, naming A, and A's session goes on; after A's STOP,
+    B may arm."""
+    from dea_cli.errors import BackendError
+    from dea_cli.rig.udp import UdpRig
+
+    case = load_case(case="conical")
+    with serving("--watchdog-samples", "10000") as (port, _):
+        a, b = UdpRig(case, "127.0.0.1", port), UdpRig(case, "127.0.0.1", port)
+        try:
+            a.arm()
+            a.make_step(np.array([2.0]))
+            with pytest.raises(BackendError, match=r"refused to arm: in session with 127\.0\.0\.1:\d+"):
+                b.arm()
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as c:  # a third host's command: not applied
+                c.sendto(P.pack(P.COMMAND, 10**6, np.array([4.0])), ("127.0.0.1", port))
+            a.make_step(np.array([2.5]))  # A is not displaced: its command is the one applied
+            st = stats(port)
+            assert st["rejected_other_host"] >= 2 and st["u_kv"] == [2.5], st
+            a.safe_stop()
+            b.arm()  # A released the target
+        finally:
+            a.close()
+            b.close()

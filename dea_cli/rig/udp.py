@@ -56,7 +56,7 @@ class UdpRig(Rig):
             raise BackendError(f"udp target {self.target[0]}:{self.target[1]}: {e.strerror or e}") from None
         return self.seq
 
-    def _await(self, seq: int, timeout: float) -> P.Packet | None:
+    def _await(self, seq: int, timeout: float, arming: bool = False) -> P.Packet | None:
         end = time.perf_counter() + timeout
         while (left := end - time.perf_counter()) > 0:
             self.sock.settimeout(left)
@@ -71,6 +71,12 @@ class UdpRig(Rig):
             except P.ProtocolError as e:
                 self.rejected[e.kind] = self.rejected.get(e.kind, 0) + 1
                 continue
+            if arming and p.type == P.REFUSED and p.seq == seq:
+                why = p.stats or {}
+                raise BackendError(
+                    f"udp target {self.target[0]}:{self.target[1]} refused to arm: {why.get('reason', '?')} with "
+                    f"{why.get('host', 'another host')}; wait for that run to end, or stop it"
+                )
             if p.type == P.READING and p.flags & P.FLAG_REFUSED:
                 raise BackendError(
                     "the udp target refused a command (not finite, or outside its channel limits) and holds 0 kV "
@@ -87,7 +93,7 @@ class UdpRig(Rig):
 
     def arm(self) -> Reading:
         for _ in range(5):
-            p = self._await(self._send(P.ARM), 0.2)
+            p = self._await(self._send(P.ARM), 0.2, arming=True)
             if p is not None:
                 self.consecutive = 0
                 self._last = self._reading(p)

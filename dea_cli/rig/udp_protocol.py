@@ -16,14 +16,28 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "ARM", "COMMAND", "FLAG_REFUSED", "FLAG_WATCHDOG", "MAGIC", "READING", "STATS", "STATS_REPLY", "STOP", "VERSION",
-    "Packet", "ProtocolError", "pack", "pack_reading", "parse",
+    "ARM",
+    "COMMAND",
+    "FLAG_REFUSED",
+    "FLAG_WATCHDOG",
+    "MAGIC",
+    "READING",
+    "REFUSED",
+    "STATS",
+    "STATS_REPLY",
+    "STOP",
+    "VERSION",
+    "Packet",
+    "ProtocolError",
+    "pack",
+    "pack_reading",
+    "parse",
 ]  # fmt: skip
 
 MAGIC = b"DEAU"
 VERSION = 1
 ARM, COMMAND, STOP, STATS = 1, 2, 3, 4  # host -> target
-READING, STATS_REPLY = 16, 17  # target -> host
+READING, STATS_REPLY, REFUSED = 16, 17, 18  # target -> host (REFUSED: an ARM refused, with the reason)
 FLAG_WATCHDOG = 1  # the target's watchdog has set the outputs to 0 kV (no valid command for N samples)
 FLAG_REFUSED = 4  # the target refused a command (not finite, or outside [0, limit]): 0 kV until the next ARM
 _HEADER = struct.Struct("<4sHHIH")
@@ -60,8 +74,9 @@ def _frame(kind: int, seq: int, n: int, body: bytes) -> bytes:
 
 
 def pack(kind: int, seq: int, values: np.ndarray | None = None, stats: dict[str, Any] | None = None) -> bytes:
-    """A host packet (ARM, COMMAND, STOP with n voltages in kV; STATS with none), or a STATS_REPLY (``stats``)."""
-    if kind == STATS_REPLY:
+    """A host packet (ARM, COMMAND, STOP with n voltages in kV; STATS with none), or a STATS_REPLY or REFUSED
+    (``stats``: its JSON body)."""
+    if kind in (STATS_REPLY, REFUSED):
         body = json.dumps(stats or {}).encode()
         return _frame(kind, seq, len(body), body)
     v = np.zeros(0) if values is None else np.asarray(values, dtype="<f8").ravel()
@@ -100,8 +115,12 @@ def parse(data: bytes) -> Packet:
         xu = np.frombuffer(body[_READING_HEAD.size :], dtype="<f8").reshape(n, 2)
         ok = np.array([bool(mask >> i & 1) for i in range(n)])
         return Packet(kind, seq, xu[:, 1].copy(), xu[:, 0].copy(), ok, sample, flags)
-    if kind == STATS_REPLY:
+    if kind in (STATS_REPLY, REFUSED):
         if len(body) != n:
             raise ProtocolError("malformed", "a stats reply's length does not match its body")
-        return Packet(kind, seq, np.zeros(0), stats=json.loads(body.decode()))
+        try:
+            stats = json.loads(body.decode())
+        except (UnicodeDecodeError, ValueError) as e:
+            raise ProtocolError("malformed", f"a JSON body that does not parse ({e})") from None
+        return Packet(kind, seq, np.zeros(0), stats=stats if isinstance(stats, dict) else {"value": stats})
     raise ProtocolError("malformed", f"unknown packet type {kind}")

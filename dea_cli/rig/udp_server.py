@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import heapq
+import math
 import socket
 import time
 from collections import Counter
@@ -52,6 +53,10 @@ def _bound(host: str, port: int) -> socket.socket:
     return sock
 
 
+SESSION_IDLE_S = 1.0
+"""A host heard from within this long (and not STOPped) holds the target: another host's ARM is refused."""
+
+
 class RigServer:
     """``serve()`` the simulated rig of ``case`` on ``host:port`` (port 0: any free one, see :attr:`port`)."""
 
@@ -86,6 +91,8 @@ class RigServer:
         self.pending: np.ndarray | None = None
         self.misses = 0
         self.refused = False  # a command was refused: 0 kV until the next ARM
+        self.heard = -math.inf  # when the peer's last packet came (its session is open while recent)
+        self.released = True  # the peer sent STOP (or none armed yet): another host may ARM
         self._out: list[tuple[float, int, bytes]] = []  # delayed packets: (due, order, data)
 
     @property
@@ -136,8 +143,18 @@ class RigServer:
         if self.loss and self.rng.random() < self.loss:
             self.stats["dropped_injected"] += 1
             return
+        if addr != self.peer and self._in_session(now):  # another host: never displaces the one in session
+            self.stats["rejected_other_host"] += 1
+            if p.type == P.ARM:
+                reason = {"reason": "in session", "host": f"{self.peer[0]}:{self.peer[1]}"}
+                with contextlib.suppress(OSError):
+                    self.sock.sendto(P.pack(P.REFUSED, p.seq, stats=reason), addr)
+            return
         if p.seq <= self.last_seq and p.type != P.ARM:
             self.stats["rejected_replay"] += 1
+            return
+        if p.type == P.COMMAND and (addr != self.peer or self.released):  # only in the session an ARM opened
+            self.stats["rejected_not_armed"] += 1
             return
         if p.type == P.COMMAND and self.refused:
             self.stats["rejected_after_refusal"] += 1
@@ -148,19 +165,24 @@ class RigServer:
             return
         self._accept(p, addr, now)
 
+    def _in_session(self, now: float) -> bool:
+        """A host armed and has not sent STOP, and was heard within ``SESSION_IDLE_S``."""
+        return self.peer is not None and not self.released and now - self.heard < SESSION_IDLE_S
+
     def _within_limits(self, u_kv: np.ndarray) -> bool:
         """Every value finite and within [0, limit] of its channel."""
         return bool(np.all(np.isfinite(u_kv)) and np.all((u_kv >= 0.0) & (u_kv <= self.limits)))
 
     def _accept(self, p: P.Packet, addr: Any, now: float) -> None:
         self.stats["received"] += 1
-        self.last_seq, self.applied_seq, self.peer = p.seq, p.seq, addr
+        self.last_seq, self.applied_seq, self.peer, self.heard = p.seq, p.seq, addr, now
         if p.type == P.ARM:
             r = self.rig.arm()
             self.armed, self.cmd[:], self.pending, self.misses, self.refused = True, 0.0, None, 0, False
+            self.released = False
             self._send(P.pack_reading(p.seq, self.sample, r.x, r.u, r.in_range), now)
         elif p.type == P.STOP:
-            self.cmd[:], self.pending = 0.0, None
+            self.cmd[:], self.pending, self.released = 0.0, None, True
         else:
             self.pending = p.values
 
