@@ -19,8 +19,9 @@ beside the values in the configs.
 Objective (a fast proxy of the identification): the records `dea identify` fits, recorded on the candidate
 plant; eq. (4) refined by least squares from the config's model (the pipeline's own refinement); Table II
 e_rms of that fit, the open loop of `dea control` and the paper's law (tuned on that refined model as the
-quick reproduction tunes it: gains and velocity estimate, checked on the candidate) in closed loop (Tables
-IV / V), as squared log-ratios to the paper's over their target band's half-width; for the conical DEA also
+full reproduction tunes it: gains and velocity estimate, checked on the candidate) in closed loop (Tables
+IV / V; with the quick reproduction's tuning instead, the DEA-MES law came out at 1.0-1.2x where the full
+reproduction measured 2.2-3.2x), as squared log-ratios to the paper's over their target band's half-width; for the conical DEA also
 the sweep's resonances against Fig. 6B. The open and closed loop weigh more than Table II, which also measures
 the authors' optimizer.
 
@@ -179,7 +180,7 @@ def tuned_law(case: CaseConfig, model: CaseConfig, quick: bool) -> CaseConfig:
 
 def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[float] | None]:
     """Table II cells of eq. (4) refined from the config's model, open-loop and paper's-law cells (the EERLSMC
-    tuned on that refined model as the quick reproduction tunes it), and the sweep's resonances."""
+    tuned on that refined model as the full reproduction tunes it), and the sweep's resonances."""
     plans = [p for p in identify_plans(case) if p.attrs.get("role") == "fit"]
     exps = experiments_from_run(E.record(case, "identify", plans), case)
     cells: list[CalibrationCell] = []
@@ -192,7 +193,7 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         t2 = {float(r.frequency_hz): prediction_errors(r.x, pr[0])[1] for r, pr in zip(recs, preds)}
         cells += identified_cells(case.axis_key(a), t2)
         data["axes"][i].update(model=model_section(space.model(fit.free_values)), beyond_eq4=None)
-    refined = tuned_law(case, CaseConfig.model_validate(data), quick=True)
+    refined = tuned_law(case, CaseConfig.model_validate(data), quick=False)
     cells += calibration_cells(None, run_control(case, controllers=["eerlsmc"], model=refined).rows)
     res = None
     if sweep:
