@@ -49,8 +49,8 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
     for attempt in range(2):
         out = tmp_path / f"run{attempt}"
         out.mkdir()
-        with serving() as (port, _):
-            res = _track(port, out)
+        with serving() as (port, _):  # the loss policy off: this test judges a loaded host by its gaps
+            res = _track(port, out, "--set", "rig.udp.max_lost_fraction=1")
             assert res.returncode == 0, res.stdout + res.stderr
             served = stats(port)
         seg = read_run(next(out.glob("*.h5"))).segments[0]
@@ -69,18 +69,36 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
     assert abs(e_udp - e_local) < 3 * noise, (e_udp, e_local, gaps)
 
 
-def test_one_percent_loss_is_survived_and_counted(tmp_path: Path) -> None:
+def test_one_percent_loss_is_survived_counted_and_reported(tmp_path: Path) -> None:
+    """1% injected each way (about 2% of the round trips) with rig.udp.max_lost_fraction at 5%: the run ends,
+    the numbers are in the run file and printed, with a warning (above rig.udp.warn_lost_fraction)."""
     with serving("--loss", "0.01", "--seed", "3") as (port, _):
-        res = _track(port, tmp_path)
+        res = _track(port, tmp_path, "--set", "rig.udp.max_lost_fraction=0.05")
         assert res.returncode == 0, res.stdout + res.stderr
         served = stats(port)
-    seg = read_run(next(tmp_path.glob("*.h5"))).segments[0]
+    run = read_run(next(tmp_path.glob("*.h5")))
+    seg = run.segments[0]
     lost = int(np.max(seg["udp_lost"]))
     assert lost > 0 and served["dropped_injected"] > 0  # about 2% of 4000 round trips: a command or a reading
+    assert run.attrs["backend_udp_lost"] == lost and run.attrs["backend_udp_commands"] == seg.n
+    out = " ".join((res.stdout + res.stderr).split())
+    assert f"udp link: {seg.n} commands; readings lost {lost}" in out and "warning" in out, out
     gaps = int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1))  # the injected losses and the host's late samples
     if gaps > served["dropped_injected"] + MAX_GAPS:  # as above: a host that cannot keep 1 kHz cannot be judged
         pytest.skip(f"{gaps} gaps in the target's sample counter for {served['dropped_injected']} injected losses")
     assert np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2)) < 20e-6
+
+
+def test_a_degraded_link_stops_the_run_with_its_numbers(tmp_path: Path) -> None:
+    """30% injected loss: more than 1% of the last 1000 readings lost (rig.udp.max_lost_fraction) stops the run
+    at 0 kV with exit 2 and the numbers, not a green run of 49 s for 22."""
+    with serving("--loss", "0.3", "--seed", "2") as (port, _):
+        res = _track(port, tmp_path)
+    out = " ".join((res.stdout + res.stderr).split())
+    assert res.returncode == 2 and "11 of the last" in out and "rig.udp.max_lost_fraction = 0.01" in out, out
+    run = read_run(next(tmp_path.glob("*.h5")))
+    assert run.attrs["status"] == "aborted" and run.attrs["voltage_at_stop_kv"] == [0.0]
+    assert run.attrs["backend_udp_lost"] == 11
 
 
 def test_readings_lost_in_a_row_stop_the_run_safely(tmp_path: Path) -> None:

@@ -31,7 +31,8 @@ from .common import (
     save_figures,
 )
 from .console import ProgressBar, console
-from .tables import realtime_line, sinusoid_table, sweep_table
+from .identify_report import say_run_file
+from .tables import sinusoid_table, sweep_table
 
 
 def _report(run: Run, path: Path, plot: bool, fmt: str, dpi: float) -> None:
@@ -42,9 +43,7 @@ def _report(run: Run, path: Path, plot: bool, fmt: str, dpi: float) -> None:
         console.print(sweep_table(sweep_summary(run), f"{name}: frequency sweep, eq. (31)"))
     else:
         console.print(sinusoid_table(sinusoid_summary(run), f"{name}: sinusoidal voltages, eq. (32)"))
-    console.print(f"run file: {path}")
-    if line := realtime_line(run):
-        console.print(line)
+    say_run_file(path, run)
     if plot:
         save_figures(run.plot(), path, fmt, dpi)
 

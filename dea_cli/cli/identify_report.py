@@ -6,10 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from rich.markup import escape
+
 from ..identify.structure import mode_summary
 from .common import write_new
 from .console import console, err_console
-from .tables import floor_line, identify_tables, realtime_line
+from .tables import floor_line, identify_tables, link_lines, realtime_line
 
 __all__ = ["report_identify", "say_run_file"]
 
@@ -88,3 +90,8 @@ def say_run_file(path: Path, run: Any, more: str = "") -> None:
     console.print(f"run file: {path}{more}")
     if line := realtime_line(run):
         console.print(line)
+    line, warning = link_lines(run)
+    if line:
+        console.print(line, soft_wrap=True)
+    if warning:
+        err_console.print(f"[yellow]warning[/yellow]: {escape(warning)}", soft_wrap=True)

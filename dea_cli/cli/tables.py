@@ -380,6 +380,23 @@ def runs_table(runs: list[Run]) -> Table:
     return t
 
 
+def link_lines(run: Run) -> tuple[str, str]:
+    """A network backend's account of the run (commands, readings lost or late, watchdog trips) and a warning
+    when more were lost or late than ``rig.udp.warn_lost_fraction``; empty for a backend that keeps none."""
+    a = run.attrs
+    if "backend_udp_commands" not in a:
+        return "", ""
+    n, lost, late = int(a["backend_udp_commands"]), int(a["backend_udp_lost"]), int(a["backend_udp_late"])
+    trips = int(a.get("backend_udp_watchdog_trips", 0))
+    share = (lost + late) / n if n else 0.0
+    line = (
+        f"udp link: {n} commands; readings lost {lost}, late {late} ({100 * share:.3f}%); target watchdog trips {trips}"
+    )
+    warn = float(a.get("backend_udp_warn_lost_fraction", 0.001))
+    warning = f"{100 * share:.3f}% of the readings were lost or late (rig.udp.warn_lost_fraction = {warn:g})"
+    return line, warning if share > warn or trips else ""
+
+
 def realtime_line(run: Run) -> str:
     """The pacing of a --realtime run over all its segments (empty for a run recorded without it)."""
     from ..rig.pacing import lateness_summary

@@ -118,6 +118,12 @@ class UdpLink(Strict):
     port: int = Field(47800, ge=1, le=65535, description="the target's UDP port")
     timeout_samples: float = Field(3.0, gt=0, le=1000, description="wait this many samples for a reading")
     max_lost: int = Field(10, ge=1, le=100000, description="stop safely after this many readings lost in a row")
+    max_lost_fraction: float = Field(
+        0.01, gt=0, le=1, description="stop safely when more of the last 1000 readings were lost or late"
+    )
+    warn_lost_fraction: float = Field(
+        0.001, gt=0, le=1, description="warn at the end of a run when more of its readings were lost or late"
+    )
 
 
 class RigSection(Strict):

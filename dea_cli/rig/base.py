@@ -137,6 +137,11 @@ class Rig(ABC):
         """Facts recorded in the run file (model numbers, serials, plant profile)."""
         return {}
 
+    def health(self) -> dict[str, float | int]:
+        """What the backend counted over the run (readings lost or late, a target's watchdog trips), recorded in
+        the run file when it ends (prefixed ``backend_``)."""
+        return {}
+
     def close(self) -> None:
         self.safe_stop()
 
@@ -165,3 +170,6 @@ class RigWrapper(Rig):
 
     def info(self) -> dict[str, str | float | int]:
         return self.backend.info()
+
+    def health(self) -> dict[str, float | int]:
+        return self.backend.health()

@@ -150,13 +150,14 @@ class SafeRig(RigWrapper):
             raise err
         return b
 
-    def tally(self) -> dict[str, int | list[int] | list[float]]:
+    def tally(self) -> dict[str, float | int | list[int] | list[float]]:
         """What a run records of how its rig ended: samples played, clamped ones per channel, the voltage at the
-        stop."""
+        stop, and what the backend counted (:meth:`Rig.health`)."""
         return {
             "played_samples": self.played,
             "clamped_samples": self.clamped.tolist(),
             "voltage_at_stop_kv": self.last_sent.tolist(),
+            **{f"backend_{k}": v for k, v in self.backend.health().items()},
         }
 
     def _count_played(self, safe: np.ndarray, requested: np.ndarray, rows: int) -> None:

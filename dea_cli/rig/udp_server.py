@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import gc
 import heapq
 import math
 import socket
@@ -53,6 +54,9 @@ def _bound(host: str, port: int) -> socket.socket:
     return sock
 
 
+SPIN_S = 0.0003
+"""The target spins on the clock for this last stretch of each sample and sleeps before it (spinning the whole
+sample took a core from the host's loop on a 2-core machine)."""
 SESSION_IDLE_S = 1.0
 """A host heard from within this long (and not STOPped) holds the target: another host's ARM is refused."""
 
@@ -217,20 +221,27 @@ class RigServer:
         """What the target counted, and the voltage it applies now (kV)."""
         return {**self.stats, "sample": self.sample, "misses": self.misses, "u_kv": self.cmd.tolist()}
 
-    def serve(self, seconds: float | None = None) -> dict[str, Any]:
-        """Tick at Ts on the monotonic clock (sleep, then spin the last 2 ms) for ``seconds`` (None: until Ctrl-C);
-        returns the counters."""
+    def serve(self, seconds: float | None = None, spin_s: float = SPIN_S) -> dict[str, Any]:
+        """Tick at Ts on the monotonic clock (sleep, then spin the last ``spin_s``) for ``seconds`` (None: until
+        Ctrl-C), with the garbage collector off (what is alive now frozen out of it); returns the counters."""
         t0 = time.perf_counter_ns()
         k = 0
+        gc.collect()
+        gc.freeze()
+        was_on = gc.isenabled()
+        gc.disable()
         try:
             while seconds is None or k * self.Ts < seconds:
                 k += 1
-                self.tick(wait_until(t0 + round(k * self.Ts * 1e9), 2_000_000) * 1e-9)
+                self.tick(wait_until(t0 + round(k * self.Ts * 1e9), round(spin_s * 1e9)) * 1e-9)
         except KeyboardInterrupt:
             pass
         finally:
             self.cmd[:] = 0.0
             self.rig.safe_stop()
+            gc.unfreeze()
+            if was_on:
+                gc.enable()
         return self.counters()
 
     def close(self) -> None:
