@@ -460,3 +460,15 @@ def test_two_dea_identify_commands_share_a_postgresql_study(postgresql: str, dat
     refined = [float(r.groups["identify/x"].attrs["refined_loss"]) for r in runs]
     assert study.user_attrs["refined_loss"] == pytest.approx(min(refined))
     assert study.best_value == pytest.approx(min(refined))  # the dashboard's best is the refined result
+
+
+def test_sqlite_url_arguments_are_refused_and_the_file_left_alone(tmp_path: Path) -> None:
+    import sqlite3
+
+    db = tmp_path / "ro.db"
+    sqlite3.connect(db).close()
+    before = db.read_bytes()
+    url = f"sqlite:///{db}?mode=ro"
+    res = CliRunner().invoke(app, ["identify", "--case", "planar", "--storage", url, "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "SQLite URL arguments (mode) are not used" in " ".join(res.output.split())
+    assert "SAWarning" not in res.output and db.read_bytes() == before and not (tmp_path / "o").exists()

@@ -180,6 +180,11 @@ def _open_database(url: str) -> Any:
         raise DeaError(f"{where}: not a database URL ({mask_secrets_of(str(e), url)}); {STORAGE_FORMS}") from None
     backend = u.get_backend_name()
     if backend == "sqlite":
+        if u.query:  # SQLite takes no URL arguments without uri=true, and a study database must be written to
+            raise DeaError(
+                f"{where}: SQLite URL arguments ({', '.join(sorted(u.query))}) are not used for a study database, "
+                "which is written to; give the file alone (sqlite:///PATH)"
+            )
         return _open_sqlite(url, u.database, where)
     arg = _CONNECT_TIMEOUT_ARG.get(driver)
     connect = {arg: CONNECT_TIMEOUT_S} if arg and arg not in u.query else {}
