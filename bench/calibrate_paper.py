@@ -21,9 +21,9 @@ plant; eq. (4) refined by least squares from the config's model (the pipeline's 
 e_rms of that fit, the open loop of `dea control` and the paper's law (tuned on that refined model as the
 full reproduction tunes it: gains and velocity estimate, checked on the candidate) in closed loop (Tables
 IV / V; with the quick reproduction's tuning instead, the DEA-MES law came out at 1.0-1.2x where the full
-reproduction measured 2.2-3.2x), as squared log-ratios to the paper's over their target band's half-width; for the conical DEA also
-the sweep's resonances against Fig. 6B. The open and closed loop weigh more than Table II, which also measures
-the authors' optimizer.
+reproduction measured 2.2-3.2x), as squared log-ratios to the paper's over their target band's half-width; for
+the conical DEA also the sweep's resonances against Fig. 6B. The open and closed loop weigh more than Table II,
+which also measures the authors' optimizer.
 
 Verification (always, for the written or packaged magnitudes): the full `dea identify` (Bayesian search
 and refinement, packaged settings), the paper's law tuned on that model as the full reproduction tunes it,
