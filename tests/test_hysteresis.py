@@ -19,7 +19,7 @@ from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identified_case, identify_axis, identify_plans
 
 TS = 1e-3
-HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: the conical DEA's `paper` profile
+HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: a Bouc-Wen spring of the size of the conical DEA's `paper` profile
 HYST_BOUNDS = "identify.bounds.hysteresis={stiffness: [1, 1e4], yield_m: [1e-5, 1e-2]}"
 
 

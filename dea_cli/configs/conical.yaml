@@ -84,7 +84,7 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 2.83e+06
       second_mode: {frequency_hz: 3.0, damping_ratio: 0.05, mass_ratio: 0.2}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna TPE, 30 trials, seed 0, proxy loss 1.540)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna CMA-ES around the packaged magnitudes, 16 trials, seed 0, proxy loss 1.698)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
@@ -101,11 +101,11 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
   #   m2 0.02-0.5: second mode mass / m: up to half the end effector moving apart
   paper:
     x:
-      hysteresis: {stiffness: 181.9, yield_m: 0.0003194}
+      hysteresis: {stiffness: 231.9, yield_m: 0.0004054}
       extra_units:
-      - {k: 20.67, eta: 972.0}
-      cubic: 9950.0
-      sensor_lag_s: 0.001
-      drift: {gain: 0.06145, time_constant_s: 71.31, voltage_kv: 5.0}
-      second_mode: {frequency_hz: 3.156, damping_ratio: 0.07412, mass_ratio: 0.2226}
+      - {k: 21.51, eta: 794.7}
+      cubic: 770500.0
+      sensor_lag_s: 0.0009747
+      drift: {gain: 0.09985, time_constant_s: 76.14, voltage_kv: 5.0}
+      second_mode: {frequency_hz: 3.023, damping_ratio: 0.1019, mass_ratio: 0.1929}
   # paper profile: end

@@ -84,7 +84,7 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
       cubic: 6.4e+04
       second_mode: {frequency_hz: 30.0, damping_ratio: 0.05, mass_ratio: 0.1}
       sensor_lag_s: 0.0005
-  # paper profile: begin (written by bench/calibrate_paper.py: optuna CMA-ES around the packaged magnitudes, 20 trials, seed 0, proxy loss 2.062)
+  # paper profile: begin (written by bench/calibrate_paper.py: optuna CMA-ES around the packaged magnitudes, 16 trials, seed 0, proxy loss 3.840)
   # effects eq. (4) lacks, sized so this actuator is as far from eq. (4) as the paper's real one (Tables II,
   # IV/V, Fig. 6B); switched on by `--profile paper`; README: 'The paper profile'
   # searched within (relative to p, the stroke and m as bench/calibrate_paper.py's effects() says):
@@ -101,11 +101,11 @@ plant:                      # the simulated rig (backend `sim`); hardware backen
   #   m2 0.02-0.5: second mode mass / m: up to half the end effector moving apart
   paper:
     x:
-      hysteresis: {stiffness: 147.8, yield_m: 8.512e-05}
+      hysteresis: {stiffness: 128.6, yield_m: 0.0001057}
       extra_units:
-      - {k: 36.58, eta: 186.2}
-      cubic: 766800.0
-      sensor_lag_s: 0.0006885
-      drift: {gain: 0.2421, time_constant_s: 119.7, voltage_kv: 5.0}
-      second_mode: {frequency_hz: 17.91, damping_ratio: 0.03229, mass_ratio: 0.05837}
+      - {k: 31.51, eta: 110.0}
+      cubic: 814300.0
+      sensor_lag_s: 0.0007056
+      drift: {gain: 0.2316, time_constant_s: 119.0, voltage_kv: 5.0}
+      second_mode: {frequency_hz: 22.26, damping_ratio: 0.03506, mass_ratio: 0.08585}
   # paper profile: end
