@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import dea_cli as dea
-from dea_cli.io.runfile import RunFileWriter
+from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.model import static_equilibrium
 from dea_cli.signals import lead_in
 

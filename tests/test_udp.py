@@ -5,6 +5,7 @@ malformed, corrupt, replayed and wrong-version packets are rejected and counted.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import socket
@@ -103,7 +104,7 @@ def test_a_degraded_link_stops_the_run_with_its_numbers(tmp_path: Path) -> None:
 
 def test_readings_lost_in_a_row_stop_the_run_safely(tmp_path: Path) -> None:
     with serving("--loss", "0.6", "--seed", "1") as (port, _):
-        res = _track(port, tmp_path, "--set", "rig.udp.max_lost=4")
+        res = _track(port, tmp_path, "--set", "rig.udp.max_lost=4", "--set", "rig.udp.max_lost_fraction=1")
     assert res.returncode == 2 and "readings in a row lost" in res.stderr + res.stdout
     run = read_run(next(tmp_path.glob("*.h5")))
     assert run.attrs["status"] == "aborted" and run.attrs["voltage_at_stop_kv"] == [0.0]
@@ -165,7 +166,12 @@ def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_hold
         s.sendto(P.pack(P.COMMAND, 4, np.array([3.0])), to)  # refused too, until ARM
         time.sleep(0.05)
         st = stats(port)
-        flags = [P.parse(s.recv(65536)).flags for _ in range(100)]  # the readings of the last 100 ms
+        flags = []  # every reading sent so far
+        s.setblocking(False)
+        with contextlib.suppress(BlockingIOError):
+            while True:
+                flags.append(P.parse(s.recv(65536)).flags)
+        s.settimeout(1.0)
         s.sendto(P.pack(P.ARM, 1), to)
         s.sendto(P.pack(P.COMMAND, 2, np.array([-0.5])), to)  # negative: refused
         time.sleep(0.05)

@@ -11,7 +11,8 @@ from rich.markup import escape
 from ..identify.structure import mode_summary
 from .common import write_new
 from .console import console, err_console
-from .tables import floor_line, identify_tables, link_lines, realtime_line
+from .rig_lines import link_lines, realtime_line
+from .tables import floor_line, identify_tables
 
 __all__ = ["report_identify", "say_run_file"]
 
