@@ -124,4 +124,5 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted({*globals(), *_API, *_SUBPACKAGES})
+    """The public names and subpackages (what ``__all__`` lists), not the module's own machinery."""
+    return sorted({*__all__, *_SUBPACKAGES})

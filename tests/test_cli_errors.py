@@ -383,3 +383,15 @@ def test_the_disk_space_refusal_shows_the_digits_that_tell_the_sizes_apart() -> 
 
     assert (_mb(13.1e6, 12.96e6), _mb(12.96e6, 13.1e6)) == ("13.1", "13.0")
     assert (_mb(13.04e6, 13.0e6), _mb(5e6, 20e6)) == ("13.04", "5")
+
+
+def test_plot_again_says_how_to_redraw_and_force_does(runner: CliRunner, tmp_path: Path) -> None:
+    assert runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--out", str(tmp_path)]).exit_code == 0
+    (run,) = tmp_path.glob("*.h5")
+    assert runner.invoke(app, ["plot", str(run)]).exit_code == 0
+    (fig,) = tmp_path.glob("*.png")
+    before = fig.stat().st_mtime_ns
+    assert_error(runner.invoke(app, ["plot", str(run)]), "exists already", "dea plot --force redraws it")
+    assert fig.stat().st_mtime_ns == before
+    assert runner.invoke(app, ["plot", str(run), "--force"]).exit_code == 0
+    assert fig.stat().st_mtime_ns > before

@@ -93,3 +93,4 @@ def test_the_api_is_loaded_on_first_use_and_lists_its_names() -> None:
     for name in dea_cli.__all__:
         assert getattr(dea_cli, name) is not None, name
     assert set(dea_cli.__all__) <= set(dir(dea_cli))
+    assert not {"Any", "TYPE_CHECKING", "import_module", "_API"} & set(dir(dea_cli))  # only what a user calls

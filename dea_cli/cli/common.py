@@ -261,12 +261,15 @@ def _command() -> str:
     return mask_credentials("dea " + shlex.join(sys.argv[1:]))
 
 
-def save_figures(figures: list[Any], path: Path, fmt: str, dpi: float) -> None:
-    """Save a run's figures beside its file (``<stem>[_<label>].<fmt>``, never over a file) and say where."""
+def save_figures(figures: list[Any], path: Path, fmt: str, dpi: float, overwrite: bool = False) -> None:
+    """Save a run's figures beside its file (``<stem>[_<label>].<fmt>``, over a file only with ``overwrite``)
+    and say where."""
     from ..report.figures import save_figures as save
 
     try:
-        for f in save(figures, path.with_suffix(""), fmt=choice("--format", fmt, FORMATS), dpi=dpi):
+        for f in save(
+            figures, path.with_suffix(""), fmt=choice("--format", fmt, FORMATS), dpi=dpi, overwrite=overwrite
+        ):
             console.print(f"figure:   {f}")
     except OSError as e:
         raise DataError(str(e) if isinstance(e, FileExistsError) else f"cannot write a figure: {e}") from None

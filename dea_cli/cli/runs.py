@@ -62,6 +62,7 @@ def plot(
     ] = None,
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
+    force: Annotated[bool, typer.Option("--force", help="redraw over figures that exist already")] = False,
 ) -> None:
     """Draw the figures of any run again (also one recorded with --no-plot): Figs. 6-13 by the run's kind."""
     from ..io.runfile import read_run
@@ -72,7 +73,7 @@ def plot(
         figures = run.plot()
         if not figures:
             console.print(f"{p}: a {run.attrs.get('kind', '?')} run has no figures")
-        save_figures(figures, (out / p.name) if out is not None else p, fmt, dpi)
+        save_figures(figures, (out / p.name) if out is not None else p, fmt, dpi, overwrite=force)
 
 
 @app.command(epilog="Example: dea export runs/sinusoid-mes-….h5 --csv out/")

@@ -49,11 +49,13 @@ def run_figures(run: Run) -> list[Figure]:
     return []
 
 
-def save_figures(figures: Sequence[Figure], stem: Path, *, fmt: str = "png", dpi: float = 110) -> list[Path]:
+def save_figures(
+    figures: Sequence[Figure], stem: Path, *, fmt: str = "png", dpi: float = 110, overwrite: bool = False
+) -> list[Path]:
     """Save each figure as ``<stem>_<label>.<fmt>`` (``<stem>.<fmt>`` for an unlabelled one) and close it."""
     out = []
     for fig in figures:
         label = fig.get_label()
         name = f"{stem.name}_{label}" if label else stem.name
-        out.append(save_figure(fig, stem.parent / f"{name}.{fmt}", dpi=dpi))
+        out.append(save_figure(fig, stem.parent / f"{name}.{fmt}", dpi=dpi, overwrite=overwrite))
     return out

@@ -52,8 +52,11 @@ def envelope(t: np.ndarray, y: np.ndarray, points: int = 2000) -> tuple[np.ndarr
     return t[idx], y[idx]
 
 
-def save_figure(fig: Figure, path: Path, *, fmt: str | None = None, dpi: float = 110, close: bool = True) -> Path:
-    """Write ``fig`` to ``path`` (its suffix replaced by ``fmt`` when given); returns the path written."""
+def save_figure(
+    fig: Figure, path: Path, *, fmt: str | None = None, dpi: float = 110, close: bool = True, overwrite: bool = False
+) -> Path:
+    """Write ``fig`` to ``path`` (its suffix replaced by ``fmt`` when given; an existing file only with
+    ``overwrite``); returns the path written."""
     if fmt is not None:
         path = path.with_suffix(f".{fmt}")
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -62,10 +65,13 @@ def save_figure(fig: Figure, path: Path, *, fmt: str | None = None, dpi: float =
         fmt_ = path.suffix.lstrip(".") or "png"
         # PNG at zlib level 1: 10% larger files, written in half the time (0.75 against 1.32 s for identify's two)
         extra = {"pil_kwargs": {"compress_level": 1}} if fmt_ == "png" else {}
-        with open(path, "xb") as fh:  # exclusive: a figure never overwrites a file
+        with open(path, "wb" if overwrite else "xb") as fh:  # exclusive unless asked: never over a file unasked
             fig.savefig(fh, dpi=dpi, format=fmt_, **extra)
     except FileExistsError:
-        raise FileExistsError(f"{path}: exists already; a figure never overwrites a file") from None
+        raise FileExistsError(
+            f"{path}: exists already; a figure never overwrites a file (dea plot --force redraws it, --out puts "
+            "it elsewhere)"
+        ) from None
     finally:
         if close:
             plt.close(fig)
