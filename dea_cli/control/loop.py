@@ -73,7 +73,6 @@ def run_closed_loop(
                 asked, before, r = None, r, nxt
                 loop.row(k, before, u, nxt.u)
             if not held.pending:
-                rig.safe_stop()
                 seg.attrs.update(segment_timing(seg, rig.Ts))
                 seg.close()
         finally:

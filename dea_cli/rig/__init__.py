@@ -74,9 +74,7 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realti
     backends = available_backends()
     if name not in backends:
         raise BackendError(f"--backend {name!r}: unknown backend; installed: {', '.join(sorted(backends))}")
-    policy = RealtimePolicy(**case.rig.realtime.model_dump()) if realtime else None
-    if policy is not None:
-        policy.check()  # before the backend is made
+    policy = RealtimePolicy(**case.rig.realtime.model_dump()) if realtime else None  # checked before the backend
     factory = _load(name, backends[name])
     try:
         rig = factory(case, seed=seed)

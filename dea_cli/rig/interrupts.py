@@ -30,7 +30,7 @@ class HeldSignals:
 
     def requested(self) -> bool:
         """:attr:`pending` as a call (the ``stop`` of :meth:`Rig.play_block`)."""
-        return bool(self._held)
+        return self.pending
 
     def _hold(self, signum: int, frame: FrameType | None) -> None:
         if not self._held:
@@ -40,6 +40,7 @@ class HeldSignals:
         self._deliver(signum, frame)
 
     def _deliver(self, signum: int, frame: FrameType | None) -> None:
+        """The signal to the handler it would have reached (the default one: with the handlers restored)."""
         handler = self._previous.get(signum, signal.SIG_DFL)
         if callable(handler):
             handler(signum, frame)
@@ -50,7 +51,6 @@ class HeldSignals:
     def _restore(self) -> None:
         for s, h in self._previous.items():
             signal.signal(s, h)
-        self._previous = {}
 
     def __enter__(self) -> HeldSignals:
         if threading.current_thread() is threading.main_thread():
@@ -58,13 +58,7 @@ class HeldSignals:
         return self
 
     def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
-        previous = dict(self._previous)
         self._restore()
-        if self._held:
-            self._previous = previous
-            signum, frame = self._held[0]
-            self._held.clear()
-            try:
-                self._deliver(signum, frame)
-            finally:
-                self._previous = {}
+        held, self._held = self._held[:1], []
+        for signum, frame in held:
+            self._deliver(signum, frame)

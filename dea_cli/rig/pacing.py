@@ -22,7 +22,6 @@ from __future__ import annotations
 import gc
 import os
 import time
-from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,6 +29,7 @@ import numpy as np
 
 from ..errors import ConfigError, SafetyStop
 from .base import Reading, Rig, RigWrapper
+from .recent import RecentCount
 
 __all__ = ["PacedRig", "RealtimePolicy", "lateness_summary", "segment_timing", "wait_until"]
 
@@ -48,11 +48,10 @@ class RealtimePolicy:
     cpu: int | None = None  # the CPU to pin the process to while paced
 
     def __post_init__(self) -> None:
+        """Refuse a priority outside 1-99, and, before anything is made, a CPU this process may not run on
+        (:class:`ConfigError`)."""
         if self.priority is not None and not 1 <= self.priority <= 99:
             raise ValueError(f"priority {self.priority}: allowed are 1-99 (SCHED_FIFO)")
-
-    def check(self) -> None:
-        """Refuse, before anything is made, a CPU this process may not run on (:class:`ConfigError`)."""
         if self.cpu is None or not hasattr(os, "sched_getaffinity"):
             return
         cpus = sorted(os.sched_getaffinity(0))
@@ -117,15 +116,13 @@ class PacedRig(RigWrapper):
     """``backend`` paced in real time (see the module's docstring)."""
 
     def __init__(self, backend: Rig, policy: RealtimePolicy = RealtimePolicy()) -> None:
-        policy.check()
         super().__init__(backend)
         self.policy = policy
         self.extra_units = {**backend.extra_units, **_EXTRA_UNITS}
         self._late_after = policy.late_after_s if policy.late_after_s is not None else backend.Ts / 2
         self._t0 = self._last = 0
         self._k = 0
-        self._recent: deque[bool] = deque()  # late or not, the last `window` samples
-        self._late = 0  # how many of them were late
+        self._late = RecentCount(policy.window)  # late samples among the last `window`
         self._gc_paused = self._gc_was_on = False
         self._sched: tuple[int, int, set[int]] | None = None  # the scheduler, priority, CPUs before arm()
 
@@ -149,8 +146,7 @@ class PacedRig(RigWrapper):
             self._sched = _enter_realtime(self.policy)
         self._t0 = self._last = time.perf_counter_ns()
         self._k = 0
-        self._recent.clear()
-        self._late = 0
+        self._late.clear()
         return self._with(r, 0.0, 0.0, 0.0)
 
     def make_step(self, u_kv: np.ndarray) -> Reading:
@@ -164,24 +160,17 @@ class PacedRig(RigWrapper):
         woke = wait_until(deadline, round(self.policy.spin_s * 1e9))
         self._last = time.perf_counter_ns()
         late = (woke - deadline) * 1e-9
-        self._count(late > self._late_after)
+        self._late.add(late > self._late_after)
         self._check()
         return self._with(r, (woke - self._t0) * 1e-9, compute, late)
-
-    def _count(self, late: bool) -> None:
-        """The sample into the window of the last ``window`` (a running count: no sum over the window per sample)."""
-        self._recent.append(late)
-        self._late += late
-        if len(self._recent) > self.policy.window:
-            self._late -= self._recent.popleft()
 
     def _check(self) -> None:
         """Stop when more than ``max_late_fraction`` of a ``window`` were late among the last ``window`` samples
         (the first samples of a segment count against a whole window's allowance, not a fraction of a few)."""
         p = self.policy
-        if self._late > p.max_late_fraction * p.window:
+        if self._late.hits > p.max_late_fraction * p.window:
             raise SafetyStop(
-                f"real time lost: {self._late} of the last {len(self._recent)} samples ended more than "
+                f"real time lost: {self._late.hits} of the last {len(self._late)} samples ended more than "
                 f"{self._late_after * 1e3:g} ms late (rig.realtime.max_late_fraction = {p.max_late_fraction:g} of "
                 f"a {p.window}-sample window)"
             )

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import socket
 import time
-from collections import deque
 from typing import ClassVar
 
 import numpy as np
@@ -22,6 +21,7 @@ from ..config.case import CaseConfig
 from ..errors import BackendError
 from . import udp_protocol as P
 from .base import Channel, Reading, Rig
+from .recent import RecentCount
 
 __all__ = ["WINDOW", "UdpRig", "open_udp_rig"]
 
@@ -57,7 +57,7 @@ class UdpRig(Rig):
         self.seq = 0
         self.commands = self.lost = self.late = self.consecutive = self.watchdog_trips = 0
         self.rejected: dict[str, int] = {}
-        self._recent: deque[bool] = deque(maxlen=WINDOW)  # lost or not, the last WINDOW commands
+        self._recent = RecentCount(WINDOW)  # readings lost among the last WINDOW commands
         self._got = 0  # the newest sequence number a reading echoed
         self._watchdog = False  # the last reading carried the WATCHDOG flag
         self._last: Reading | None = None
@@ -154,15 +154,15 @@ class UdpRig(Rig):
     def make_step(self, u_kv: np.ndarray) -> Reading:
         p = self._await(self._send(P.COMMAND, np.asarray(u_kv, dtype=float)), self.timeout)
         self.commands += 1
-        self._recent.append(p is None)
+        self._recent.add(p is None)
         if p is None:
             self.lost += 1
             self.consecutive += 1
             if self.consecutive >= self.max_lost:
                 raise BackendError(f"{self.consecutive} readings in a row lost from the udp target (rig.udp.max_lost)")
-            if sum(self._recent) > self.max_lost_fraction * WINDOW:
+            if self._recent.hits > self.max_lost_fraction * WINDOW:
                 raise BackendError(
-                    f"{sum(self._recent)} of the last {len(self._recent)} readings lost from the udp target "
+                    f"{self._recent.hits} of the last {len(self._recent)} readings lost from the udp target "
                     f"(rig.udp.max_lost_fraction = {self.max_lost_fraction:g} of {WINDOW})"
                 )
             assert self._last is not None
