@@ -12,7 +12,8 @@ __all__ = ["link_lines", "realtime_line"]
 
 def link_lines(run: Run) -> tuple[str, str]:
     """A network backend's account of the run (commands, readings lost or late, watchdog trips) and a warning
-    when more were lost or late than ``rig.udp.warn_lost_fraction``; empty for a backend that keeps none."""
+    when more were lost or late than ``rig.udp.warn_lost_fraction`` or the watchdog tripped; empty for a backend
+    that keeps none."""
     a = run.attrs
     if "backend_udp_commands" not in a:
         return "", ""
@@ -23,8 +24,12 @@ def link_lines(run: Run) -> tuple[str, str]:
         f"udp link: {n} commands; readings lost {lost}, late {late} ({100 * share:.3f}%); target watchdog trips {trips}"
     )
     warn = float(a.get("backend_udp_warn_lost_fraction", 0.001))
-    warning = f"{100 * share:.3f}% of the readings were lost or late (rig.udp.warn_lost_fraction = {warn:g})"
-    return line, warning if share > warn or trips else ""
+    said = []
+    if share > warn:
+        said.append(f"{100 * share:.3f}% of the readings were lost or late (rig.udp.warn_lost_fraction = {warn:g})")
+    if trips:
+        said.append(f"the target's watchdog set 0 kV {trips} time(s) during the run")
+    return line, "; ".join(said)
 
 
 def realtime_line(run: Run) -> str:
