@@ -14,23 +14,23 @@ import pytest
 
 HEAVY = ("numba", "optuna", "scipy", "h5py", "matplotlib")
 PROBE = (
-    "import sys; sys.argv = ['dea', *sys.argv[1:]]\n"
-    "from dea_cli.entry import main\n"
-    "code = 0\n"
-    "try:\n    main()\nexcept SystemExit as e:\n    code = e.code\n"
-    "print('EXIT', code, 'LOADED', *sorted(m for m in sys.modules if m.split('.')[0] in "
+    "import atexit, sys; sys.argv = ['dea', *sys.argv[1:]]\n"
+    "atexit.register(lambda: print('LOADED', *sorted(m for m in sys.modules if m.split('.')[0] in "
     f"{HEAVY!r}"
-    "), file=sys.stderr)\n"
+    "), file=sys.stderr))\n"
+    "from dea_cli.entry import main\n"
+    "main()\n"
 )
+"""The console script's entry, telling the modules loaded from an exit handler (the entry runs them, then leaves
+without the interpreter's teardown)."""
 
 
 def _answer(*args: str) -> tuple[int, list[str], str]:
     """Exit code, heavy modules loaded and stdout of the command line given ``args``."""
     env = {**os.environ, "COLUMNS": "240"}  # help on one line per option
     p = subprocess.run([sys.executable, "-c", PROBE, *args], capture_output=True, text=True, timeout=120, env=env)
-    line = next(ln for ln in p.stderr.splitlines() if ln.startswith("EXIT"))
-    words = line.split()
-    return int(words[1]), words[3:], p.stdout
+    line = next(ln for ln in p.stderr.splitlines() if ln.startswith("LOADED"))
+    return p.returncode, line.split()[1:], p.stdout
 
 
 @pytest.mark.parametrize("args", [("--help",), ("control", "--bogus"), ("identify", "--trials", "many"), ()])
@@ -76,3 +76,17 @@ def test_the_shell_completes_the_declared_choices(words: str, expected: list[str
     dea = Path(sys.executable).with_name("dea")  # the console script: completion is keyed to its name
     p = subprocess.run([str(dea)], capture_output=True, text=True, timeout=60, env=env)
     assert p.stdout.split() == expected
+
+
+def _leave(body: str) -> subprocess.CompletedProcess[str]:
+    code = f"import threading, time\nfrom dea_cli.entry import leave\n{body}\n"
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+
+
+def test_the_fast_exit_keeps_what_was_printed_its_code_and_a_running_thread() -> None:
+    p = _leave("print('unflushed', end='')\nleave(3)")
+    assert (p.returncode, p.stdout) == (3, "unflushed")
+    p = _leave("leave('a message')")
+    assert (p.returncode, p.stderr) == (1, "a message\n")
+    p = _leave("threading.Thread(target=lambda: (time.sleep(0.3), print('thread done'))).start()\nleave(None)")
+    assert (p.returncode, p.stdout) == (0, "thread done\n")

@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.stats import chi2
+from scipy.special import chdtri  # chi-square's inverse survival function: scipy.stats costs 0.4 s to import
 
 from ..model.simulate import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
@@ -88,7 +88,7 @@ def depth_slack(n_free: int, n_samples: int) -> float:
     """How far above the loss of the model that made a replicate its refit may end, relative: the 95 % quantile of
     chi-square with ``n_free`` degrees of freedom over ``n_samples`` (the loss is about chi-square / samples times the
     noise variance: a refit within it is inside the joint 95 % confidence region of that model)."""
-    return float(chi2.ppf(0.95, n_free)) / max(n_samples, 1)
+    return float(chdtri(n_free, 0.05)) / max(n_samples, 1)
 
 
 def replicate_records(

@@ -28,6 +28,11 @@ DIRECTIONAL_STEP = 0.1
 """The step along the velocity of the finite difference for the residuals' second directional derivative."""
 EDGE = 1e-10
 """Points are kept this fraction of the bound range inside the bounds (a bound may be degenerate, e.g. k = 0)."""
+STALL_STEPS = 5
+"""The iteration also stops when this many accepted steps together lowered the loss by less than ``chi2_tol``
+noise variances: it creeps along a valley the data cannot resolve (on the conical twin it went on for 40 more
+Jacobians, 1.5 s, after its loss had settled within a third of a noise variance, moving only what the records do
+not determine), while the model still promises more than ``chi2_tol`` for its undamped step."""
 LAMBDA_UP, LAMBDA_DOWN = 2.0, 3.0
 """The damping multiplied on a rejected step, divided on an accepted one ("delayed gratification")."""
 
@@ -84,8 +89,9 @@ def geodesic_lm(
 ) -> GeodesicResult:
     """Minimize ``|r(x)|^2`` from ``x0`` within ``bounds``. It stops when the undamped Gauss-Newton step (within
     the bounds) promises less than ``chi2_tol`` noise variances of loss (the variance estimated as
-    ``loss / (M - n)``: a change the data cannot tell from noise), when no step lowers it, or after ``max_nfev``
-    evaluations (a Jacobian counts n + 1)."""
+    ``loss / (M - n)``: a change the data cannot tell from noise), when the last ``STALL_STEPS`` steps together
+    lowered it by less than that, when no step lowers it, or after ``max_nfev`` evaluations (a Jacobian counts
+    n + 1)."""
     outer_lo, outer_hi = (np.asarray(b, dtype=float) for b in bounds)
     lo, hi = outer_lo + EDGE * (outer_hi - outer_lo), outer_hi - EDGE * (outer_hi - outer_lo)
     x = np.clip(np.asarray(x0, dtype=float), lo, hi)
@@ -96,10 +102,14 @@ def geodesic_lm(
     nfev, dof = 1 + (n + 1), max(len(r) - n, 1)
     scale = np.full(n, 1e-300)  # Marquardt's: the largest diag(J^T J) so far
     lam, converged = 1e-3, False
+    accepted_losses = [loss]
     while nfev < max_nfev:
         A, g = J.T @ J, J.T @ r
         scale = np.maximum(scale, np.diag(A))
-        if _promised(A, g, x, lo, hi, scale) < chi2_tol * loss / dof:
+        stalled = (
+            len(accepted_losses) > STALL_STEPS and accepted_losses[-STALL_STEPS - 1] - loss < chi2_tol * loss / dof
+        )
+        if stalled or _promised(A, g, x, lo, hi, scale) < chi2_tol * loss / dof:
             converged = True
             break
         it += 1
@@ -129,6 +139,7 @@ def geodesic_lm(
         if not accepted:
             converged = nfev < max_nfev  # else no step lowers the loss: a minimum (or a corner of the bounds)
             break
+        accepted_losses.append(loss)
         J = jacobian(x)
         nfev += n + 1
     return GeodesicResult(x, r, J, loss, loss_start, nfev, it, converged)

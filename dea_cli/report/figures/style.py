@@ -80,6 +80,7 @@ def save_figure(
         path = path.with_suffix(f".{fmt}")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
+    fig.set_layout_engine(None)  # laid out: with the placeholder engine tight_layout leaves, savefig draws twice
     try:
         fmt_ = path.suffix.lstrip(".") or "png"
         # PNG at zlib level 1: 10% larger files, written in half the time (0.75 against 1.32 s for identify's two)
