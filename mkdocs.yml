@@ -52,6 +52,7 @@ nav:
       - Run files: guide/runfiles.md
       - Faults and limits: guide/faults.md
       - Numerics and benchmarks: guide/numerics.md
+  - Validation: validation.md
   - Architecture: architecture.md
   - CLI reference: reference/cli.md
   - Config reference: reference/config.md

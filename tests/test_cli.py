@@ -253,3 +253,18 @@ def test_an_interrupt_swallowed_by_a_finalizer_is_raised_again() -> None:
             time.sleep(0.01)
         reached_end = True
     assert not reached_end
+
+
+def test_track_a_reference_from_a_lab_csv(tmp_path: Path) -> None:
+    """`dea track --traj FILE.csv`: semicolons, decimal commas and units in the header, tracked and recorded as read."""
+    t = np.arange(3000) * 1e-3
+    x_mm = 1.1 + 0.5 * np.sin(2 * np.pi * t)
+    rows = "".join(f"{a * 1e3:.0f};{b:.6f}\n".replace(".", ",") for a, b in zip(t, x_mm))
+    ref = tmp_path / "ref.csv"
+    ref.write_text("Time [ms];Laser x (mm)\n" + rows)
+    _run("track", "--case", "conical", "--traj", str(ref), "--no-plot", "--out", str(tmp_path / "t.h5"))
+    seg = read_run(tmp_path / "t.h5").segments[-1]  # after the 0.1 Hz open-loop record the reference's range is from
+    x_r = seg["x_r"][:, 0]
+    np.testing.assert_allclose(x_r[-3000:], x_mm * 1e-3, atol=1e-8)
+    e_rms = float(np.sqrt(np.mean((seg["x"][-3000:, 0] - x_r[-3000:]) ** 2)))
+    assert e_rms < 0.05 * 1e-3  # tracked: under 5% of the reference's 1 mm range

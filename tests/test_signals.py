@@ -74,17 +74,29 @@ def test_trajectory_csv(tmp_path: Path) -> None:
     np.testing.assert_allclose(v, [[0, 1e-3], [2e-3, 3e-3], [4e-3, 5e-3]])
     assert names == ["x", "y"]
     for text, why in (
-        ("a,b\n1,2\n3,4\n", "'t'"),
+        ("a,b\n1,2\n3,4\n", "time column"),
         ("t,x\n0,1\n0,2\n", "increase"),
         ("t,x\n0,1\n1,q\n", "line 3: not a number"),
         ("t,x\n0,1\n1,nan\n", "finite"),
-        ("t,x\n0,1\n", "at least 2 data row"),
+        ("t,x\n0,1\n", "at least 2 data rows"),
+        ("t,x\n0,1\n1,2\n", "allowed are m, mm, um"),
     ):
         p.write_text(text)
         with pytest.raises(DataError, match=why):
-            read_trajectory_csv(p)
-    with pytest.raises(DataError, match="allowed are m, mm"):
-        read_trajectory_csv(p, x_unit="um")
+            read_trajectory_csv(p, x_unit="in" if "allowed" in why else "m")
+
+
+def test_trajectory_csv_as_a_lab_writes_it(tmp_path: Path) -> None:
+    """Semicolons, decimal commas, a byte-order mark and units in the header: t in ms, x in mm, y in um."""
+    p = tmp_path / "ref.csv"
+    p.write_bytes("\ufeffTime [ms];x (mm);y_um\n0;0,5;100\n1;1,5;200\n2;2,5;300\n".encode())
+    t, v, names = read_trajectory_csv(p, x_unit="m", Ts=1e-3)
+    np.testing.assert_allclose(t, [0, 1e-3, 2e-3])
+    np.testing.assert_allclose(v, [[0.5e-3, 100e-6], [1.5e-3, 200e-6], [2.5e-3, 300e-6]])
+    assert names == ["x (mm)", "y_um"]
+    p.write_text("t;x\n0;1\n1;2\n2;3\n")  # seconds by default: 1000 samples per step looks like ms
+    with pytest.raises(DataError, match="looks like milliseconds"):
+        read_trajectory_csv(p, Ts=1e-3)
 
 
 def test_amplitude_frequency_recovers_a_known_response() -> None:

@@ -367,6 +367,19 @@ def load_case(path: str | Path | None = None, *, case: str | None = None, overri
     CaseConfig
         The validated case (frozen). A bad file raises ``ConfigError`` naming the
         file, the field and what is allowed.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> case = dea.load_case(case="conical")
+    >>> case.name, [a.name for a in case.axes], case.rig.Ts
+    ('conical', ['x'], 0.001)
+    >>> dea.load_case(case="conical", overrides=["identify.trials=64"]).identify.trials
+    64
+
+    See Also
+    --------
+    [`CaseConfig`][dea_cli.CaseConfig]: what a case holds; the [config reference](../reference/config.md): every field.
     """
     if (path is None) == (case is None):
         raise ConfigError("give either a config file or --case NAME (" + ", ".join(CASES) + ")")

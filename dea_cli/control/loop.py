@@ -155,6 +155,23 @@ def closed_loop(
     Run
         One ``tracking`` segment: ``x_r``, ``u_cmd``, ``u_sent``, ``u``, ``x``, ``v_hat``, ``z_hat``, ``delta``
         per sample, (N, axes); ``.plot()`` draws Figs. 10, 11 (and the x-y drawing for two axes).
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> case = dea.load_case(case="conical")
+    >>> x_r = dea.trajectory("sine", [1.1e-3], [0.7e-3], case.rig.Ts, period_s=5.0)
+    >>> with dea.open_rig(case, seed=0) as rig:
+    ...     run = dea.closed_loop(rig, dea.make_controllers(case), dea.make_observers(case),
+    ...                           dea.Reference.from_samples(x_r, case.rig.Ts))
+    >>> e_m, e_rms = dea.prediction_errors(x_r[:, 0], run.segments[0]["x"][:, 0])
+    >>> bool(e_rms < 5.0)   # % of the reference's range
+    True
+
+    See Also
+    --------
+    [`run_control`][dea_cli.run_control], [`run_track`][dea_cli.run_track]: the same from a case, with the
+    references of eq. (34) or a trajectory, and the metrics.
     """
     root = {"kind": "track", "channels": [c.name for c in rig.channels], "Ts": rig.Ts, **(attrs or {})}
     with Run(root, subscribers) as run:

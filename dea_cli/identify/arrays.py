@@ -92,6 +92,20 @@ def identify_model(
     -------
     Identification
         ``model`` (ModelParameters), ``errors``, ``unc``, the trial history; ``.plot()`` draws Fig. 8.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> case = dea.load_case(case="conical")
+    >>> run = dea.run_sinusoid(case, [0.1, 1.0, 5.0], seed=0)
+    >>> records = [(s["u"][:, 0], s["x"][:, 0]) for s in run.segments]
+    >>> ident = dea.identify_model(records, mass=0.3, trials=48)
+    >>> all(e["e_rms"] < 1.0 for e in ident.errors)   # % of each record's range
+    True
+
+    See Also
+    --------
+    [`run_identify`][dea_cli.run_identify]: the same from a case's config, with its records, bounds and run file.
     """
     if fixed is None:
         if mass is None:

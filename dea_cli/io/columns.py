@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from ..errors import DataError
 from .labfiles import LabFile
 
-__all__ = ["UNITS", "case_roles", "parse_columns", "resolve_columns", "split_unit", "unit_scale"]
+__all__ = ["TIME_NAMES", "UNITS", "case_roles", "parse_columns", "resolve_columns", "split_unit", "unit_scale"]
 
 UNITS: dict[str, dict[str, float]] = {
     "t": {"s": 1.0, "ms": 1e-3, "us": 1e-6},
@@ -25,7 +25,9 @@ UNITS: dict[str, dict[str, float]] = {
 
 _SPELLINGS = {"sec": "s", "seconds": "s", "msec": "ms", "µs": "us", "μs": "us", "µm": "um", "μm": "um"}
 _SPELLINGS |= {"micron": "um", "volt": "V", "volts": "V", "kilovolt": "kV"}
-_EXACT = {"t": ("t", "time", "zeit", "timestamp"), "u": ("u",), "x": ("x",)}
+TIME_NAMES = ("t", "time", "zeit", "timestamp")
+"""Names a time column answers to (its unit apart: ``t_ms``, ``Time (s)``)."""
+_EXACT = {"t": TIME_NAMES, "u": ("u",), "x": ("x",)}
 _WORDS = {
     "t": ("time", "zeit"),
     "u": ("voltage", "spannung", "hv"),

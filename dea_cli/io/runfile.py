@@ -92,6 +92,20 @@ def read_run(path: str | Path, *, with_data: bool = True) -> Run:
     Run
         The run as recorded: attributes, segments with their datasets as (N, axes) arrays, result groups;
         ``.plot()`` draws its figures.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, dea_cli as dea
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = pathlib.Path(d) / "sine.h5"
+    ...     _ = dea.run_sinusoid(dea.load_case(case="conical"), [1.0], path=path)
+    ...     run = dea.read_run(path)
+    >>> run.attrs["kind"], run.segments[0]["x"].shape
+    ('sinusoid', (10000, 1))
+
+    See Also
+    --------
+    [`Run`][dea_cli.Run]: what it returns; the [run files guide](../guide/runfiles.md): the file's layout.
     """
     p = Path(path)
     if p.is_dir():

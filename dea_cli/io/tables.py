@@ -2,24 +2,16 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import DataError
-from ..limits import MAX_RECORD_SAMPLES
 from ..results import Run, Segment
+from .columns import TIME_NAMES, UNITS, split_unit, unit_scale
+from .labfiles import read_delimited
 
-__all__ = [
-    "TIME_UNITS",
-    "check_increasing",
-    "export_csv",
-    "read_csv_columns",
-    "read_trajectory_csv",
-    "segment_columns",
-    "unit_column",
-]
+__all__ = ["check_increasing", "export_csv", "read_trajectory_csv", "segment_columns"]
 
 
 def segment_columns(seg: Segment, channels: list[str]) -> tuple[list[str], np.ndarray]:
@@ -58,22 +50,6 @@ def export_csv(run: Run, out_dir: Path) -> list[Path]:
     return written
 
 
-TIME_UNITS = {"s": 1.0, "ms": 1e-3}
-"""Units a time column may name in its header (``t_s``, ``t_ms``), in s."""
-
-
-def unit_column(header: list[str], name: str, units: dict[str, float]) -> tuple[str, float | None] | None:
-    """The column of quantity ``name`` in ``header``: ``name`` itself (unit: the caller's option; scale None) or
-    ``name_<unit>`` for a unit of ``units`` (as `dea export` writes them: ``t_s``, ``u_kV``, ``x_m``), with the
-    factor to the base unit; None when there is neither."""
-    if name in header:
-        return name, None
-    for unit, scale in units.items():
-        if f"{name}_{unit}" in header:
-            return f"{name}_{unit}", scale
-    return None
-
-
 def check_increasing(where: str, t: np.ndarray) -> None:
     """Refuse sample times that do not increase, naming the first row (data rows counted from 1)."""
     dt = np.diff(t)
@@ -86,56 +62,35 @@ def check_increasing(where: str, t: np.ndarray) -> None:
 def read_trajectory_csv(
     path: Path, *, x_unit: str = "m", Ts: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Read a CSV with a header: column ``t`` (s; or ``t_s`` / ``t_ms``) and one or more displacement columns.
+    """Read a reference from a delimited text file as a lab's software writes it (``,`` ``;`` or tab, a decimal
+    comma, a byte-order mark: ``.labfiles.read_delimited``): a header naming a time column (``t``, ``time``, with
+    its unit or not: ``t_ms``, ``Time (s)``) and one or more displacement columns, each in the unit its name gives
+    (``x (mm)``, ``y_um``) or else ``x_unit``.
 
-    Returns ``(t, values (N, columns), names)`` with t in s and values converted to m from ``x_unit`` (m or mm).
-    With ``Ts``, a ``t`` column that steps by 1000 Ts (milliseconds given as seconds) is refused.
+    Returns ``(t, values (N, columns), names)`` with t in s and values in m. With ``Ts``, a time column without a
+    unit that steps by 1000 Ts (milliseconds given as seconds) is refused.
     """
-    scale = {"m": 1.0, "mm": 1e-3}.get(x_unit)
-    if scale is None:
-        raise DataError(f"x unit {x_unit!r}: allowed are m, mm")
-    header, data = read_csv_columns(path, None, min_rows=2)
-    found = unit_column(header, "t", TIME_UNITS)
-    if found is None or len(header) < 2:
-        raise DataError(f"{path}: header must name a column 't' (s) and at least one displacement column")
-    if not np.all(np.isfinite(data)):
-        raise DataError(f"{path}: every row needs {len(header)} finite numbers")
-    ti = header.index(found[0])
-    t = data[:, ti] * (found[1] or 1.0)
-    check_increasing(str(path), t)
-    if Ts is not None and found[1] is None and abs(np.median(np.diff(t)) / Ts - 1000) < 1:
+    if x_unit not in UNITS["x"]:
+        raise DataError(f"x unit {x_unit!r}: allowed are {', '.join(UNITS['x'])}")
+    lab = read_delimited(path)
+    quantities = [split_unit(n)[0].lower() for n in lab.names]
+    ti = next((i for i, q in enumerate(quantities) if q in TIME_NAMES), None)
+    if not lab.header or ti is None or len(lab.names) < 2:
         raise DataError(
-            f"{path}: t steps by {np.median(np.diff(t)):g} s, 1000 samples of Ts = {Ts:g} s: t looks like "
-            "milliseconds; name the column t_ms if it is (or t_s if it is seconds after all)"
+            f"{path}: the header must name a time column ('t', 'time', 't_ms', 'Time (s)') and at least one "
+            f"displacement column; it has {lab.listing()}"
         )
-    others = [j for j in range(len(header)) if j != ti]
-    return t, data[:, others] * scale, [header[j] for j in others]
-
-
-def read_csv_columns(path: Path, columns: list[str] | None, *, min_rows: int = 1) -> tuple[list[str], np.ndarray]:
-    """The header of a CSV file and its data rows as numbers, (rows, columns) in the order of ``columns`` (all
-    columns when None; others may hold anything). Blank lines are skipped; anything else that is not such a
-    table (not UTF-8 text, a short row, a value that is not a number, over 10 million rows) is one DataError
-    naming the file and the line."""
-    try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:  # a byte-order mark before the header is skipped
-            reader = csv.reader(fh)
-            header = [h.strip() for h in next(reader, [])]
-            idx = list(range(len(header))) if columns is None else [header.index(c) for c in columns if c in header]
-            rows = []
-            for r in reader:
-                if not any(v.strip() for v in r):
-                    continue
-                if len(rows) >= MAX_RECORD_SAMPLES:
-                    raise DataError(f"{path}: more than {MAX_RECORD_SAMPLES:.3g} rows; split the record")
-                if len(r) < len(header):
-                    raise DataError(f"{path}: line {reader.line_num} has {len(r)} values, the header {len(header)}")
-                try:
-                    rows.append([float(r[j]) for j in idx])
-                except ValueError as e:
-                    raise DataError(f"{path}: line {reader.line_num}: not a number ({e})") from None
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
-        raise DataError(f"{path}: cannot read as CSV text ({e})") from None
-    if not header or len(rows) < min_rows:
-        raise DataError(f"{path}: needs a header row and at least {min_rows} data row(s)")
-    return header, np.array(rows, dtype=float).reshape(len(rows), len(idx))
+    others = [j for j in range(len(lab.names)) if j != ti]
+    columns = lab.load([ti, *others])
+    if len(columns[0]) < 2 or not all(np.all(np.isfinite(c)) for c in columns):
+        raise DataError(f"{path}: needs at least 2 data rows, each of {len(lab.names)} finite numbers")
+    t = columns[0] * unit_scale(lab, "t", ti)
+    check_increasing(str(path), t)
+    step = float(np.median(np.diff(t)))
+    if Ts is not None and split_unit(lab.names[ti])[1] is None and abs(step / Ts - 1000) < 1:
+        raise DataError(
+            f"{path}: t steps by {step:g} s, 1000 samples of Ts = {Ts:g} s: t looks like milliseconds; name the "
+            "column t_ms if it is (or t_s if it is seconds after all)"
+        )
+    values = np.column_stack([c * unit_scale(lab, "x", j, x_unit) for c, j in zip(columns[1:], others)])
+    return t, values, [lab.names[j] for j in others]

@@ -75,6 +75,20 @@ def simulate(model: ModelParameters, u_kv: np.ndarray, Ts: float, state0: np.nda
     -------
     ModelResponse
         ``t``, ``u``, ``x``, ``v``, ``z`` at ``0, Ts, ..., N Ts``; ``.plot()`` draws it.
+
+    Examples
+    --------
+    >>> import numpy as np, dea_cli as dea
+    >>> case = dea.load_case(case="conical")
+    >>> model = case.axes[0].model.parameters()
+    >>> response = dea.simulate(model, np.full(2000, 3.0), case.rig.Ts)   # 3 kV held for 2 s
+    >>> response.x.shape, bool(response.x[-1] > 0)
+    ((2001,), True)
+
+    See Also
+    --------
+    [`ModelParameters`][dea_cli.ModelParameters]: eq. (4)'s parameters; [`run_sinusoid`][dea_cli.run_sinusoid]:
+    the same voltages on the (simulated) rig.
     """
     u = np.asarray(u_kv, dtype=float).ravel()
     st = simulate_states(model, u, Ts, state0)

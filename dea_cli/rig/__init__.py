@@ -68,6 +68,19 @@ def open_rig(case: Any, backend: str = "sim", *, seed: int | None = None, realti
     -------
     SafeRig
         The rig; no command above a channel's limit or below 0 kV ever leaves it.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> case = dea.load_case(case="conical")
+    >>> with dea.open_rig(case, seed=0) as rig:
+    ...     rig.Ts, float(rig.limits_kv[0])   # the sample time, s, and the channel's voltage limit, kV
+    (0.001, 5.0)
+
+    See Also
+    --------
+    [`closed_loop`][dea_cli.closed_loop]: a controller on the rig; [`run_sinusoid`][dea_cli.run_sinusoid],
+    [`run_sweep`][dea_cli.run_sweep]: open-loop experiments that open it themselves.
     """
     check_seed(seed, "seed of the sensor noise (--seed)")
     name = backend

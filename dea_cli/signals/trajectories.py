@@ -178,6 +178,18 @@ def trajectory(
     -------
     ndarray, (N, axes)
         The reference, m (no lead-in: see ``lead_in``).
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> x_r = dea.trajectory("triangle", [1.1e-3], [0.7e-3], 1e-3, period_s=5.0)   # 2 cycles, one axis
+    >>> x_r.shape, round(float(x_r.max()) * 1e3, 3)
+    ((10000, 1), 1.8)
+
+    See Also
+    --------
+    [`Reference`][dea_cli.Reference]: samples as a controller's reference; [`run_track`][dea_cli.run_track]: a
+    trajectory tracked by a case's controller.
     """
     spec = TRAJECTORIES.get(name)
     c, h = np.asarray(centre, dtype=float), np.asarray(half, dtype=float)

@@ -312,6 +312,17 @@ def run_sweep(case: CaseConfig, axes: Sequence[str] | None = None, **recording: 
     Run
         One segment per axis; ``.plot()`` draws Fig. 6, ``sweep_summary`` gives the amplitude-frequency
         response and its resonances.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> run = dea.run_sweep(dea.load_case(case="conical"))
+    >>> [s.name for s in run.segments], run.segments[0]["x"].shape   # 150 s at 1 kHz, one axis
+    (['000_sweep_x'], (150000, 1))
+
+    See Also
+    --------
+    [`run_sinusoid`][dea_cli.run_sinusoid]: the eq. (32) records; [`Run`][dea_cli.Run]: what it returns.
     """
     return record(case, "sweep", sweep_plan(case, axes), **recording)
 
@@ -340,5 +351,17 @@ def run_sinusoid(
     Run
         One segment per axis and frequency; ``.plot()`` draws Fig. 7, ``sinusoid_summary`` gives the
         stroke, creep and hysteresis of each record.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> run = dea.run_sinusoid(dea.load_case(case="conical"), [1.0])
+    >>> [s.name for s in run.segments], run.segments[0]["u"].shape
+    (['000_sin_x_1Hz'], (10000, 1))
+
+    See Also
+    --------
+    [`run_sweep`][dea_cli.run_sweep]: eq. (31); [`identify_model`][dea_cli.identify_model]: eq. (4) from such
+    records; [`read_run`][dea_cli.read_run]: a run written with ``path=`` read back.
     """
     return record(case, "sinusoid", sinusoid_plan(case, frequencies, axes), **recording)

@@ -175,6 +175,19 @@ def run_control(
     ControlResult
         ``rows`` (e_m, e_rms in %, C_m, C_rms in m, clamping, chattering), the measured open-loop range the
         references were built in (``ranges_m``) and the ``run``; ``.plot()`` draws Figs. 10, 11.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> result = dea.run_control(dea.load_case(case="conical"), controllers=["eerlsmc"], frequencies=[1.0])
+    >>> [row.controller for row in result.rows]
+    ['open loop', 'eerlsmc']
+    >>> bool(result.rows[1].e_rms < result.rows[0].e_rms)   # eq. (35), % of the reference's range
+    True
+
+    See Also
+    --------
+    [`run_track`][dea_cli.run_track]: other references; [`closed_loop`][dea_cli.closed_loop]: the loop itself.
     """
     mc = model or case
     c = control_section(mc)

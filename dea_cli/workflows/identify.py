@@ -248,6 +248,19 @@ def run_identify(
     IdentifyReport
         Per axis the identification (model, errors, intervals), the records, the identified config and the
         run; ``.plot()`` draws Figs. 8, 9.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> report = dea.run_identify(dea.load_case(case="conical"), trials=32)
+    >>> axis = report.results[0]
+    >>> axis.axis, bool(axis.floor_ratio < 1.1)   # the loss at the sensor-noise floor
+    ('x', True)
+
+    See Also
+    --------
+    [`identify_model`][dea_cli.identify_model]: the same from arrays, without a config; the
+    [identification guide](../guide/identification.md).
     """
     ident = _section(case)
     backend, seed = recording.get("backend", "sim"), recording.get("seed")

@@ -150,6 +150,18 @@ def run_track(
     TrackResult
         e_m / e_rms per axis in %, chattering in V, the closure of a drawing, the ranges used, the run;
         ``.plot()`` draws Figs. 10-13.
+
+    Examples
+    --------
+    >>> import dea_cli as dea
+    >>> result = dea.run_track(dea.load_case(case="conical"), "triangle")
+    >>> result.controller, result.name, [axis for axis, e_m, e_rms in result.errors]
+    ('eerlsmc', 'triangle', ['x'])
+
+    See Also
+    --------
+    [`trajectory`][dea_cli.trajectory]: the references by name; [`run_control`][dea_cli.run_control]: the eq. (34)
+    sinusoids of Tables IV and V.
     """
     mc = model or case
     Ts = case.rig.Ts
