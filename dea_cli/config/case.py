@@ -19,6 +19,7 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from ..control.controllers import CONTROLLERS
 from ..errors import ConfigError, did_you_mean
+from ..io.labfiles import LAB_SUFFIXES
 from ..limits import MAX_RECORD_SAMPLES, MAX_SUBSTEPS
 from ..model.plant import HYSTERESIS_MAX_SPEED
 from ..names import CASES
@@ -329,7 +330,7 @@ def _refuse_other_kinds(path: Path, source: str) -> None:
             "to build the controllers on the model it identified give it with --model (`dea show` lists what it "
             "holds); the config is a YAML file such as configs/conical.yaml, or use --case NAME"
         )
-    if path.suffix.lower() in (".csv", ".mat", ".tdms"):
+    if path.suffix.lower() in LAB_SUFFIXES:
         raise ConfigError(
             f"{source}: a file of records, not a case config; give it to `dea identify --data` beside a config "
             "(configs/conical.yaml) or --case NAME for the actuator it was recorded on"

@@ -18,7 +18,7 @@ from ..errors import DataError
 from ..identify.fitting import Record
 from ..results import Run
 from .columns import UNITS, case_roles, parse_columns, resolve_columns, unit_scale
-from .labfiles import TEXT_SUFFIXES, LabFile, open_lab_file
+from .labfiles import LAB_SUFFIXES, LabFile, open_lab_file
 from .runfile import read_run
 from .tables import check_increasing
 
@@ -32,8 +32,6 @@ __all__ = [
     "sample_time",
 ]
 
-LAB_SUFFIXES = (*TEXT_SUFFIXES, ".mat", ".tdms")
-"""Files read as a lab's own data (any other file given to --data is read as a run file)."""
 UNIFORM_TOLERANCE = 1e-3
 """How far a step of t may be from the record's sample time, relative (printed times carry a few digits)."""
 MAX_STEP_FACTOR = 10.0
