@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dea_cli.config import load_case
+from dea_cli.config import CaseConfig, load_case
 from dea_cli.control.controllers import ControlInput
 from dea_cli.interop.c_export import EXPORTABLE, controller_sources
 from dea_cli.workflows.controllers import make_controller, make_observers
@@ -49,8 +49,23 @@ int main(int argc, char **argv) {
 """
 
 
-def c_step_ns(case_name: str, controller: str, steps: int, where: Path) -> float:
+def bench_case(case_name: str, controller: str) -> CaseConfig:
+    """The case; for a controller that compensates hysteresis, with the hysteresis term of the `paper` profile's
+    actuator as its axes' identified term (what such a controller is built from)."""
     case = load_case(case=case_name)
+    if "hyst" not in controller:
+        return case
+    terms = [case.plant.paper[a.name].hysteresis for a in case.axes]
+    sets = [
+        f"axes.{i}.beyond_eq4={{hysteresis: {{stiffness: {h.stiffness}, yield_m: {h.yield_m}}}}}"
+        for i, h in enumerate(terms)
+        if h
+    ]
+    return load_case(case=case_name, overrides=sets)
+
+
+def c_step_ns(case_name: str, controller: str, steps: int, where: Path) -> float:
+    case = bench_case(case_name, controller)
     for name, text in controller_sources(case, controller).items():
         (where / name).write_text(text)
     (where / "timer.c").write_text(TIMER)
@@ -71,7 +86,7 @@ def _centre_half(case_name: str) -> tuple[float, float]:
 
 
 def python_step_ns(case_name: str, controller: str, steps: int) -> float:
-    case = load_case(case=case_name)
+    case = bench_case(case_name, controller)
     ctl, obs = make_controller(case, 0, controller), make_observers(case)[0]
     c, h = _centre_half(case_name)
     w, ts = 2 * math.pi, case.rig.Ts

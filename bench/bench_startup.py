@@ -22,11 +22,13 @@ CASES = {
     "dea track --help (lists the registries)": ["track", "--help"],
 }
 PROBE = (
-    "import sys; sys.argv = ['dea', *sys.argv[1:]]\n"
+    "import atexit, sys; sys.argv = ['dea', *sys.argv[1:]]\n"
+    f"atexit.register(lambda: print('LOADED', *[m for m in {HEAVY!r} if m in sys.modules], file=sys.stderr))\n"
     "from dea_cli.entry import main\n"
-    "try:\n    main()\nexcept SystemExit:\n    pass\n"
-    f"print('LOADED', *[m for m in {HEAVY!r} if m in sys.modules], file=sys.stderr)\n"
+    "main()\n"
 )
+"""The console script's entry, telling the heavy libraries loaded from an exit handler (the entry runs them, then
+leaves without the interpreter's teardown)."""
 
 
 def wall(argv: list[str], repeats: int) -> float:

@@ -180,6 +180,15 @@ def run(m: Measurement) -> str:
         "```",
         "",
     ]
+    if p.returncode != 0:  # what it said before it failed
+        lines += [
+            "It failed; the last lines of its error output:",
+            "",
+            "```text",
+            *p.stderr.splitlines()[-15:],
+            "```",
+            "",
+        ]
     return "\n".join(lines)
 
 
