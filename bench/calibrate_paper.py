@@ -74,7 +74,8 @@ from dea_cli.report.reproduce import table_iii_only
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.control import run_control
-from dea_cli.workflows.identify import identify_plans, model_section, parameter_space, run_identify
+from dea_cli.workflows.identify import identify_plans, parameter_space, run_identify
+from dea_cli.workflows.models import model_section
 from dea_cli.workflows.tune import tune_case
 
 CASES = ("planar", "conical", "mes", "2dof")

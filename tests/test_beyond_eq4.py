@@ -16,7 +16,7 @@ from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
 from dea_cli.model.simulate import simulate_states
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import beyond_section, case_with_models
+from dea_cli.workflows.models import beyond_section, case_with_models
 from dea_cli.workflows.tune import perturbed_plants
 
 MODE = "{frequency_hz: 3.0, damping_ratio: 0.05, mass_ratio: 0.2}"

@@ -348,7 +348,7 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
     import yaml
 
     from dea_cli.errors import DataError
-    from dea_cli.workflows.identify import case_with_models
+    from dea_cli.workflows.models import case_with_models
 
     case = load_case(case="conical")
     m = case.axes[0].model.model_dump()

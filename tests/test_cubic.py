@@ -14,7 +14,8 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import rhs
 from dea_cli.model.simulate import simulate_states
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import identified_case, identify_axis, identify_plans
+from dea_cli.workflows.identify import identify_axis, identify_plans
+from dea_cli.workflows.models import identified_case
 
 TS = 1e-3
 CUBIC_BOUNDS = "identify.bounds.cubic=[0, 1e8]"

@@ -16,7 +16,8 @@ from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import batch_coefficients, simulate_records, simulate_states
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
-from dea_cli.workflows.identify import identified_case, identify_axis, identify_plans
+from dea_cli.workflows.identify import identify_axis, identify_plans
+from dea_cli.workflows.models import identified_case
 
 TS = 1e-3
 HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: a Bouc-Wen spring of the size of the conical DEA's `paper` profile

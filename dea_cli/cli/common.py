@@ -230,7 +230,7 @@ def _case(
 def _model_case(case: CaseConfig, model: Path | None) -> CaseConfig:
     if model is None:
         return case
-    from ..workflows.identify import case_with_models
+    from ..workflows.models import case_with_models
 
     return case_with_models(case, model)
 

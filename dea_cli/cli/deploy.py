@@ -33,7 +33,7 @@ def _source_case(source: Path | None, case: str | None, sets: list[str]) -> Case
     from ..config.case import apply_overrides
     from ..io.runfile import read_run
     from ..workflows.forces import run_case
-    from ..workflows.identify import case_with_models
+    from ..workflows.models import case_with_models
 
     run = read_run(source, with_data=False)
     case = run_case(run)

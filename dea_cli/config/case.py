@@ -314,9 +314,6 @@ def packaged_case_path(name: str) -> Path:
     return Path(str(resources.files("dea_cli") / "configs" / f"{name}.yaml"))
 
 
-HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
 def _refuse_other_kinds(path: Path, source: str) -> None:
     """A run file or a CSV of records given where a case config belongs: say what the file is and where it goes."""
     try:
@@ -324,7 +321,7 @@ def _refuse_other_kinds(path: Path, source: str) -> None:
             head = fh.read(8)
     except OSError:
         return  # read_text says what is wrong with it
-    if head == HDF5_SIGNATURE or path.suffix.lower() in (".h5", ".hdf5"):
+    if head == b"\x89HDF\r\n\x1a\n" or path.suffix.lower() in (".h5", ".hdf5"):  # HDF5's signature, or its name
         raise ConfigError(
             f"{source}: a run file (HDF5), not a case config; to fit its records give it to `dea identify --data`, "
             "to build the controllers on the model it identified give it with --model (`dea show` lists what it "

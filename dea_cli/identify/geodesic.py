@@ -78,6 +78,32 @@ def _promised(A: np.ndarray, g: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: n
     return float(-(2.0 * g @ v + v @ A @ v))
 
 
+def _acceleration(
+    residuals: Callable[[np.ndarray], np.ndarray],
+    r: np.ndarray,
+    J: np.ndarray,
+    M: np.ndarray,
+    x: np.ndarray,
+    v: np.ndarray,
+    free: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> np.ndarray:
+    """The geodesic acceleration of the step ``v`` (zero in the coordinates held on a bound): the residuals'
+    second directional derivative along ``v`` by a finite difference of ``DIRECTIONAL_STEP``, solved with ``M``."""
+    h = DIRECTIONAL_STEP
+    d = np.clip(x + h * v, lo, hi) - x
+    rvv = (2.0 / h**2) * (residuals((x + d)[None])[0] - r - J @ d)
+    a = np.zeros(len(x))
+    a[free] = -np.linalg.solve(M[np.ix_(free, free)], (J.T @ rvv)[free])
+    return a
+
+
+def _stalled(accepted_losses: list[float], tol: float) -> bool:
+    """Whether the last ``STALL_STEPS`` accepted steps together lowered the loss by less than ``tol``."""
+    return len(accepted_losses) > STALL_STEPS and accepted_losses[-STALL_STEPS - 1] - accepted_losses[-1] < tol
+
+
 def geodesic_lm(
     residuals: Callable[[np.ndarray], np.ndarray],
     jacobian: Callable[[np.ndarray], np.ndarray],
@@ -106,10 +132,8 @@ def geodesic_lm(
     while nfev < max_nfev:
         A, g = J.T @ J, J.T @ r
         scale = np.maximum(scale, np.diag(A))
-        stalled = (
-            len(accepted_losses) > STALL_STEPS and accepted_losses[-STALL_STEPS - 1] - loss < chi2_tol * loss / dof
-        )
-        if stalled or _promised(A, g, x, lo, hi, scale) < chi2_tol * loss / dof:
+        tol = chi2_tol * loss / dof
+        if _stalled(accepted_losses, tol) or _promised(A, g, x, lo, hi, scale) < tol:
             converged = True
             break
         it += 1
@@ -119,12 +143,7 @@ def geodesic_lm(
             v, free = _velocity(M, g, x, lo, hi)
             if not free.any():
                 break
-            h = DIRECTIONAL_STEP
-            d = np.clip(x + h * v, lo, hi) - x
-            rv = residuals((x + d)[None])[0]
-            rvv = (2.0 / h**2) * (rv - r - J @ d)
-            a = np.zeros(n)
-            a[free] = -np.linalg.solve(M[np.ix_(free, free)], (J.T @ rvv)[free])
+            a = _acceleration(residuals, r, J, M, x, v, free, lo, hi)
             trial = np.clip(x + v + 0.5 * a, lo, hi)
             rt = residuals(trial[None])[0]
             nfev += 2

@@ -1,0 +1,102 @@
+"""Identified models as config sections, and back: an identification's models written as a config's `axes`
+entries (`dea identify`'s ``.model.yaml``, ``--write-config``), and a case given the models of an identification
+(``--model``: an identify run file, its ``.model.yaml`` or a config)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..config.case import CaseConfig
+from ..config.yamlfile import load_yaml
+from ..errors import ConfigError, DataError
+from ..identify.search import Identification
+from ..identify.structure import mode_summary
+from ..model import SCALAR_NAMES, ModelParameters
+
+__all__ = ["axis_entry", "beyond_section", "case_with_models", "identified_case", "model_section"]
+
+
+def _rounded(v: float, digits: int) -> float:
+    return float(f"{v:.{digits}g}")
+
+
+def model_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any]:
+    """An identified model as a config `model` section (rounded to ``digits`` significant digits)."""
+
+    def r(v: float) -> float:
+        return _rounded(v, digits)
+
+    d: dict[str, Any] = {s: r(getattr(mp, s)) for s in SCALAR_NAMES}
+    d["k"] = [r(v) for v in mp.k]
+    d["eta"] = [r(v) for v in mp.eta]
+    return d
+
+
+def beyond_section(mp: ModelParameters, digits: int = 6) -> dict[str, Any] | None:
+    """An identified model's terms beyond eq. (4) as a config `beyond_eq4` section (None without any)."""
+    if not (mp.cubic or mp.second_mode or mp.hysteresis):
+        return None
+
+    def r(v: float) -> float:
+        return _rounded(v, digits)
+
+    d: dict[str, Any] = {"cubic": r(mp.cubic)}
+    if mp.second_mode:
+        mode = mode_summary(mp)
+        d["second_mode"] = {k: r(mode[k]) for k in ("frequency_hz", "damping_ratio", "mass_ratio")}
+    if mp.hysteresis:
+        d["hysteresis"] = {"stiffness": r(mp.hysteresis[0]), "yield_m": r(mp.hysteresis[1])}
+    return d
+
+
+def axis_entry(res: Identification) -> dict[str, Any]:
+    """One identified axis as a config `axes` entry's model part: its `model` and, when found, `beyond_eq4`."""
+    entry: dict[str, Any] = {"name": res.axis, "model": model_section(res.model)}
+    extra = beyond_section(res.model)
+    return entry | ({"beyond_eq4": extra} if extra else {})
+
+
+def identified_case(case: CaseConfig, results: Sequence[Identification]) -> CaseConfig:
+    """The config with each identified axis's model (and its terms beyond eq. (4), or none) replaced."""
+    data = case.model_dump(mode="json")
+    by_axis = {r.axis: axis_entry(r) for r in results}
+    for a in data["axes"]:
+        if a["name"] in by_axis:
+            a["model"], a["beyond_eq4"] = by_axis[a["name"]]["model"], by_axis[a["name"]].get("beyond_eq4")
+    return CaseConfig.model_validate(data)
+
+
+def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
+    """``case`` with its axes' models (and their terms beyond eq. (4)) taken from an identification: an identify
+    run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+    from ..io.runfile import read_run
+
+    if source.suffix == ".h5":
+        run = read_run(source, with_data=False)
+        text = run.attrs.get("identified_models_yaml")
+        if not text:
+            raise DataError(f"--model {source}: not an identify run (no identified_models_yaml)")
+    else:
+        try:
+            text = source.read_text()
+        except OSError as e:
+            raise DataError(f"--model {source}: cannot read ({e})") from None
+    expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
+    try:
+        doc = load_yaml(text, f"--model {source}")
+        axes = {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
+    except ConfigError as e:
+        raise DataError(f"{e}; expected {expected}") from None
+    except (AttributeError, TypeError, KeyError):
+        raise DataError(f"--model {source}: not {expected}") from None
+    missing = [a.name for a in case.axes if a.name not in axes]
+    if missing:
+        raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")
+    data = case.model_dump(mode="json")
+    for a in data["axes"]:
+        a["model"], a["beyond_eq4"] = axes[a["name"]]
+    return CaseConfig.from_yaml(yaml.safe_dump(data), f"--model {source}")
