@@ -1,4 +1,4 @@
-"""The `paper` plant profile (issue 11): its packaged magnitudes, the rig it builds, the calibration targets the
+"""The `paper` plant profile: its packaged magnitudes, the rig it builds, the calibration targets the
 report and the calibration script share, and the open-loop normalization of Tables IV / V."""
 
 from __future__ import annotations

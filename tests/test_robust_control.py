@@ -1,4 +1,4 @@
-"""Control of an actuator that is not its model (issue 13): the extended-state observer against a known force
+"""Control of an actuator that is not its model: the extended-state observer against a known force
 error, the DOB variants of the EERLSMC against the paper's law on a plant 20% off its model, and on the twin."""
 
 from __future__ import annotations
@@ -202,3 +202,29 @@ def test_the_sampled_loop_check_with_the_rigs_sensor_lag_agrees_with_the_simulat
         rows[lag] = row
     assert rows[6.8e-3].saturation > 0.2 > 0.02 > rows[1e-3].saturation
     assert rows[6.8e-3].chattering_v > 3 * rows[1e-3].chattering_v
+
+
+@pytest.mark.parametrize("leak", [0.0, 1.0])
+def test_the_adaptive_estimates_do_not_drift_at_a_slow_reference(leak: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The conical `paper` actuator at 0.1 Hz, the adaptive variant after the paper's law (the film's drift has
+    built up): without the leak its p and c estimates drift along what a slow reference does not excite, reach
+    their bounds and the loop loses track (as bad as the open loop); with the packaged leak it tracks to a fraction
+    of the paper's 0.84 %."""
+    from dea_cli.control.controllers import compensated
+    from dea_cli.workflows.control import run_control
+
+    assert compensated.CompensatedGains.model_fields["adapt_leak"].default == 1.0  # the leak tested here
+    init = compensated.CompensatedSMC.__init__
+
+    def with_leak(self: compensated.CompensatedSMC, *args: object, **kw: object) -> None:
+        init(self, *args, **kw)  # type: ignore[arg-type]
+        self.adapt_leak = leak
+
+    monkeypatch.setattr(compensated.CompensatedSMC, "__init__", with_leak)
+    case = load_case(case="conical", overrides=["plant.profile=paper"])
+    rows = run_control(case, controllers=["eerlsmc", "eerlsmc_adaptive"], frequencies=[0.1]).rows
+    open_loop, adaptive = rows[0].e_rms, rows[-1].e_rms
+    if leak:
+        assert adaptive < 0.2
+    else:
+        assert adaptive > 0.5 * open_loop

@@ -25,7 +25,7 @@ __all__ = ["EXPORTABLE", "controller_sources"]
 FIELDS = (
     *("Ts", "m", "eta0", "p", "q", "a", "b", "c", "xi", "lam", "K1", "K2", "alpha", "beta", "gamma", "omega"),
     *("w_scale", "u_max", "ab_alpha", "ab_beta", "l1", "l2", "l3", "lam_i", "adapt_rate", "adapt_lo", "adapt_hi"),
-    *("adapt_n0", "hyst_k", "hyst_y"),
+    *("adapt_n0", "adapt_leak", "hyst_k", "hyst_y"),
 )
 """The scalar constants of an axis, in the order of the C struct."""
 
@@ -156,9 +156,9 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
             if (p->adapt_rate != 0.0) {{
                 double phi_c = s->u2_prev * g0, phi_p = p->p * x, n = p->adapt_n0 + phi_c * phi_c + phi_p * phi_p;
                 if (n > 0.0) {{
-                    double k = p->adapt_rate * p->Ts * s->eso_d / n;
-                    s->theta_c = clamp(s->theta_c + k * phi_c, p->adapt_lo, p->adapt_hi);
-                    s->theta_p = clamp(s->theta_p - k * phi_p, p->adapt_lo, p->adapt_hi);
+                    double k = p->adapt_rate * p->Ts * s->eso_d / n, r = p->adapt_rate * p->Ts * p->adapt_leak;
+                    s->theta_c = clamp(s->theta_c + k * phi_c - r * (s->theta_c - 1.0), p->adapt_lo, p->adapt_hi);
+                    s->theta_p = clamp(s->theta_p - k * phi_p - r * (s->theta_p - 1.0), p->adapt_lo, p->adapt_hi);
                 }}
                 gain = s->theta_c * g0;
             }}
@@ -231,7 +231,7 @@ def _axis_params(ctl: EERLSMC | CompensatedSMC | HysteresisFeedforwardSMC, obs: 
         "l1": ctl.eso.l1 if dob else 0.0, "l2": ctl.eso.l2 if dob else 0.0, "l3": ctl.eso.l3 if dob else 0.0,
         "lam_i": ctl.lam_i if dob else 0.0, "adapt_rate": ctl.adapt_rate if dob else 0.0,
         "adapt_lo": ctl.adapt_bounds[0] if dob else 1.0, "adapt_hi": ctl.adapt_bounds[1] if dob else 1.0,
-        "adapt_n0": ctl.adapt_n0 if dob else 0.0,
+        "adapt_n0": ctl.adapt_n0 if dob else 0.0, "adapt_leak": ctl.adapt_leak if dob else 0.0,
         "hyst_k": ctl.hysteresis[0], "hyst_y": ctl.hysteresis[1],
     }  # fmt: skip
     pad = n - len(obs.k)

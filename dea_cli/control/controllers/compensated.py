@@ -44,6 +44,12 @@ class CompensatedGains(EerlsmcGains):
     adapt_bounds: tuple[float, float] = Field(
         (0.5, 2.0), description="the p and c estimates stay within these multiples of the model's"
     )
+    adapt_leak: float = Field(
+        1.0,
+        ge=0,
+        description="leakage of the p and c estimates towards the model's, as a multiple of adapt_rate (sigma "
+        "modification: what the records do not excite returns to the model instead of drifting)",
+    )
 
 
 class CompensatedSMC(SlidingModeController):
@@ -70,7 +76,7 @@ class CompensatedSMC(SlidingModeController):
         if g.adapt_rate * Ts >= 0.1:
             rate = f"adapt_rate Ts = {g.adapt_rate * Ts:g}"
             raise ValueError(f"{rate}: the adaptation must be slower than the loop (allowed: < 0.1)")
-        self.adapt_rate, self.adapt_bounds = g.adapt_rate, g.adapt_bounds
+        self.adapt_rate, self.adapt_bounds, self.adapt_leak = g.adapt_rate, g.adapt_bounds, g.adapt_leak
         self.adapt_n0 = (0.1 * model.c * u_max_kv**2) ** 2  # a tenth of the largest force, squared (see _adapt)
         self._u2 = 0.0
         self._integral = 0.0
@@ -111,12 +117,17 @@ class CompensatedSMC(SlidingModeController):
         phi_p^2``: the part of the model error that goes with U^2 g(x) and with p x moves into the estimates, at
         ``rate`` (1/s, far slower than the observer), and the ESO keeps only the rest. ``n`` also holds ``n0 = (0.1 c
         U_max^2)^2``, so near U = 0, x = 0 (regressors and residual both small, the residual mostly noise) a step
-        stays small instead of dividing noise by almost nothing."""
+        stays small instead of dividing noise by almost nothing. Each step also leaks ``rate Ts leak (theta^ - 1)``
+        (sigma modification, Ioannou & Kokotovic): at a slow reference the two regressors both follow x, so their
+        difference is not excited and the estimates drifted along it (on the conical `paper` actuator at 0.1 Hz from
+        1.0 to 0.85 in 20 s, then both to their lower bound and the loop lost track: 20% e_rms); the leak holds
+        that direction at the model's value and leaves the excited one to the gradient."""
         n = self.adapt_n0 + phi_c * phi_c + phi_p * phi_p
         k = self.adapt_rate * self.Ts * self.eso.d / n
+        r = self.adapt_rate * self.Ts * self.adapt_leak
         lo, hi = self.adapt_bounds
-        self.theta_c = min(max(self.theta_c + k * phi_c, lo), hi)
-        self.theta_p = min(max(self.theta_p - k * phi_p, lo), hi)
+        self.theta_c = min(max(self.theta_c + k * phi_c - r * (self.theta_c - 1.0), lo), hi)
+        self.theta_p = min(max(self.theta_p - k * phi_p - r * (self.theta_p - 1.0), lo), hi)
 
     @property
     def linear_states(self) -> int:  # type: ignore[override]
