@@ -269,7 +269,9 @@ def track(
         ),
     ] = "triangle",
     controller: Annotated[str, typer.Option("--controller", help="one of {controllers}")] = "eerlsmc",
-    x_unit: Annotated[str, typer.Option("--x-unit", help="unit of x in a CSV trajectory: m or mm")] = "m",
+    x_unit: Annotated[
+        str, typer.Option("--x-unit", help="unit of x in a CSV trajectory whose header names none: m, mm or um")
+    ] = "m",
     model_range: Annotated[
         bool,
         typer.Option(

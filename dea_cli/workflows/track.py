@@ -131,7 +131,7 @@ def run_track(
     controller : str
         A registered controller (default: the EERLSMC with the selected gains).
     x_unit : str
-        Unit of the displacements in a CSV trajectory: m or mm.
+        Unit of the displacements in a CSV trajectory whose header names none: m, mm or um.
     model : CaseConfig, optional
         The config whose models the controllers and observers use (default: ``case``).
     ranges_m : sequence of (float, float), "measured" or "model"
