@@ -20,7 +20,7 @@ from ..results import Run
 from .columns import UNITS, case_roles, parse_columns, resolve_columns, unit_scale
 from .labfiles import LAB_SUFFIXES, LabFile, open_lab_file
 from .runfile import read_run
-from .tables import check_increasing
+from .tables import check_finite, check_increasing
 
 __all__ = [
     "LAB_SUFFIXES",
@@ -60,26 +60,16 @@ def _check_plausible(where: str, u: np.ndarray, x: np.ndarray, limit_kv: float, 
         raise DataError(f"{where}: x has no range (every value {x[0]:g} m): nothing to identify from")
 
 
-def _check_finite(where: str, name: str, v: np.ndarray) -> None:
-    """Refuse a column with NaN or infinite values, naming the first row."""
-    bad = ~np.isfinite(v)
-    if bad.any():
-        raise DataError(
-            f"{where}: {name} has {int(bad.sum())} NaN or infinite values (first at row {int(np.argmax(bad)) + 1}); "
-            "remove or repair them"
-        )
-
-
 def _check_values(where: str, u: np.ndarray, x: np.ndarray) -> None:
     if len(u) != len(x) or len(u) < 10:
         raise DataError(f"{where}: needs at least 10 samples of u and x of equal length, got {len(u)} and {len(x)}")
-    _check_finite(where, "u", u)
-    _check_finite(where, "x", x)
+    check_finite(where, "u", u)
+    check_finite(where, "x", x)
 
 
 def _check_uniform(where: str, t: np.ndarray, Ts: float, mean_step: float) -> None:
     """Refuse a t whose steps are not all ``Ts`` (within ``UNIFORM_TOLERANCE``), naming the first odd row."""
-    _check_finite(where, "t", t)
+    check_finite(where, "t", t)
     check_increasing(where, t)
     dt = np.diff(t)
     bad = np.abs(dt - Ts) > UNIFORM_TOLERANCE * Ts

@@ -11,7 +11,7 @@ from ..results import Run, Segment
 from .columns import TIME_NAMES, UNITS, split_unit, unit_scale
 from .labfiles import read_delimited
 
-__all__ = ["check_increasing", "export_csv", "read_trajectory_csv", "segment_columns"]
+__all__ = ["check_finite", "check_increasing", "export_csv", "read_trajectory_csv", "segment_columns"]
 
 
 def segment_columns(seg: Segment, channels: list[str]) -> tuple[list[str], np.ndarray]:
@@ -50,6 +50,16 @@ def export_csv(run: Run, out_dir: Path) -> list[Path]:
     return written
 
 
+def check_finite(where: str, name: str, v: np.ndarray) -> None:
+    """Refuse a column with NaN or infinite values, naming the first row."""
+    bad = ~np.isfinite(v)
+    if bad.any():
+        raise DataError(
+            f"{where}: {name} has {int(bad.sum())} NaN or infinite values (first at row {int(np.argmax(bad)) + 1}); "
+            "remove or repair them"
+        )
+
+
 def check_increasing(where: str, t: np.ndarray) -> None:
     """Refuse sample times that do not increase, naming the first row (data rows counted from 1)."""
     dt = np.diff(t)
@@ -82,8 +92,10 @@ def read_trajectory_csv(
         )
     others = [j for j in range(len(lab.names)) if j != ti]
     columns = lab.load([ti, *others])
-    if len(columns[0]) < 2 or not all(np.all(np.isfinite(c)) for c in columns):
-        raise DataError(f"{path}: needs at least 2 data rows, each of {len(lab.names)} finite numbers")
+    if len(columns[0]) < 2:
+        raise DataError(f"{path}: needs at least 2 data rows")
+    for c, j in zip(columns, [ti, *others]):
+        check_finite(str(path), repr(lab.names[j]), c)
     t = columns[0] * unit_scale(lab, "t", ti)
     check_increasing(str(path), t)
     step = float(np.median(np.diff(t)))
