@@ -34,6 +34,7 @@ from .intervals import Uncertainty, uncertainty
 from .race import floor_ratio, refine_from_starts, split_starts
 from .refined import WORKER_ATTR, distributions, record_refined
 from .samplers import make_sampler, open_storage, worker_dead, worker_id
+from .unit_order import renumbered, tau_permutation
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
 
@@ -318,8 +319,8 @@ def identify_records(
         record_refined(study, space, fit, unc)
         if stage and fit is not None:
             stage(f"refined loss {fit.loss:.3g}")
-        preds = predictions(space, records, values)
-        search_preds = predictions(space, records, params[0])
+        preds, search_preds = predictions(space, records, values), predictions(space, records, params[0])
+        space, values, params, fit, unc = _by_tau(space, values, params, fit, unc)
     return Identification(
         space=space,
         study_name=options.study_name,
@@ -341,6 +342,17 @@ def identify_records(
         predictions=preds,
         search_predictions=search_preds,
     )
+
+
+def _by_tau(
+    space: ParameterSpace, values: np.ndarray, params: np.ndarray, fit: Fit | None, unc: Uncertainty | None
+) -> tuple[ParameterSpace, np.ndarray, np.ndarray, Fit | None, Uncertainty | None]:
+    """The identification's units numbered by tau (``.unit_order``); the study keeps the bands' numbering."""
+    index = tau_permutation(space, values)
+    if index is None:
+        return space, values, params, fit, unc
+    space, fit, unc = renumbered(space, index, fit, unc)
+    return space, values[index], params[:, index], fit, unc
 
 
 def _intervals(

@@ -17,6 +17,7 @@ from ..identify.fitting import CUBIC, ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
 from ..identify.space import HYSTERESIS_NAMES
 from ..identify.structure import MAX_UNITS, best_structure, unit_bounds
+from ..identify.unit_order import dealt_to_bands
 from ..model import SCALAR_NAMES
 
 __all__ = ["NEUTRAL", "TERM_LABELS", "auto_structure", "judged_error", "nested_starts"]
@@ -39,7 +40,7 @@ def nested_starts(space: ParameterSpace, results: Sequence[Identification]) -> t
     held out, + mode + cubic from its own search alone 1.52%)."""
     out = []
     for r in results:
-        d = {**NEUTRAL, **r.space.values(r.free_values)}
+        d = {**NEUTRAL, **dealt_to_bands(space, r.space.values(r.free_values))}
         contained = r.space.n_units == space.n_units and set(r.space.free) <= set(space.free)
         if contained and all(n in d for n in space.free):
             out.append({n: float(np.clip(d[n], lo, hi)) for n, lo, hi in zip(space.free, space.lower, space.upper)})
