@@ -29,6 +29,8 @@ plugins:
 markdown_extensions:
   - admonition
   - pymdownx.superfences
+  - pymdownx.snippets:
+      check_paths: true
   - pymdownx.highlight
   - toc:
       permalink: true
@@ -61,6 +63,8 @@ nav:
       - Model: api/model.md
       - Signals: api/signals.md
       - Rig: api/rig.md
+      - Backends: api/backends.md
+      - Simulation: api/sim.md
       - Identify: api/identify.md
       - Control: api/control.md
       - Config: api/config.md
@@ -68,3 +72,5 @@ nav:
       - I/O: api/io.md
       - Results: api/results.md
       - Report: api/report.md
+not_in_nav: |
+  reference/floors.md

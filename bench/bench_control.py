@@ -38,11 +38,11 @@ def loop_speed() -> None:
     import numpy as np
 
     from dea_cli import signals
-    from dea_cli.control.fastloop import fast_closed_loop
+    from dea_cli.backends import open_rig
+    from dea_cli.backends.sim import SimRig
     from dea_cli.control.loop import run_closed_loop
-    from dea_cli.rig import open_rig
-    from dea_cli.rig.sim import SimRig
     from dea_cli.signals.reference import Reference
+    from dea_cli.sim.fastloop import fast_closed_loop
     from dea_cli.workflows.references import reference_amplitude
 
     case = load_case(case="2dof")

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
+from dea_cli.backends.sim import SimRig
 from dea_cli.config import load_case
 from dea_cli.identify.fitting import Record, predictions, refine
 from dea_cli.identify.search import SearchOptions, identify_records
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.rig.base import Rig
-from dea_cli.rig.sim import SimRig
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_plans, parameter_space

@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
+from dea_cli.backends.udp import UdpRig
 from dea_cli.config import load_case
 from dea_cli.rig import udp_protocol as P
-from dea_cli.rig.udp import UdpRig
 from dea_cli.signals import excitation
 
 

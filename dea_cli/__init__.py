@@ -12,8 +12,8 @@ The Python API (``import dea_cli as dea``); every command of the `dea` CLI is on
     run.plot()                                            # matplotlib Figures
 
 Names are imported on first use, so ``import dea_cli`` stays light; the subpackages (``dea.model``,
-``dea.signals``, ``dea.rig``, ``dea.identify``, ``dea.control``, ``dea.config``, ``dea.workflows``,
-``dea.io``, ``dea.report``) hold the rest.
+``dea.signals``, ``dea.rig``, ``dea.backends``, ``dea.sim``, ``dea.identify``, ``dea.control``, ``dea.config``,
+``dea.workflows``, ``dea.io``, ``dea.report``, ``dea.interop``) hold the rest.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ _API = {
     "load_case": "dea_cli.config.case",
     "ModelParameters": "dea_cli.model.parameters",
     "simulate": "dea_cli.model.response",
-    "open_rig": "dea_cli.rig",
+    "open_rig": "dea_cli.backends",
     "Reference": "dea_cli.signals.reference",
     "trajectory": "dea_cli.signals.trajectories",
     "prediction_errors": "dea_cli.signals.metrics",
@@ -58,7 +58,21 @@ _API = {
     "DeaError": "dea_cli.errors",
 }
 """The public names, and the module each comes from."""
-_SUBPACKAGES = ("config", "control", "identify", "io", "model", "report", "results", "rig", "signals", "workflows")
+_SUBPACKAGES = (
+    "backends",
+    "config",
+    "control",
+    "identify",
+    "interop",
+    "io",
+    "model",
+    "report",
+    "results",
+    "rig",
+    "signals",
+    "sim",
+    "workflows",
+)
 
 __all__ = [
     "CASES",
@@ -89,6 +103,7 @@ __all__ = [
 
 if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, imported eagerly
     __version__: str
+    from .backends import open_rig
     from .config.case import CASES, CaseConfig, load_case
     from .control.controllers.sliding import EERLSMC
     from .control.loop import closed_loop
@@ -99,7 +114,6 @@ if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, 
     from .model.parameters import ModelParameters
     from .model.response import simulate
     from .results import Run
-    from .rig import open_rig
     from .signals.metrics import prediction_errors
     from .signals.reference import Reference
     from .signals.trajectories import trajectory

@@ -35,6 +35,8 @@ MAX_ENSEMBLE = 1000
 """Most plants a tuning ensemble may hold (the packaged runs use 6)."""
 MAX_SUBSTEPS = 1000
 """Most RK4 sub-steps per sample of the simulated plant (a 150 s sweep of one axis then takes about 90 s)."""
+HYSTERESIS_MAX_SPEED = 0.3
+"""Fastest stroke speed the simulated plant's Bouc-Wen sub-step allows for, m/s (a 3 mm stroke at 15 Hz is 0.28 m/s)."""
 MAX_SEED = 2**32 - 1
 """Largest seed (of the sensor noise, of a sampler): what numpy and optuna's samplers all accept."""
 

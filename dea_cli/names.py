@@ -6,7 +6,17 @@ from __future__ import annotations
 
 from importlib import resources
 
-__all__ = ["CASES", "DEFAULT_CASE", "EXPORTABLE", "FORMATS", "INTERVAL_METHODS", "PROFILES", "STRUCTURES"]
+__all__ = [
+    "CASES",
+    "DEFAULT_CASE",
+    "EXPORTABLE",
+    "FORMATS",
+    "INTERVAL_METHODS",
+    "LAB_SUFFIXES",
+    "PROFILES",
+    "STRUCTURES",
+    "TEXT_SUFFIXES",
+]
 
 
 def _packaged_cases() -> tuple[str, ...]:
@@ -35,3 +45,9 @@ STRUCTURES = ("fixed", "auto")
 
 EXPORTABLE = ("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive", "eerlsmc_hyst")
 """Controllers with a C twin (the EERLSMC's gain sets too: ``eerlsmc:table_iii``, ``eerlsmc:retuned``)."""
+
+TEXT_SUFFIXES = (".csv", ".tsv", ".txt")
+"""Suffixes of a lab's data files read as delimited text (``,`` ``;`` or tab, sniffed)."""
+
+LAB_SUFFIXES = (*TEXT_SUFFIXES, ".mat", ".tdms")
+"""Suffixes of a lab's data files (``dea_cli.io.labfiles.open_lab_file``; a config refuses them by name)."""

@@ -1,19 +1,25 @@
 """Write the generated reference pages of the docs site: the command line (from the Typer app, by Typer's own
-``utils docs``) and the case config (from the pydantic schema of ``CaseConfig``), into docs/reference/.
+``utils docs``), the case config (from the pydantic schema of ``CaseConfig``) and the floors of the package (from
+the import-linter ``layers`` contract in pyproject.toml, which `lint-imports` enforces), into docs/reference/.
 
 Run by docs/build.sh before mkdocs; the pages are not kept in the repository."""
 
 from __future__ import annotations
 
+import ast
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 from typing import Any
 
+import tomllib
+
 from dea_cli.config.case import CaseConfig
 
 OUT = Path(__file__).resolve().parent / "reference"
+ROOT = OUT.parent.parent
 
 
 def _type(prop: dict[str, Any]) -> str:
@@ -70,8 +76,35 @@ def config_reference() -> str:
     return "\n".join(head + body)
 
 
+def _summary(name: str) -> str:
+    """The first sentence of the docstring of package or module ``dea_cli.<name>``."""
+    pkg = ROOT / "dea_cli" / name
+    path = pkg / "__init__.py" if pkg.is_dir() else pkg.with_suffix(".py")
+    doc = ast.get_docstring(ast.parse(path.read_text())) or ""
+    first = " ".join(doc.split("\n\n")[0].split()).replace("``", "`")
+    sentence = re.split(r"\. (?=[A-Z`])", first)[0].rstrip(".")
+    return sentence if len(sentence) <= 90 else re.split(r": |; ", sentence)[0]
+
+
+def floors_diagram() -> str:
+    """The floors of ``dea_cli``, top to bottom, as the ``layers`` contract orders them: each imports only the
+    floors below it; packages on one floor (``|``) do not import each other."""
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    layers = next(c for c in contracts if c["type"] == "layers")["layers"]
+    width = max(len(n.strip()) for layer in layers for n in layer.split("|"))
+    lines = ["```text"]
+    for depth, layer in enumerate(layers):
+        names = [n.strip() for n in layer.split("|")]
+        bar = "    " if depth == 0 else "  v "
+        lines.append(bar + "  |  ".join(names))
+        for n in names:
+            lines.append(f"      {n:<{width}}  {_summary(n)}")
+    return "\n".join([*lines, "```", ""])
+
+
 def main() -> None:
     OUT.mkdir(exist_ok=True)
+    (OUT / "floors.md").write_text(floors_diagram())
     (OUT / "config.md").write_text(config_reference())
     cli = OUT / "cli.md"
     subprocess.run(

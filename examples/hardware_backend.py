@@ -94,7 +94,7 @@ if __name__ == "__main__":
     out = Path(os.environ.get("DEA_EXAMPLES_OUT", "examples/out"))
     out.mkdir(parents=True, exist_ok=True)
     case = dea.load_case(case="conical")
-    dea.rig.register_backend("daq", open_daq_rig)
+    dea.backends.register_backend("daq", open_daq_rig)
     run = dea.run_sinusoid(case, [1.0], backend="daq")
     x, u = run.segments[0]["x"][:, 0], run.segments[0]["u"][:, 0]
     print(f"daq run {run.status}: {len(x)} samples, u up to {u.max():.2f} kV, stroke {1e3 * np.ptp(x):.3f} mm")

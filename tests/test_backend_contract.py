@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dea_cli.backends.sim import SimRig
 from dea_cli.config import load_case
 from dea_cli.rig import Reading, Rig
 from dea_cli.rig.contract import ContractViolation, check_backend
 from dea_cli.rig.pacing import PacedRig, RealtimePolicy
-from dea_cli.rig.sim import SimRig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -43,7 +43,7 @@ def test_the_udp_backend_keeps_the_contract() -> None:
     """Through `dea rig-serve` on the loopback (the reference real-time target)."""
     from udpserve import serving
 
-    from dea_cli.rig.udp import UdpRig
+    from dea_cli.backends.udp import UdpRig
 
     case = load_case(case="conical")
     with serving(seconds=60) as (port, _):

@@ -22,7 +22,7 @@ import yaml
 from cli_output import flat, stderr_of
 from typer.testing import CliRunner, Result
 
-import dea_cli.rig
+import dea_cli.backends
 from dea_cli.cli import app
 
 TINY = [
@@ -209,7 +209,7 @@ def test_bad_option_gives_one_error_and_writes_nothing(
 def test_unknown_backend_lists_every_registered_one(
     runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setitem(dea_cli.rig._BUILTIN, "bench", "dea_cli.rig.sim:open_sim_rig")
+    monkeypatch.setitem(dea_cli.backends._BUILTIN, "bench", "dea_cli.backends.sim:open_sim_rig")
     result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "nosuch", "--out", str(tmp_path)])
     assert_error(result, "installed: bench, sim")
 
@@ -237,7 +237,7 @@ def write_plugin(plugin_dir: Path, name: str, source: str) -> None:
         ("dea_test_backend_missing:open_rig", "ModuleNotFoundError: No module named 'dea_test_backend_missing'"),
         ("dea_test_backend_importerror:open_rig", "ImportError: needs libdaq.so"),
         ("dea_test_backend_syntax:open_rig", "SyntaxError"),
-        ("dea_cli.rig.sim:no_such_factory", "AttributeError"),
+        ("dea_cli.backends.sim:no_such_factory", "AttributeError"),
     ],
 )
 def test_backend_failing_to_load(
@@ -245,7 +245,7 @@ def test_backend_failing_to_load(
 ) -> None:
     write_plugin(plugin_dir, "dea_test_backend_importerror", "raise ImportError('needs libdaq.so')\n")
     write_plugin(plugin_dir, "dea_test_backend_syntax", "def open_rig(case, seed=None)\n    pass\n")
-    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", target)
+    monkeypatch.setitem(dea_cli.backends._BUILTIN, "daq", target)
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
     assert_error(result, f"backend 'daq' ({target}) failed to load", why)
@@ -256,8 +256,8 @@ def test_entry_point_backend_failing_to_load(
     runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # registered the way a plugin package registers: an entry point in group dea_cli.backends
-    ep = EntryPoint(name="labview", value="dea_test_backend_absent:factory", group=dea_cli.rig.GROUP)
-    monkeypatch.setattr(dea_cli.rig, "entry_points", lambda group: [ep] if group == dea_cli.rig.GROUP else [])
+    ep = EntryPoint(name="labview", value="dea_test_backend_absent:factory", group=dea_cli.backends.GROUP)
+    monkeypatch.setattr(dea_cli.backends, "entry_points", lambda group: [ep] if group == dea_cli.backends.GROUP else [])
     listed = runner.invoke(app, ["backends"])
     assert listed.exit_code == 0
     assert "labview\tdea_test_backend_absent:factory" in listed.output
@@ -278,7 +278,7 @@ def test_backend_failing_to_start(
             raise RuntimeError("no DAQ card found")
         """,
     )
-    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", "dea_test_backend_nohw:open_rig")
+    monkeypatch.setitem(dea_cli.backends._BUILTIN, "daq", "dea_test_backend_nohw:open_rig")
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
     assert_error(result, "backend 'daq' failed to start: RuntimeError: no DAQ card found")
@@ -289,7 +289,7 @@ def test_backend_returning_something_else(
     runner: CliRunner, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, plugin_dir: Path
 ) -> None:
     write_plugin(plugin_dir, "dea_test_backend_dict", "def open_rig(case, seed=None):\n    return {}\n")
-    monkeypatch.setitem(dea_cli.rig._BUILTIN, "daq", "dea_test_backend_dict:open_rig")
+    monkeypatch.setitem(dea_cli.backends._BUILTIN, "daq", "dea_test_backend_dict:open_rig")
     out = tmp_path / "out"
     result = runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--backend", "daq", "--out", str(out)])
     assert_error(result, "backend 'daq' returned dict, not a dea_cli.rig.Rig")

@@ -12,6 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 from dea_cli import signals
+from dea_cli.backends import open_rig
 from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.control.controllers import EERLSMC, ControlInput
@@ -23,7 +24,6 @@ from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.model import required_voltage, static_equilibrium
 from dea_cli.model.simulate import simulate_states
 from dea_cli.results import Run
-from dea_cli.rig import open_rig
 from dea_cli.signals.reference import Reference
 
 TS = 1e-3
@@ -396,9 +396,9 @@ def test_controller_built_on_another_model(tmp_path: Path) -> None:
 def test_compiled_loop_reproduces_the_hal_loop_exactly(
     tmp_path: Path, case_name: str, velocity: str, controller: str, plant: list[str]
 ) -> None:
-    from dea_cli.control.fastloop import fast_closed_loop
+    from dea_cli.backends.sim import SimRig
     from dea_cli.control.observer import make_velocity
-    from dea_cli.rig.sim import SimRig
+    from dea_cli.sim.fastloop import fast_closed_loop
     from dea_cli.workflows.controllers import make_controller
     from dea_cli.workflows.references import reference_amplitude
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from dea_cli.backends import open_rig
 from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.control.loop import run_closed_loop
 from dea_cli.interop.c_export import controller_sources
-from dea_cli.rig import open_rig
 from dea_cli.workflows.controllers import make_controllers, make_observers
 from dea_cli.workflows.references import tracking_reference
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from dea_cli.backends.sim import plant_arrays
 from dea_cli.cli import app
 from dea_cli.config import CASES, load_case
 from dea_cli.report.batch import BatchFile, merge_plan
@@ -27,7 +28,6 @@ from dea_cli.report.calibration import (
 )
 from dea_cli.report.markdown import checks
 from dea_cli.report.reproduce import CaseOutcome, Reproduction
-from dea_cli.rig.sim import plant_arrays
 from dea_cli.workflows.control import ControlRow, run_control
 from dea_cli.workflows.references import after_first_cycle
 

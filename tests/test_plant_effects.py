@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 from dea_cli import signals
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
-from dea_cli.model.plant import PlantArrays, Stepper, simulate_plant
+from dea_cli.sim.plant import PlantArrays, Stepper, simulate_plant
 
 TS = 1e-3
 EXTRA = [(40.0, 0.09), (20.0, 600.0)]  # (k, eta) per extra unit

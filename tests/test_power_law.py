@@ -10,11 +10,11 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import gammainc
 
+from dea_cli.backends.sim import plant_arrays
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.identify.compare import relaxation_modulus
 from dea_cli.model import ModelParameters
 from dea_cli.model.power_law import power_law_units
-from dea_cli.rig.sim import plant_arrays
 
 LO, HI = 2e-3, 300.0
 

@@ -30,11 +30,11 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner, Result
 
+from dea_cli.backends import open_rig
 from dea_cli.cli import app
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import ConfigError
 from dea_cli.io.runfile import read_run
-from dea_cli.rig import open_rig
 
 CASE_NAMES = ("planar", "conical", "mes", "2dof")
 TEXT = {c: (resources.files("dea_cli") / "configs" / f"{c}.yaml").read_text() for c in CASE_NAMES}

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import dea_cli.rig
+import dea_cli.backends
+from dea_cli.backends.sim import SimRig
 from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.errors import SafetyStop
 from dea_cli.io.runfile import read_run
-from dea_cli.rig.sim import SimRig
 from dea_cli.signals import excitation as signals
 from dea_cli.workflows import characterize as E
 
@@ -60,7 +60,7 @@ def slow_rig(case, seed=None):  # type: ignore[no-untyped-def]
 
 
 def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    monkeypatch.setitem(dea_cli.rig._BUILTIN, "slow", f"{__name__}:slow_rig")
+    monkeypatch.setitem(dea_cli.backends._BUILTIN, "slow", f"{__name__}:slow_rig")
     case = load_case(case="conical")  # every sample late: the 11th is more than 1% of a 1000-sample window
     with pytest.raises(SafetyStop, match="real time lost: 11 of the last"):
         E.record(case, "sinusoid", _plan(case, 2.0), backend="slow", realtime=True, path=tmp_path / "r.h5")

@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dea_cli.backends import available_backends, open_rig
+from dea_cli.backends.sim import SimRig
 from dea_cli.config import load_case
 from dea_cli.errors import BackendError, SafetyStop
-from dea_cli.model.plant import PlantArrays, simulate_plant
-from dea_cli.rig import Channel, Reading, Rig, SafeRig, available_backends, open_rig
-from dea_cli.rig.sim import SimRig
+from dea_cli.rig import Channel, Reading, Rig, SafeRig
+from dea_cli.sim.plant import PlantArrays, simulate_plant
 
 
 class RecordingBackend(Rig):
@@ -181,7 +182,7 @@ class FlakyBackend(RecordingBackend):
 
 
 def _with_backend(monkeypatch: pytest.MonkeyPatch, name: str, target: str) -> None:
-    import dea_cli.rig as registry
+    import dea_cli.backends as registry
 
     monkeypatch.setitem(registry._BUILTIN, name, target)
 

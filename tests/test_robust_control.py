@@ -143,10 +143,10 @@ def test_the_sampled_loop_check_predicts_which_gains_ring_with_the_springs_on_x_
     """The spectral radius of the linearized sampled loop against the simulated loop, planar DEA with the springs
     on x_r: the EERLSMC's gains with the alpha-beta velocity are refused with one clear error (radius 1.018), and
     built past the check they do ring (tens of um); with the backward difference they pass and track (< 2 um)."""
+    from dea_cli.backends import open_rig
     from dea_cli.control.controllers import EERLSMC
     from dea_cli.control.loop import run_closed_loop
     from dea_cli.errors import DeaError
-    from dea_cli.rig import open_rig
     from dea_cli.workflows.controllers import make_observers
 
     case = load_case(case="planar")

@@ -86,7 +86,7 @@ def test_single_axis_shapes_and_round_trip(tmp_path: Path) -> None:
 def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Ctrl-C (a real SIGINT) while the rig plays the second segment's first block: that block, which the actuator
     played, is recorded, then the run stops and the file says it was cut short."""
-    from dea_cli.rig.sim import SimRig
+    from dea_cli.backends.sim import SimRig
 
     case = _case("planar")
     calls = {"n": 0}

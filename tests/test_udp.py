@@ -182,8 +182,8 @@ def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_hold
 
 
 def test_the_udp_host_stops_on_a_refused_command(tmp_path: Path) -> None:
+    from dea_cli.backends.udp import UdpRig
     from dea_cli.errors import BackendError
-    from dea_cli.rig.udp import UdpRig
 
     with serving() as (port, _):
         rig = UdpRig(load_case(case="conical"), "127.0.0.1", port)
@@ -247,7 +247,7 @@ def test_the_targets_parser_never_fails_and_never_applies_a_bad_packet(packets: 
     """Short, long, foreign, corrupt, out-of-order packets and NaN, infinite, huge or negative voltages, a
     datagram at a time into the target with a tick after each: no exception, the output always finite and within
     [0, 5] kV, and never a voltage that no valid COMMAND carried."""
-    from dea_cli.rig.udp_server import RigServer
+    from dea_cli.backends.udp_target import RigServer
 
     server = RigServer(_CONICAL)
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -277,8 +277,8 @@ _CONICAL = load_case(case="conical")
 def test_a_second_host_cannot_arm_while_a_session_is_active() -> None:
     """Host A arms and commands; host B's ARM is refused, naming A, and A's session goes on; after A's STOP,
     B may arm."""
+    from dea_cli.backends.udp import UdpRig
     from dea_cli.errors import BackendError
-    from dea_cli.rig.udp import UdpRig
 
     case = load_case(case="conical")
     with serving("--watchdog-samples", "10000") as (port, _):

@@ -58,7 +58,7 @@ def completes(names: Callable[[], Sequence[str]]) -> Callable[[str], list[str]]:
 
 
 def _backend_names() -> list[str]:
-    from ..rig import available_backends
+    from ..backends import available_backends
 
     return sorted(available_backends())
 

@@ -111,8 +111,8 @@ def rig_serve(
     real-time I/O target of the `udp` backend, with its watchdog and optional injected loss, delay and jitter."""
     import json
 
+    from ..backends.udp_target import RigServer
     from ..config.case import load_case
-    from ..rig.udp_server import RigServer
 
     c = load_case(config, case=case)
     server = RigServer(

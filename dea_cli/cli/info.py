@@ -19,7 +19,7 @@ def schema() -> None:
 @app.command(epilog="Example: dea backends")
 def backends() -> None:
     """List the rig backends (built in and registered under the entry-point group dea_cli.backends)."""
-    from ..rig import available_backends
+    from ..backends import available_backends
 
     for name, target in sorted(available_backends().items()):
         typer.echo(f"{name}\t{target}")

@@ -19,10 +19,8 @@ from pydantic import BaseModel, Field, ValidationError, model_validator
 
 from ..control.controllers import CONTROLLERS
 from ..errors import ConfigError, did_you_mean
-from ..io.labfiles import LAB_SUFFIXES
-from ..limits import MAX_RECORD_SAMPLES, MAX_SUBSTEPS
-from ..model.plant import HYSTERESIS_MAX_SPEED
-from ..names import CASES
+from ..limits import HYSTERESIS_MAX_SPEED, MAX_RECORD_SAMPLES, MAX_SUBSTEPS
+from ..names import CASES, LAB_SUFFIXES
 from ..validated import FieldProblem, Strict
 from .control import ControlSection
 from .identify import IdentifySection

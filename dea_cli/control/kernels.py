@@ -1,5 +1,6 @@
 """Compiled kernels of the control loop (numba): the observer of Proposition 3, the sliding surface, the
-equivalent force and the reaching law of the EERLSMC, and the whole closed loop on the simulated rig.
+equivalent force and the reaching law of the EERLSMC (the whole closed loop on the simulated rig, compiled, is
+``dea_cli.sim.loop_kernel``).
 
 The Python classes (``RheologicalObserver``,
 ``EERLSMC``) call the same kernels, so the compiled loop reproduces the
@@ -12,15 +13,12 @@ import math
 from enum import IntEnum
 
 import numba
-import numpy as np
 
-from ..model.kernels import STATES_BEYOND_UNITS, PlantSlot, actuation_gain, bouc_wen_advance, plant_advance
-from ..rig.kernels import drive, sense
+from ..model.kernels import PlantSlot, actuation_gain
 
 __all__ = [
     "CtlSlot",
     "alpha_beta",
-    "closed_loop",
     "dot",
     "eerl_reaching_law",
     "eerlsmc_u_squared",
@@ -106,60 +104,3 @@ def eerlsmc_u_squared(c, x, v, visco, x_r, v_r, a_r):  # pragma: no cover - comp
     f = equivalent_force(c[M.M], c[M.ETA0], c[M.P], c[M.Q], c[C.XI], c[C.LAM], xs, v, visco, v_r, a_r)
     ur = eerl_reaching_law(delta, c[C.K1], c[C.K2], c[C.ALPHA], c[C.BETA], c[C.GAMMA], c[C.OMEGA])
     return (f + c[C.W_SCALE] * ur) / actuation_gain(c[M.A], c[M.B], c[M.C], x), delta
-
-
-@numba.njit(cache=True)
-def closed_loop(
-    xr, vr, ar, cp, limits, od, og, ok, vkind, vab, Ts, rp, beta_s, scal, k, eta, kappa, h, nsub, noise
-):  # pragma: no cover - compiled
-    """The EERLSMC loop on the simulated rig: per sample the observer (velocity ``vkind`` 0: backward
-    difference, 1: alpha-beta with ``vab``), the hysteresis feedforward where ``cp`` holds one, eq. (12) with the
-    controller's U^2 clamp, the safety layer's
-    clamp to ``limits``, then DAC, amplifier, plant and sensor. Returns (x, u, delta, clamped, samples run)."""
-    n, na = xr.shape
-    ns = STATES_BEYOND_UNITS + k.shape[1]  # the plant's state layout (dea_cli.model.kernels)
-    state = np.zeros((na, ns))
-    w = np.zeros((6, na, ns))  # RK4 work arrays (the layout plant_advance takes)
-    amp, filt, xm = np.zeros(na), np.zeros(na), np.zeros(na)
-    inr = np.zeros(na, dtype=np.bool_)
-    xe, ve, last, u = np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na)
-    hf, xr_prev = np.zeros(na), np.zeros(na)  # hysteresis feedforward: its state along x_r, from rest
-    z = np.zeros(od.shape)
-    x_out, u_out, d_out = np.zeros((n, na)), np.zeros((n, na)), np.zeros((n, na))
-    sat = np.zeros(na, dtype=np.int64)
-    sense(state[:, 0].copy(), rp, beta_s, filt, noise[0], xm, inr)
-    for i in range(na):
-        xe[i] = xm[i]
-        last[i] = xm[i]
-    for t in range(n):
-        for i in range(na):
-            if vkind == 0:
-                v = (xm[i] - last[i]) / Ts
-                last[i] = xm[i]
-                xe[i] = xm[i]
-            else:
-                xe[i], ve[i] = alpha_beta(xe[i], ve[i], xm[i], Ts, vab[0], vab[1])
-                v = ve[i]
-            unit_update(z[i], od[i], og[i], v)
-            visco = dot(ok[i], z[i])
-            if cp[i, C.HYST_K] > 0.0:
-                hf[i] = bouc_wen_advance(hf[i], xr[t, i] - xr_prev[i], cp[i, C.HYST_Y])
-                xr_prev[i] = xr[t, i]
-                visco = visco + cp[i, C.HYST_K] * hf[i]
-            u2, delta = eerlsmc_u_squared(cp[i], xe[i], v, visco, xr[t, i], vr[t, i], ar[t, i])
-            hi = cp[i, C.U_MAX] * cp[i, C.U_MAX]
-            if not math.isfinite(u2) or u2 < 0.0 or u2 > hi:
-                sat[i] += 1
-                u2 = 0.0 if not math.isfinite(u2) or u2 < 0.0 else hi
-            u[i] = min(max(math.sqrt(u2), 0.0), limits[i])
-            d_out[t, i] = delta
-            x_out[t, i] = xm[i]
-        drive(u, rp, amp)
-        plant_advance(state, amp, scal, k, eta, kappa, h, nsub, w)
-        for i in range(na):
-            u_out[t, i] = amp[i]
-        sense(state[:, 0].copy(), rp, beta_s, filt, noise[t + 1], xm, inr)
-        for i in range(na):
-            if not inr[i] or not math.isfinite(xm[i]):
-                return x_out, u_out, d_out, sat, t + 1
-    return x_out, u_out, d_out, sat, n

@@ -16,13 +16,10 @@ import numpy as np
 
 from ..errors import DataError
 from ..limits import MAX_RECORD_SAMPLES
+from ..names import LAB_SUFFIXES, TEXT_SUFFIXES
 
 __all__ = ["LAB_SUFFIXES", "TEXT_SUFFIXES", "LabFile", "open_lab_file", "read_delimited"]
 
-TEXT_SUFFIXES = (".csv", ".tsv", ".txt")
-"""Suffixes read as delimited text (``,`` ``;`` or tab, sniffed)."""
-LAB_SUFFIXES = (*TEXT_SUFFIXES, ".mat", ".tdms")
-"""Suffixes of a lab's data files (``open_lab_file``)."""
 
 SAMPLE_CHARS = 1 << 16
 """How much of a text file the dialect is sniffed from."""

@@ -1,4 +1,5 @@
-"""The generalized dynamic model of eq. (4): its parameters, equations, fast integration and the simulated plant.
+"""The generalized dynamic model of eq. (4): its parameters, equations and fast integration (the simulated plant,
+with what a real DEA adds, is ``dea_cli.sim``).
 
 Pure numpy/scipy/numba: nothing here knows of files, configs or the terminal.
 """
@@ -7,7 +8,6 @@ from __future__ import annotations
 
 from .equations import ForceDecomposition, force_decomposition, required_voltage, rhs, static_equilibrium
 from .parameters import SCALAR_NAMES, ModelParameters
-from .plant import PlantArrays, Stepper, simulate_plant, substeps_for
 from .response import ModelResponse, simulate
 from .simulate import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
 
@@ -16,8 +16,6 @@ __all__ = [
     "ForceDecomposition",
     "ModelParameters",
     "ModelResponse",
-    "PlantArrays",
-    "Stepper",
     "batch_coefficients",
     "etd_coefficients",
     "force_decomposition",
@@ -25,9 +23,7 @@ __all__ = [
     "rhs",
     "simulate",
     "simulate_batch",
-    "simulate_plant",
     "simulate_records",
     "simulate_states",
     "static_equilibrium",
-    "substeps_for",
 ]

@@ -14,12 +14,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..backends import open_rig
 from ..config.case import CaseConfig
 from ..credentials import mask_credentials
 from ..errors import DataError, DeaError
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
-from ..rig import Block, Reading, SafeRig, open_rig
+from ..rig import Block, Reading, SafeRig
 from ..rig.interrupts import HeldSignals
 from ..rig.pacing import segment_timing
 from ..signals import analysis

@@ -18,13 +18,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..backends import open_rig
 from ..config.case import CaseConfig
 from ..config.control import ControlSection
 from ..control.controllers import Controller
 from ..control.loop import run_closed_loop
 from ..limits import MAX_RUN_SAMPLES, check_samples
 from ..results import Run, Segment
-from ..rig import SafeRig, open_rig
+from ..rig import SafeRig
 from ..signals import excitation as signals
 from ..signals.metrics import chattering, cross_coupling_errors, prediction_errors
 from .characterize import SegmentPlan, rig_attrs, run_attrs, run_segments

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from ..backends import open_rig
 from ..config.case import CaseConfig
 from ..config.identify import IdentifySection
 from ..errors import DataError, DeaError
@@ -24,7 +25,6 @@ from ..io.sources import experiments_from_files, experiments_from_run
 from ..limits import check_seed
 from ..model import SCALAR_NAMES
 from ..results import Run
-from ..rig import open_rig
 from . import characterize as E
 from .characterize import run_attrs
 from .models import axis_entry, identified_case, model_section

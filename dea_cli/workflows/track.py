@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 import yaml
 
+from ..backends import open_rig
 from ..config.case import CaseConfig
 from ..control.controllers import Controller
 from ..control.loop import run_closed_loop
@@ -18,7 +19,7 @@ from ..io.tables import read_trajectory_csv
 from ..limits import check_samples
 from ..model import required_voltage, static_equilibrium
 from ..results import Run, Segment
-from ..rig import SafeRig, open_rig
+from ..rig import SafeRig
 from ..signals.excitation import tabulated
 from ..signals.metrics import chattering, tracking_errors
 from ..signals.reference import Reference

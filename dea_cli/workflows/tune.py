@@ -32,15 +32,15 @@ import optuna
 from optuna.distributions import FloatDistribution
 from pydantic import ValidationError
 
+from ..backends import open_rig
+from ..backends.sim import SimRig
 from ..config.case import CaseConfig
 from ..control.controllers import CONTROLLERS
-from ..control.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from ..control.loop import run_closed_loop
 from ..errors import DeaError, SafetyStop
-from ..rig import open_rig
-from ..rig.sim import SimRig
 from ..signals.metrics import chattering, prediction_errors
 from ..signals.reference import Reference
+from ..sim.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from .controllers import control_section as _section
 from .controllers import controller_gains, controller_spec, make_controller, make_observers
 from .ensemble import PERTURBED, perturbed_plants

@@ -153,7 +153,7 @@ class SlidingModeController(Controller):
     """Eq. (12) with a reaching law: ``U^2 = (F_hat + W) / (a x^2 + b x + c)``."""
 
     name = "smc"
-    compiled = True  # the compiled loop (dea_cli.control.fastloop) has a twin of it, with the EERL law
+    compiled = True  # the compiled loop (dea_cli.sim.fastloop) has a twin of it, with the EERL law
     hysteresis: tuple[float, float] = (0.0, 1.0)  # a hysteresis feedforward's (stiffness N/m, yield m); 0: none
 
     def __init__(

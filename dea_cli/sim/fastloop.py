@@ -2,28 +2,49 @@
 
 Per sample it runs exactly what the loop through the hardware-abstraction layer runs (observer, EERLSMC, the
 controller's U^2 clamp, the safety layer's clamp, DAC, amplifier, plant, sensor with the same seeded noise)
-with the same compiled kernels (``dea_cli.control.kernels``), so on a fresh rig it reproduces that loop
-sample for sample, thousands of times faster than real time. Only the simulated rig and the EERLSMC family
-(the enhanced exponential reaching law) are supported.
+with the same compiled kernels (``dea_cli.control.kernels``, ``dea_cli.sim.loop_kernel``), so on a fresh rig it
+reproduces that loop sample for sample, thousands of times faster than real time. Only the simulated rig and the
+EERLSMC family (the enhanced exponential reaching law) are supported.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from ..control.controllers import EnhancedExponentialReachingLaw, SlidingModeController
+from ..control.kernels import CtlSlot
+from ..control.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 from ..signals.reference import Reference
-from .controllers import EnhancedExponentialReachingLaw, SlidingModeController
-from .kernels import CtlSlot, closed_loop
-from .observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
+from .loop_kernel import closed_loop
+from .plant import Stepper
 
-if TYPE_CHECKING:  # the rig is passed in: this module needs no config
-    from ..rig.sim import SimRig
+__all__ = ["FastRun", "LoopState", "SimulatedRig", "compiled_parameters", "fast_closed_loop", "has_compiled_twin"]
 
-__all__ = ["FastRun", "compiled_parameters", "fast_closed_loop", "has_compiled_twin"]
+
+@dataclass(frozen=True)
+class LoopState:
+    """What the compiled loop takes of a fresh simulated rig: its sample time, the voltage limits, DAC / amplifier /
+    sensor parameters (``dea_cli.sim.rig_kernels.RigSlot``), the sensor's lag factors, the plant's stepper and the
+    sensor noise of the samples to come."""
+
+    Ts: float
+    limits_kv: np.ndarray  # (axes,)
+    rig_params: np.ndarray
+    sensor_beta: np.ndarray  # (axes,)
+    stepper: Stepper
+    noise: np.ndarray  # (samples + 1, axes), m
+
+
+class SimulatedRig(Protocol):
+    """A simulated rig the compiled loop can run: ``dea_cli.backends.sim.SimRig``."""
+
+    def loop_state(self, samples: int) -> LoopState:
+        """Its state for a compiled loop of ``samples`` samples (its noise source advances)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -82,11 +103,15 @@ def _velocity(observers: Sequence[RheologicalObserver]) -> tuple[int, np.ndarray
 
 
 def fast_closed_loop(
-    rig: SimRig, controllers: Sequence[SlidingModeController], observers: Sequence[RheologicalObserver], ref: Reference
+    rig: SimulatedRig,
+    controllers: Sequence[SlidingModeController],
+    observers: Sequence[RheologicalObserver],
+    ref: Reference,
 ) -> FastRun:
     """Run the loop of ``dea_cli.control.loop.run_closed_loop`` on the fresh simulated rig ``rig``
     (consumed: its noise source advances)."""
-    na = len(rig.channels)
+    state = rig.loop_state(len(ref.x))
+    na = len(state.limits_kv)
     if len(controllers) != na or len(observers) != na:
         raise ValueError(f"need one controller and one observer per axis ({na})")
     vkind, vab = _velocity(observers)
@@ -95,28 +120,26 @@ def fast_closed_loop(
     od, og, okk = np.ones((na, nz)), np.zeros((na, nz)), np.zeros((na, nz))
     for i, o in enumerate(observers):
         od[i, : len(o.z)], og[i, : len(o.z)], okk[i, : len(o.z)] = o.decay, o.gain, o.k
-    limits = np.array([c.voltage_limit_kv for c in rig.channels])
-    st, p = rig.stepper, rig.stepper.plant
-    noise = rig.noise.take(len(ref.x) + 1)
+    st, p = state.stepper, state.stepper.plant
     arrays = [np.ascontiguousarray(a) for a in (ref.x, ref.v, ref.a)]
     x, u, d, sat, done = closed_loop(
         *arrays,
         cp,
-        limits,
+        state.limits_kv,
         od,
         og,
         okk,
         vkind,
         vab,
-        rig.Ts,
-        rig.rp,
-        rig.beta,
+        state.Ts,
+        state.rig_params,
+        state.sensor_beta,
         p.scal,
         p.k,
         p.eta,
         p.kappa,
         st.h,
         st.nsub,
-        noise,
+        state.noise,
     )
     return FastRun(x[:done], u[:done], d[:done], sat, int(done))

@@ -23,16 +23,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import STATES_BEYOND_UNITS, PlantSlot, plant_advance, plant_simulate
-from .parameters import ModelParameters
+from ..limits import HYSTERESIS_MAX_SPEED
+from ..model.kernels import STATES_BEYOND_UNITS, PlantSlot
+from ..model.parameters import ModelParameters
+from .plant_kernels import plant_advance, plant_simulate
 
 __all__ = ["PlantArrays", "Stepper", "simulate_plant", "substeps_for"]
 
 SCAL = tuple(s.name.lower() for s in PlantSlot)
 """Columns of PlantArrays.scal (the slots of ``PlantSlot``)."""
 _RK4_STABLE_MARGIN = 1.5
-HYSTERESIS_MAX_SPEED = 0.3
-"""Fastest stroke speed the Bouc-Wen sub-step allows for, m/s (a 3 mm stroke at 15 Hz is 0.28 m/s)."""
 
 
 @dataclass(frozen=True)

@@ -19,9 +19,9 @@ import numpy as np
 
 from ..config.case import CaseConfig
 from ..errors import BackendError
-from . import udp_protocol as P
-from .base import Channel, Reading, Rig
-from .recent import RecentCount
+from ..rig import udp_protocol as P
+from ..rig.base import Channel, Reading, Rig
+from ..rig.recent import RecentCount
 
 __all__ = ["WINDOW", "UdpRig", "open_udp_rig"]
 

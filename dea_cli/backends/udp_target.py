@@ -26,8 +26,8 @@ import numpy as np
 
 from ..config.case import CaseConfig
 from ..errors import BackendError
-from . import udp_protocol as P
-from .pacing import wait_until
+from ..rig import udp_protocol as P
+from ..rig.pacing import wait_until
 from .sim import SimRig
 
 __all__ = ["RigServer"]

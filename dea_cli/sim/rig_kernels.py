@@ -1,7 +1,7 @@
 """Compiled kernels of the simulated rig (numba): DAC, high-voltage amplifier and laser sensor, per sample.
 
 The rig is a parameter vector whose slots are named by ``RigSlot`` (built by
-``dea_cli.rig.sim.rig_params``); the compiled closed loop of ``dea_cli.control.fastloop`` runs the
+``dea_cli.backends.sim.rig_params``); the compiled closed loop of ``dea_cli.sim.fastloop`` runs the
 same kernels as the simulated rig, so the two agree sample for sample.
 """
 
@@ -13,7 +13,7 @@ from enum import IntEnum
 import numba
 import numpy as np
 
-from ..model.kernels import plant_advance
+from .plant_kernels import plant_advance
 
 __all__ = ["RigSlot", "drive", "play_open_loop", "quantize", "sense"]
 

@@ -15,9 +15,10 @@ import numpy as np
 from ..config.case import CaseConfig
 from ..errors import ConfigError
 from ..limits import MAX_SUBSTEPS
-from ..model.plant import PlantArrays, Stepper, substeps_for
-from .base import Block, Channel, Reading, Rig
-from .kernels import RigSlot, drive, play_open_loop, sense
+from ..rig.base import Block, Channel, Reading, Rig
+from ..sim.fastloop import LoopState
+from ..sim.plant import PlantArrays, Stepper, substeps_for
+from ..sim.rig_kernels import RigSlot, drive, play_open_loop, sense
 
 __all__ = ["NoiseSource", "SimRig", "open_sim_rig", "plant_arrays", "rig_params"]
 
@@ -191,6 +192,12 @@ class SimRig(Rig):
         )  # fmt: skip
         self._x[:], self._ok[:] = x[rows - 1], ok[rows - 1]
         return Block(x, ua, ok, {"x_true": xt, "v_true": vt, "z_true": zt}).head(rows)
+
+    def loop_state(self, samples: int) -> LoopState:
+        """Its state for the compiled loop (``dea_cli.sim.fastloop``) of ``samples`` samples from rest; the noise
+        source advances by them."""
+        limits = np.array([c.voltage_limit_kv for c in self._channels])
+        return LoopState(self._Ts, limits, self.rp, self.beta, self.stepper, self.noise.take(samples + 1))
 
     def safe_stop(self) -> None:
         self.amp_out[:] = 0.0
