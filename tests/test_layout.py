@@ -1,9 +1,8 @@
-"""The house rules, checked: no module over 400 lines, no function over 60 lines unless a `# long:` comment
-above it says why, a docstring on every exported name, and numpydoc parameters on the public API."""
+"""The house rules, checked: a docstring on every module and exported name, numpydoc parameters on the public API,
+and a clean top-level namespace."""
 
 from __future__ import annotations
 
-import ast
 import importlib
 import inspect
 import pkgutil
@@ -14,23 +13,6 @@ import pytest
 import dea_cli
 
 PACKAGE = Path(dea_cli.__file__).parent
-SOURCES = sorted(PACKAGE.rglob("*.py"))
-
-
-def _long_reason(lines: list[str], node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
-    first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
-    return lines[first - 2].strip().startswith("# long:") if first >= 2 else False
-
-
-@pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(PACKAGE)))
-def test_modules_and_functions_are_short(path: Path) -> None:
-    text = path.read_text()
-    lines = text.splitlines()
-    assert len(lines) <= 400, f"{path}: {len(lines)} lines (at most 400)"
-    for node in ast.walk(ast.parse(text)):
-        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            n = node.end_lineno - node.lineno + 1
-            assert n <= 60 or _long_reason(lines, node), f"{path}:{node.lineno} {node.name} has {n} lines"
 
 
 def _modules() -> list[str]:

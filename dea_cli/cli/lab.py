@@ -45,7 +45,6 @@ def _reference_ranges(ranges_m: dict[str, tuple[float, float]], source: str | No
     return f"references within the {source or '0.1 Hz open-loop'} range: {spans}"
 
 
-# long: the signature is the command's 22 options; the body is 30 lines
 @app.command(
     epilog="Example: dea identify configs/conical.yaml   |   dea identify --case mes --data runs/a.h5 --trials 400",
 )
@@ -178,7 +177,6 @@ def identify(
         raise typer.Exit(130)
 
 
-# long: the signature is the command's 17 options; the body is 35 lines
 @app.command(
     epilog="Example: dea control configs/2dof.yaml   |   dea control --case mes --controller pid --controller eerlsmc",
 )
@@ -254,7 +252,6 @@ def control(
         save_figures(result.plot(), writer.path, fmt, dpi)
 
 
-# long: the signature is the command's 19 options; the body is 30 lines
 @app.command(epilog="Example: dea track --traj triangle   |   dea track --case 2dof --traj butterfly")
 @reports_errors
 def track(

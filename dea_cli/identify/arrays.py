@@ -36,7 +36,6 @@ def as_records(
     return out
 
 
-# long: a numpydoc docstring for each of the 12 parameters; the body is 10 lines
 def identify_model(
     records: Sequence[RecordLike] | Mapping[str, tuple[np.ndarray, np.ndarray]],
     *,

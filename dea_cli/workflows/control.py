@@ -148,7 +148,6 @@ def _tracking_row(
     return row
 
 
-# long: a numpydoc docstring with an example; the body is 40 lines
 def run_control(
     case: CaseConfig,
     *,

@@ -143,7 +143,6 @@ def _add_records(run: Run, exps: dict[str, list[Record]]) -> None:
             run.add_segment(f"{ex.role}_{axis}_{len(run.segments)}", attrs, data)
 
 
-# long: a numpydoc docstring for each of the 16 parameters; the body is 35 lines
 def run_identify(
     case: CaseConfig,
     *,

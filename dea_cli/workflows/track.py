@@ -109,7 +109,6 @@ RangeSource = Sequence[tuple[float, float]] | Literal["measured", "model"]
 predicts)."""
 
 
-# long: a numpydoc docstring for each of the 11 parameters; the body is 30 lines
 def run_track(
     case: CaseConfig,
     traj: str,
