@@ -8,8 +8,8 @@ from typing import Any, Literal
 from pydantic import Field, create_model, model_validator
 
 from ..control.controllers import CONTROLLERS, EerlsmcGains
-from ..control.observer import VELOCITY_ESTIMATORS
 from ..limits import MAX_LIST
+from ..names import VELOCITY_ESTIMATORS
 from ..validated import FieldProblem, Pos, Strict
 
 __all__ = ["GAIN_SETS", "ControlSection", "RetunedGains"]

@@ -6,10 +6,9 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from ..identify.samplers import SAMPLER_NAMES
 from ..limits import MAX_LIST, MAX_SEED, MAX_TRIALS
 from ..model import SCALAR_NAMES
-from ..names import INTERVAL_METHODS, STRUCTURES
+from ..names import INTERVAL_METHODS, SAMPLER_NAMES, STRUCTURES
 from ..validated import FieldProblem, Pos, Strict
 from .sections import check_range
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import ModelParameters
+from ..names import VELOCITY_ESTIMATORS
 from .kernels import alpha_beta, dot, unit_update
 
 __all__ = [
@@ -85,10 +86,6 @@ class AlphaBetaVelocity(VelocityEstimator):
     def make_step(self, x_meas: float) -> tuple[float, float]:
         self._x, self._v = alpha_beta(self._x, self._v, x_meas, self.Ts, self.alpha, self.beta)
         return self._x, self._v
-
-
-VELOCITY_ESTIMATORS = ("backward", "alpha_beta")
-"""The velocity estimators by name."""
 
 
 def make_velocity(kind: str, Ts: float, bandwidth_hz: float = 40.0) -> VelocityEstimator:

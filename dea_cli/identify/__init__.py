@@ -4,12 +4,40 @@ Bayesian search (optuna), the least-squares refinement, the linearized uncertain
 
 from __future__ import annotations
 
-from .arrays import identify_model
-from .bootstrap import with_bootstrap
-from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, loss, refine, search_space
-from .intervals import Combination, Uncertainty, uncertainty
-from .samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
-from .search import Identification, SearchOptions, identify_records
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .arrays import identify_model
+    from .bootstrap import with_bootstrap
+    from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, loss, refine, search_space
+    from .intervals import Combination, Uncertainty, uncertainty
+    from .samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
+    from .search import Identification, SearchOptions, identify_records
+
+_EXPORTS = {
+    "identify_model": "arrays",
+    "with_bootstrap": "bootstrap",
+    "DEFAULT_BOUNDS": "fitting",
+    "Fit": "fitting",
+    "ParameterSpace": "fitting",
+    "Record": "fitting",
+    "loss": "fitting",
+    "refine": "fitting",
+    "search_space": "fitting",
+    "Combination": "intervals",
+    "Uncertainty": "intervals",
+    "uncertainty": "intervals",
+    "SAMPLER_NAMES": "samplers",
+    "SAMPLERS": "samplers",
+    "make_sampler": "samplers",
+    "Identification": "search",
+    "SearchOptions": "search",
+    "identify_records": "search",
+}
+"""Each public name, and the submodule it comes from (imported when the name is first read)."""
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
 
 __all__ = [
     "DEFAULT_BOUNDS",

@@ -33,6 +33,7 @@ from typing import Any
 
 from ..credentials import mask_credentials, mask_secrets_of
 from ..errors import DeaError
+from ..names import SAMPLER_NAMES
 from ..registry import Registry
 
 __all__ = ["SAMPLERS", "SAMPLER_NAMES", "make_sampler", "open_storage", "safe_url", "worker_dead", "worker_id"]
@@ -85,11 +86,10 @@ def _gp(seed: int, n_startup: int) -> Any:
 
 
 SAMPLERS: Registry[Callable[[int, int], Any]] = Registry("sampler")
-"""Optuna samplers by name: factory(seed, n_startup_trials) -> sampler (optuna is imported when one is made)."""
-SAMPLERS.add("tpe", _tpe)  # multivariate TPE, the default
-SAMPLERS.add("gp", _gp)  # Gaussian process (needs PyTorch)
-SAMPLERS.add("cmaes", _cmaes)
-SAMPLER_NAMES = SAMPLERS.names()
+"""Optuna samplers by name (``dea_cli.names.SAMPLER_NAMES``): factory(seed, n_startup_trials) -> sampler (optuna is
+imported when one is made): multivariate TPE (the default), a Gaussian process (needs PyTorch), CMA-ES."""
+for _name, _factory in zip(SAMPLER_NAMES, (_tpe, _gp, _cmaes), strict=True):
+    SAMPLERS.add(_name, _factory)
 
 
 def make_sampler(name: str, seed: int, n_startup: int) -> Any:

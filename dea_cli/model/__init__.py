@@ -6,10 +6,34 @@ Pure numpy/scipy/numba: nothing here knows of files, configs or the terminal.
 
 from __future__ import annotations
 
-from .equations import ForceDecomposition, force_decomposition, required_voltage, rhs, static_equilibrium
-from .parameters import SCALAR_NAMES, ModelParameters
-from .response import ModelResponse, simulate
-from .simulate import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
+from typing import TYPE_CHECKING
+
+from ..lazy import lazy_exports
+
+if TYPE_CHECKING:
+    from .equations import ForceDecomposition, force_decomposition, required_voltage, rhs, static_equilibrium
+    from .parameters import SCALAR_NAMES, ModelParameters
+    from .response import ModelResponse, simulate
+    from .simulate import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
+
+_EXPORTS = {
+    "ForceDecomposition": "equations",
+    "force_decomposition": "equations",
+    "required_voltage": "equations",
+    "rhs": "equations",
+    "static_equilibrium": "equations",
+    "SCALAR_NAMES": "parameters",
+    "ModelParameters": "parameters",
+    "ModelResponse": "response",
+    "simulate": "response",
+    "batch_coefficients": "simulate",
+    "etd_coefficients": "simulate",
+    "simulate_batch": "simulate",
+    "simulate_records": "simulate",
+    "simulate_states": "simulate",
+}
+"""Each public name, and the submodule it comes from (imported when the name is first read)."""
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
 
 __all__ = [
     "SCALAR_NAMES",

@@ -11,17 +11,19 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ...lazy import lazy_module
 from ...model import ModelParameters
-from ...model.kernels import bouc_wen_advance
 from .base import ControlInput, Controller, ControllerSpec
 from .sliding import TUNABLE, EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
+
+_kernels = lazy_module("dea_cli.model.kernels")  # numba, compiled on the first step: a config loads none
 
 __all__ = ["SPECS", "HysteresisFeedforwardSMC"]
 
 
 class HysteresisFeedforwardSMC(SlidingModeController):
     """Eq. (12) with ``F_hat + k_h h(x_r)`` in place of eq. (9)'s ``F_hat``: ``h`` the Bouc-Wen state along the
-    reference (``bouc_wen_advance``), ``k_h`` and the yield from ``model.hysteresis``."""
+    reference (``dea_cli.model.kernels.bouc_wen_advance``), ``k_h`` and the yield from ``model.hysteresis``."""
 
     name = "eerlsmc_hyst"
 
@@ -42,7 +44,7 @@ class HysteresisFeedforwardSMC(SlidingModeController):
 
     def u_squared(self, s: ControlInput) -> float:
         k_h, yield_m = self.hysteresis
-        self.h = float(bouc_wen_advance(self.h, s.x_r - self._x_r, yield_m))
+        self.h = float(_kernels.bouc_wen_advance(self.h, s.x_r - self._x_r, yield_m))
         self._x_r = s.x_r
         return super().u_squared(replace(s, viscoelastic=s.viscoelastic + k_h * self.h))
 

@@ -21,10 +21,12 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from pydantic import Field
 
+from ...lazy import lazy_module
 from ...model import ModelParameters
 from ...validated import Pos, Strict
-from .. import kernels as _k
 from .base import ControlInput, Controller, ControllerSpec
+
+_k = lazy_module("dea_cli.control.kernels")  # numba, loaded by the first step: a config loads none
 
 if TYPE_CHECKING:
     from ..stability import LinearSignals
