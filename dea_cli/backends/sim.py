@@ -7,8 +7,7 @@ and is reported as ``Reading.u``: a recorded run can be replayed through the mod
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import ClassVar
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -113,7 +112,7 @@ class SimRig(Rig):
     """The simulated rig of a case config (seeded, reproducible)."""
 
     name = "sim"
-    extra_units: ClassVar[dict[str, str]] = {"x_true": "m", "v_true": "m/s", "z_true": "m"}
+    extra_units: Mapping[str, str] = {"x_true": "m", "v_true": "m/s", "z_true": "m"}
 
     def __init__(self, case: CaseConfig, seed: int | None = None) -> None:
         self.case = case

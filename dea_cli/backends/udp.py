@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import socket
 import time
-from typing import ClassVar
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -33,7 +33,7 @@ class UdpRig(Rig):
     """The rig behind a dea-udp target at ``host:port``."""
 
     name = "udp"
-    extra_units: ClassVar[dict[str, str]] = {"udp_lost": "count", "udp_sample": "count"}
+    extra_units: Mapping[str, str] = {"udp_lost": "count", "udp_sample": "count"}
     channels: tuple[Channel, ...] = ()  # plain attributes implement the contract's abstract properties
     Ts: float = 0.0
 

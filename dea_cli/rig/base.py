@@ -7,10 +7,9 @@ A backend implements ``Rig``; experiments and controllers only ever see it throu
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import TracebackType
-from typing import ClassVar
 
 import numpy as np
 
@@ -87,8 +86,8 @@ class Rig(ABC):
 
     #: backend name, as registered in the entry-point group ``dea_cli.backends``
     name: str = "?"
-    #: units of the arrays a backend puts in ``Reading.extras``
-    extra_units: ClassVar[dict[str, str]] = {}
+    #: units of the arrays a backend puts in ``Reading.extras`` (a wrapper sets its own: its backend's and its own)
+    extra_units: Mapping[str, str] = {}
 
     @property
     @abstractmethod

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 
@@ -11,6 +12,8 @@ from ..errors import BackendError, SafetyStop
 from .base import Block, Reading, Rig, RigWrapper
 
 __all__ = ["SafeRig"]
+
+_T = TypeVar("_T")
 
 
 class SafeRig(RigWrapper):
@@ -52,9 +55,9 @@ class SafeRig(RigWrapper):
         self.safe_stop()
         return error(f"{reason}; voltage set to 0 kV")
 
-    def _call(self, what: str, fn: object, *args: object) -> Reading:
+    def _call(self, what: str, fn: Callable[..., _T], *args: object) -> _T:
         try:
-            return fn(*args)  # type: ignore[operator]
+            return fn(*args)
         except SafetyStop as e:  # a stop the backend itself called (e.g. real time lost)
             raise self._stop(str(e)) from e
         except Exception as e:
@@ -131,7 +134,7 @@ class SafeRig(RigWrapper):
             played_block = getattr(e.__cause__, "block", None)
             if played_block is not None:
                 self._count_played(safe, u, played_block.rows)
-                e.block = played_block  # type: ignore[attr-defined]
+                e.block = played_block  # type: ignore[union-attr]  # a stop carries its rows (Rig.play_block)
             raise
         bad = self._invalid(b.x, b.in_range).any(axis=1) if b.rows else np.zeros(0, dtype=bool)
         played = int(np.argmax(bad)) + 1 if bad.any() else b.rows
@@ -140,13 +143,13 @@ class SafeRig(RigWrapper):
             self.last_sent[:] = safe[played - 1]
         if bad.any():
             err = self._bad_reading(b.x[played - 1], self._invalid(b.x[played - 1], b.in_range[played - 1]))
-            err.block = b.head(played - 1)  # type: ignore[attr-defined]
+            err.block = b.head(played - 1)  # type: ignore[attr-defined]  # a stop carries its rows (Rig.play_block)
             raise err
         if b.rows > len(safe) or (b.rows < len(safe) and not (stop is not None and stop())):
             err = self._stop(
                 f"backend {self.name!r} returned {b.rows} readings for a block of {len(safe)} samples", BackendError
             )
-            err.block = b.head(min(b.rows, len(safe)))  # type: ignore[attr-defined]
+            err.block = b.head(min(b.rows, len(safe)))  # type: ignore[attr-defined]  # as above
             raise err
         return b
 
