@@ -19,12 +19,15 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import interruption
 from .subscriber import Subscriber
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["CHUNK", "BetweenSegments", "Group", "Run", "Segment", "utc_now"]
 
@@ -137,7 +140,7 @@ class Segment:
         a = self[key]
         return a[:, axis if a.shape[1] > 1 else 0]
 
-    def append(self, **row: np.ndarray | float) -> None:
+    def append(self, **row: ArrayLike) -> None:
         """Record one sample; subscribers hear of it every ``CHUNK`` rows."""
         self._room(1)
         n = self.n

@@ -85,9 +85,15 @@ class RunFileWriter(Subscriber):
         """Whether this writer created its file (a run that failed before recording created none)."""
         return self.file is not None
 
+    def _h5(self) -> h5py.File:
+        """The run's file: a run calls every other method only after ``start`` created it (a failed ``start``
+        fails the run's creation)."""
+        assert self.file is not None, "the run file is written to before start() created it"
+        return self.file
+
     def _root_attrs(self, attrs: Mapping[str, Any]) -> None:
         for k, v in attrs.items():
-            self.file.attrs[k] = _attr(v)
+            self._h5().attrs[k] = _attr(v)
 
     def _guarded(self, what: str, fn: Callable[[], None]) -> None:
         """Run one write; on any write error stop writing (the run is then stopped safely) and say why."""
@@ -154,7 +160,7 @@ class RunFileWriter(Subscriber):
 
     def segment_start(self, run: Run, seg: Segment) -> None:
         def create() -> None:
-            g = self.file["segments"].create_group(seg.name)
+            g = self._h5()["segments"].create_group(seg.name)
             for k, v in seg.attrs.items():
                 g.attrs[k] = _attr(v)
             for k, (shape, units) in seg.columns.items():
@@ -188,13 +194,14 @@ class RunFileWriter(Subscriber):
             raise DataError(f"{self.path}: {why}; the run is stopped with the voltage at 0 kV")
 
         def write() -> None:
-            g = self.file["segments"][seg.name]
+            f = self._h5()
+            g = f["segments"][seg.name]
             for k in seg.columns:
                 ds = g[k]
                 ds.resize(hi, axis=0)
                 ds[lo:hi] = _to_file(k, seg[k][lo:hi])
             g.attrs["n_samples"] = hi
-            self.file.flush()
+            f.flush()
 
         self._guarded(f"samples {lo}-{hi} of {seg.name}", write)
         self._written = time.monotonic()
@@ -209,11 +216,12 @@ class RunFileWriter(Subscriber):
         self._write_pending()
 
         def end() -> None:
-            g = self.file["segments"][seg.name]
+            f = self._h5()
+            g = f["segments"][seg.name]
             for k, v in seg.attrs.items():  # also what was learned while it ran (e.g. its real-time summary)
                 g.attrs[k] = _attr(v)
             g.attrs["complete"] = seg.complete
-            self.file.flush()
+            f.flush()
 
         self._guarded(f"end of {seg.name}", end)
 
@@ -221,7 +229,8 @@ class RunFileWriter(Subscriber):
         self._write_pending()
 
         def add() -> None:
-            g = self.file if not path else self.file.require_group(path)
+            f = self._h5()
+            g = f if not path else f.require_group(path)
             for k, v in attrs.items():
                 g.attrs[k] = _attr(v)
             for k, (arr, units) in data.items():
@@ -229,7 +238,7 @@ class RunFileWriter(Subscriber):
                 g.create_dataset(k, data=a)
                 if units:
                     g[k].attrs["units"] = units
-            self.file.flush()
+            f.flush()
 
         self._guarded(f"results {path or '/'}", add)
 

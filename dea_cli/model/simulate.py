@@ -22,7 +22,7 @@ from typing import Any
 import numba
 import numpy as np
 from scipy.linalg import expm
-from threadpoolctl import ThreadpoolController
+from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]  # it ships no type information
 
 from .parameters import ModelParameters
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -31,6 +32,7 @@ class Reference:
     def from_samples(cls, x_r: np.ndarray, Ts: float) -> Reference:
         """Derivatives by central differences (second order at 1 kHz for smooth references)."""
         x = np.asarray(x_r, dtype=float).reshape(len(x_r), -1)
-        v = np.gradient(x, Ts, axis=0)
-        a = np.gradient(v, Ts, axis=0)
+        # along one axis np.gradient returns one array; numpy's stubs type a 2-D input's as the tuple of both axes'
+        v = cast(np.ndarray, np.gradient(x, Ts, axis=0))
+        a = cast(np.ndarray, np.gradient(v, Ts, axis=0))
         return cls(x, v, a)

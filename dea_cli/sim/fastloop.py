@@ -121,9 +121,11 @@ def fast_closed_loop(
     for i, o in enumerate(observers):
         od[i, : len(o.z)], og[i, : len(o.z)], okk[i, : len(o.z)] = o.decay, o.gain, o.k
     st, p = state.stepper, state.stepper.plant
-    arrays = [np.ascontiguousarray(a) for a in (ref.x, ref.v, ref.a)]
+    xr, vr, ar = (np.ascontiguousarray(a) for a in (ref.x, ref.v, ref.a))
     x, u, d, sat, done = closed_loop(
-        *arrays,
+        xr,
+        vr,
+        ar,
         cp,
         state.limits_kv,
         od,

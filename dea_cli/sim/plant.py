@@ -112,7 +112,7 @@ class PlantArrays:
             m, eta0, p = self.scal[i, PlantSlot.M], self.scal[i, PlantSlot.ETA0], self.scal[i, PlantSlot.P]
             p *= 1.0 + max(0.0, self.scal[i, PlantSlot.DRIFT_P])  # the stiffest the drift makes it (d <= ~1)
             units = [(kk, ee) for kk, ee in zip(self.k[i], self.eta[i]) if kk > 0]
-            mp = ModelParameters(m, eta0, p, 0.0, 0.0, 0.0, 0.0, [u[0] for u in units], [u[1] for u in units])
+            mp = ModelParameters(m, eta0, p, 0.0, 0.0, 0.0, 0.0, tuple(u[0] for u in units), tuple(u[1] for u in units))
             rate = max(rate, mp.fastest_mode()[0])
             m2, k2, c2 = self.scal[i, PlantSlot.M2 : PlantSlot.C2 + 1]
             if m2 > 0:
