@@ -36,11 +36,11 @@ def _source_case(source: Path | None, case: str | None, sets: list[str]) -> Case
     from ..workflows.models import case_with_models
 
     run = read_run(source, with_data=False)
-    case = run_case(run)
+    described = run_case(run)
     if sets:
-        data = apply_overrides(case.model_dump(mode="json"), sets)
-        case = CaseConfig.from_yaml(yaml.safe_dump(data), f"{source} with --set")
-    return case_with_models(case, source) if run.attrs.get("kind") == "identify" else case
+        data = apply_overrides(described.model_dump(mode="json"), sets)
+        described = CaseConfig.from_yaml(yaml.safe_dump(data), f"{source} with --set")
+    return case_with_models(described, source) if run.attrs.get("kind") == "identify" else described
 
 
 @app.command(

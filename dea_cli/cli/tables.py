@@ -87,7 +87,7 @@ def sinusoid_table(rows: list[dict[str, Any]], title: str) -> Grid:
     heads = ("axis", "f (Hz)", "stroke (mm)", "creep drift (mm)", "loop area (kV mm)", "coupling peak (µm)")
     t = Grid(title, (*heads, "U max (kV)", "complete"))
     for r in rows:
-        cells = (r["axis"], f"{r['frequency_hz']:g}", _f(r["stroke_m"], 1e3), _f(r["creep_m"], 1e3))
+        cells: tuple[str, ...] = (r["axis"], f"{r['frequency_hz']:g}", _f(r["stroke_m"], 1e3), _f(r["creep_m"], 1e3))
         cells += (_f(r["loop_area_kv_m"], 1e3), _f(r["coupling_peak_m"], 1e6, 1), _f(r["u_max_kv"], 1, 2))
         t.rows.append((*cells, "yes" if r["complete"] else "no"))
     return t
@@ -163,7 +163,7 @@ def identify_tables(report: Any) -> list[Grid]:
         for ex, err in zip(report.experiments[res.axis], res.errors):
             ref = paper.get(ex.frequency_hz) if ex.frequency_hz is not None and ex.role == "fit" else None
             f = f"{ex.frequency_hz:g}" if ex.frequency_hz is not None else "-"
-            cells = (_record(ex.kind, ex.name), _ROLES.get(ex.role, ex.role), f, f"{err['e_m']:.3f}")
+            cells: tuple[str, ...] = (_record(ex.kind, ex.name), _ROLES.get(ex.role, ex.role), f, f"{err['e_m']:.3f}")
             cells += (f"{err['e_rms']:.3f}", f"{err['search_e_m']:.2f}", f"{err['search_e_rms']:.2f}")
             t.rows.append((*cells, *((f"{v:.2f}" for v in ref) if ref else ("-", "-"))))
         t.caption = "paper: Table II, the identified model on the authors' real rig (reference values)"
@@ -175,7 +175,7 @@ def _parameter_grid(title: str, rows: list[tuple[str, ...]], notes: list[list[st
     """A parameter table (rows without their notes; the config model's value last when given); narrow, its
     notes move from their column to a footnote."""
     config = ("config model",) if rows and len(rows[0]) == len(_HEADS) else ()  # the unit is not in ``rows``
-    cells = [(r[0], parameter_unit(r[0]), *r[1:]) for r in rows]
+    cells: list[Sequence[str]] = [(r[0], parameter_unit(r[0]), *r[1:]) for r in rows]
     by_note: dict[str, list[str]] = {}
     for r, ns in zip(rows, notes):
         for n in ns:
@@ -198,7 +198,8 @@ def _parameter_table(report: Any, res: Any) -> Grid:
         else [float("nan")] * len(res.space.free)
     )
     u = res.unc
-    rows, notes = [], []
+    rows: list[tuple[str, ...]] = []
+    notes: list[list[str]] = []
     for j, name in enumerate(res.space.free):
         lo, hi, ns = "-", "-", []
         if u is not None and u.determined[j]:
@@ -267,7 +268,7 @@ def track_table(run: Run) -> Grid:
     n = seg.n if seg is not None else 0
     for r in yaml.safe_load(str(run.attrs.get("errors_yaml", "[]"))) or []:
         clamped = f"{100 * r['clamped'] / n:.1f}%" if n else "-"
-        errors = (_f(r["e_m"], 1, 2), _f(r["e_rms"], 1, 2), _f(r.get("max_abs_m", math.nan), 1e6, 1))
+        errors: tuple[str, ...] = (_f(r["e_m"], 1, 2), _f(r["e_rms"], 1, 2), _f(r.get("max_abs_m", math.nan), 1e6, 1))
         errors += (_f(r.get("rms_abs_m", math.nan), 1e6, 1), _f(r.get("rms_sensor_pct", math.nan), 1, 3))
         t.rows.append((r["axis"], *errors, f"{r['chattering_v']:.2f}", clamped))
     if traj == "triangle":

@@ -105,8 +105,10 @@ def closed_loop_cells(key: str, e_rms: Mapping[float, float]) -> list[Calibratio
 
 def fitted_errors(report: IdentifyReport | None) -> list[tuple[str, str, float, float, float]]:
     """``(axis, key, f, e_m, e_rms)`` of every fitted eq. (32) record of an identification (Table II)."""
-    out = []
-    for res in report.results if report is not None else []:
+    out: list[tuple[str, str, float, float, float]] = []
+    if report is None:
+        return out
+    for res in report.results:
         for ex, err in zip(report.experiments[res.axis], res.errors):
             if ex.role == "fit" and ex.frequency_hz is not None:
                 out.append((res.axis, res.key, float(ex.frequency_hz), float(err["e_m"]), float(err["e_rms"])))

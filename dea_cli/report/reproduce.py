@@ -145,7 +145,7 @@ def _identify_step(o: CaseOutcome, rep: Reproduction, say: Say) -> IdentifyRepor
     figs = rep.out / "figures"
     o.add_figures(7, [save_figure(sinusoid_figure(report.run), figs / f"fig7-sinusoids-{c.name}.png")])
     for fig in identify_figures(report.run):
-        label = fig.get_label()  # fit_<axis> (Fig. 8) or forces_<axis> (Fig. 9)
+        label = str(fig.get_label())  # fit_<axis> (Fig. 8) or forces_<axis> (Fig. 9), as new_figure set it
         number = 8 if label.startswith("fit_") else 9
         o.add_figures(number, [save_figure(fig, figs / f"fig{number}-{c.name}_{label}.png")])
     return report

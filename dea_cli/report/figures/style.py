@@ -84,7 +84,7 @@ def save_figure(
     try:
         fmt_ = path.suffix.lstrip(".") or "png"
         # PNG at zlib level 1: 10% larger files, written in half the time (0.75 against 1.32 s for identify's two)
-        extra = {"pil_kwargs": {"compress_level": 1}} if fmt_ == "png" else {}
+        extra: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if fmt_ == "png" else {}
         with open(path, "wb" if overwrite else "xb") as fh:  # exclusive unless asked: never over a file unasked
             fig.savefig(fh, dpi=dpi, format=fmt_, **extra)
     except FileExistsError:
