@@ -10,10 +10,13 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from types import TracebackType
+from typing import TypeVar
 
 import numpy as np
 
 __all__ = ["Block", "Channel", "Reading", "Rig", "RigWrapper"]
+
+_RigT = TypeVar("_RigT", bound="Rig")
 
 
 @dataclass(frozen=True)
@@ -144,7 +147,7 @@ class Rig(ABC):
     def close(self) -> None:
         self.safe_stop()
 
-    def __enter__(self) -> Rig:
+    def __enter__(self: _RigT) -> _RigT:  # the rig itself, as its own type (``with open_rig(...)``: a SafeRig)
         return self
 
     def __exit__(self, et: type[BaseException] | None, ev: BaseException | None, tb: TracebackType | None) -> None:
