@@ -32,7 +32,7 @@ from dea_cli.identify.search import Identification
 from dea_cli.io.paper import paper_table_ii
 from dea_cli.model import ModelParameters
 from dea_cli.model.simulate import batch_coefficients, simulate_records, simulate_states
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import parameter_space, run_identify
 
 FREQS = (0.1, 1.0, 5.0, 10.0)
@@ -142,7 +142,7 @@ def speed(repeat: int) -> None:
     v0 = space.free_values_of(mp)
     P = np.clip(v0 * np.exp(rng.normal(0.0, 0.15, (16, len(v0)))), space.lower, space.upper)
     models = [space.model(v) for v in P]
-    records = [np.ascontiguousarray(p.u_cmd[:, 0]) for p in E.sinusoid_plan(case, ident.frequencies_hz)]
+    records = [np.ascontiguousarray(p.u_cmd[:, 0]) for p in sinusoid_plan(case, ident.frequencies_hz)]
     n_samples = sum(len(r) for r in records)
     total = len(models) * n_samples
     x_true = simulate_records(batch_coefficients([mp], Ts), records, mp.n_states)

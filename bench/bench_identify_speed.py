@@ -32,8 +32,8 @@ from dea_cli.identify.search import SearchOptions, identify_records
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.rig.base import Rig
 from dea_cli.signals.metrics import prediction_errors
-from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_plans, parameter_space
+from dea_cli.workflows.recording import record
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET_S = 8.0
@@ -64,10 +64,10 @@ def timed(fn):  # type: ignore[no-untyped-def]
 def in_process(case_name: str) -> None:
     case = load_case(case=case_name)
     plans = identify_plans(case)
-    E.record(case, "identify", plans[:1])  # compiled kernels loaded once, for both
+    record(case, "identify", plans[:1])  # compiled kernels loaded once, for both
     with per_sample_rig():
-        _, rec_before = timed(lambda: E.record(case, "identify", plans))
-    run, rec_now = timed(lambda: E.record(case, "identify", plans))
+        _, rec_before = timed(lambda: record(case, "identify", plans))
+    run, rec_now = timed(lambda: record(case, "identify", plans))
     exps = experiments_from_run(run, case)
     ident = case.identify
     rows = []

@@ -33,8 +33,8 @@ from dea_cli.identify.compare import matched_values
 from dea_cli.identify.intervals import _catalogue, uncertainty
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import ModelParameters
-from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_axis, identify_plans
+from dea_cli.workflows.recording import record
 
 TARGET_COVERAGE, VARIES = 0.85, 1.10
 
@@ -54,7 +54,7 @@ def one_seed(job: tuple[str, int, list[str], bool, bool]) -> list[dict]:
     name, s, overrides, by_rank, fixed_starts = job
     bootstrap.VARIED_STARTS = not fixed_starts
     case = load_case(case=name, overrides=overrides)
-    run = E.record(case, "identify", identify_plans(case), seed=1000 + s)
+    run = record(case, "identify", identify_plans(case), seed=1000 + s)
     exps = experiments_from_run(run, case)
     out = []
     for i, a in enumerate(case.axes):

@@ -44,7 +44,7 @@ from dea_cli.io.paper import paper_values
 from dea_cli.model import required_voltage
 from dea_cli.signals import excitation as signals
 from dea_cli.signals.metrics import prediction_errors
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.recording import SegmentPlan, record
 from dea_cli.workflows.references import after_first_cycle, tracking_reference
 from dea_cli.workflows.tune import _loop, perturbed_plants
 
@@ -137,7 +137,7 @@ def open_loop_range(plant: CaseConfig, axis: int) -> tuple[float, float]:
     t = signals.sample_times(20.0, Ts)
     u = np.zeros((len(t), len(plant.axes)))
     u[:, axis] = signals.sinusoid_voltage(t, si.B1, si.B2, 0.1)
-    run = E.record(plant, "open_loop", [E.SegmentPlan("open_0.1Hz", u)], seed=1)
+    run = record(plant, "open_loop", [SegmentPlan("open_0.1Hz", u)], seed=1)
     x = run.segments[0]["x"][after_first_cycle(len(t), 0.1, Ts), axis]
     return float(x.min()), float(x.max())
 

@@ -23,9 +23,9 @@ import numpy as np
 
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.io.sources import experiments_from_run
-from dea_cli.workflows import characterize as E
 from dea_cli.workflows.control import run_control
 from dea_cli.workflows.identify import identified_case, identify_axis, identify_plans
+from dea_cli.workflows.recording import record
 from dea_cli.workflows.tune import tune_case
 
 TERMS = [
@@ -36,7 +36,7 @@ TERMS = [
 
 def identified(case: CaseConfig, seed: int) -> CaseConfig:
     """The lab plant's records identified with the terms beyond eq. (4); the config with the identified models."""
-    run = E.record(case, "identify", identify_plans(case), seed=seed)
+    run = record(case, "identify", identify_plans(case), seed=seed)
     exps = experiments_from_run(run, case)
     results = [identify_axis(case, i, exps[a.name], seed=seed) for i, a in enumerate(case.axes)]
     for r in results:

@@ -27,8 +27,8 @@ from pgcluster import throwaway_cluster, why_not  # noqa: E402
 from dea_cli.config import load_case  # noqa: E402
 from dea_cli.identify.refined import REFINED_ATTR  # noqa: E402
 from dea_cli.identify.samplers import open_storage  # noqa: E402
-from dea_cli.workflows import characterize as E  # noqa: E402
 from dea_cli.workflows.identify import identify_plans  # noqa: E402
+from dea_cli.workflows.recording import record  # noqa: E402
 
 DEA = str(Path(sys.executable).with_name("dea"))
 
@@ -65,7 +65,7 @@ def main() -> None:
     case = load_case(case=args.case)
     with tempfile.TemporaryDirectory() as d, throwaway_cluster() as url:
         out = Path(d)
-        data = E.record(case, "identify", identify_plans(case), path=out / "data.h5").path
+        data = record(case, "identify", identify_plans(case), path=out / "data.h5").path
         for label, extra in (("default threads", {}), ("one thread per worker", {"NUMBA_NUM_THREADS": "1"})):
             env = {**os.environ, **extra}
             tag = "t1" if extra else "td"

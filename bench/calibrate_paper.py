@@ -75,10 +75,11 @@ from dea_cli.report.calibration import (
 )
 from dea_cli.report.reproduce import table_iii_only
 from dea_cli.signals.metrics import prediction_errors
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import run_sweep, sweep_plan, sweep_summary
 from dea_cli.workflows.control import run_control
 from dea_cli.workflows.identify import identify_plans, parameter_space, run_identify
 from dea_cli.workflows.models import model_section
+from dea_cli.workflows.recording import record
 from dea_cli.workflows.tune import tune_case
 
 CASES = ("planar", "conical", "mes", "2dof")
@@ -217,7 +218,7 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
     """Table II cells of eq. (4) refined from the config's model, open-loop and paper's-law cells (the EERLSMC
     tuned on that refined model as the full reproduction tunes it), and the sweep's resonances."""
     plans = [p for p in identify_plans(case) if p.attrs.get("role") == "fit"]
-    exps = experiments_from_run(E.record(case, "identify", plans), case)
+    exps = experiments_from_run(record(case, "identify", plans), case)
     cells: list[CalibrationCell] = []
     data = case.model_dump(mode="json")
     for i, a in enumerate(case.axes):
@@ -235,7 +236,7 @@ def proxy(case: CaseConfig, sweep: bool) -> tuple[list[CalibrationCell], list[fl
         data = case.model_dump(mode="json")
         data["experiments"]["sweep"]["T"] = PROXY_SWEEP_T
         c = CaseConfig.model_validate(data)
-        res = E.sweep_summary(E.record(c, "sweep", E.sweep_plan(c)))[0]["resonances_hz"]
+        res = sweep_summary(record(c, "sweep", sweep_plan(c)))[0]["resonances_hz"]
     return cells, res
 
 
@@ -410,7 +411,7 @@ def verify(name: str) -> tuple[str, list[CalibrationCell], list[float] | None, f
     report = run_identify(case)
     model = tuned_law(case, report.identified, quick=False)
     cells = calibration_cells(report, run_control(case, controllers=["eerlsmc"], model=model).rows)
-    res_hz = E.sweep_summary(E.run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
+    res_hz = sweep_summary(run_sweep(case))[0]["resonances_hz"] if name == "conical" else None
     return name, cells, res_hz, time.perf_counter() - t0
 
 

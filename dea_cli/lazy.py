@@ -1,6 +1,7 @@
-"""Imports on first use: a package's public names (PEP 562), and a module whose execution waits for its first
-attribute (the standard library's ``importlib.util.LazyLoader``). They keep the light parts of a package (a
-config's parameters, the names a user picks from) from loading the heavy ones (numba, scipy, optuna)."""
+"""Imports on first use: a package's public names (PEP 562), and a module imported when its first attribute is
+read. They keep the light parts of a package (a config's parameters, the names a user picks from) from loading
+the heavy ones (numba, scipy, optuna). (Not ``importlib.util.LazyLoader``: a load it starts and a Ctrl-C cuts
+short stays in ``sys.modules`` half run, and every later import of it fails.)"""
 
 from __future__ import annotations
 
@@ -14,19 +15,22 @@ from typing import Any
 __all__ = ["lazy_exports", "lazy_module"]
 
 
+class _Deferred(ModuleType):
+    """Stands for a module until one of its attributes is read: then imports it (an ordinary import, so an import
+    cut short, by a Ctrl-C say, leaves nothing half-run behind) and takes on its namespace."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name)
+
+    def __getattr__(self, attr: str) -> Any:
+        module = importlib.import_module(self.__name__)
+        self.__dict__.update(vars(module))  # later reads are plain lookups
+        return getattr(module, attr)
+
+
 def lazy_module(name: str) -> ModuleType:
-    """Module ``name``, executed when one of its attributes is first read (at once if it is loaded already)."""
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.find_spec(name)
-    if spec is None or spec.loader is None:
-        raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-    loader = importlib.util.LazyLoader(spec.loader)
-    spec.loader = loader
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    loader.exec_module(module)
-    return module
+    """Module ``name``, imported when one of its attributes is first read (at once if it is loaded already)."""
+    return sys.modules.get(name) or _Deferred(name)
 
 
 def lazy_exports(

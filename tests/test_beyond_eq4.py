@@ -15,8 +15,9 @@ from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
 from dea_cli.model.simulate import simulate_states
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.models import beyond_section, case_with_models
+from dea_cli.workflows.recording import record
 from dea_cli.workflows.tune import perturbed_plants
 
 MODE = "{frequency_hz: 3.0, damping_ratio: 0.05, mass_ratio: 0.2}"
@@ -26,7 +27,7 @@ BEYOND = f"axes.0.beyond_eq4={{{TERMS}}}"
 
 def _x_true(overrides: list[str]) -> tuple[np.ndarray, np.ndarray]:
     case = load_case(case="conical", overrides=overrides)
-    seg = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0]), seed=1).segments[0]
+    seg = record(case, "sinusoid", sinusoid_plan(case, [2.0]), seed=1).segments[0]
     return seg["x_true"][:, 0], seg["u"][:, 0]
 
 

@@ -13,9 +13,10 @@ from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import rhs
 from dea_cli.model.simulate import simulate_states
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_axis, identify_plans
 from dea_cli.workflows.models import identified_case
+from dea_cli.workflows.recording import record
 
 TS = 1e-3
 CUBIC_BOUNDS = "identify.bounds.cubic=[0, 1e8]"
@@ -54,7 +55,7 @@ def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
     The identified config model stays eq. (4) (what controllers use); the term goes to its `beyond_eq4`."""
     quick = ["plant.profile=lab", "plant.lab.x={cubic: 3.0e7}", "identify.trials=200", "identify.patience=40"]
     case = load_case(case="conical", overrides=quick)
-    run = E.record(case, "identify", identify_plans(case), seed=3)
+    run = record(case, "identify", identify_plans(case), seed=3)
     recs = experiments_from_run(run, case)["x"]
     plain = identify_axis(case, 0, recs, seed=1)
     with_cubic = load_case(case="conical", overrides=[*quick, CUBIC_BOUNDS])
@@ -82,7 +83,7 @@ def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     from dea_cli.workflows.structure import nested_starts
 
     case = load_case(case="conical", overrides=["identify.trials=16", "identify.refine_starts=0"])
-    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), seed=2)
+    run = record(case, "sinusoid", sinusoid_plan(case, [1.0]), seed=2)
     recs = experiments_from_run(run, case)["x"]
     bounds = case.identify.bounds.model_dump()  # type: ignore[union-attr]
     eq4 = identify_records(search_space({"m": 0.3}, unit_bounds(bounds, 2)), recs, SearchOptions(trials=16))

@@ -15,9 +15,9 @@ from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import batch_coefficients, simulate_records, simulate_states
 from dea_cli.signals.metrics import prediction_errors
-from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_axis, identify_plans
 from dea_cli.workflows.models import identified_case
+from dea_cli.workflows.recording import record
 
 TS = 1e-3
 HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: a Bouc-Wen spring of the size of the conical DEA's `paper` profile
@@ -66,7 +66,7 @@ def test_hysteresis_is_identified_where_the_actuator_has_it() -> None:
     quick = ["plant.profile=lab", "identify.trials=200", "identify.patience=40"]
     quick.append(f"plant.lab.x={{hysteresis: {{stiffness: {HYSTERESIS[0]}, yield_m: {HYSTERESIS[1]}}}}}")
     case = load_case(case="conical", overrides=[*quick, HYST_BOUNDS])
-    run = E.record(case, "identify", identify_plans(case), seed=3)
+    run = record(case, "identify", identify_plans(case), seed=3)
     recs = experiments_from_run(run, case)["x"]
     held = [r for r in recs if r.role != "fit"]
     mp = case.axes[0].model.parameters()

@@ -20,8 +20,9 @@ from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import simulate_states
 from dea_cli.signals.metrics import cross_coupling_errors, prediction_errors
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_space
+from dea_cli.workflows.recording import record
 from dea_cli.workflows.structure import judged_error
 
 TS = 1e-3
@@ -124,7 +125,7 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(t
     """With `patience`, the search ends when its best stops improving (before its 400 trials; the check starts at
     half of them); every step after it is announced to `stage`, and each stage's time is reported."""
     case = load_case(case="planar", overrides=[*QUICK, "identify.patience=32", "identify.refine_starts=2"])
-    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]))
+    run = record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]))
     exps = experiments_from_run(run, case)["x"]
     ident = case.identify.model_copy(update={"trials": 400})
     case = case.model_copy(update={"identify": ident})
@@ -145,7 +146,7 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(t
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])
 def test_study_resumes_after_an_interruption(tmp_path: Path, kind: str) -> None:
     case = load_case(case="planar", overrides=[*QUICK, "identify.batch=8", "identify.refine_max_nfev=10"])
-    run = read_run(E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]), path=tmp_path / "d.h5").path)
+    run = read_run(record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]), path=tmp_path / "d.h5").path)
     exps = experiments_from_run(run, case)["x"]
     storage = f"journal:{tmp_path / 'study.log'}" if kind == "journal" else f"sqlite:///{tmp_path / 'study.db'}"
     seen: list[int] = []
@@ -166,7 +167,7 @@ def test_study_resumes_after_an_interruption(tmp_path: Path, kind: str) -> None:
 
 def _tiny_run(tmp_path: Path, case_name: str = "planar") -> Path:
     case = load_case(case=case_name, overrides=QUICK)
-    return E.record(case, "sinusoid", E.sinusoid_plan(case, [0.5, 2.0, 5.0]), path=tmp_path / "data.h5").path
+    return record(case, "sinusoid", sinusoid_plan(case, [0.5, 2.0, 5.0]), path=tmp_path / "data.h5").path
 
 
 def test_cli_identify_from_recorded_data(tmp_path: Path) -> None:
@@ -375,7 +376,7 @@ def test_structure_auto_tries_1_to_6_units_and_keeps_the_best_held_out(tmp_path:
             "identify.validation.frequencies_hz=[2.0]",
         ],
     )
-    run = E.record(case, "identify", identify_plans(case))
+    run = record(case, "identify", identify_plans(case))
     res = identify_axis(case, 0, experiments_from_run(run, case)["x"])
     units = [int(c["units"]) for c in res.structure]
     assert units == [1, 2, 3, 4, 5, 6] and sum(c["chosen"] for c in res.structure) == 1

@@ -13,8 +13,9 @@ from dea_cli.identify.fitting import Fit, Record, _jacobian, coarse_then_fine, l
 from dea_cli.identify.race import FAR_ABOVE, FAST_UNIT, FLOOR_SLACK, noise_floor, rearranged, refine_from_starts
 from dea_cli.identify.rearrange import damping_to_fast_unit
 from dea_cli.io.sources import experiments_from_run
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_plans, parameter_space
+from dea_cli.workflows.recording import record
 
 
 def test_the_noise_floor_is_the_noise_variance_over_the_range_squared() -> None:
@@ -28,7 +29,7 @@ def test_the_noise_floor_is_the_noise_variance_over_the_range_squared() -> None:
 
 def _records(profile: str) -> list[Record]:
     case = load_case(case="planar", overrides=[f"plant.profile={profile}"])
-    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0, 3.0]), seed=5)
+    run = record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]), seed=5)
     return [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
 
 
@@ -64,7 +65,7 @@ def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() ->
     for i, (k, t) in enumerate(units):
         d[f"k{i + 1}"], d[f"tau{i + 1}"] = k, max(t, 10.0) if i == 3 else t
     trap = np.array([d[n] for n in space.free])
-    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [0.1, 1.0]), seed=5)
+    run = record(case, "sinusoid", sinusoid_plan(case, [0.1, 1.0]), seed=5)
     recs = [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
     floor = noise_floor(recs)
     stuck = coarse_then_fine(space, recs, trap, 600)
@@ -89,7 +90,7 @@ def test_a_fit_at_the_floor_without_the_fast_unit_is_offered_one_for_eta0s_dampi
     trap |= {"k4": 95.25898716689528, "tau1": 0.0272767596555078, "tau2": 0.03212484972838097}
     trap |= {"tau3": 0.8709363414955601, "tau4": 39852.88731437837}  # the fit itself, to all its digits
     start = np.array([trap[n] for n in space.free])
-    run = E.record(case, "identify", identify_plans(case), seed=1005)
+    run = record(case, "identify", identify_plans(case), seed=1005)
     recs = [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
     floor = noise_floor(recs)
     true_values = space.free_values_of(case.axes[0].model.parameters())

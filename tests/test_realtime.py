@@ -18,13 +18,13 @@ from dea_cli.config import load_case
 from dea_cli.errors import SafetyStop
 from dea_cli.io.runfile import read_run
 from dea_cli.signals import excitation as signals
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.recording import SegmentPlan, record
 
 
-def _plan(case, seconds: float) -> list[E.SegmentPlan]:  # type: ignore[no-untyped-def]
+def _plan(case, seconds: float) -> list[SegmentPlan]:  # type: ignore[no-untyped-def]
     t = signals.sample_times(seconds, case.rig.Ts)
     u = signals.sinusoid_voltage(t, 1.0, 2.0, 2.0)[:, None]
-    return [E.SegmentPlan("paced", u, {"kind": "sinusoid"})]
+    return [SegmentPlan("paced", u, {"kind": "sinusoid"})]
 
 
 UNSTOPPED = ["rig.realtime.max_late_fraction=1"]  # paced, but never stopped by a busy machine (the policy: below)
@@ -33,7 +33,7 @@ UNSTOPPED = ["rig.realtime.max_late_fraction=1"]  # paced, but never stopped by 
 def test_a_paced_record_takes_its_real_duration_and_records_each_sample_timing() -> None:
     case = load_case(case="conical", overrides=UNSTOPPED)
     t0 = time.perf_counter()
-    run = E.record(case, "sinusoid", _plan(case, 0.5), realtime=True)
+    run = record(case, "sinusoid", _plan(case, 0.5), realtime=True)
     elapsed = time.perf_counter() - t0
     seg = run.segments[0]
     assert elapsed >= 0.5 and seg.n == 500
@@ -43,7 +43,7 @@ def test_a_paced_record_takes_its_real_duration_and_records_each_sample_timing()
     assert seg.units["lateness_s"] == "s" and np.all(np.ravel(seg["lateness_s"]) >= 0)
     assert seg.attrs["realtime_samples"] == 499 and 0 <= seg.attrs["realtime_late_fraction"] <= 1
     assert seg.attrs["realtime_p99_s"] <= seg.attrs["realtime_max_s"]
-    unpaced = E.record(case, "sinusoid", _plan(case, 0.5))
+    unpaced = record(case, "sinusoid", _plan(case, 0.5))
     assert "lateness_s" not in unpaced.segments[0] and "realtime_samples" not in unpaced.segments[0].attrs
 
 
@@ -63,7 +63,7 @@ def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.
     monkeypatch.setitem(dea_cli.backends._BUILTIN, "slow", f"{__name__}:slow_rig")
     case = load_case(case="conical")  # every sample late: the 11th is more than 1% of a 1000-sample window
     with pytest.raises(SafetyStop, match="real time lost: 11 of the last"):
-        E.record(case, "sinusoid", _plan(case, 2.0), backend="slow", realtime=True, path=tmp_path / "r.h5")
+        record(case, "sinusoid", _plan(case, 2.0), backend="slow", realtime=True, path=tmp_path / "r.h5")
     run = read_run(tmp_path / "r.h5")
     seg = run.segments[0]
     assert run.attrs["status"] == "aborted" and "real time lost" in run.attrs["abort_reason"]
@@ -119,7 +119,7 @@ def test_a_realtime_priority_is_taken_while_paced_and_given_back_or_refused_clea
 
     monkeypatch.setattr(SimRig, "make_step", spy)
     try:
-        E.record(case, "sinusoid", _plan(case, 0.05), realtime=True)
+        record(case, "sinusoid", _plan(case, 0.05), realtime=True)
         assert seen and all(s == (os.SCHED_FIFO, {0}) for s in seen)
     except SafetyStop as e:  # this machine does not allow real-time priority: the refusal, said clearly
         assert "CAP_SYS_NICE" in str(e) and not seen
@@ -131,7 +131,7 @@ def test_a_realtime_priority_is_taken_while_paced_and_given_back_or_refused_clea
     monkeypatch.setattr(os, "sched_setscheduler", refuse)
     seen.clear()
     with pytest.raises(SafetyStop, match=r"refused SCHED_FIFO priority 10 .*CAP_SYS_NICE"):
-        E.record(case, "sinusoid", _plan(case, 0.05), realtime=True, path=tmp_path / "r.h5")
+        record(case, "sinusoid", _plan(case, 0.05), realtime=True, path=tmp_path / "r.h5")
     assert not seen and os.sched_getaffinity(0) == before[1]
     monkeypatch.undo()
     args = ["track", "--traj", "sine", "--set", "rig.realtime.priority=10", "--realtime", "--out", str(tmp_path / "t")]

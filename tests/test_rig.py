@@ -227,12 +227,13 @@ def test_backend_failure_in_a_block_keeps_the_rows_played_before_it(
     assert played.rows == 3 and rig.backend.stops >= 1 and rig.last_sent[0] == 0.0
 
     from dea_cli.io.runfile import read_run
-    from dea_cli.workflows import characterize as E
+    from dea_cli.workflows import recording
+    from dea_cli.workflows.characterize import sinusoid_plan
 
     case = load_case(case="conical")
     path = tmp_path / "r.h5"
     with pytest.raises(BackendError):
-        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), backend="flaky", path=path)
+        recording.record(case, "sinusoid", sinusoid_plan(case, [1.0]), backend="flaky", path=path)
     seg = read_run(path).segments[0]  # the three samples played, then the row of the stop at 0 kV
     assert seg.n_samples == 4 and seg["u_sent"][:3, 0].tolist() == seg["u_cmd"][:3, 0].tolist()
     assert seg["u_sent"][3, 0] == 0.0 and not seg.attrs["complete"]

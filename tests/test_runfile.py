@@ -21,7 +21,8 @@ from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.io.tables import export_csv
 from dea_cli.results import Run, Segment
 from dea_cli.subscriber import Subscriber
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
+from dea_cli.workflows.recording import record
 
 SHORT = ["experiments.sinusoid.min_duration_s=0.5", "experiments.sinusoid.cycles=1"]
 
@@ -32,9 +33,7 @@ def _case(name: str = "2dof", extra: tuple[str, ...] = ()) -> CaseConfig:
 
 def test_layout_readable_with_h5py_alone(tmp_path: Path) -> None:
     case = _case()
-    path = E.record(
-        case, "sinusoid", E.sinusoid_plan(case, [2.0, 4.0]), path=tmp_path / "r.h5", command="dea test"
-    ).path
+    path = record(case, "sinusoid", sinusoid_plan(case, [2.0, 4.0]), path=tmp_path / "r.h5", command="dea test").path
     with h5py.File(path, "r") as f:
         a = f.attrs
         for key in (
@@ -69,7 +68,7 @@ def test_layout_readable_with_h5py_alone(tmp_path: Path) -> None:
 
 def test_single_axis_shapes_and_round_trip(tmp_path: Path) -> None:
     case = _case("conical")
-    live = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0]), path=tmp_path / "r.h5")
+    live = record(case, "sinusoid", sinusoid_plan(case, [2.0]), path=tmp_path / "r.h5")
     with h5py.File(live.path, "r") as f:  # the documented file layout: (N,) for one axis
         g = f["segments/000_sin_x_2Hz"]
         assert g["x"].shape == (500,) and g["z_true"].shape == (500, 4)
@@ -99,9 +98,9 @@ def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pyt
         return play(self, u)
 
     monkeypatch.setattr(SimRig, "play_block", play_block)
-    plans = E.sinusoid_plan(case, [1.0, 0.5, 2.0])  # 1000, 2000 and 500 samples: blocks of 1000
+    plans = sinusoid_plan(case, [1.0, 0.5, 2.0])  # 1000, 2000 and 500 samples: blocks of 1000
     with pytest.raises(KeyboardInterrupt):
-        E.record(case, "sinusoid", plans, path=tmp_path / "r.h5")
+        record(case, "sinusoid", plans, path=tmp_path / "r.h5")
     run = read_run(tmp_path / "r.h5")
     assert run.attrs["status"] == "aborted" and "interrupted" in run.attrs["abort_reason"]
     assert run.attrs["finished_utc"]
@@ -129,7 +128,7 @@ def test_a_signal_stops_a_paced_block_at_the_next_sample(tmp_path: Path, monkeyp
 
     monkeypatch.setattr(PacedRig, "make_step", make_step)
     with pytest.raises(KeyboardInterrupt):
-        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), path=tmp_path / "r.h5", realtime=True)
+        record(case, "sinusoid", sinusoid_plan(case, [1.0]), path=tmp_path / "r.h5", realtime=True)
     seg = read_run(tmp_path / "r.h5").segments[0]
     assert played["n"] == 300 and seg.n_samples == 301
     assert seg.data["u"][-1].tolist() == seg.data["u_sent"][-1].tolist() == [0.0] and seg.data["u"][-2, 0] > 0
@@ -154,7 +153,7 @@ def test_a_subscriber_sees_the_run_as_it_is_recorded(tmp_path: Path) -> None:
 
     case = _case("planar")
     log = Log()
-    run = E.record(case, "sinusoid", E.sinusoid_plan(case, [0.4]), subscribers=[log])  # 2500 samples, no file
+    run = record(case, "sinusoid", sinusoid_plan(case, [0.4]), subscribers=[log])  # 2500 samples, no file
     assert log.events == [("start", 0), ("rows", 1000), ("rows", 2000), ("rows", 2500), ("end", 2500), ("complete", 1)]
     assert run.path is None and run.segments[0]["x"].shape == (2500, 1) and not list(tmp_path.iterdir())
 
@@ -162,7 +161,7 @@ def test_a_subscriber_sees_the_run_as_it_is_recorded(tmp_path: Path) -> None:
 def test_safety_stop_is_recorded(tmp_path: Path) -> None:
     case = _case("mes", ("rig.sensor.range_m=[-0.001, 0.001]",))
     with pytest.raises(SafetyStop):
-        E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), path=tmp_path / "r.h5")
+        record(case, "sinusoid", sinusoid_plan(case, [1.0]), path=tmp_path / "r.h5")
     run = read_run(tmp_path / "r.h5")
     assert run.attrs["status"] == "aborted" and "out of range" in run.attrs["abort_reason"]
     assert run_state(run.attrs).startswith("aborted: SafetyStop")
@@ -202,7 +201,7 @@ def test_writer_refuses_to_overwrite(tmp_path: Path) -> None:
 
 def test_csv_export(tmp_path: Path) -> None:
     case = _case()
-    path = E.record(case, "sinusoid", E.sinusoid_plan(case, [2.0]), path=tmp_path / "r.h5").path
+    path = record(case, "sinusoid", sinusoid_plan(case, [2.0]), path=tmp_path / "r.h5").path
     files = export_csv(read_run(path), tmp_path / "csv")
     assert [f.name for f in files] == ["r_000_sin_x_2Hz.csv", "r_001_sin_y_2Hz.csv"]
     header = files[1].read_text().splitlines()[0].split(",")

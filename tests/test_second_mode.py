@@ -11,8 +11,8 @@ from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import ModelParameters
 from dea_cli.model.simulate import simulate_states
-from dea_cli.workflows import characterize as E
 from dea_cli.workflows.identify import identify_axis, identify_plans
+from dea_cli.workflows.recording import record
 
 TS = 1e-3
 MODE_BOUNDS = "identify.bounds.second_mode={frequency_hz: [1, 50], damping_ratio: [0.005, 0.5], mass_ratio: [0.01, 1]}"
@@ -53,7 +53,7 @@ def test_a_second_mode_is_identified_where_the_actuator_has_one() -> None:
     mode = "plant.lab.x={second_mode: {frequency_hz: 2.84, damping_ratio: 0.05, mass_ratio: 0.15}}"
     quick = ["plant.profile=lab", mode, "identify.trials=200", "identify.patience=40"]
     case = load_case(case="conical", overrides=quick)
-    run = E.record(case, "identify", identify_plans(case), seed=3)
+    run = record(case, "identify", identify_plans(case), seed=3)
     recs = experiments_from_run(run, case)["x"]
     plain = identify_axis(case, 0, recs, seed=1)
     with_mode = identify_axis(load_case(case="conical", overrides=[*quick, MODE_BOUNDS]), 0, recs, seed=1)

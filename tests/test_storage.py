@@ -29,8 +29,9 @@ from dea_cli.identify.fitting import Record
 from dea_cli.identify.samplers import _JournalLock, open_storage, worker_id
 from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
-from dea_cli.workflows import characterize as E
+from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_axis
+from dea_cli.workflows.recording import record
 
 sys.path.insert(0, str(Path(__file__).parent))
 from pgcluster import throwaway_cluster, why_not
@@ -105,7 +106,7 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A short recorded run of the planar case to identify from."""
     case = load_case(case="planar", overrides=FAST)
     path = tmp_path_factory.mktemp("data") / "data.h5"
-    return E.record(case, "sinusoid", E.sinusoid_plan(case, [1.0]), path=path).path
+    return record(case, "sinusoid", sinusoid_plan(case, [1.0]), path=path).path
 
 
 @pytest.fixture

@@ -18,10 +18,11 @@ from typing import Any
 
 from ..config.case import CaseConfig, load_case
 from ..errors import DeaError, interruption
-from ..workflows import characterize as E
+from ..workflows.characterize import sweep_plan, sweep_summary
 from ..workflows.control import ControlRow, run_control
 from ..workflows.controllers import default_controllers, make_controller
 from ..workflows.identify import IdentifyReport, run_identify
+from ..workflows.recording import record
 from ..workflows.track import RangeSource, TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
 from .batch import BatchFile, Plan, merge_plan
@@ -127,8 +128,8 @@ def _sweep_step(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     say(f"{c.name}: eq. (31) sweep")
     path = rep.out / "runs" / f"sweep-{c.name}.h5"
     o.runs.append(path)
-    run = _timed(o, "sweep", lambda: E.record(c, "sweep", E.sweep_plan(c), path=path, command="dea reproduce"))
-    o.sweep_rows = E.sweep_summary(run)
+    run = _timed(o, "sweep", lambda: record(c, "sweep", sweep_plan(c), path=path, command="dea reproduce"))
+    o.sweep_rows = sweep_summary(run)
     o.add_figures(6, [save_figure(sweep_figure(run), rep.out / "figures" / f"fig6-sweep-{c.name}.png")])
 
 

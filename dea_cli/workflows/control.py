@@ -28,9 +28,8 @@ from ..results import Run, Segment
 from ..rig import SafeRig
 from ..signals import excitation as signals
 from ..signals.metrics import chattering, cross_coupling_errors, prediction_errors
-from .characterize import SegmentPlan, rig_attrs, run_attrs, run_segments
 from .controllers import control_section, default_controllers, make_controller, make_observers
-from .recording import Recording, recording_subscribers
+from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
 from .references import after_first_cycle, record_duration, tracking_reference
 
 if TYPE_CHECKING:

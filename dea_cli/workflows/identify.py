@@ -25,10 +25,9 @@ from ..io.sources import experiments_from_files, experiments_from_run
 from ..limits import check_seed
 from ..model import SCALAR_NAMES
 from ..results import Run
-from . import characterize as E
-from .characterize import run_attrs
+from .characterize import sinusoid_plan, sweep_plan
 from .models import axis_entry, identified_case, model_section
-from .recording import Recording, recording_subscribers
+from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
 from .structure import auto_structure
 
 if TYPE_CHECKING:
@@ -58,16 +57,16 @@ class IdentifyReport:
         return self.run.plot()
 
 
-def identify_plans(case: CaseConfig) -> list[E.SegmentPlan]:
+def identify_plans(case: CaseConfig) -> list[SegmentPlan]:
     """On the rig: eq. (32) at the identify frequencies (fitted), then the held-out records."""
     ident = _section(case)
     plans = []
     for role, freqs in (("fit", ident.frequencies_hz), ("validation", ident.validation.frequencies_hz)):
-        for p in E.sinusoid_plan(case, freqs):
-            plans.append(E.SegmentPlan(f"{role}_{p.name}", p.u_cmd, {**p.attrs, "role": role}))
+        for p in sinusoid_plan(case, freqs):
+            plans.append(SegmentPlan(f"{role}_{p.name}", p.u_cmd, {**p.attrs, "role": role}))
     if ident.validation.sweep:
-        for p in E.sweep_plan(case):
-            plans.append(E.SegmentPlan(f"validation_{p.name}", p.u_cmd, {**p.attrs, "role": "validation"}))
+        for p in sweep_plan(case):
+            plans.append(SegmentPlan(f"validation_{p.name}", p.u_cmd, {**p.attrs, "role": "validation"}))
     return plans
 
 
@@ -226,8 +225,8 @@ def run_identify(
     with Run(attrs, subs) as run:
         if files is None:
             with open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig:
-                run.set_attrs(**E.rig_attrs(rig))
-                E.run_segments(rig, identify_plans(case), run)
+                run.set_attrs(**rig_attrs(rig))
+                run_segments(rig, identify_plans(case), run)
         else:
             for axis, extra in (held or {}).items():
                 files[axis].extend(extra)

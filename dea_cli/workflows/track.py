@@ -24,11 +24,10 @@ from ..signals.excitation import tabulated
 from ..signals.metrics import chattering, tracking_errors
 from ..signals.reference import Reference
 from ..signals.trajectories import LEAD_IN_S, TRAJECTORIES, lead_in, trajectory
-from .characterize import rig_attrs, run_attrs, run_segments
 from .control import open_loop_plan, open_loop_range
 from .controllers import control_section as _section
 from .controllers import make_controller, make_observers
-from .recording import Recording, recording_subscribers
+from .recording import Recording, recording_subscribers, rig_attrs, run_attrs, run_segments
 from .references import model_range, record_duration, reference_amplitude
 
 if TYPE_CHECKING:
