@@ -25,8 +25,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 from pgcluster import throwaway_cluster, why_not  # noqa: E402
 
 from dea_cli.config import load_case  # noqa: E402
-from dea_cli.identify.refined import REFINED_ATTR  # noqa: E402
-from dea_cli.identify.samplers import open_storage  # noqa: E402
+from dea_cli.identify.study.refined import REFINED_ATTR  # noqa: E402
+from dea_cli.identify.study.storage import open_storage  # noqa: E402
 from dea_cli.workflows.identify import identify_plans  # noqa: E402
 from dea_cli.workflows.recording import record  # noqa: E402
 

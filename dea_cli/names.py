@@ -55,7 +55,7 @@ LAB_SUFFIXES = (*TEXT_SUFFIXES, ".mat", ".tdms")
 """Suffixes of a lab's data files (``dea_cli.io.labfiles.open_lab_file``; a config refuses them by name)."""
 
 SAMPLER_NAMES = ("tpe", "gp", "cmaes")
-"""Optuna samplers of identification (`identify.sampler`, `--sampler`; ``dea_cli.identify.samplers.SAMPLERS``)."""
+"""Optuna samplers of identification (`identify.sampler`, `--sampler`; ``dea_cli.identify.study.samplers.SAMPLERS``)."""
 
 VELOCITY_ESTIMATORS = ("backward", "alpha_beta")
 """The observer's velocity estimators by name (`control.velocity`; ``dea_cli.control.observer.make_velocity``)."""

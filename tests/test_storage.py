@@ -26,7 +26,8 @@ from dea_cli.cli import app
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import DeaError
 from dea_cli.identify.fitting import Record
-from dea_cli.identify.samplers import _JournalLock, open_storage, worker_id
+from dea_cli.identify.study.identity import worker_id
+from dea_cli.identify.study.storage import _JournalLock, open_storage
 from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.workflows.characterize import sinusoid_plan
@@ -319,7 +320,7 @@ def test_trial_with_a_stale_heartbeat_is_failed(fast_dir: Path, data: Path) -> N
 
 HOLDER = """
 import sys, time, optuna
-from dea_cli.identify.samplers import open_storage
+from dea_cli.identify.study.storage import open_storage
 storage = open_storage(sys.argv[1])
 optuna.create_study(storage=storage, study_name="s", load_if_exists=True)
 storage._backend._lock.acquire()

@@ -23,7 +23,7 @@ def registered_names(which: str) -> list[str]:
 
         return list(controller_choices())
     if which == "samplers":
-        from ..identify.samplers import SAMPLER_NAMES
+        from ..names import SAMPLER_NAMES
 
         return list(SAMPLER_NAMES)
     from ..signals.trajectories import TRAJECTORIES

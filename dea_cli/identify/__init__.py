@@ -13,8 +13,8 @@ if TYPE_CHECKING:
     from .bootstrap import with_bootstrap
     from .fitting import DEFAULT_BOUNDS, Fit, ParameterSpace, Record, loss, refine, search_space
     from .intervals import Combination, Uncertainty, uncertainty
-    from .samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
     from .search import Identification, SearchOptions, identify_records
+    from .study.samplers import SAMPLER_NAMES, SAMPLERS, make_sampler
 
 _EXPORTS = {
     "identify_model": "arrays",
@@ -29,9 +29,9 @@ _EXPORTS = {
     "Combination": "intervals",
     "Uncertainty": "intervals",
     "uncertainty": "intervals",
-    "SAMPLER_NAMES": "samplers",
-    "SAMPLERS": "samplers",
-    "make_sampler": "samplers",
+    "SAMPLER_NAMES": "study.samplers",
+    "SAMPLERS": "study.samplers",
+    "make_sampler": "study.samplers",
     "Identification": "search",
     "SearchOptions": "search",
     "identify_records": "search",

@@ -30,8 +30,8 @@ from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import DETERMINED_WIDTH, Z95, Uncertainty, _natural_scale
 from .race import noise_sigma, refine_from_starts, split_starts
 from .rearrange import unit_columns
-from .refined import record_intervals
 from .search import Identification, SearchOptions
+from .study.refined import record_intervals
 
 __all__ = [
     "BOOTSTRAP_KIND",

@@ -13,17 +13,14 @@ Nothing here reads a config: the search space and the options are Python values 
 from __future__ import annotations
 
 import contextlib
-import copy
-import threading
 import time
 import warnings
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import optuna
-from optuna.storages._heartbeat import is_heartbeat_enabled
 
 from ..errors import DeaError, interruption
 from ..model import ModelParameters
@@ -32,14 +29,14 @@ from ..signals.metrics import prediction_errors
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
 from .race import floor_ratio, refine_from_starts, split_starts
-from .refined import WORKER_ATTR, distributions, record_refined
-from .samplers import make_sampler, open_storage, worker_dead, worker_id
+from .study import quiet_optuna
+from .study.refined import distributions, record_refined
+from .study.workers import fail_dead_workers, heartbeats, open_study
 from .unit_order import renumbered, tau_permutation
 
 __all__ = ["Identification", "SearchOptions", "identify_records"]
 
 TrialsProgress = Callable[[int, int, float], None]
-optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
 @dataclass(frozen=True)
@@ -143,13 +140,13 @@ def _search(
     pending: list[optuna.trial.Trial] = []
     try:
         while done < target:
-            _fail_dead_workers(study)
+            fail_dead_workers(study)
             with warnings.catch_warnings():  # optuna warns that its heartbeat is meant for study.optimize
                 warnings.filterwarnings("ignore", "Heartbeat of storage", UserWarning)
                 for _ in range(min(batch, target - done)):
                     pending.append(study.ask(dists))
             P = np.array([[t.params[n] for n in space.free] for t in pending])
-            with _heartbeats(study, pending):
+            with heartbeats(study, pending):
                 values = loss(space, exps, P)
             for t, v in zip(pending, values):  # skipped: a trial another worker judged dead meanwhile
                 if np.isfinite(v):
@@ -188,89 +185,6 @@ def _plateaued(study: optuna.Study, patience: int) -> bool:
     return bool(now >= before * (1 - PLATEAU_GAIN))
 
 
-class _WorkerTagging(optuna.samplers.BaseSampler):
-    """A sampler that first writes this worker on each new trial (user attribute ``worker``), then samples
-    with ``inner``: the tag is in the storage before the (slow) sampling, so a killed worker leaves no
-    untagged running trial but for a write's time."""
-
-    def __init__(self, inner: optuna.samplers.BaseSampler) -> None:
-        self.inner = inner
-        self.worker = worker_id()
-
-    def before_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
-        study._storage.set_trial_user_attr(trial._trial_id, WORKER_ATTR, self.worker)
-        if is_heartbeat_enabled(study._storage):
-            study._storage.record_heartbeat(trial._trial_id)
-        self.inner.before_trial(study, trial)
-
-    def infer_relative_search_space(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
-        return self.inner.infer_relative_search_space(study, trial)
-
-    def sample_relative(self, study: optuna.Study, trial: optuna.trial.FrozenTrial, space: dict[str, Any]) -> Any:
-        return self.inner.sample_relative(study, trial, space)
-
-    def sample_independent(self, study: optuna.Study, trial: optuna.trial.FrozenTrial, name: str, dist: Any) -> Any:
-        return self.inner.sample_independent(study, trial, name, dist)
-
-    def after_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial, state: Any, values: Any) -> None:
-        self.inner.after_trial(study, trial, state, values)
-
-    def reseed_rng(self) -> None:
-        self.inner.reseed_rng()
-
-
-def _fail_dead_workers(study: optuna.Study) -> None:
-    """Fail, and queue again once, the running trials of dead workers: with a database, those whose heartbeat
-    is older than its grace period (optuna's check); on any storage, those of ended processes of this machine.
-
-    A journal has no heartbeat in optuna, so the running trials of a worker killed on another machine that
-    shares the journal file stay running (its wall clock is not comparable to ours).
-    """
-    storage = study._storage
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        if is_heartbeat_enabled(storage):
-            optuna.storages.fail_stale_trials(study)
-        retry = optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
-        owner = t.user_attrs.get(WORKER_ATTR)
-        if not (isinstance(owner, str) and worker_dead(owner)):
-            continue
-        try:
-            if not storage.set_trial_state_values(t._trial_id, state=optuna.trial.TrialState.FAIL):
-                continue
-        except optuna.exceptions.UpdateFinishedTrialError:
-            continue  # another worker was first
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            retry(study, copy.deepcopy(storage.get_trial(t._trial_id)))
-
-
-@contextlib.contextmanager
-def _heartbeats(study: optuna.Study, trials: Sequence[optuna.trial.Trial]) -> Iterator[None]:
-    """Record the heartbeat of ``trials`` every heartbeat interval until the block ends (database storages:
-    with ask/tell, optuna records none by itself)."""
-    storage = study._storage
-    if not trials or not is_heartbeat_enabled(storage):
-        yield
-        return
-    stop = threading.Event()
-
-    def beat() -> None:
-        while not stop.wait(storage.get_heartbeat_interval()):
-            for t in trials:
-                with contextlib.suppress(Exception):  # a busy database: the next beat will do
-                    storage.record_heartbeat(t._trial_id)
-
-    thread = threading.Thread(target=beat, name="dea-heartbeat", daemon=True)
-    thread.start()
-    try:
-        yield
-    finally:
-        stop.set()
-        thread.join()
-
-
 def _errors(exps: Sequence[Record], preds: list[np.ndarray], search_preds: list[np.ndarray]) -> list[dict[str, Any]]:
     rows = []
     for ex, p, ps in zip(exps, preds, search_preds):
@@ -299,8 +213,8 @@ def identify_records(
     fit_exps = [e for e in records if e.role == "fit"]
     if not fit_exps:
         raise DeaError("no records to fit (give records with role 'fit': sinusoid segments or CSV files)")
-    study = _study(options)
-    with one_blas_thread():  # tiny matrices: BLAS threads would fight numba's
+    with one_blas_thread(), quiet_optuna():  # tiny matrices: BLAS threads would fight numba's
+        study = open_study(options)
         new, interrupted = _search(space, fit_exps, study, options.trials, options.batch, progress, options.patience)
         complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
         done = sorted(complete, key=lambda t: t.value)
@@ -367,18 +281,3 @@ def _intervals(
     if stage:
         stage("intervals")
     return uncertainty(space, exps, fit)
-
-
-def _study(options: SearchOptions) -> optuna.Study:
-    """The study of ``options`` (new, or resumed from its storage), its trials tagged by worker; a new one gets
-    ``options.starts`` enqueued."""
-    study = optuna.create_study(
-        storage=open_storage(options.storage),
-        study_name=options.study_name,
-        load_if_exists=True,
-        sampler=_WorkerTagging(make_sampler(options.sampler, options.seed, max(options.batch, 16))),
-    )
-    if options.starts and not study.get_trials(deepcopy=False):
-        for start in options.starts:
-            study.enqueue_trial(dict(start))
-    return study

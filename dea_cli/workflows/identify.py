@@ -17,10 +17,11 @@ from ..config.identify import IdentifySection
 from ..errors import DataError, DeaError
 from ..identify.bootstrap import with_bootstrap
 from ..identify.fitting import ParameterSpace, Record, search_space
-from ..identify.samplers import make_sampler, safe_url
-from ..identify.samplers import open_storage as _check_storage
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
 from ..identify.structure import mode_summary
+from ..identify.study.samplers import make_sampler
+from ..identify.study.storage import open_storage as _check_storage
+from ..identify.study.storage import safe_url
 from ..io.sources import experiments_from_files, experiments_from_run
 from ..limits import check_seed
 from ..model import SCALAR_NAMES

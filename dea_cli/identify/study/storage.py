@@ -1,4 +1,4 @@
-"""The optuna samplers identification can use, by name, and the storages a study can live in.
+"""The storages a study of identification can live in, opened and checked once per process.
 
 A storage is opened (and so checked) once per process by ``open_storage``: a bad ``--storage`` is one
 ``DeaError`` before any work. Several processes can share one study:
@@ -11,8 +11,8 @@ A storage is opened (and so checked) once per process by ``open_storage``: a bad
   each other); it holds its owner, so a lock left by a killed process of this machine is removed at once
   (optuna waits 30 s), and one of unknown owner after ``JOURNAL_LOCK_GRACE_S`` unchanged.
 
-On any storage a trial's user attribute ``worker`` names the process evaluating it (``worker_id``): a
-worker fails the running trials of a dead process of its machine at once (``worker_dead``).
+On any storage a trial's user attribute ``worker`` names the process evaluating it (``.workers.worker_id``): a
+worker fails the running trials of a dead process of its machine at once (``.workers.worker_dead``).
 """
 
 from __future__ import annotations
@@ -21,22 +21,19 @@ import contextlib
 import os
 import random
 import re
-import socket
 import stat
 import time
 import uuid
 import warnings
-from collections.abc import Callable, Iterator
-from functools import lru_cache
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..credentials import mask_credentials, mask_secrets_of
-from ..errors import DeaError
-from ..names import SAMPLER_NAMES
-from ..registry import Registry
+from ...credentials import mask_credentials, mask_secrets_of
+from ...errors import DeaError
+from .identity import worker_dead, worker_id
 
-__all__ = ["SAMPLERS", "SAMPLER_NAMES", "make_sampler", "open_storage", "safe_url", "worker_dead", "worker_id"]
+__all__ = ["open_storage", "safe_url"]
 
 HEARTBEAT_INTERVAL_S = 10
 """Seconds between two heartbeats of a running trial (database storages)."""
@@ -63,38 +60,8 @@ _JOURNAL_HEAD = b'{"op_code":'  # the first bytes of every line optuna's journal
 _OPENED: dict[str, Any] = {}
 
 
-def _tpe(seed: int, n_startup: int) -> Any:
-    import optuna
-
-    return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=n_startup)
-
-
-def _cmaes(seed: int, n_startup: int) -> Any:
-    import optuna
-
-    return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=n_startup)
-
-
-def _gp(seed: int, n_startup: int) -> Any:
-    import optuna
-
-    try:
-        import torch  # noqa: F401
-    except ImportError:
-        raise DeaError("--sampler gp: optuna's GP sampler needs PyTorch; pip install 'dea-cli[gp]'") from None
-    return optuna.samplers.GPSampler(seed=seed, n_startup_trials=n_startup)
-
-
-SAMPLERS: Registry[Callable[[int, int], Any]] = Registry("sampler")
 """Optuna samplers by name (``dea_cli.names.SAMPLER_NAMES``): factory(seed, n_startup_trials) -> sampler (optuna is
 imported when one is made): multivariate TPE (the default), a Gaussian process (needs PyTorch), CMA-ES."""
-for _name, _factory in zip(SAMPLER_NAMES, (_tpe, _gp, _cmaes), strict=True):
-    SAMPLERS.add(_name, _factory)
-
-
-def make_sampler(name: str, seed: int, n_startup: int) -> Any:
-    """The optuna sampler ``name`` (``SAMPLER_NAMES``), seeded, after ``n_startup`` random trials."""
-    return SAMPLERS.get(name, option="--sampler")(seed, n_startup)
 
 
 def open_storage(url: str | None) -> Any:
@@ -285,35 +252,6 @@ def _file_lock(path: Path, where: str) -> Iterator[None]:
         yield
     finally:
         os.close(fd)  # releases the lock
-
-
-@lru_cache(maxsize=1)
-def _machine() -> str:
-    """This machine: its host name and (on Linux) its PID namespace, in which a PID means one process."""
-    with contextlib.suppress(OSError):
-        return f"{socket.gethostname()}/{os.readlink('/proc/self/ns/pid')}"
-    return socket.gethostname()
-
-
-def worker_id() -> str:
-    """This process, as ``"MACHINE PID"``: the owner written on locks and trials."""
-    return f"{_machine()} {os.getpid()}"
-
-
-def worker_dead(owner: str) -> bool:
-    """True if ``owner`` (a ``worker_id``) is a process of this machine that has ended (or is a zombie)."""
-    machine, _, pid = owner.rpartition(" ")
-    if machine != _machine() or not pid.isdigit() or int(pid) <= 0:
-        return False  # another machine (or not ours): only its heartbeat tells
-    try:
-        os.kill(int(pid), 0)
-    except ProcessLookupError:
-        return True
-    except OSError:  # alive, another user's
-        return False
-    with contextlib.suppress(OSError, IndexError), open(f"/proc/{pid}/stat") as f:
-        return f.read().rsplit(")", 1)[1].split()[0] == "Z"
-    return False
 
 
 class _JournalLock:

@@ -8,17 +8,19 @@ from __future__ import annotations
 import numpy as np
 import optuna
 
-from .fitting import Fit
-from .intervals import Uncertainty
-from .samplers import open_storage, worker_id
-from .space import ParameterSpace
+from ..fitting import Fit
+from ..intervals import Uncertainty
+from ..space import ParameterSpace
+from ..unit_order import renumber_combination
+from .identity import worker_id
+from .storage import open_storage
 
 __all__ = ["REFINED_ATTR", "WORKER_ATTR", "distributions", "record_intervals", "record_refined"]
 
 REFINED_ATTR = "refined"
 """User attribute of a trial that holds a refinement's result, not a sample of the search."""
 WORKER_ATTR = "worker"
-"""User attribute of a trial: the process evaluating it, ``"MACHINE PID"`` (see ``.samplers.worker_id``)."""
+"""User attribute of a trial: the process evaluating it, ``"MACHINE PID"`` (see ``.identity.worker_id``)."""
 
 
 def distributions(space: ParameterSpace) -> dict[str, optuna.distributions.FloatDistribution]:
@@ -70,5 +72,19 @@ def record_intervals(storage: str | None, study_name: str, space: ParameterSpace
     study = optuna.load_study(study_name=study_name, storage=open_storage(storage))
     best = study.user_attrs.get("refined_loss")
     if isinstance(best, (int, float)) and best == float(fit.loss):
-        study.set_user_attr("refined_intervals", _intervals(space, unc))
+        intervals = _intervals(space, unc)
+        numbers = _band_numbers(study.user_attrs.get("refined_params", {}), space, fit)
+        study.set_user_attr("refined_intervals", {renumber_combination(n, numbers): v for n, v in intervals.items()})
         study.set_user_attr("intervals_method", unc.method)
+
+
+def _band_numbers(params: dict[str, float], space: ParameterSpace, fit: Fit) -> dict[str, str]:
+    """Unit number in ``fit`` (numbered by tau, ``..unit_order``) -> its number in the study's ``params`` (the
+    bands' numbering): the unit of the study with the same tau."""
+    values = dict(zip(space.free, map(float, fit.free_values)))
+    out = {}
+    for i in range(1, space.n_units + 1):
+        same = [j for j in range(1, space.n_units + 1) if params.get(f"tau{j}") == values.get(f"tau{i}")]
+        if len(same) == 1:
+            out[str(i)] = str(same[0])
+    return out
