@@ -79,8 +79,7 @@ def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     of other units gives none, nor one for a second mode (it has no neutral value)."""
     from dea_cli.identify.fitting import loss, search_space
     from dea_cli.identify.search import SearchOptions, identify_records
-    from dea_cli.identify.structure import unit_bounds
-    from dea_cli.workflows.structure import nested_starts
+    from dea_cli.identify.structure import nested_starts, unit_bounds
 
     case = load_case(case="conical", overrides=["identify.trials=16", "identify.refine_starts=0"])
     run = record(case, "sinusoid", sinusoid_plan(case, [1.0]), seed=2)

@@ -16,6 +16,7 @@ from dea_cli.cli import app
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import ConfigError
 from dea_cli.identify.fitting import Record, coarsened, loss
+from dea_cli.identify.structure import judged_error
 from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model.simulate import simulate_states
@@ -23,7 +24,6 @@ from dea_cli.signals.metrics import cross_coupling_errors, prediction_errors
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_space
 from dea_cli.workflows.recording import record
-from dea_cli.workflows.structure import judged_error
 
 TS = 1e-3
 QUICK = [

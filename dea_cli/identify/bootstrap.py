@@ -227,14 +227,11 @@ def with_bootstrap(
         reps = bootstrap_replicates(
             res.space, exps, res.fit, starts, spare, options.refine_max_nfev, replicates, options.seed, stage, varied
         )
-    res.stage_seconds["intervals"] = res.stage_seconds.get("intervals", 0.0) + reps.seconds
-    res.seconds += reps.seconds
+    stage_seconds = {**res.stage_seconds, "intervals": res.stage_seconds.get("intervals", 0.0) + reps.seconds}
+    res = replace(res, stage_seconds=stage_seconds, seconds=res.seconds + reps.seconds)
     if reps.cut_short:
-        res.interrupted = (
-            f"the bootstrap was cut short after {len(reps.values)} of {replicates} replicates "
-            "(the linearized intervals are kept)"
-        )
-        return res
-    res.unc = bootstrap_intervals(res.space, res.fit, res.unc, reps, kind)
+        why = f"the bootstrap was cut short after {len(reps.values)} of {replicates} replicates"
+        return replace(res, interrupted=f"{why} (the linearized intervals are kept)")
+    res = replace(res, unc=bootstrap_intervals(res.space, res.fit, res.unc, reps, kind))
     record_intervals(options.storage, res.study_name, res.space, res.fit, res.unc)
     return res

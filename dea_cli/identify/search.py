@@ -55,7 +55,7 @@ class SearchOptions:
     starts: tuple[Mapping[str, float], ...] = ()  # trials a new study evaluates first (e.g. a nested structure's fit)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Identification:
     """What identification found for one axis: the model, the search and refinement, the errors per record."""
 

@@ -4,7 +4,7 @@ write one run file holding the data, the predictions, the optimizer history and 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,7 +18,7 @@ from ..errors import DataError, DeaError
 from ..identify.bootstrap import with_bootstrap
 from ..identify.fitting import ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
-from ..identify.structure import mode_summary
+from ..identify.structure import TERM_LABELS, mode_summary, select_structure
 from ..identify.study.samplers import make_sampler
 from ..identify.study.storage import open_storage as _check_storage
 from ..identify.study.storage import safe_url
@@ -29,7 +29,6 @@ from ..results import Run
 from .characterize import sinusoid_plan, sweep_plan
 from .models import axis_entry, identified_case, model_section
 from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
-from .structure import auto_structure
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -127,8 +126,7 @@ def identify_axis(
             res = with_bootstrap(res, options, ident.bootstrap_replicates, stage)
     except DeaError as e:
         raise DeaError(f"axis {a.name}: {e}") from None
-    res.axis, res.key = a.name, case.axis_key(a)
-    return res
+    return replace(res, axis=a.name, key=case.axis_key(a))
 
 
 def _add_records(run: Run, exps: dict[str, list[Record]]) -> None:
@@ -321,3 +319,29 @@ def _add_results(run: Run, res: Identification, exps: list[Record], segment_of: 
             ),
         },
     )
+
+
+def auto_structure(
+    case: CaseConfig,
+    axis: int,
+    records: Sequence[Record],
+    options: SearchOptions,
+    progress: TrialsProgress | None,
+    stage: Callable[[str], None] | None,
+) -> Identification:
+    """`identify.structure: auto`: eq. (4) with 1 to MAX_UNITS units, and the best of them with the terms beyond
+    eq. (4) that ``identify.bounds`` or ``identify.candidates`` gives ranges for (``second_mode``, ``cubic``,
+    ``hysteresis``: each, and all together), each identified in a study of its own; the one with the best
+    penalized held-out error kept (its ``structure`` lists every candidate)."""
+    ident = case.identify
+    if ident is None:
+        raise DeaError(f"case {case.name}: the config has no `identify` section (bounds of the parameters)")
+    if not any(r.role != "fit" for r in records):
+        raise DeaError("identify.structure: auto needs held-out records (identify.validation, or --validate)")
+    mp = case.axes[axis].model.parameters()
+    fixed = {f: float(getattr(mp, f)) for f in ident.fixed if f in SCALAR_NAMES}
+    bounds = ident.bounds.model_dump()
+    tried = ident.candidates.model_dump() if ident.candidates is not None else {}
+    bounds |= {t: r for t, r in tried.items() if r is not None and bounds.get(t) is None}
+    terms = [t for t in TERM_LABELS if bounds.get(t) is not None]
+    return select_structure(records, fixed, bounds, terms, options, progress, stage)
