@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
+from fastcases import FIGURES_QUICK
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.text import Text
@@ -37,11 +38,11 @@ from dea_cli.report.figures.characterize import loop_span
 from dea_cli.signals.analysis import cycle_bounds
 from dea_cli.workflows.characterize import sinusoid_summary, sweep_summary
 from dea_cli.workflows.control import ControlRow
-from dea_cli.workflows.identify import IdentifyReport, run_identify
+from dea_cli.workflows.identify import IdentifyReport
 from dea_cli.workflows.track import run_track
 
 DPI = 110  # the default of `dea plot` and of save_figure
-QUICK = ["experiments.sinusoid.cycles=2", "experiments.sinusoid.min_duration_s=3", "control.track_period_s=5"]
+QUICK = FIGURES_QUICK
 
 
 @pytest.fixture(scope="module")
@@ -71,10 +72,10 @@ def tracks() -> dict[str, dea.Run]:
 
 
 @pytest.fixture(scope="module")
-def identified() -> IdentifyReport:
-    """A short identification of the conical DEA: four fitted sinusoids, 2 Hz and the sweep held out."""
-    case = dea.load_case(case="conical", overrides=[*QUICK, "identify.refine_starts=1"])
-    return run_identify(case, trials=8)
+def identified(conical_identification: IdentifyReport) -> IdentifyReport:
+    """A short identification of the conical DEA: four fitted sinusoids, 2 Hz and the sweep held out (the
+    session's, conftest.py: the QUICK records here, one refined start, 8 trials)."""
+    return conical_identification
 
 
 def _tracking_rows(n: int) -> list[TrackingRow]:

@@ -7,35 +7,27 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fastcases import SINUSOID_1S
 
 import dea_cli as dea
-from dea_cli.workflows.identify import IdentifyReport, run_identify
+from dea_cli.workflows.identify import IdentifyReport
 
 pd = pytest.importorskip("pandas", reason="the frames extra")  # installed by the dev extra, so CI runs these
 xr = pytest.importorskip("xarray", reason="the frames extra")
-
-SHORT = ["experiments.sinusoid.min_duration_s=1", "experiments.sinusoid.cycles=1"]
-QUICK = [
-    "experiments.sinusoid.min_duration_s=2",
-    "experiments.sinusoid.cycles=1",
-    "identify.validation.sweep=false",
-    "identify.refine_starts=1",
-    "identify.refine_max_nfev=30",
-    "identify.batch=8",
-]
 
 
 @pytest.fixture(scope="module")
 def two_axes(tmp_path_factory: pytest.TempPathFactory) -> dea.Run:
     """Sinusoids on both axes of the 2-DOF DEA, written to a run file and read back."""
     path = tmp_path_factory.mktemp("frames") / "sin.h5"
-    dea.run_sinusoid(dea.load_case(case="2dof", overrides=SHORT), [1.0, 2.0], path=path)
+    dea.run_sinusoid(dea.load_case(case="2dof", overrides=SINUSOID_1S), [1.0, 2.0], path=path)
     return dea.read_run(path)
 
 
 @pytest.fixture(scope="module")
-def identified() -> IdentifyReport:
-    return run_identify(dea.load_case(case="conical", overrides=QUICK), trials=6)
+def identified(conical_identification: IdentifyReport) -> IdentifyReport:
+    """The session's short identification of the conical DEA (conftest.py), shared with the figure tests."""
+    return conical_identification
 
 
 def test_a_runs_dataframe_holds_every_sample_by_segment_and_time(two_axes: dea.Run) -> None:
