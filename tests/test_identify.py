@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
+from fastcases import IDENTIFY_QUICK, set_options
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -26,15 +27,24 @@ from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_
 from dea_cli.workflows.recording import record
 
 TS = 1e-3
-QUICK = [
-    "experiments.sinusoid.min_duration_s=4",
-    "experiments.sinusoid.cycles=2",
-    "identify.validation.sweep=false",
-    "identify.refine_starts=1",
-    "identify.refine_max_nfev=60",
-    "identify.batch=16",
-]
+QUICK = IDENTIFY_QUICK
 runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def planar_1_3hz(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The planar DEA's QUICK records at 1 and 3 Hz, in a run file (the search and study tests; read only)."""
+    case = load_case(case="planar", overrides=QUICK)
+    path = tmp_path_factory.mktemp("planar_1_3hz") / "d.h5"
+    return record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]), path=path).path
+
+
+@pytest.fixture(scope="module")
+def planar_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The planar DEA's QUICK records at 0.5, 2 and 5 Hz, in a run file (the `--data` tests; read only)."""
+    case = load_case(case="planar", overrides=QUICK)
+    path = tmp_path_factory.mktemp("planar_data") / "data.h5"
+    return record(case, "sinusoid", sinusoid_plan(case, [0.5, 2.0, 5.0]), path=path).path
 
 
 def test_eq35_and_eq36_by_hand() -> None:
@@ -121,12 +131,11 @@ def test_coarsened_records_keep_the_force_and_the_sample_instants() -> None:
     np.testing.assert_array_equal(c.x, x[:1000:4])  # x at the start of each held interval
 
 
-def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(tmp_path: Path) -> None:
+def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(planar_1_3hz: Path) -> None:
     """With `patience`, the search ends when its best stops improving (before its 400 trials; the check starts at
     half of them); every step after it is announced to `stage`, and each stage's time is reported."""
     case = load_case(case="planar", overrides=[*QUICK, "identify.patience=32", "identify.refine_starts=2"])
-    run = record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]))
-    exps = experiments_from_run(run, case)["x"]
+    exps = experiments_from_run(read_run(planar_1_3hz), case)["x"]
     ident = case.identify.model_copy(update={"trials": 400})
     case = case.model_copy(update={"identify": ident})
     stages: list[str] = []
@@ -139,15 +148,17 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(t
     if first < len(stages) - 3:  # the best start stayed above the noise floor: the other one refined too
         assert stages[first + 1].startswith("refining start ") and "above the noise floor" in stages[first + 1]
     assert set(res.stage_seconds) == {"search", "refinement", "intervals"} and res.fit is not None
-    every = identify_axis(case, 0, exps, trials=150)  # trials asked for explicitly: all of them, no plateau stop
+    # trials asked for explicitly: all of them, no plateau stop (the search's trials, counted before any
+    # refinement: this one refines nothing)
+    searched = case.model_copy(update={"identify": ident.model_copy(update={"refine_starts": 0})})
+    every = identify_axis(searched, 0, exps, trials=150)
     assert len(every.trial_losses) >= 140
 
 
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])
-def test_study_resumes_after_an_interruption(tmp_path: Path, kind: str) -> None:
+def test_study_resumes_after_an_interruption(tmp_path: Path, planar_1_3hz: Path, kind: str) -> None:
     case = load_case(case="planar", overrides=[*QUICK, "identify.batch=8", "identify.refine_max_nfev=10"])
-    run = read_run(record(case, "sinusoid", sinusoid_plan(case, [1.0, 3.0]), path=tmp_path / "d.h5").path)
-    exps = experiments_from_run(run, case)["x"]
+    exps = experiments_from_run(read_run(planar_1_3hz), case)["x"]
     storage = f"journal:{tmp_path / 'study.log'}" if kind == "journal" else f"sqlite:///{tmp_path / 'study.db'}"
     seen: list[int] = []
 
@@ -165,13 +176,8 @@ def test_study_resumes_after_an_interruption(tmp_path: Path, kind: str) -> None:
     assert second.search_loss <= first.search_loss and second.fit is not None
 
 
-def _tiny_run(tmp_path: Path, case_name: str = "planar") -> Path:
-    case = load_case(case=case_name, overrides=QUICK)
-    return record(case, "sinusoid", sinusoid_plan(case, [0.5, 2.0, 5.0]), path=tmp_path / "data.h5").path
-
-
-def test_cli_identify_from_recorded_data(tmp_path: Path) -> None:
-    data = _tiny_run(tmp_path)
+def test_cli_identify_from_recorded_data(tmp_path: Path, planar_data: Path) -> None:
+    data = planar_data
     out = tmp_path / "out"
     new = tmp_path / "identified.yaml"
     res = runner.invoke(
@@ -190,7 +196,7 @@ def test_cli_identify_from_recorded_data(tmp_path: Path) -> None:
             str(new),
             "--sampler",
             "cmaes",
-            *[a for s in QUICK for a in ("--set", s)],
+            *set_options(QUICK),
         ],
     )
     assert res.exit_code == 0, res.output
@@ -262,16 +268,16 @@ def test_cli_refuses_to_overwrite_and_needs_bounds(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "unknown sampler; choose one of tpe, gp, cmaes" in res.output
 
 
-def test_two_processes_share_one_study(tmp_path: Path) -> None:
+def test_two_processes_share_one_study(tmp_path: Path, planar_data: Path) -> None:
     import subprocess
     import sys
 
     import optuna
 
-    data = _tiny_run(tmp_path)
+    data = planar_data
     dea = str(Path(sys.executable).with_name("dea"))
     storage = f"journal:{tmp_path / 'shared.log'}"
-    sets = [a for s in QUICK for a in ("--set", s)]
+    sets = set_options(QUICK)
     procs = [
         subprocess.Popen(
             [
@@ -317,11 +323,11 @@ def test_two_processes_share_one_study(tmp_path: Path) -> None:
         assert f1["identify/x"].attrs["new_trials"] + f2["identify/x"].attrs["new_trials"] >= 48
 
 
-def test_ctrl_c_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
+def test_ctrl_c_during_the_search_keeps_the_best_result(tmp_path: Path, planar_data: Path) -> None:
     from dea_cli.workflows.identify import run_identify
 
     case = load_case(case="planar", overrides=[*QUICK, "identify.trials=64"])
-    data = _tiny_run(tmp_path)
+    data = planar_data
 
     def progress(axis: str) -> Callable[[int, int, float], None]:
         def update(done: int, total: int, best: float) -> None:
@@ -395,7 +401,7 @@ def test_cli_structure_auto_tries_the_configs_candidates_and_says_what_won_by_ho
         "identify.candidates.cubic=[0, 1e8]",
     ]
     argv = ["identify", "--case", "planar", "--structure", "auto", "--no-plot", "--out", str(tmp_path / "r.h5")]
-    res = runner.invoke(app, argv + [a for s in sets for a in ("--set", s)])
+    res = runner.invoke(app, argv + set_options(sets))
     assert res.exit_code == 0, res.output
     text = " ".join(res.output.split())
     assert "structure auto, held-out e_rms: 1 units" in text and "6 units" in text and "+ cubic" in text
