@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fastcases import SINUSOID_1S, set_options
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -18,7 +19,7 @@ from dea_cli.errors import DataError
 from dea_cli.io.runfile import read_run
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = ["--set", "experiments.sinusoid.min_duration_s=1", "--set", "experiments.sinusoid.cycles=1"]
+SHORT = set_options(SINUSOID_1S)
 runner = CliRunner()
 
 

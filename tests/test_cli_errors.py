@@ -20,20 +20,13 @@ import h5py
 import pytest
 import yaml
 from cli_output import flat, stderr_of
+from fastcases import SINUSOID_05S, set_options
 from typer.testing import CliRunner, Result
 
 import dea_cli.backends
 from dea_cli.cli import app
 
-TINY = [
-    "--set",
-    "experiments.sinusoid.min_duration_s=0.5",
-    "--set",
-    "experiments.sinusoid.cycles=1",
-    "--freq",
-    "2",
-    "--no-plot",
-]
+TINY = [*set_options(SINUSOID_05S), "--freq", "2", "--no-plot"]
 
 
 @pytest.fixture

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fastcases import SINUSOID_05S, set_options
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -23,7 +24,7 @@ from dea_cli.io.runfile import read_run
 
 runner = CliRunner()
 DEA = str(Path(sys.executable).with_name("dea"))
-SHORT = ["--set", "experiments.sinusoid.min_duration_s=0.5", "--set", "experiments.sinusoid.cycles=1"]
+SHORT = set_options(SINUSOID_05S)
 
 
 def _clean_error(result: object, *fragments: str) -> str:

@@ -13,6 +13,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
+from fastcases import SINUSOID_05S
 
 from dea_cli.config import CaseConfig, load_case
 from dea_cli.errors import DataError, SafetyStop
@@ -24,7 +25,7 @@ from dea_cli.subscriber import Subscriber
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.recording import record
 
-SHORT = ["experiments.sinusoid.min_duration_s=0.5", "experiments.sinusoid.cycles=1"]
+SHORT = SINUSOID_05S
 
 
 def _case(name: str = "2dof", extra: tuple[str, ...] = ()) -> CaseConfig:

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import optuna
 import pytest
+from fastcases import STUDY_FAST
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -39,14 +40,7 @@ from pgcluster import throwaway_cluster, why_not
 
 DEA = str(Path(sys.executable).with_name("dea"))
 
-FAST = [
-    "experiments.sinusoid.min_duration_s=1",
-    "experiments.sinusoid.cycles=1",
-    "identify.validation.sweep=false",
-    "identify.frequencies_hz=[1.0]",
-    "identify.refine_starts=0",
-    "identify.batch=8",
-]
+FAST = STUDY_FAST
 RUNNING = optuna.trial.TrialState.RUNNING
 COMPLETE = optuna.trial.TrialState.COMPLETE
 FAIL = optuna.trial.TrialState.FAIL
