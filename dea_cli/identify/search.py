@@ -26,10 +26,10 @@ from ..errors import DeaError, interruption
 from ..model import ModelParameters
 from ..model.simulate import one_blas_thread
 from ..signals.metrics import prediction_errors
+from ..studies import quiet_optuna
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import Uncertainty, uncertainty
 from .race import floor_ratio, refine_from_starts, split_starts
-from .study import quiet_optuna
 from .study.refined import distributions, record_refined
 from .study.workers import fail_dead_workers, heartbeats, open_study
 from .unit_order import renumbered, tau_permutation

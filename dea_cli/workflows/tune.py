@@ -3,7 +3,7 @@
 The paper tuned Table III by trial and error. Here lambda, K1, K2 and omega of each axis are searched (log
 scale, within decades around Table III) on simulated rigs built from the controller's model (the identified
 one with ``--model``), with the rig's noise, quantization and limits; xi, beta, gamma, alpha and the form stay
-as configured. Each trial runs the compiled loop of ``dea_cli.fastloop`` (the same samples as the HAL loop).
+as configured. Each trial runs the compiled loop of ``dea_cli.sim.fastloop`` (the same samples as the HAL loop).
 
 Tuning on the model's exact twin overfits it: gains that exploit a perfect model ring on a real actuator.
 So the loop is run on an *ensemble*: the twin plus ``ensemble - 1`` plants whose every parameter is the
@@ -28,7 +28,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
-import optuna
 from optuna.distributions import FloatDistribution
 from pydantic import ValidationError
 
@@ -37,8 +36,8 @@ from ..backends.sim import SimRig
 from ..config.case import CaseConfig
 from ..control.controllers import CONTROLLERS
 from ..control.loop import run_closed_loop
+from ..control.tuning import SPAN, Scored, best_trials, gain_ranges, run_cost, search_gains
 from ..errors import DeaError, SafetyStop
-from ..signals.metrics import chattering, prediction_errors
 from ..signals.reference import Reference
 from ..sim.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from .controllers import control_section as _section
@@ -58,14 +57,12 @@ __all__ = [
 ]
 
 TUNED = CONTROLLERS.get("eerlsmc").tunable  # lam, K1, K2, omega: what control.retuned holds
-SPAN = (1 / 30, 30.0)  # every tuned gain is searched within these factors of its configured value (log scale)
 BANDWIDTH = "velocity_bandwidth_hz"
 """The velocity estimator's bandwidth (``control.velocity_bandwidth_hz``), searched with the first axis's gains."""
 BANDWIDTH_CEILING = 0.25
 """The highest alpha-beta bandwidth searched, fraction of the sampling rate (250 Hz at 1 kHz); the lowest is the
 configured one: a slower estimate only adds lag, and the other controllers share it (a planar paper-profile
 search allowed down to 10 Hz picks 11 Hz, where the adaptive variant's observer settles at no bandwidth)."""
-optuna.logging.set_verbosity(optuna.logging.WARNING)
 
 
 @dataclass
@@ -156,7 +153,7 @@ def _objective(
 ) -> float:
     """Mean over plants and over every axis tracking at every frequency (the others holding) of e_rms of the
     tracking axis, plus C_rms of the holding axes in % of the reference span, plus the penalties (all axes)."""
-    Ts, na = model.rig.Ts, len(model.axes)
+    Ts = model.rig.Ts
     hold = _section(model).hold_m
     total, count = 0.0, 0
     for axis, per_f in enumerate(refs):
@@ -167,12 +164,7 @@ def _objective(
                 if run.completed < n:  # the stroke left the sensor's range
                     return 1e3
                 keep = after_first_cycle(n, f, Ts)
-                value = prediction_errors(ref.x[keep, axis], run.x[keep, axis])[1]
-                for i in range(na):
-                    if i != axis:
-                        value += 100 * float(np.sqrt(np.mean((run.x[keep, i] - hold) ** 2))) / (2 * C1)
-                    value += weights[0] * 1e3 * chattering(run.u[keep, i]) + weights[1] * run.saturated[i] / n
-                total += value
+                total += run_cost(ref.x[keep], run.x[keep], run.u[keep], run.saturated, n, axis, hold, 2 * C1, weights)
                 count += 1
     return total / count
 
@@ -231,34 +223,12 @@ def _search_space(
     with ``bandwidth`` also the velocity estimator's, from the configured one up to ``BANDWIDTH_CEILING``:
     the noise a faster estimate lets into U against the lag it removes is settled by the same objective."""
     starts = _start_sets(case, section, name, tunable)
-    dists = {n: FloatDistribution(starts[0][n] * SPAN[0], starts[0][n] * SPAN[1], log=True) for n in tunable}
+    extra = {}
     if bandwidth:
         bw = float(_section(case).velocity_bandwidth_hz)
-        dists[BANDWIDTH] = FloatDistribution(bw, max(BANDWIDTH_CEILING / case.rig.Ts, bw), log=True)
+        extra[BANDWIDTH] = (bw, BANDWIDTH_CEILING / case.rig.Ts)
         starts = [{**s, BANDWIDTH: bw} for s in starts]
-    return starts, dists
-
-
-def _search(
-    score: Callable[[dict[str, float]], float],
-    starts: list[dict[str, float]],
-    dists: dict[str, FloatDistribution],
-    trials: int,
-    seed: int,
-    progress: Callable[[int, int, float], None] | None,
-) -> tuple[optuna.Study, list[float]]:
-    """The seeded TPE search: the starting sets first, then trials up to ``trials``; the study and every value."""
-    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
-    for s in starts:
-        study.enqueue_trial(s)
-    values = []
-    for k in range(max(trials, len(starts))):
-        tr = study.ask(dists)
-        values.append(score(dict(tr.params)))
-        study.tell(tr, values[-1])
-        if progress is not None:
-            progress(k + 1, trials, study.best_value)
-    return study, values
+    return starts, gain_ranges({n: starts[0][n] for n in tunable}, extra)
 
 
 def tune_axis(
@@ -297,7 +267,7 @@ def tune_axis(
     def score(gains: dict[str, float]) -> float:
         return _score(model, name, gains, section, plants, refs, weights, controller)
 
-    study, values = _search(score, starts, dists, trials, seed, progress)
+    study, values = search_gains(score, starts, dists, trials, seed, progress)
     best = study.best_trial
     from_start = best.number < len(starts)
     result = TuneResult(
@@ -314,21 +284,13 @@ def tune_axis(
     )
     if rig is None:
         return result
-    finalists = _finalists(study, len(starts)) or [(result.gains, result.objective)]
+    finalists = best_trials(study, len(starts), RIG_FINALISTS) or [(result.gains, result.objective)]
     return _checked_on_rig(result, rig, model, list(zip(starts, values)), finalists, refs, weights)
 
 
 RIG_FINALISTS = 4
 """Search trials (the best by the ensemble's objective) run on the rig beside the starting sets when a tuning is
 checked there: the model's ranking of near-equal sets is not the actuator's, and one run each settles it."""
-
-Scored = list[tuple[dict[str, float], float]]  # gain sets with their objective on the tuning's ensemble
-
-
-def _finalists(study: optuna.Study, starts: int) -> Scored:
-    """The ``RIG_FINALISTS`` best search trials (after the ``starts`` enqueued ones) by the ensemble's objective."""
-    done = [(dict(t.params), float(t.value)) for t in study.trials[starts:] if t.value is not None]
-    return sorted(done, key=lambda gv: gv[1])[:RIG_FINALISTS]
 
 
 def _checked_on_rig(
