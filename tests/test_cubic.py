@@ -86,7 +86,9 @@ def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     recs = experiments_from_run(run, case)["x"]
     bounds = case.identify.bounds.model_dump()  # type: ignore[union-attr]
     eq4 = identify_records(search_space({"m": 0.3}, unit_bounds(bounds, 2)), recs, SearchOptions(trials=16))
-    other = identify_records(search_space({"m": 0.3}, unit_bounds(bounds, 1)), recs, SearchOptions(trials=16))
+    # a candidate of other units: nested_starts never reads its values, so its search is not refined
+    one_unit = search_space({"m": 0.3}, unit_bounds(bounds, 1))
+    other = identify_records(one_unit, recs, SearchOptions(trials=16, refine_starts=0))
     mode = {"frequency_hz": [1, 50], "damping_ratio": [0.005, 0.5], "mass_ratio": [0.01, 1]}
     richer = search_space({"m": 0.3}, unit_bounds({**bounds, "cubic": [0, 1e9]}, 2))
     (start,) = nested_starts(richer, [eq4, other])
