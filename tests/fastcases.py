@@ -28,6 +28,9 @@ IDENTIFY_QUICK = (
 STUDY_FAST = (*SINUSOID_1S, NO_SWEEP, "identify.frequencies_hz=[1.0]", "identify.refine_starts=0", "identify.batch=8")
 """A study's workers at their cheapest: one 1 s record fitted, the search alone (no refinement)."""
 
+CONTROL_QUICK = ("control.cycles=2", "control.min_duration_s=3")
+"""Closed-loop records of two cycles and at least 3 s per frequency."""
+
 FIGURES_QUICK = ("experiments.sinusoid.cycles=2", "experiments.sinusoid.min_duration_s=3", "control.track_period_s=5")
 """The quick reproduction's records (two cycles at 0.1 Hz) and 5 s trajectories: every figure, quickly."""
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from fastcases import NO_SWEEP, SINUSOID_1S, set_options
 from scipy.stats import chi2
 from typer.testing import CliRunner
 
@@ -137,9 +138,8 @@ def test_a_ctrl_c_keeps_the_replicates_done(fitted) -> None:
 
 
 def test_cli_bootstrap_intervals_in_the_output_and_the_run_file(tmp_path: Path) -> None:
-    short = ["--set", "experiments.sinusoid.min_duration_s=1", "--set", "experiments.sinusoid.cycles=1"]
     args = ["identify", "--case", "planar", "--trials", "8", "--set", "identify.refine_starts=1"]
-    args += ["--set", "identify.refine_max_nfev=10", "--set", "identify.validation.sweep=false", *short, "--no-plot"]
+    args += ["--set", "identify.refine_max_nfev=10", *set_options([NO_SWEEP, *SINUSOID_1S]), "--no-plot"]
     res = CliRunner().invoke(app, [*args, "--intervals", "exact", "--out", str(tmp_path / "bad.h5")])
     assert res.exit_code == 2 and "--intervals 'exact': choose one of linearized, bootstrap" in res.output
     assert not (tmp_path / "bad.h5").exists()

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fastcases import SINUSOID_1S, set_options
+from fastcases import NO_SWEEP, SINUSOID_1S, set_options
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -218,7 +218,7 @@ def test_show_results_several_runs_and_plot_again(tmp_path: Path) -> None:
         "--set",
         "identify.refine_starts=1",
         "--set",
-        "identify.validation.sweep=false",
+        NO_SWEEP,
         *SHORT,
         "--no-plot",
         "--out",

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fastcases import SINUSOID_05S, set_options
+from fastcases import NO_SWEEP, SINUSOID_05S, set_options
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -101,7 +101,7 @@ def test_a_termination_signal_stops_at_0_kV_and_closes_the_run(
 
 def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
     args = ["identify", "--case", "planar", "--trials", "100000", "--set", "identify.refine_starts=0", *SHORT]
-    args += ["--set", "identify.frequencies_hz=[1.0]", "--set", "identify.validation.sweep=false", "--no-plot"]
+    args += ["--set", "identify.frequencies_hz=[1.0]", "--set", NO_SWEEP, "--no-plot"]
     proc = subprocess.Popen(
         [DEA, *args, "--out", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )

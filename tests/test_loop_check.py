@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fastcases import CONTROL_QUICK
 from scipy.signal import cont2discrete
 from typer.testing import CliRunner
 
@@ -113,7 +114,7 @@ def test_the_observer_bandwidth_is_half_the_highest_that_settles_and_the_simulat
     times the highest it rings (hundreds of volts, U^2 clamped on 40 % of the samples)."""
     from dea_cli.workflows.control import run_control
 
-    over = ["plant.profile=paper", "control.cycles=2", "control.min_duration_s=3"]
+    over = ["plant.profile=paper", *CONTROL_QUICK]
     case = load_case(case="mes", overrides=over)
     g = CompensatedGains.model_validate(case.control.gain_set("x").model_dump())  # type: ignore[union-attr]
     w = observer_bandwidth(case, 0, "eerlsmc_dob", g)

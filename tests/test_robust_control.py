@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fastcases import CONTROL_QUICK
 from typer.testing import CliRunner
 
 from dea_cli.cli import app
@@ -193,7 +194,7 @@ def test_the_sampled_loop_check_with_the_rigs_sensor_lag_agrees_with_the_simulat
     rows = {}
     for lag in (1e-3, 6.8e-3):
         over = ["plant.profile=paper", f"plant.paper.x.sensor_lag_s={lag}", "control.gains=table_iii"]
-        case = load_case(case="conical", overrides=[*over, "control.cycles=2", "control.min_duration_s=3"])
+        case = load_case(case="conical", overrides=[*over, *CONTROL_QUICK])
         radius = sampled_radius(case, 0, make_controller(case, 0, "eerlsmc"))
         warned = any("eerlsmc's sampled loop rings" in w for w in gain_warnings(case, ["eerlsmc"]))
         assert (radius >= 1.0) == warned == (lag > 2e-3), (lag, radius)
