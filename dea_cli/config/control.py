@@ -3,7 +3,8 @@ controller of the registry (``control.<controller>.<axis>``)."""
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from types import GenericAlias
+from typing import TYPE_CHECKING, Any, Literal, TypeAlias
 
 from pydantic import Field, create_model, model_validator
 
@@ -30,6 +31,9 @@ GAIN_SETS = ("table_iii", "retuned")
 
 class _ControlBase(Strict):
     """Trajectory tracking (Section IV-B iii)."""
+
+    if TYPE_CHECKING:  # a field ``_control_section`` adds (the required controller's), declared for mypy only
+        eerlsmc: dict[str, EerlsmcGains]
 
     frequencies_hz: list[Pos] = Field(
         min_length=1, max_length=MAX_LIST, description="eq. (34) frequencies (Table IV / V)"
@@ -62,7 +66,7 @@ class _ControlBase(Strict):
         lo, hi = self.tune_sensor_lag_s
         if not 0 <= lo <= hi <= 0.1:
             raise FieldProblem("tune_sensor_lag_s", f"needs 0 <= min <= max <= 0.1 s, got [{lo:g}, {hi:g}]")
-        eerlsmc = self.eerlsmc  # type: ignore[attr-defined]
+        eerlsmc = self.eerlsmc
         for name in self.retuned:
             if name not in eerlsmc:
                 raise FieldProblem(f"retuned.{name}", f"no axis {name!r} under control.eerlsmc")
@@ -75,7 +79,7 @@ class _ControlBase(Strict):
     def gain_set(self, axis: str, which: str | None = None) -> EerlsmcGains:
         """The EERLSMC gains of an axis: Table III, or Table III with the retuned lambda, K1, K2, omega."""
         which = which or self.gains
-        e = self.eerlsmc[axis]  # type: ignore[attr-defined]
+        e = self.eerlsmc[axis]
         if which not in GAIN_SETS:
             raise ValueError(f"gain set {which!r}: allowed are {', '.join(GAIN_SETS)}")
         if which == "table_iii":
@@ -93,9 +97,15 @@ def _control_section() -> type[_ControlBase]:
     fields: dict[str, Any] = {}
     for spec in CONTROLLERS:
         if spec.gains_section == spec.name:
-            default = ... if spec.required else {}
-            fields[spec.name] = (dict[str, spec.gains], Field(default, description=f"per axis name: {spec.summary}"))
+            default: Any = ... if spec.required else {}
+            gains = GenericAlias(dict, (str, spec.gains))  # dict[str, spec.gains], built at runtime
+            fields[spec.name] = (gains, Field(default, description=f"per axis name: {spec.summary}"))
     return create_model("ControlSection", __base__=_ControlBase, __doc__=_ControlBase.__doc__, **fields)
 
 
-ControlSection = _control_section()
+if TYPE_CHECKING:
+    # What mypy knows of the model built at runtime: the common settings and the eerlsmc gains (the other
+    # controllers' sections, one per registry entry, are read by name: ``section_gains``).
+    ControlSection: TypeAlias = _ControlBase
+else:
+    ControlSection = _control_section()

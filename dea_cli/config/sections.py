@@ -62,7 +62,9 @@ class ModelSection(Strict):
         return self
 
     def parameters(self) -> ModelParameters:
-        return ModelParameters(self.m, self.eta0, self.p, self.q, self.a, self.b, self.c, self.k, self.eta)
+        return ModelParameters(
+            self.m, self.eta0, self.p, self.q, self.a, self.b, self.c, tuple(self.k), tuple(self.eta)
+        )
 
 
 class Converter(Strict):
