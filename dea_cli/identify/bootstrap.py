@@ -219,19 +219,21 @@ def with_bootstrap(
     study's best. Cut short, ``res`` keeps its linearized intervals and says so in ``interrupted``."""
     if res.fit is None or res.unc is None or res.interrupted or replicates < 2:
         return res
+    fit, linear = res.fit, res.unc  # the replaces below keep both (bound here: res is rebound)
     exps = [r for r in res.records if r.role == "fit"]
     starts, spare = split_starts(res.trial_params, options.refine_starts)
     used = len(starts) + len(spare)
     varied = res.trial_params[used : used + replicates] if VARIED_STARTS else None
     with one_blas_thread():
         reps = bootstrap_replicates(
-            res.space, exps, res.fit, starts, spare, options.refine_max_nfev, replicates, options.seed, stage, varied
+            res.space, exps, fit, starts, spare, options.refine_max_nfev, replicates, options.seed, stage, varied
         )
     stage_seconds = {**res.stage_seconds, "intervals": res.stage_seconds.get("intervals", 0.0) + reps.seconds}
     res = replace(res, stage_seconds=stage_seconds, seconds=res.seconds + reps.seconds)
     if reps.cut_short:
         why = f"the bootstrap was cut short after {len(reps.values)} of {replicates} replicates"
         return replace(res, interrupted=f"{why} (the linearized intervals are kept)")
-    res = replace(res, unc=bootstrap_intervals(res.space, res.fit, res.unc, reps, kind))
-    record_intervals(options.storage, res.study_name, res.space, res.fit, res.unc)
+    unc = bootstrap_intervals(res.space, fit, linear, reps, kind)
+    res = replace(res, unc=unc)
+    record_intervals(options.storage, res.study_name, res.space, fit, unc)
     return res

@@ -49,7 +49,7 @@ def frequency_response(mp: ModelParameters, f_hz: np.ndarray) -> np.ndarray:
 def relaxation_modulus(mp: ModelParameters, t_s: np.ndarray) -> np.ndarray:
     """``p + sum_i k_i exp(-t / tau_i)`` at the times ``t_s``, N/m."""
     t = np.asarray(t_s, dtype=float)
-    return mp.p + sum(k * np.exp(-t / (e / k)) for k, e in zip(mp.k, mp.eta))
+    return mp.p + sum((k * np.exp(-t / (e / k)) for k, e in zip(mp.k, mp.eta)), np.zeros_like(t))
 
 
 def merge_groups(k: list[float], eta: list[float], merge: float = MERGE) -> list[list[int]]:

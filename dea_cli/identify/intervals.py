@@ -22,6 +22,7 @@ fit, not the truth.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -208,13 +209,19 @@ def _catalogue(space: ParameterSpace) -> list[tuple[str, tuple[str, ...], Callab
     out: list[tuple[str, tuple[str, ...], Callable[[dict[str, float]], float]]] = []
     for i in units:
         k, t = f"k{i}", f"tau{i}"
-        out.append((f"eta{i}", (k, t), lambda d, k=k, t=t: d[k] * d[t]))
-        out.append((f"eta0 + eta{i}", ("eta0", k, t), lambda d, k=k, t=t: d["eta0"] + d[k] * d[t]))
-        out.append((f"p + k{i}", ("p", k), lambda d, k=k: d["p"] + d[k]))
+        out.append((f"eta{i}", (k, t), _sum_of_products((k, t))))
+        out.append((f"eta0 + eta{i}", ("eta0", k, t), _sum_of_products(("eta0",), (k, t))))
+        out.append((f"p + k{i}", ("p", k), _sum_of_products(("p",), (k,))))
         for j in units:
             if j > i:
-                out.append((f"k{i} + k{j}", (k, f"k{j}"), lambda d, a=k, b=f"k{j}": d[a] + d[b]))
+                out.append((f"k{i} + k{j}", (k, f"k{j}"), _sum_of_products((k,), (f"k{j}",))))
     return [c for c in out if set(c[1]) & free]
+
+
+def _sum_of_products(*terms: tuple[str, ...]) -> Callable[[dict[str, float]], float]:
+    """The sum of the products of the parameters each term names: ``(("eta0",), ("k1", "tau1"))`` is
+    eta0 + k1 tau1."""
+    return lambda d: sum(math.prod(d[n] for n in term) for term in terms)
 
 
 def combinations(space: ParameterSpace, values: np.ndarray, cov_theta: np.ndarray) -> list[Combination]:

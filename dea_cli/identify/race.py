@@ -150,12 +150,12 @@ def _race(
     """``refine_from_starts`` on ``starts`` alone: the best fit and how many starts were refined in full; only
     starts whose coarse race ended below ``beat`` go on (none may: a model with error, every real actuator, leaves
     every start above the floor, and spare starts would cost two full refinements each time)."""
-    coarse = {"factor": COARSE_FACTOR, "ftol": COARSE_FTOL}
     race: list[Fit] = []
     for i, start in enumerate(starts):
         if stage:
             stage(f"refining {label} {i + 1} of {len(starts)}")
-        race.append(refine(space, exps, start, min(RACE_NFEV, budget) if len(starts) > 1 else budget, **coarse))
+        nfev_cap = min(RACE_NFEV, budget) if len(starts) > 1 else budget
+        race.append(refine(space, exps, start, nfev_cap, factor=COARSE_FACTOR, ftol=COARSE_FTOL))
     nfev = sum(f.nfev for f in race)
     best: Fit | None = None
     done = 0

@@ -171,6 +171,12 @@ def _search(
     return new, ""
 
 
+def _trial_loss(t: optuna.trial.FrozenTrial) -> float:
+    """A complete trial's loss: optuna completes a trial of a single-objective study only with its value."""
+    assert t.value is not None, f"complete trial {t.number} without a value"
+    return t.value
+
+
 PLATEAU_GAIN = 0.01
 """The search has plateaued when ``patience`` trials have lowered the best loss by less than this fraction."""
 
@@ -180,8 +186,8 @@ def _plateaued(study: optuna.Study, patience: int) -> bool:
     done = sorted(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)), key=lambda t: t.number)
     if len(done) <= patience:
         return False
-    before = min(t.value for t in done[:-patience])
-    now = min(before, min(t.value for t in done[-patience:]))
+    before = min(_trial_loss(t) for t in done[:-patience])
+    now = min(before, min(_trial_loss(t) for t in done[-patience:]))
     return bool(now >= before * (1 - PLATEAU_GAIN))
 
 
@@ -217,7 +223,7 @@ def identify_records(
         study = open_study(options)
         new, interrupted = _search(space, fit_exps, study, options.trials, options.batch, progress, options.patience)
         complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-        done = sorted(complete, key=lambda t: t.value)
+        done = sorted(complete, key=_trial_loss)
         if not done:
             raise DeaError(f"study {options.study_name!r}: no complete trial to start from")
         params = np.array([[t.params[n] for n in space.free] for t in done])
@@ -239,8 +245,8 @@ def identify_records(
         space=space,
         study_name=options.study_name,
         search_values=params[0],
-        search_loss=float(done[0].value),
-        trial_losses=np.array([t.value for t in done]),
+        search_loss=float(_trial_loss(done[0])),
+        trial_losses=np.array([_trial_loss(t) for t in done]),
         trial_params=params,
         new_trials=new,
         fit=fit,

@@ -106,7 +106,9 @@ class ParameterSpace:
             m2, w = d["mode_mass"] * d["m"], 2 * np.pi * d["mode_hz"]
             mode = (m2, m2 * w * w, 2 * d["mode_zeta"] * m2 * w)
         hyst = tuple(d[h] for h in HYSTERESIS_NAMES) if self.hysteresis else ()
-        return ModelParameters(*(d[s] for s in SCALAR_NAMES), k, eta, mode, d[CUBIC] if self.cubic else 0.0, hyst)
+        scalars = {s: d[s] for s in SCALAR_NAMES}
+        cubic = d[CUBIC] if self.cubic else 0.0
+        return ModelParameters(**scalars, k=tuple(k), eta=tuple(eta), second_mode=mode, cubic=cubic, hysteresis=hyst)
 
     def free_values_of(self, mp: ModelParameters) -> np.ndarray:
         """The free values of a model (e.g. to start a search from it)."""
@@ -163,7 +165,7 @@ def search_space(fixed: Mapping[str, float], bounds: Mapping[str, Any] | None = 
     n = len(b.get("k") or [])
     if n == 0 or len(b.get("tau") or []) != n:
         raise ValueError("bounds need lists k and tau with one [low, high] per rheological unit, of one length")
-    ranges = {s: b.get(s) for s in SCALAR_NAMES}
+    ranges: dict[str, Any] = {s: b.get(s) for s in SCALAR_NAMES}  # [low, high] as given, or None: no bounds
     ranges.update({f"{name}{i + 1}": r for name in ("k", "tau") for i, r in enumerate(b[name])})
     mode = b.get("second_mode")
     if mode:

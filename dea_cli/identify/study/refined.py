@@ -23,7 +23,7 @@ WORKER_ATTR = "worker"
 """User attribute of a trial: the process evaluating it, ``"MACHINE PID"`` (see ``.identity.worker_id``)."""
 
 
-def distributions(space: ParameterSpace) -> dict[str, optuna.distributions.FloatDistribution]:
+def distributions(space: ParameterSpace) -> dict[str, optuna.distributions.BaseDistribution]:
     """The search distribution of every free parameter: its bounds, log scale where the lower bound is positive."""
     return {
         n: optuna.distributions.FloatDistribution(float(lo), float(hi), log=bool(lg))

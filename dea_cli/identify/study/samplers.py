@@ -3,6 +3,7 @@ when one is made."""
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
 
@@ -29,7 +30,7 @@ def _gp(seed: int, n_startup: int) -> Any:
     import optuna
 
     try:
-        import torch  # noqa: F401
+        importlib.import_module("torch")  # only whether it imports (optional, without type information)
     except ImportError:
         raise DeaError("--sampler gp: optuna's GP sampler needs PyTorch; pip install 'dea-cli[gp]'") from None
     return optuna.samplers.GPSampler(seed=seed, n_startup_trials=n_startup)

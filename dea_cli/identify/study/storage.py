@@ -27,11 +27,14 @@ import uuid
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from ...credentials import mask_credentials, mask_secrets_of
 from ...errors import DeaError
 from .identity import worker_dead, worker_id
+
+if TYPE_CHECKING:
+    from optuna.storages.journal._file import BaseJournalFileLock  # the lock type lock_obj takes (not exported)
 
 __all__ = ["open_storage", "safe_url"]
 
@@ -127,7 +130,8 @@ def _open_journal(url: str) -> Any:
         if head and not _JOURNAL_HEAD.startswith(head):
             raise DeaError(f"{where}: {path} exists and is not an optuna journal; give a new file or a journal")
     try:
-        return optuna.storages.JournalStorage(JournalFileBackend(str(path), lock_obj=_JournalLock(str(path))))
+        lock = cast("BaseJournalFileLock", _JournalLock(str(path)))  # its acquire and release, without the base
+        return optuna.storages.JournalStorage(JournalFileBackend(str(path), lock_obj=lock))
     except Exception as e:  # any failure to replay the journal: it cannot be used
         raise DeaError(f"{where}: {path} is not a readable optuna journal ({type(e).__name__}: {e})") from None
 

@@ -14,7 +14,7 @@ from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import optuna
-from optuna.storages._heartbeat import is_heartbeat_enabled
+from optuna.storages._heartbeat import BaseHeartbeat, is_heartbeat_enabled
 
 from .identity import worker_dead, worker_id
 from .refined import WORKER_ATTR
@@ -38,8 +38,9 @@ class _WorkerTagging(optuna.samplers.BaseSampler):
 
     def before_trial(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> None:
         study._storage.set_trial_user_attr(trial._trial_id, WORKER_ATTR, self.worker)
-        if is_heartbeat_enabled(study._storage):
-            study._storage.record_heartbeat(trial._trial_id)
+        beating = _heartbeat_storage(study._storage)
+        if beating is not None:
+            beating.record_heartbeat(trial._trial_id)
         self.inner.before_trial(study, trial)
 
     def infer_relative_search_space(self, study: optuna.Study, trial: optuna.trial.FrozenTrial) -> dict[str, Any]:
@@ -56,6 +57,12 @@ class _WorkerTagging(optuna.samplers.BaseSampler):
 
     def reseed_rng(self) -> None:
         self.inner.reseed_rng()
+
+
+def _heartbeat_storage(storage: optuna.storages.BaseStorage) -> BaseHeartbeat | None:
+    """``storage`` when it records heartbeats (optuna's ``is_heartbeat_enabled``: a ``BaseHeartbeat`` with an
+    interval), else None."""
+    return storage if isinstance(storage, BaseHeartbeat) and is_heartbeat_enabled(storage) else None
 
 
 def fail_dead_workers(study: optuna.Study) -> None:
@@ -89,8 +96,8 @@ def fail_dead_workers(study: optuna.Study) -> None:
 def heartbeats(study: optuna.Study, trials: Sequence[optuna.trial.Trial]) -> Iterator[None]:
     """Record the heartbeat of ``trials`` every heartbeat interval until the block ends (database storages:
     with ask/tell, optuna records none by itself)."""
-    storage = study._storage
-    if not trials or not is_heartbeat_enabled(storage):
+    storage = _heartbeat_storage(study._storage) if trials else None
+    if storage is None:
         yield
         return
     stop = threading.Event()
