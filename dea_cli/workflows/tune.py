@@ -269,6 +269,7 @@ def tune_axis(
 
     study, values = search_gains(score, starts, dists, trials, seed, progress)
     best = study.best_trial
+    assert best.value is not None  # the best trial of a single-objective study is a complete one, with its value
     from_start = best.number < len(starts)
     result = TuneResult(
         name,
