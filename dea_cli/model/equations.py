@@ -4,15 +4,18 @@
     k_i z_i = eta_i (x' - z_i')                     (rheological units, Maxwell elements)
 
 Units are SI with the voltage in kV: x in m, U in kV, force in N, m in kg.
-The state of one axis is ``[x, v, z_1 .. z_n]``. Everything here is pure numpy.
+The state of one axis is ``[x, v, z_1 .. z_n]``. The forces are the terms of ``dea_cli.model.kernels``, each
+written once there (numba; on arrays as on scalars).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
+from .kernels import STATES_BEYOND_UNITS, passive_force, plant_derivs, plant_row, spring_force, unit_forces
 from .parameters import ModelParameters
 
 __all__ = ["ForceDecomposition", "force_decomposition", "required_voltage", "rhs", "static_equilibrium"]
@@ -20,23 +23,26 @@ __all__ = ["ForceDecomposition", "force_decomposition", "required_voltage", "rhs
 
 def rhs(params: ModelParameters, state: np.ndarray, u_kv: float) -> np.ndarray:
     """Time derivative of ``[x, v, z_1..z_n]`` (then ``y2, w2`` of a second mode) under a voltage ``u_kv`` (kV),
-    eq. (4) (with the ``cubic`` spring term if the model has one)."""
-    n = params.rheological_units
-    x, v = state[0], state[1]
-    z = np.asarray(state[2 : 2 + n])
-    k = np.asarray(params.k)
-    eta = np.asarray(params.eta)
-    actuation = u_kv**2 * params.actuation_gain(x)
-    force = actuation - params.eta0 * v - params.p * x - params.q * x**2 - params.cubic * x**3 - np.dot(k, z)
-    dz = v - k / eta * z
-    mode: list[float] = []
-    if params.second_mode:  # m2 w2' = k2 (x - y2) + c2 (x' - w2), taken from the moving mass
-        m2, k2, c2 = params.second_mode
-        y2, w2 = state[2 + n], state[3 + n]
-        fs = k2 * (x - y2) + c2 * (v - w2)
-        force -= fs
-        mode = [w2, fs / m2]
-    return np.concatenate(([v, force / params.m], dz, mode))
+    eq. (4) (with the ``cubic`` spring term and the second mode if the model has them): the simulated plant's
+    right-hand side (``dea_cli.model.kernels.plant_derivs``) on the model alone, whose state is the first
+    ``n_states`` of the plant's."""
+    scal, k, eta, kappa = _as_plant(params)
+    n = params.n_states
+    s = np.zeros((1, STATES_BEYOND_UNITS + params.rheological_units))
+    s[0, :n] = state
+    out = np.empty_like(s)
+    plant_derivs(s, np.array([float(u_kv)]), scal, k, eta, kappa, np.empty(1), out)
+    return out[0, :n]
+
+
+@lru_cache(maxsize=64)
+def _as_plant(params: ModelParameters) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The model as a one-axis plant without effects (``PlantArrays``' arrays; its hysteresis left out: the
+    model's state has no h)."""
+    scal = plant_row(params, cubic=params.cubic, second_mode=params.second_mode)[None, :]
+    k = np.array([params.k], dtype=float).reshape(1, -1)
+    eta = np.array([params.eta], dtype=float).reshape(1, -1)
+    return scal, k, eta, np.zeros((1, 1))
 
 
 def static_equilibrium(params: ModelParameters, u_kv: float) -> float:
@@ -86,7 +92,7 @@ def force_decomposition(
     z = np.asarray(z, dtype=float).reshape(len(x), -1)
     u = np.asarray(u_kv, dtype=float)
     return ForceDecomposition(
-        elastic=params.p * x + params.q * x**2,
+        elastic=spring_force(params.p, params.q, 0.0, x),
         actuation=u**2 * params.actuation_gain(x),
         viscoelastic=z @ np.asarray(params.k),
         damping=params.eta0 * np.asarray(v, dtype=float),
@@ -102,11 +108,8 @@ def required_voltage(
     The rheological states follow from v_r through the exact one-sample update of the observer.
     Negative values mean the reference asks the actuator to pull, which a DEA cannot.
     """
-    from scipy.signal import lfilter  # here: importing scipy.signal costs every command 0.6 s at start
-
     decay, gain = model.unit_coefficients(Ts)
-    visco = np.zeros(len(x_r))
-    for k, d, g in zip(model.k, decay, gain):  # z[n] = d z[n-1] + g v[n], from rest
-        visco += k * lfilter([g], [1.0, -d], v_r)
-    force = model.m * a_r + model.eta0 * v_r + model.p * x_r + model.q * x_r**2 + visco
+    x_r, v_r, a_r = (np.ascontiguousarray(r, dtype=float) for r in (x_r, v_r, a_r))
+    visco = unit_forces(np.asarray(model.k, dtype=float), decay, gain, v_r)  # the observer's units, from rest
+    force = model.m * a_r + passive_force(model.eta0, model.p, model.q, 0.0, x_r, v_r, visco)
     return force / model.actuation_gain(x_r)

@@ -11,6 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..lazy import lazy_module
+
+_k = lazy_module("dea_cli.model.kernels")  # numba, loaded by the first force computed: a config loads none
+
 __all__ = ["SCALAR_NAMES", "ModelParameters", "parameter_unit"]
 
 SCALAR_NAMES: tuple[str, ...] = ("m", "eta0", "p", "q", "a", "b", "c")
@@ -101,8 +105,9 @@ class ModelParameters:
         return np.asarray(self.eta) / np.asarray(self.k)
 
     def actuation_gain(self, x: float | np.ndarray) -> float | np.ndarray:
-        """``a x^2 + b x + c``: the actuation force of eq. (3) per U^2 at displacement x, N/kV^2."""
-        return self.a * x * x + self.b * x + self.c
+        """``a x^2 + b x + c``: the actuation force of eq. (3) per U^2 at displacement x, N/kV^2
+        (``dea_cli.model.kernels.actuation_gain``)."""
+        return _k.actuation_gain(self.a, self.b, self.c, x)
 
     def unit_coefficients(self, Ts: float) -> tuple[np.ndarray, np.ndarray]:
         """``(decay, gain)`` of each rheological unit over one sample with the velocity held:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..limits import HYSTERESIS_MAX_SPEED
-from ..model.kernels import STATES_BEYOND_UNITS, PlantSlot
+from ..model.kernels import STATES_BEYOND_UNITS, PlantSlot, plant_row
 from ..model.parameters import ModelParameters
 from .plant_kernels import plant_advance, plant_simulate
 
@@ -89,19 +89,22 @@ class PlantArrays:
         nz = max(len(u) for u in units)
         k = np.zeros((n, nz))
         eta = np.ones((n, nz))
-        scal = np.zeros((n, len(SCAL)))
-        for i, mp in enumerate(models):
+        for i in range(n):
             for j, (kj, ej) in enumerate(units[i]):
                 k[i, j], eta[i, j] = kj, ej
-            scal[i, : PlantSlot.CUBIC] = mp.scalars()
-            scal[i, PlantSlot.CUBIC] = cubic[i] if cubic else 0.0
-            if second_mode and second_mode[i] is not None:
-                scal[i, PlantSlot.M2 : PlantSlot.C2 + 1] = second_mode[i]
-            if hysteresis and hysteresis[i][0] > 0:
-                scal[i, PlantSlot.BW_K : PlantSlot.BW_X + 1] = hysteresis[i]
-            if drift and drift[i][1] > 0:
-                scal[i, PlantSlot.DRIFT : PlantSlot.DRIFT + len(drift[i])] = drift[i]
-            scal[i, PlantSlot.RC] = electrode_rc[i] if electrode_rc else 0.0
+        scal = np.stack(
+            [
+                plant_row(
+                    mp,
+                    cubic=cubic[i] if cubic else 0.0,
+                    second_mode=second_mode[i] if second_mode else None,
+                    hysteresis=hysteresis[i] if hysteresis else None,
+                    drift=drift[i] if drift else None,
+                    electrode_rc=electrode_rc[i] if electrode_rc else 0.0,
+                )
+                for i, mp in enumerate(models)
+            ]
+        )
         kap = np.zeros((n, n)) if kappa is None else np.asarray(kappa, dtype=float).reshape(n, n)
         return cls(scal, k, eta, kap)
 
