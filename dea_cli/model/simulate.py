@@ -24,6 +24,7 @@ import numpy as np
 from scipy.linalg import expm
 from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]  # it ships no type information
 
+from .kernels import bouc_wen_advance
 from .parameters import ModelParameters
 
 __all__ = [
@@ -66,6 +67,18 @@ def zero_order_hold(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray,
     return E[:n, :n], E[:n, n]
 
 
+FORCE_ROW = ("a", "b", "c", "q", "cubic", "hysteresis_k", "hysteresis_yield")
+"""The last entries of a coefficient set: what the force beyond the exact linear part needs, in this order
+(``_etd_batch`` writes them, ``_step``, ``_advance`` and ``_flags`` read them at the offsets below)."""
+_A, _B, _C, _Q, _CUBIC, _HK, _HY = range(-len(FORCE_ROW), 0)  # from the end of a set's row
+
+
+def _force_row(mp: ModelParameters) -> list[float]:
+    """``FORCE_ROW`` of one parameter set (without hysteresis its stiffness 0 and yield 1)."""
+    hk, hy = mp.hysteresis or (0.0, 1.0)
+    return [mp.a, mp.b, mp.c, mp.q, mp.cubic, hk, hy]
+
+
 def etd_coefficients(params: ModelParameters, h: float) -> np.ndarray:
     """Flat ETDRK4 coefficients of one parameter set for step ``h`` (see ``_step`` for the layout)."""
     return _etd_batch([params], h)[0]
@@ -85,7 +98,7 @@ def _etd_batch(models: Sequence[ModelParameters], h: float) -> np.ndarray:
     F1 = phi[..., 0] - 3 * phi[..., 1] + 4 * phi[..., 2]
     F2 = phi[..., 1] - 2 * phi[..., 2]
     F3 = -phi[..., 1] + 4 * phi[..., 2]
-    force = np.array([[mp.a, mp.b, mp.c, mp.q, mp.cubic, *(mp.hysteresis or (0.0, 1.0))] for mp in models])
+    force = np.array([_force_row(mp) for mp in models])
     e2q = np.sum(E2[:, 0] * q2, axis=1)
     return np.concatenate([Ef.reshape(S, -1), E2[:, 0], q2[:, :1], e2q[:, None], F1, F2, F3, force], axis=1)
 
@@ -101,22 +114,24 @@ def _force(g0, g1, g2, g3, x, cubic):  # pragma: no cover - compiled
 @numba.njit(cache=True, inline="always", fastmath=True)
 def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
     """One ETDRK4 step in place, with the extra force ``f_held`` held over it (the hysteresis term; 0.0 without).
-    co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), a, b, c, q, cubic, hysteresis k, yield_m].
+    co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), then ``FORCE_ROW``].
 
-    With U held, the force is a quadratic in x, ``N(x) = g0 + x (g1 + g2 x)`` (a cubic with the cubic term, only
-    when ``cubic``: the records' kernels are compiled once with it and once without, as a branch on it slowed the
-    hot loop by a few percent): its coefficients are formed once per step, which shortens the chain of dependent
-    operations through the four stages.
+    With U held, the force beyond the exact linear part is ``U^2 actuation_gain(x) - (spring_force(x) - p x)``
+    (``dea_cli.model.kernels``), here in Horner form, ``N(x) = g0 + x (g1 + g2 x)`` (a cubic with the cubic term,
+    only when ``cubic``: the records' kernel is compiled once with it and once without, as a branch on it slowed
+    the hot loop by a few percent): its coefficients are formed once per step, which shortens the chain of
+    dependent operations through the four stages (``actuation_gain`` and ``spring_force`` evaluated at each stage
+    instead ran 15-25% slower on identification's records).
     """
     o_e2 = ns * ns
     o_q = o_e2 + ns
     o_f = o_q + 2
-    o_n = o_f + 3 * ns
+    o_n = o_f + 3 * ns - _A  # the end of the row: FORCE_ROW's offsets count from here
     u2 = u * u
-    g0 = u2 * co[o_n + 2] + f_held
-    g1 = u2 * co[o_n + 1]
-    g2 = u2 * co[o_n] - co[o_n + 3]
-    g3 = -co[o_n + 4]
+    g0 = u2 * co[o_n + _C] + f_held
+    g1 = u2 * co[o_n + _B]
+    g2 = u2 * co[o_n + _A] - co[o_n + _Q]
+    g3 = -co[o_n + _CUBIC]
     e2y = 0.0
     for i in range(ns):
         acc = 0.0
@@ -138,128 +153,74 @@ def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _bouc_wen(h, dx, yield_m):  # pragma: no cover - compiled
-    """The hysteretic displacement after a monotonic move ``dx`` from ``h``, exactly: Bouc-Wen with n = 1, A = 1,
-    beta = gamma = 1 / (2 yield_m): ``dh/dx = 1 - h / yield_m`` while h and dx share a sign, else 1."""
-    if dx < 0.0:
-        return -_bouc_wen_up(-h, -dx, yield_m)
-    return _bouc_wen_up(h, dx, yield_m)
+def _advance(y, ey, u, co, ns, cubic, hysteresis, hl):  # pragma: no cover - compiled
+    """One sample: an eq. (4) step, or with ``hysteresis`` the term's force ``k h`` held over the step at h of the
+    step's middle (extrapolated from the step before), then h moved exactly over the step's dx
+    (``bouc_wen_advance``); ``hl`` = [h, last dx]."""
+    if hysteresis:
+        hk, hy = co[co.shape[0] + _HK], co[co.shape[0] + _HY]
+        x0 = y[0]
+        _step(y, ey, u, co, ns, cubic, -hk * bouc_wen_advance(hl[0], 0.5 * hl[1], hy))
+        hl[1] = y[0] - x0
+        hl[0] = bouc_wen_advance(hl[0], hl[1], hy)
+    else:
+        _step(y, ey, u, co, ns, cubic, 0.0)
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
-def _bouc_wen_up(h, dx, yield_m):  # pragma: no cover - compiled
-    if h < 0.0:  # slope 1 back to 0, then saturating
-        if h + dx <= 0.0:
-            return h + dx
-        dx += h
-        h = 0.0
-    return yield_m + (h - yield_m) * np.exp(-dx / yield_m)
-
-
-@numba.njit(cache=True, inline="always", fastmath=True)
-def _hysteretic_step(y, ey, u, cb, ns, cubic, hk, hy, hl):  # pragma: no cover - compiled
-    """One step with the hysteresis term: its force ``hk h`` held over the step at h of the step's middle
-    (extrapolated from the step before), then h moved exactly over the step's dx; ``hl`` = [h, last dx]."""
-    x0 = y[0]
-    _step(y, ey, u, cb, ns, cubic, -hk * _bouc_wen(hl[0], 0.5 * hl[1], hy))
-    hl[1] = y[0] - x0
-    hl[0] = _bouc_wen(hl[0], hl[1], hy)
-
-
-@numba.njit(cache=True, fastmath=True)
-def _simulate(co, u, y0, cubic):  # pragma: no cover - compiled
+def _run(cb, u, starts, y0, out, cubic, hysteresis):  # pragma: no cover - compiled
+    """One coefficient set over records laid end to end, each from ``y0`` (its hysteresis from h = 0): row t of
+    ``out`` (N, keep) the first ``keep`` states before ``u[t]`` is applied. The one loop of every integration here
+    (``_kernels`` compiles it per flag pair)."""
     ns = y0.shape[0]
-    out = np.empty((u.shape[0] + 1, ns))
     y = y0.copy()
     ey = np.empty(ns)
     hl = np.zeros(2)
-    for i in range(ns):
-        out[0, i] = y[i]
-    for t in range(u.shape[0]):  # without the term (k = 0) its force is 0.0: an eq. (4) step
-        _hysteretic_step(y, ey, u[t], co, ns, cubic, co[-2], co[-1], hl)
-        for i in range(ns):
-            out[t + 1, i] = y[i]
-    return out
-
-
-@numba.njit(cache=True, parallel=True, fastmath=True)
-def _simulate_batch(co, u, ns, cubic):  # pragma: no cover - compiled
-    n_sets = co.shape[0]
-    x = np.empty((n_sets, u.shape[0] + 1))
-    for b in numba.prange(n_sets):
-        y = np.zeros(ns)
-        ey = np.empty(ns)
-        cb = co[b]
-        hl = np.zeros(2)
-        x[b, 0] = 0.0
-        for t in range(u.shape[0]):  # without the term (k = 0) its force is 0.0: an eq. (4) step
-            _hysteretic_step(y, ey, u[t], cb, ns, cubic, cb[-2], cb[-1], hl)
-            x[b, t + 1] = y[0]
-    return x
-
-
-@numba.njit(cache=True, inline="always", fastmath=True)
-def _records_of_one_set(cb, u, starts, ns, x, cubic):  # pragma: no cover - compiled
-    """x (row of ``x``) at every row of several records laid end to end, each from rest, for one set."""
-    y = np.zeros(ns)
-    ey = np.empty(ns)
     r = 0
     for t in range(u.shape[0]):
         if r < starts.shape[0] and t == starts[r]:
-            y[:] = 0.0
+            y[:] = y0
+            hl[:] = 0.0
             r += 1
-        x[t] = y[0]
-        _step(y, ey, u[t], cb, ns, cubic, 0.0)
+        for i in range(out.shape[1]):
+            out[t, i] = y[i]
+        _advance(y, ey, u[t], cb, ns, cubic, hysteresis, hl)
 
 
-@numba.njit(cache=True, parallel=True, fastmath=True)
-def _simulate_records(co, u, starts, ns):  # pragma: no cover - compiled
-    """x at every row of several records laid end to end (each from rest), for every coefficient set."""
-    x = np.empty((co.shape[0], u.shape[0]))
-    for b in numba.prange(co.shape[0]):
-        _records_of_one_set(co[b], u, starts, ns, x[b], False)
-    return x
+@cache
+def _kernels(cubic: bool, hysteresis: bool) -> tuple[Any, Any]:
+    """``_run`` compiled for one pair of flags (whether any set has the cubic term, the hysteresis term): the flags
+    are constants of the compiled code, so a step without a term has no branch on it (a branch slowed the hot loop
+    by a few percent). Returns ``(sets, states)``: x (sets, N) of every set in parallel, and every state (N, ns)
+    of one set."""
+
+    @numba.njit(cache=True, parallel=True, fastmath=True)
+    def sets(co, u, starts, y0):  # pragma: no cover - compiled
+        x = np.empty((co.shape[0], u.shape[0], 1))
+        for b in numba.prange(co.shape[0]):
+            _run(co[b], u, starts, y0, x[b], cubic, hysteresis)
+        return x[:, :, 0]
+
+    @numba.njit(cache=True, fastmath=True)
+    def states(co, u, y0):  # pragma: no cover - compiled
+        out = np.empty((u.shape[0], y0.shape[0]))
+        _run(co, u, np.zeros(1, dtype=np.int64), y0, out, cubic, hysteresis)
+        return out
+
+    return sets, states
 
 
-@numba.njit(cache=True, parallel=True, fastmath=True)
-def _simulate_records_cubic(co, u, starts, ns):  # pragma: no cover - compiled
-    """``_simulate_records`` for sets with the cubic term."""
-    x = np.empty((co.shape[0], u.shape[0]))
-    for b in numba.prange(co.shape[0]):
-        _records_of_one_set(co[b], u, starts, ns, x[b], True)
-    return x
+def _flags(co: np.ndarray) -> tuple[bool, bool]:
+    """Whether any coefficient set (rows of ``co``) has the cubic term and the hysteresis term (``FORCE_ROW``)."""
+    co = np.atleast_2d(co)
+    return bool(np.any(co[:, _CUBIC] != 0.0)), bool(np.any(co[:, _HK] != 0.0))
 
 
-@numba.njit(cache=True, parallel=True, fastmath=True)
-def _records_with_hysteresis(co, u, starts, ns, cubic):  # pragma: no cover - compiled
-    """``_simulate_records`` for sets with the hysteresis term (``_hysteretic_step``; a set without it
-    steps as eq. (4))."""
-    x = np.empty((co.shape[0], u.shape[0]))
-    for b in numba.prange(co.shape[0]):
-        cb = co[b]
-        hk, hy = cb[-2], cb[-1]
-        y = np.zeros(ns)
-        ey = np.empty(ns)
-        hl = np.zeros(2)
-        r = 0
-        for t in range(u.shape[0]):
-            if r < starts.shape[0] and t == starts[r]:
-                y[:] = 0.0
-                hl[:] = 0.0
-                r += 1
-            x[b, t] = y[0]
-            _hysteretic_step(y, ey, u[t], cb, ns, cubic, hk, hy, hl)
-    return x
-
-
-def _has_cubic(co: np.ndarray) -> bool:
-    """Whether any coefficient set (rows of ``co``; the cubic coefficient third from last) has the cubic term."""
-    return bool(np.any(np.atleast_2d(co)[:, -3] != 0.0))
-
-
-def _has_hysteresis(co: np.ndarray) -> bool:
-    """Whether any coefficient set has the hysteresis term (its stiffness second from last)."""
-    return bool(np.any(np.atleast_2d(co)[:, -2] != 0.0))
+def _held(records: Sequence[np.ndarray], tail: bool) -> np.ndarray:
+    """The voltage records end to end as one contiguous array, with one 0 kV sample after them when ``tail`` (the
+    kernels record the state before each sample: the tail's row is the state after the last)."""
+    parts = [np.asarray(r, dtype=float).ravel() for r in records]
+    return np.ascontiguousarray(np.concatenate([*parts, np.zeros(int(tail))]))
 
 
 def batch_coefficients(models: Sequence[ModelParameters], Ts: float) -> np.ndarray:
@@ -279,11 +240,7 @@ def simulate_records(co: np.ndarray, records: Sequence[np.ndarray], n_states: in
     """
     lengths = [len(r) for r in records]
     starts = np.cumsum([0, *lengths[:-1]]).astype(np.int64)
-    u = np.ascontiguousarray(np.concatenate([np.asarray(r, dtype=float).ravel() for r in records]))
-    if _has_hysteresis(co):
-        x = _records_with_hysteresis(co, u, starts, n_states, _has_cubic(co))
-    else:
-        x = (_simulate_records_cubic if _has_cubic(co) else _simulate_records)(co, u, starts, n_states)
+    x = _kernels(*_flags(co))[0](co, _held(records, False), starts, np.zeros(n_states))
     return np.split(x, np.cumsum(lengths)[:-1], axis=1)
 
 
@@ -297,10 +254,9 @@ def simulate_states(
     """
     ns = params.n_states
     y0 = np.zeros(ns) if state0 is None else np.asarray(state0, dtype=float).reshape(ns)
-    u = np.ascontiguousarray(u_kv, dtype=float).ravel()
     with one_blas_thread():
         co = etd_coefficients(params, Ts)
-    return _simulate(co, u, y0, _has_cubic(co))
+    return _kernels(*_flags(co))[1](co, _held([u_kv], True), y0)
 
 
 def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: float) -> np.ndarray:
@@ -309,5 +265,6 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
     Returns ``x`` (sets, N + 1); the sets run in parallel threads.
     """
     co = batch_coefficients(models, Ts)
-    u = np.ascontiguousarray(u_kv, dtype=float).ravel()
-    return _simulate_batch(co, u, models[0].n_states, _has_cubic(co))
+    starts = np.zeros(1, dtype=np.int64)
+    ns = models[0].n_states
+    return _kernels(*_flags(co))[0](co, _held([u_kv], True), starts, np.zeros(ns))
