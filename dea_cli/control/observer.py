@@ -20,7 +20,7 @@ import numpy as np
 
 from ..model import ModelParameters
 from ..names import VELOCITY_ESTIMATORS
-from .kernels import alpha_beta, dot, unit_update
+from .kernels import alpha_beta, backward_difference, unit_update, viscoelastic_force
 
 __all__ = [
     "VELOCITY_ESTIMATORS",
@@ -54,7 +54,7 @@ class BackwardDifference(VelocityEstimator):
         self._last = x0
 
     def make_step(self, x_meas: float) -> tuple[float, float]:
-        v = (x_meas - self._last) / self.Ts
+        v = backward_difference(x_meas, self._last, self.Ts)
         self._last = x_meas
         return x_meas, v
 
@@ -136,4 +136,4 @@ class RheologicalObserver:
     @property
     def viscoelastic_force(self) -> float:
         """sum_i k_i z_i, N."""
-        return float(dot(self.k, self.z))
+        return float(viscoelastic_force(self.k, self.z))

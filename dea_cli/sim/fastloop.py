@@ -16,7 +16,6 @@ from typing import Protocol
 import numpy as np
 
 from ..control.controllers import EnhancedExponentialReachingLaw, SlidingModeController
-from ..control.kernels import CtlSlot
 from ..control.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 from ..signals.reference import Reference
 from .loop_kernel import closed_loop
@@ -68,29 +67,10 @@ def has_compiled_twin(controller: object) -> bool:
 
 
 def compiled_parameters(ctl: SlidingModeController) -> np.ndarray:
-    """The parameter vector (slots ``CtlSlot``) of one axis's EERLSMC."""
-    law = ctl.law
-    if not isinstance(law, EnhancedExponentialReachingLaw):
+    """The parameter vector (slots ``CtlSlot``) of one axis's EERLSMC: the one its Python steps run on."""
+    if not isinstance(ctl.law, EnhancedExponentialReachingLaw):
         raise ValueError("the compiled loop runs the EERLSMC reaching law only")
-    c = np.zeros(max(CtlSlot) + 1)
-    c[: CtlSlot.XI] = ctl.model.scalars()  # m, eta0, p, q, a, b, c: the PlantSlot order
-    for slot, value in (
-        (CtlSlot.XI, ctl.xi),
-        (CtlSlot.LAM, ctl.lam),
-        (CtlSlot.K1, law.K1),
-        (CtlSlot.K2, law.K2),
-        (CtlSlot.ALPHA, law.alpha),
-        (CtlSlot.BETA, law.beta),
-        (CtlSlot.GAMMA, law.gamma),
-        (CtlSlot.OMEGA, law.omega),
-        (CtlSlot.W_SCALE, ctl.w_scale),
-        (CtlSlot.U_MAX, ctl.u_max),
-        (CtlSlot.SPRING_REF, float(ctl.spring_at == "x_r")),
-        (CtlSlot.HYST_K, ctl.hysteresis[0]),
-        (CtlSlot.HYST_Y, ctl.hysteresis[1]),
-    ):
-        c[slot] = value
-    return c
+    return ctl.parameter_vector()
 
 
 def _velocity(observers: Sequence[RheologicalObserver]) -> tuple[int, np.ndarray]:

@@ -10,8 +10,17 @@ import math
 import numba
 import numpy as np
 
-from ..control.kernels import CtlSlot, alpha_beta, dot, eerlsmc_u_squared, unit_update
-from ..model.kernels import STATES_BEYOND_UNITS, bouc_wen_advance
+from ..control.kernels import (
+    CtlSlot,
+    alpha_beta,
+    backward_difference,
+    clamped_voltage,
+    eerlsmc_u_squared,
+    hysteresis_feedforward,
+    unit_update,
+    viscoelastic_force,
+)
+from ..model.kernels import STATES_BEYOND_UNITS
 from .plant_kernels import plant_advance
 from .rig_kernels import drive, sense
 
@@ -35,7 +44,7 @@ def closed_loop(
     amp, filt, xm = np.zeros(na), np.zeros(na), np.zeros(na)
     inr = np.zeros(na, dtype=np.bool_)
     xe, ve, last, u = np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na)
-    hf, xr_prev = np.zeros(na), np.zeros(na)  # hysteresis feedforward: its state along x_r, from rest
+    hs = np.zeros((na, 2))  # hysteresis feedforward: its state along x_r and the last x_r, from rest
     z = np.zeros(od.shape)
     x_out, u_out, d_out = np.zeros((n, na)), np.zeros((n, na)), np.zeros((n, na))
     sat = np.zeros(na, dtype=np.int64)
@@ -46,24 +55,20 @@ def closed_loop(
     for t in range(n):
         for i in range(na):
             if vkind == 0:
-                v = (xm[i] - last[i]) / Ts
+                v = backward_difference(xm[i], last[i], Ts)
                 last[i] = xm[i]
                 xe[i] = xm[i]
             else:
                 xe[i], ve[i] = alpha_beta(xe[i], ve[i], xm[i], Ts, vab[0], vab[1])
                 v = ve[i]
             unit_update(z[i], od[i], og[i], v)
-            visco = dot(ok[i], z[i])
+            visco = viscoelastic_force(ok[i], z[i])
             if cp[i, C.HYST_K] > 0.0:
-                hf[i] = bouc_wen_advance(hf[i], xr[t, i] - xr_prev[i], cp[i, C.HYST_Y])
-                xr_prev[i] = xr[t, i]
-                visco = visco + cp[i, C.HYST_K] * hf[i]
+                visco = visco + hysteresis_feedforward(hs[i], xr[t, i], cp[i, C.HYST_K], cp[i, C.HYST_Y])
             u2, delta = eerlsmc_u_squared(cp[i], xe[i], v, visco, xr[t, i], vr[t, i], ar[t, i])
-            hi = cp[i, C.U_MAX] * cp[i, C.U_MAX]
-            if not math.isfinite(u2) or u2 < 0.0 or u2 > hi:
-                sat[i] += 1
-                u2 = 0.0 if not math.isfinite(u2) or u2 < 0.0 else hi
-            u[i] = min(max(math.sqrt(u2), 0.0), limits[i])
+            ui, clamped = clamped_voltage(u2, cp[i, C.U_MAX])
+            sat[i] += clamped
+            u[i] = min(max(ui, 0.0), limits[i])
             d_out[t, i] = delta
             x_out[t, i] = xm[i]
         drive(u, rp, amp)

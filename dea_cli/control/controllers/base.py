@@ -3,7 +3,6 @@ that says how a controller is built from its gains, where those live in a config
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -11,8 +10,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ...lazy import lazy_module
 from ...model import ModelParameters
 from ...validated import Strict
+
+_k = lazy_module("dea_cli.control.kernels")  # numba, loaded by the first step: a config loads none
 
 if TYPE_CHECKING:
     from ..stability import LinearSignals
@@ -58,13 +60,10 @@ class Controller(ABC):
         """The requested U^2 (kV^2), before clamping."""
 
     def make_step(self, s: ControlInput) -> float:
-        u2 = self.u_squared(s)
+        u, clamped = _k.clamped_voltage(self.u_squared(s), self.u_max)
         self.steps += 1
-        hi = self.u_max * self.u_max
-        if not math.isfinite(u2) or u2 < 0.0 or u2 > hi:
-            self.saturated += 1
-            u2 = 0.0 if not math.isfinite(u2) or u2 < 0.0 else hi
-        return math.sqrt(u2)
+        self.saturated += clamped
+        return float(u)
 
     def linearized(self, s: LinearSignals) -> tuple[np.ndarray, np.ndarray] | None:
         """The law linearized at rest for the sampled-loop check (``dea_cli.control.stability``): the row of the

@@ -15,12 +15,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
+from ...lazy import lazy_module
 from ...model import ModelParameters
 from ...validated import Strict
 from ..eso import ExtendedStateObserver
 from .base import ControlInput, Controller, ControllerSpec
 from .sliding import TUNABLE as EERLSMC_TUNABLE
-from .sliding import EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController, equivalent_force
+from .sliding import (
+    EerlsmcGains,
+    EnhancedExponentialReachingLaw,
+    SlidingModeController,
+    equivalent_force,
+    sliding_surface,
+)
+
+_k = lazy_module("dea_cli.control.kernels")  # numba, loaded by the first step: a config loads none
 
 if TYPE_CHECKING:
     from ..stability import LinearSignals
@@ -95,7 +104,7 @@ class CompensatedSMC(SlidingModeController):
             eso.reset(s.x)
             self._started = True
         else:
-            passive = mp.eta0 * eso.v + self.theta_p * mp.p * s.x + mp.q * s.x * s.x + s.viscoelastic
+            passive = _k.passive_force(mp.eta0, self.theta_p * mp.p, mp.q, 0.0, s.x, eso.v, s.viscoelastic)
             eso.make_step(s.x, self._u2 * (self.theta_c * g0) - passive)
             if self.adapt_rate:
                 self._adapt(self._u2 * g0, mp.p * s.x)
@@ -103,12 +112,11 @@ class CompensatedSMC(SlidingModeController):
         e = s.x - s.x_r
         self._integral += e * self.Ts
         s2 = replace(s, v=eso.v, viscoelastic=s.viscoelastic + (self.theta_p - 1.0) * mp.p * s.x)
-        delta = self.xi * (eso.v - s.v_r) + self.lam * e + self.lam_i * self._integral
+        delta = sliding_surface(self.xi, self.lam, s2) + self.lam_i * self._integral
         self.last_delta = delta
         # eq. (9) on the ESO's velocity, less the force the model misses, plus what the integral term asks
         f_hat = equivalent_force(mp, self.xi, self.lam, s2) - eso.d - mp.m * self.lam_i / self.xi * e
-        w = self.w_scale * self.law(delta, self.Ts)
-        return (f_hat + w) / gain
+        return float(_k.commanded_u_squared(f_hat, self.w_scale, self.law(delta, self.Ts), gain))
 
     def _adapt(self, phi_c: float, phi_p: float) -> None:
         """Normalized gradient descent of the ESO's residual force d^2 / 2 in the p and c estimates, projected on

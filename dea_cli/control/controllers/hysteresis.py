@@ -11,19 +11,22 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from ...lazy import lazy_module
 from ...model import ModelParameters
 from .base import ControlInput, Controller, ControllerSpec
 from .sliding import TUNABLE, EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
 
-_kernels = lazy_module("dea_cli.model.kernels")  # numba, compiled on the first step: a config loads none
+_k = lazy_module("dea_cli.control.kernels")  # numba, compiled on the first step: a config loads none
 
 __all__ = ["SPECS", "HysteresisFeedforwardSMC"]
 
 
 class HysteresisFeedforwardSMC(SlidingModeController):
     """Eq. (12) with ``F_hat + k_h h(x_r)`` in place of eq. (9)'s ``F_hat``: ``h`` the Bouc-Wen state along the
-    reference (``dea_cli.model.kernels.bouc_wen_advance``), ``k_h`` and the yield from ``model.hysteresis``."""
+    reference (``dea_cli.control.kernels.hysteresis_feedforward``, the compiled loop's), ``k_h`` and the yield from
+    ``model.hysteresis``."""
 
     name = "eerlsmc_hyst"
 
@@ -36,17 +39,20 @@ class HysteresisFeedforwardSMC(SlidingModeController):
         law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
         super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
         self.hysteresis = (float(model.hysteresis[0]), float(model.hysteresis[1]))  # stiffness N/m, yield m
-        self.h, self._x_r = 0.0, 0.0
+        self._hs = np.zeros(2)  # the Bouc-Wen state along the reference and the last x_r, from rest
+
+    @property
+    def h(self) -> float:
+        """The Bouc-Wen state along the reference, m."""
+        return float(self._hs[0])
 
     def reset(self) -> None:
         super().reset()
-        self.h, self._x_r = 0.0, 0.0
+        self._hs[:] = 0.0
 
     def u_squared(self, s: ControlInput) -> float:
-        k_h, yield_m = self.hysteresis
-        self.h = float(_kernels.bouc_wen_advance(self.h, s.x_r - self._x_r, yield_m))
-        self._x_r = s.x_r
-        return super().u_squared(replace(s, viscoelastic=s.viscoelastic + k_h * self.h))
+        force = _k.hysteresis_feedforward(self._hs, s.x_r, *self.hysteresis)
+        return super().u_squared(replace(s, viscoelastic=s.viscoelastic + force))
 
 
 def _build(model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:

@@ -179,18 +179,52 @@ class SlidingModeController(Controller):
         self.model, self.xi, self.lam, self.law, self.form = model, xi, lam, reaching_law, form
         self.spring_at = spring_at
         self.w_scale = 1.0 if form == "printed" else model.m / xi
+        self._vector: np.ndarray | None = None  # parameter_vector, built on first use
 
     def reset(self) -> None:
         super().reset()
         self.law.reset()
 
     def u_squared(self, s: ControlInput) -> float:
+        if isinstance(self.law, EnhancedExponentialReachingLaw):  # the compiled loop's kernel, on its vector
+            u2, delta = _k.eerlsmc_u_squared(self.parameter_vector(), s.x, s.v, s.viscoelastic, s.x_r, s.v_r, s.a_r)
+            self.last_delta = float(delta)
+            return float(u2)
         mp = self.model
         delta = sliding_surface(self.xi, self.lam, s)
         self.last_delta = delta
         f_hat = equivalent_force(mp, self.xi, self.lam, s, self.spring_at)
-        w = self.w_scale * self.law(delta, self.Ts)
-        return (f_hat + w) / mp.actuation_gain(s.x)
+        return float(_k.commanded_u_squared(f_hat, self.w_scale, self.law(delta, self.Ts), mp.actuation_gain(s.x)))
+
+    def parameter_vector(self) -> np.ndarray:
+        """Eq. (12)'s constants with the EERL law, in the slots of ``dea_cli.control.kernels.CtlSlot`` (the
+        vector ``eerlsmc_u_squared`` and the compiled loop take), built on first use: the controller's settings
+        are fixed once it is built."""
+        if self._vector is None:
+            law = self.law
+            if not isinstance(law, EnhancedExponentialReachingLaw):
+                raise ValueError("the compiled EERLSMC runs the EERL reaching law only")
+            slot = _k.CtlSlot
+            c = np.zeros(max(slot) + 1)
+            c[: slot.XI] = self.model.scalars()  # m, eta0, p, q, a, b, c: the PlantSlot order
+            for i, value in (
+                (slot.XI, self.xi),
+                (slot.LAM, self.lam),
+                (slot.K1, law.K1),
+                (slot.K2, law.K2),
+                (slot.ALPHA, law.alpha),
+                (slot.BETA, law.beta),
+                (slot.GAMMA, law.gamma),
+                (slot.OMEGA, law.omega),
+                (slot.W_SCALE, self.w_scale),
+                (slot.U_MAX, self.u_max),
+                (slot.SPRING_REF, float(self.spring_at == "x_r")),
+                (slot.HYST_K, self.hysteresis[0]),
+                (slot.HYST_Y, self.hysteresis[1]),
+            ):
+                c[i] = value
+            self._vector = c
+        return self._vector
 
     def discrete_gain(self) -> float:
         """``g Ts`` of the boundary layer (delta' = -g delta): above about 2 the discrete loop oscillates."""
