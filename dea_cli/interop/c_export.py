@@ -4,12 +4,20 @@ Proposition 3 (with its velocity estimator), the EERLSMC of eqs. (5)-(13) or one
 U^2 to [0, U_max^2], with the model's parameters and the gains as constants. ``init / reset / step``, no
 allocation, no library beyond <math.h>.
 
-The C follows the Python controller operation by operation (same formulas, same order), so a recorded closed-loop
-run's inputs replayed through it give the Python commands to rounding (tested to 1e-9 relative). Nothing here
-touches files: ``controller_sources`` returns the file texts.
+Each law's C is generated from its one definition, the numba kernel the Python controller and the compiled loop
+run (``dea_cli.model.kernels``, ``dea_cli.control.kernels``; ``kernel_c`` translates them, same formulas in the
+same order); the step below only composes them, and holds the one C copy of what has no kernel (the DOB's
+extended-state observer and adaptation). So a recorded closed-loop run's inputs replayed through it give the
+Python commands to rounding (tested to 1e-9 relative). Nothing here touches files: ``controller_sources`` returns
+the file texts.
 """
 
 from __future__ import annotations
+
+import ast
+import importlib.util
+from functools import cache
+from pathlib import Path
 
 from ..config.case import CaseConfig
 from ..control.controllers import Controller, EnhancedExponentialReachingLaw, SlidingModeController
@@ -18,7 +26,7 @@ from ..control.observer import AlphaBetaVelocity, RheologicalObserver
 from ..names import EXPORTABLE
 from ..workflows.controllers import make_controller, make_observers
 
-__all__ = ["EXPORTABLE", "controller_sources"]
+__all__ = ["EXPORTABLE", "controller_sources", "kernel_c"]
 
 
 FIELDS = (
@@ -42,7 +50,7 @@ typedef struct {{
     double z[DEA_MAX_UNITS];      /* rheological states of Proposition 3, m */
     double eso_x, eso_v, eso_d;   /* extended-state observer: x, x', lumped force error (N) */
     double u2_prev, integral, theta_p, theta_c;
-    double h_ff, xr_prev;         /* hysteresis feedforward: the Bouc-Wen state along x_r, and the last x_r */
+    double hyst[2];               /* hysteresis feedforward: the Bouc-Wen state along x_r, and the last x_r */
     int started;
     long saturated;               /* samples with U^2 clamped to [0, U_max^2] */
 }} dea_ctl_state;
@@ -72,12 +80,8 @@ static const dea_axis_params P[DEA_AXES] = {{
 {params}
 }};
 
-/* Eq. (13) with the saturation of eq. (21): the enhanced exponential reaching law U_R. */
-static double reaching_law(const dea_axis_params *p, double delta) {{
-    double a = fabs(delta), y = delta / p->omega;
-    double sat = (y >= -1.0 && y <= 1.0) ? y : (y < 0.0 ? -1.0 : 1.0);
-    return -(p->K1 * delta + p->K2 * pow(a, p->gamma) / (p->alpha + (1 - p->alpha) * exp(-p->beta * a)) * sat);
-}}
+/* The laws, generated from their numba kernels (dea_cli.model.kernels, dea_cli.control.kernels). */
+{laws}
 
 void dea_ctl_init(dea_ctl_state *s, int axis) {{
     s->axis = (axis >= 0 && axis < DEA_AXES) ? axis : 0;
@@ -92,62 +96,40 @@ void dea_ctl_reset(dea_ctl_state *s, double x0) {{
     s->eso_x = s->eso_v = s->eso_d = 0.0;
     s->u2_prev = s->integral = 0.0;
     s->theta_p = s->theta_c = 1.0;
-    s->h_ff = s->xr_prev = 0.0;  /* from rest */
+    s->hyst[0] = s->hyst[1] = 0.0;  /* from rest */
     s->started = 0;
     s->saturated = 0;
 }}
 
 static double clamp(double v, double lo, double hi) {{ return v < lo ? lo : (v > hi ? hi : v); }}
 
-/* The Bouc-Wen state after x moves by dx in one direction, solved exactly (yield y): with u = h sgn(dx),
-   du = |dx| while u < 0, then du = (1 - u / y) |dx|. */
-static double bouc_wen_advance(double h, double dx, double y) {{
-    double sg, u, r;
-    if (dx == 0.0) return h;
-    sg = dx > 0.0 ? 1.0 : -1.0;
-    u = sg * h;
-    r = fabs(dx);
-    if (u < 0.0) {{
-        if (u + r <= 0.0) return sg * (u + r);
-        r += u;
-        u = 0.0;
-    }}
-    return sg * (y + (u - y) * exp(-r / y));
-}}
-
 double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r) {{
     const dea_axis_params *p = &P[s->axis];
-    double x, v, visco = 0.0, u2, hi = p->u_max * p->u_max, u;
-    int j;
+    double x, v, visco, g0, delta, f_hat, u2, u, clamped;
     if (p->alpha_beta) {{  /* Kalata's alpha-beta filter */
-        double xp = s->x_hat + p->Ts * s->v_hat, r = x_meas - xp;
-        x = xp + p->ab_alpha * r;
-        v = s->v_hat + p->ab_beta / p->Ts * r;
-    }} else {{  /* backward difference */
+        alpha_beta(s->x_hat, s->v_hat, x_meas, p->Ts, p->ab_alpha, p->ab_beta, &x, &v);
+    }} else {{
         x = x_meas;
-        v = (x_meas - s->x_hat) / p->Ts;
+        v = backward_difference(x_meas, s->x_hat, p->Ts);
     }}
     s->x_hat = x;
     s->v_hat = v;
-    for (j = 0; j < p->n_units; j++) s->z[j] = p->decay[j] * s->z[j] + p->gain[j] * v;  /* Proposition 3 */
-    for (j = 0; j < p->n_units; j++) visco += p->k[j] * s->z[j];
-    if (p->hyst_k > 0.0) {{  /* the identified hysteresis force along the reference (eerlsmc_hyst) */
-        s->h_ff = bouc_wen_advance(s->h_ff, x_r - s->xr_prev, p->hyst_y);
-        s->xr_prev = x_r;
-        visco = visco + p->hyst_k * s->h_ff;
-    }}
+    g0 = actuation_gain(p->a, p->b, p->c, x);  /* eq. (3) per U^2 */
+    unit_update(s->z, p->decay, p->gain, v, p->n_units);  /* Proposition 3 */
+    visco = viscoelastic_force(p->k, s->z, p->n_units);
+    if (p->hyst_k > 0.0)  /* the identified hysteresis force along the reference (eerlsmc_hyst) */
+        visco = visco + hysteresis_feedforward(s->hyst, x_r, p->hyst_k, p->hyst_y);
     if (!p->dob) {{  /* eqs. (5), (9), (12); the spring terms on x, or on x_r (eerlsmc_xr) */
-        double delta = p->xi * (v - v_r) + p->lam * (x - x_r), xs = p->spring_ref ? x_r : x;
-        double f_hat = p->eta0 * v + p->p * xs + p->q * xs * xs + visco + p->m * (a_r - p->lam / p->xi * (v - v_r));
-        u2 = (f_hat + p->w_scale * reaching_law(p, delta)) / (p->a * x * x + p->b * x + p->c);
+        delta = sliding_surface(p->xi, p->lam, x, v, x_r, v_r);
+        f_hat = equivalent_force(p->m, p->eta0, p->p, p->q, p->xi, p->lam, p->spring_ref ? x_r : x, v, visco, v_r, a_r);
     }} else {{  /* the EERLSMC with the extended-state observer's force error (and p, c estimates) */
-        double g0 = p->a * x * x + p->b * x + p->c, gain = s->theta_c * g0, e, delta, f_hat, vis2;
+        double e, vis2;
         if (!s->started) {{
             s->eso_x = x; s->eso_v = 0.0; s->eso_d = 0.0;
             s->started = 1;
         }} else {{
-            double passive = p->eta0 * s->eso_v + s->theta_p * p->p * x + p->q * x * x + visco;
-            double model_force = s->u2_prev * gain - passive;
+            double passive = passive_force(p->eta0, s->theta_p * p->p, p->q, 0.0, x, s->eso_v, visco);
+            double model_force = s->u2_prev * (s->theta_c * g0) - passive;
             double err = x - s->eso_x, acc = (model_force + s->eso_d) / p->m;
             s->eso_x += p->Ts * (s->eso_v + p->l1 * err);
             s->eso_v += p->Ts * (acc + p->l2 * err);
@@ -159,26 +141,40 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
                     s->theta_c = clamp(s->theta_c + k * phi_c - r * (s->theta_c - 1.0), p->adapt_lo, p->adapt_hi);
                     s->theta_p = clamp(s->theta_p - k * phi_p - r * (s->theta_p - 1.0), p->adapt_lo, p->adapt_hi);
                 }}
-                gain = s->theta_c * g0;
             }}
         }}
         e = x - x_r;
         s->integral += e * p->Ts;
         vis2 = visco + (s->theta_p - 1.0) * p->p * x;
-        delta = p->xi * (s->eso_v - v_r) + p->lam * e + p->lam_i * s->integral;
-        f_hat = p->eta0 * s->eso_v + p->p * x + p->q * x * x + vis2 + p->m * (a_r - p->lam / p->xi * (s->eso_v - v_r));
+        delta = sliding_surface(p->xi, p->lam, x, s->eso_v, x_r, v_r) + p->lam_i * s->integral;
+        f_hat = equivalent_force(p->m, p->eta0, p->p, p->q, p->xi, p->lam, x, s->eso_v, vis2, v_r, a_r);
         f_hat = f_hat - s->eso_d - p->m * p->lam_i / p->xi * e;
-        u2 = (f_hat + p->w_scale * reaching_law(p, delta)) / gain;
+        g0 = s->theta_c * g0;
     }}
-    if (!isfinite(u2) || u2 < 0.0 || u2 > hi) {{  /* never a negative voltage, never above the limit */
-        s->saturated++;
-        u2 = (!isfinite(u2) || u2 < 0.0) ? 0.0 : hi;
-    }}
-    u = sqrt(u2);
+    u2 = commanded_u_squared(
+        f_hat, p->w_scale, eerl_reaching_law(delta, p->K1, p->K2, p->alpha, p->beta, p->gamma, p->omega), g0);
+    clamped_voltage(u2, p->u_max, &u, &clamped);  /* never a negative voltage, never above the limit */
+    s->saturated += (long)clamped;
     s->u2_prev = u * u;
     return u;
 }}
 """
+
+STEP_KERNELS = (
+    "alpha_beta",
+    "backward_difference",
+    "unit_update",
+    "viscoelastic_force",
+    "hysteresis_feedforward",
+    "sliding_surface",
+    "equivalent_force",
+    "passive_force",
+    "actuation_gain",
+    "eerl_reaching_law",
+    "commanded_u_squared",
+    "clamped_voltage",
+)
+"""The kernels the step calls (with what they call, ``kernel_c`` emits each once)."""
 
 GUIDE = """# The exported controller ({banner})
 
@@ -210,6 +206,197 @@ Call `dea_ctl_step` from the timer interrupt (or the ADC's end-of-conversion int
 sensor every Ts, and write its result to the DAC in the same interrupt: the loop's timing is the timer's. Use a
 double-precision FPU (Cortex-M7, -mfpu=fpv5-d16) or expect single-precision rounding; keep the state static.
 """
+
+
+# The translation of a kernel to C: a strict subset of Python (scalar float arithmetic, comparisons, if, for over
+# range(array.shape[0]), calls of other kernels and of math's exp, sqrt, copysign, isfinite, abs); anything else
+# raises. Every value is a double (a for loop's index an int); an array argument is a pointer (const when only
+# read), its length the trailing ``int n``; a tuple returned comes out through trailing ``double *out<i>``.
+
+KERNEL_MODULES = ("dea_cli.model.kernels", "dea_cli.control.kernels")
+"""The modules whose ``numba.njit`` functions ``kernel_c`` translates."""
+
+_MATH = {"abs": "fabs", "exp": "exp", "sqrt": "sqrt", "copysign": "copysign", "isfinite": "isfinite"}
+_BINARY = {ast.Add: ("+", 12), ast.Sub: ("-", 12), ast.Mult: ("*", 13), ast.Div: ("/", 13)}
+_COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+_ATOM = 100
+
+
+@cache
+def _kernel_defs() -> dict[str, ast.FunctionDef]:
+    """Every ``numba.njit`` function of ``KERNEL_MODULES``, by name, parsed from its source (nothing imported)."""
+    defs: dict[str, ast.FunctionDef] = {}
+    for module in KERNEL_MODULES:
+        spec = importlib.util.find_spec(module)
+        assert spec is not None and spec.origin is not None
+        for node in ast.parse(Path(spec.origin).read_text()).body:
+            if isinstance(node, ast.FunctionDef) and any("njit" in ast.unparse(d) for d in node.decorator_list):
+                defs[node.name] = node
+    return defs
+
+
+class _Kernel:
+    """One kernel's C: ``signature`` and ``body`` lines, and ``calls`` (the kernels it calls)."""
+
+    def __init__(self, fn: ast.FunctionDef) -> None:
+        self.fn = fn
+        nodes = list(ast.walk(fn))
+        self.params = [a.arg for a in fn.args.args]
+        subs = [n for n in nodes if isinstance(n, ast.Subscript) and isinstance(n.value, ast.Name)]
+        self.sized = any(isinstance(n, ast.Attribute) and n.attr == "shape" for n in nodes)
+        self.arrays = {n.value.id for n in subs if isinstance(n.value, ast.Name)} | {
+            n.value.id
+            for n in nodes
+            if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.attr == "shape"
+        }
+        self.written = {n.value.id for n in subs if isinstance(n.ctx, ast.Store) and isinstance(n.value, ast.Name)}
+        values = [n.value for n in nodes if isinstance(n, ast.Return) and n.value is not None]
+        self.outs = len(values[0].elts) if values and isinstance(values[0], ast.Tuple) else 0
+        self.returns = bool(values) and not self.outs
+        self.ints = {n.target.id for n in nodes if isinstance(n, ast.For) and isinstance(n.target, ast.Name)}
+        stores = {n.id for n in nodes if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+        self.locals = sorted(stores - set(self.params) - self.ints)
+        self.calls: list[str] = []
+        self.body = [line for stmt in fn.body for line in self._stmt(stmt, 1)]
+
+    @property
+    def signature(self) -> str:
+        args = [
+            (f"{'' if a in self.written else 'const '}double *{a}" if a in self.arrays else f"double {a}")
+            for a in self.params
+        ]
+        args += ["int n"] * self.sized + [f"double *out{i}" for i in range(self.outs)]
+        return f"static {'double' if self.returns else 'void'} {self.fn.name}({', '.join(args)})"
+
+    def text(self) -> str:
+        doc = (ast.get_docstring(self.fn) or "").split("\n\n")[0].replace("\n", " ").replace("*/", "* /")
+        decl = [f"    double {', '.join(self.locals)};"] * bool(self.locals)
+        decl += [f"    int {', '.join(sorted(self.ints))};"] * bool(self.ints)
+        return "\n".join([f"/* {doc} */", self.signature + " {", *decl, *self.body, "}"])
+
+    def _fail(self, node: ast.AST) -> ValueError:
+        return ValueError(f"kernel {self.fn.name}: no C for `{ast.unparse(node)}`")
+
+    def _stmt(self, st: ast.stmt, depth: int) -> list[str]:
+        pad = "    " * depth
+        if isinstance(st, ast.Expr) and isinstance(st.value, ast.Constant):
+            return []  # the docstring
+        if isinstance(st, ast.Return):
+            if st.value is None:
+                return [pad + "return;"]
+            if isinstance(st.value, ast.Tuple):
+                outs = [f"{pad}*out{i} = {self._expr(e)[0]};" for i, e in enumerate(st.value.elts)]
+                return [*outs, pad + "return;"]
+            return [f"{pad}return {self._expr(st.value)[0]};"]
+        if isinstance(st, ast.Assign) and len(st.targets) == 1:
+            target, value = st.targets[0], st.value
+            if isinstance(target, ast.Tuple) and isinstance(value, ast.Tuple) and len(target.elts) == len(value.elts):
+                names = {n.id for e in value.elts for n in ast.walk(e) if isinstance(n, ast.Name)}
+                if any(isinstance(t, ast.Name) and t.id in names for t in target.elts):
+                    raise self._fail(st)  # the values would need temporaries
+                return [f"{pad}{self._expr(t)[0]} = {self._expr(v)[0]};" for t, v in zip(target.elts, value.elts)]
+            return [f"{pad}{self._expr(target)[0]} = {self._expr(value)[0]};"]
+        if isinstance(st, ast.AugAssign) and type(st.op) in _BINARY:
+            return [f"{pad}{self._expr(st.target)[0]} {_BINARY[type(st.op)][0]}= {self._expr(st.value)[0]};"]
+        if isinstance(st, ast.If):
+            out = [f"{pad}if ({self._expr(st.test)[0]}) {{"]
+            out += [line for s in st.body for line in self._stmt(s, depth + 1)]
+            if st.orelse:
+                out.append(pad + "} else {")
+                out += [line for s in st.orelse for line in self._stmt(s, depth + 1)]
+            return [*out, pad + "}"]
+        if (
+            isinstance(st, ast.For)
+            and isinstance(st.target, ast.Name)
+            and isinstance(st.iter, ast.Call)
+            and ast.unparse(st.iter.func) == "range"
+            and len(st.iter.args) == 1
+            and not st.orelse
+        ):
+            j, end = st.target.id, self._expr(st.iter.args[0])[0]
+            body = [line for s in st.body for line in self._stmt(s, depth + 1)]
+            return [f"{pad}for ({j} = 0; {j} < {end}; {j}++) {{", *body, pad + "}"]
+        raise self._fail(st)
+
+    def _expr(self, e: ast.expr) -> tuple[str, int]:
+        """C for ``e`` and its precedence (an operand is parenthesized where C would otherwise regroup it)."""
+        if isinstance(e, ast.Constant) and isinstance(e.value, bool):
+            return str(int(e.value)), _ATOM
+        if isinstance(e, ast.Constant) and isinstance(e.value, (int, float)):
+            return _num(e.value), _ATOM
+        if isinstance(e, ast.Name):
+            return e.id, _ATOM
+        if isinstance(e, ast.Subscript) and isinstance(e.value, ast.Attribute) and e.value.attr == "shape":
+            return "n", _ATOM  # every array argument has the length n
+        if isinstance(e, ast.Subscript) and isinstance(e.value, ast.Name):
+            i = e.slice
+            index = str(i.value) if isinstance(i, ast.Constant) and isinstance(i.value, int) else self._expr(i)[0]
+            return f"{e.value.id}[{index}]", _ATOM
+        if isinstance(e, ast.BinOp) and isinstance(e.op, ast.Pow):
+            return f"pow({self._expr(e.left)[0]}, {self._expr(e.right)[0]})", _ATOM
+        if isinstance(e, ast.BinOp) and type(e.op) in _BINARY:
+            op, prec = _BINARY[type(e.op)]
+            return f"{self._operand(e.left, prec)} {op} {self._operand(e.right, prec + 1)}", prec
+        if isinstance(e, ast.UnaryOp) and isinstance(e.op, (ast.USub, ast.Not)):
+            text = self._operand(e.operand, _ATOM)
+            return ("-" if isinstance(e.op, ast.USub) else "!") + (f"({text})" if text[0] in "-!" else text), 14
+        if isinstance(e, ast.Compare):
+            if any(type(op) not in _COMPARE for op in e.ops):
+                raise self._fail(e)
+            sides = [e.left, *e.comparators]
+            parts = [
+                f"{self._operand(a, 11)} {_COMPARE[type(op)]} {self._operand(b, 11)}"
+                for a, op, b in zip(sides, e.ops, sides[1:])
+            ]
+            return (parts[0], 9) if len(parts) == 1 else (" && ".join(f"({p})" for p in parts), 5)
+        if isinstance(e, ast.BoolOp):
+            op, prec = ("&&", 5) if isinstance(e.op, ast.And) else ("||", 4)
+            return f" {op} ".join(self._operand(v, prec + 1) for v in e.values), prec
+        if isinstance(e, ast.IfExp):
+            test, body, orelse = (self._operand(x, 4) for x in (e.test, e.body, e.orelse))
+            return f"{test} ? {body} : {orelse}", 3
+        if isinstance(e, ast.Call) and not e.keywords:
+            return self._call(e), _ATOM
+        raise self._fail(e)
+
+    def _operand(self, e: ast.expr, prec: int) -> str:
+        text, own = self._expr(e)
+        return text if own >= prec else f"({text})"
+
+    def _call(self, e: ast.Call) -> str:
+        name = ast.unparse(e.func)
+        args = [self._expr(a)[0] for a in e.args]
+        base = name.rpartition(".")[2]
+        if name in ("abs", f"math.{base}", f"np.{base}") and base in _MATH:
+            return f"{_MATH[base]}({', '.join(args)})"
+        callee = _kernel_defs().get(name)
+        if callee is None:
+            raise self._fail(e)
+        kernel = _kernel(name)
+        if kernel.outs or (kernel.sized and not self.sized):
+            raise self._fail(e)  # a tuple or an array length has no place in an expression here
+        self.calls.append(name)
+        return f"{name}({', '.join(args + ['n'] * kernel.sized)})"
+
+
+@cache
+def _kernel(name: str) -> _Kernel:
+    return _Kernel(_kernel_defs()[name])
+
+
+def kernel_c(names: tuple[str, ...]) -> str:
+    """The C99 functions of the kernels ``names`` and of every kernel they call, each once, callees first."""
+    done: list[str] = []
+
+    def visit(name: str) -> None:
+        if name not in done:
+            for callee in _kernel(name).calls:
+                visit(callee)
+            done.append(name)
+
+    for name in names:
+        visit(name)
+    return "\n\n".join(_kernel(n).text() for n in done)
 
 
 def _num(v: float) -> str:
@@ -272,6 +459,8 @@ def controller_sources(case: CaseConfig, controller: str = "eerlsmc") -> dict[st
     params = ",\n".join(_axis_params(c, o, units) for c, o in zip(ctls, observers))
     return {
         "dea_controller.h": HEADER.format(banner=banner, axes=len(ctls), units=units, names=names),
-        "dea_controller.c": SOURCE.format(banner=banner, fields=", ".join(FIELDS), params=params),
+        "dea_controller.c": SOURCE.format(
+            banner=banner, fields=", ".join(FIELDS), params=params, laws=kernel_c(STEP_KERNELS)
+        ),
         "README.md": GUIDE.format(banner=banner, names=names, Ts=case.rig.Ts),
     }
