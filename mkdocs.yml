@@ -56,6 +56,7 @@ nav:
       - Numerics and benchmarks: guide/numerics.md
   - Validation: validation.md
   - Architecture: architecture.md
+  - "Extending: terms and controllers": extending.md
   - CLI reference: reference/cli.md
   - Config reference: reference/config.md
   - API reference:
