@@ -26,9 +26,11 @@ MAIN_CALLS = (
     "run_track",
     "read_run",
 )
+SLOW_CALLS = ("closed_loop", "identify_model", "run_identify", "run_track")  # examples that run for seconds
+CASES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CALLS else n for n in MAIN_CALLS]
 
 
-@pytest.mark.parametrize("name", MAIN_CALLS)
+@pytest.mark.parametrize("name", CASES)
 def test_the_example_of_each_main_call_runs_as_written(name: str) -> None:
     fn = getattr(dea, name)
     tests = doctest.DocTestFinder(recurse=False).find(fn, name, globs={})

@@ -66,6 +66,7 @@ def test_replicates_carry_the_records_noise() -> None:
         assert (rep.u is ex.u) and rep.name == ex.name and rep.role == ex.role
 
 
+@pytest.mark.slow
 def test_bootstrap_lies_between_the_jacobians_limits_and_leaves_open_what_the_records_do_not_determine(fitted) -> None:
     """For what the records determine (p, c, the slow unit), the replicates' spread lies between the Jacobian's two
     limits: the determined parameters alone (the others held: too narrow where they couple) and every direction
@@ -100,6 +101,7 @@ def test_bootstrap_lies_between_the_jacobians_limits_and_leaves_open_what_the_re
     assert c.value == pytest.approx(240.0, rel=0.01) and c.low95 <= c.value <= c.high95 and c.high95 / c.low95 < 1.2
 
 
+@pytest.mark.slow
 def test_replicates_with_the_units_in_each_others_bands_are_matched_back_and_those_in_another_basin_dropped(
     fitted,
 ) -> None:
@@ -123,6 +125,7 @@ def test_replicates_with_the_units_in_each_others_bands_are_matched_back_and_tho
     assert reps.kept.tolist() == [True, True, False]
 
 
+@pytest.mark.slow
 def test_a_ctrl_c_keeps_the_replicates_done(fitted) -> None:
     space, recs, truth, fit = fitted
     heard: list[str] = []
@@ -137,6 +140,7 @@ def test_a_ctrl_c_keeps_the_replicates_done(fitted) -> None:
     assert bootstrap_intervals(space, fit, linear, reps) is linear  # one replicate is no spread: linearized stays
 
 
+@pytest.mark.slow
 def test_cli_bootstrap_intervals_in_the_output_and_the_run_file(tmp_path: Path) -> None:
     args = ["identify", "--case", "planar", "--trials", "8", "--set", "identify.refine_starts=1"]
     args += ["--set", "identify.refine_max_nfev=10", *set_options([NO_SWEEP, *SINUSOID_1S]), "--no-plot"]

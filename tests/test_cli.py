@@ -145,6 +145,7 @@ SINUSOID_LONG = ["sinusoid", "--case", "conical", "--freq", "0.1", "--set", "exp
 """A 3000 s record: a minute or more of simulation on an idle machine, so a signal always lands while it runs."""
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 def test_ctrl_c_keeps_the_run_and_says_so(tmp_path: Path) -> None:
     dea = Path(sys.executable).with_name("dea")
@@ -205,6 +206,7 @@ def test_choices_are_listed_and_an_unknown_one_lists_them(tmp_path: Path) -> Non
     assert res.exit_code == 2 and "expected KEY=VALUE" in res.output
 
 
+@pytest.mark.slow
 def test_show_results_several_runs_and_plot_again(tmp_path: Path) -> None:
     """`dea show` prints what a run found; several runs list one line each; `dea plot` redraws any run."""
     _run("sinusoid", "--case", "conical", "--freq", "1", *SHORT, "--no-plot", "--out", str(tmp_path / "s.h5"))

@@ -177,6 +177,7 @@ def test_cli_control_end_to_end(tmp_path: Path) -> None:
     assert len(figs) == 2 and figs[0].endswith("_eerlsmc_x.png") and figs[1].endswith("_pid_x.png")
 
 
+@pytest.mark.slow
 def test_references_lie_in_the_range_the_actuator_reached_at_01_hz(tmp_path: Path) -> None:
     from dea_cli.workflows.control import run_control
     from dea_cli.workflows.references import after_first_cycle
@@ -237,6 +238,7 @@ def test_every_trajectory_kind(name: str) -> None:
         trajectory("circle", [1e-3], [1e-4], TS)
 
 
+@pytest.mark.slow
 def test_cli_track_default_case_and_a_2d_drawing(tmp_path: Path) -> None:
     runner = CliRunner()
     res = runner.invoke(app, ["track", "--traj", "triangle", "--out", str(tmp_path / "a")])
@@ -274,6 +276,7 @@ def test_cli_track_from_csv(tmp_path: Path) -> None:
     assert s.data["x_r"].max() == pytest.approx(1.6e-3, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_track_spans_the_measured_open_loop_range_and_refuses_a_trajectory_beyond_it(tmp_path: Path) -> None:
     """dea track measures the 0.1 Hz open-loop range first (as dea control does), builds a named trajectory in it
     and prints it; a CSV beyond it is refused before it is played, one beyond the model's static range at the
@@ -343,6 +346,7 @@ def test_lead_in_joins_a_csv_trajectory_smoothly_within_the_voltage_limit(tmp_pa
     assert np.max(u[n0 - 50 : n0 + 50]) < 0.8 * limit  # measured 3.6 kV; the smoothstep to a standstill asked 4.6
 
 
+@pytest.mark.slow
 def test_controller_built_on_another_model(tmp_path: Path) -> None:
     """--model: the controller and observer use the given model, the simulated rig keeps the config's plant."""
     import yaml

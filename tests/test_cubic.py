@@ -22,6 +22,7 @@ TS = 1e-3
 CUBIC_BOUNDS = "identify.bounds.cubic=[0, 1e8]"
 
 
+@pytest.mark.slow
 def test_cubic_stiffening_integrates_as_a_spring_force_cubic_x3() -> None:
     """ETDRK4 with the cubic term against Radau on the force written out: the conical DEA with 3e7 N/m^3 (about
     11% of p x at its 1.1 mm stroke) under a 2 Hz eq. (32) voltage, 3 s; the model's rhs is that force."""
@@ -49,6 +50,7 @@ def test_cubic_stiffening_integrates_as_a_spring_force_cubic_x3() -> None:
     assert np.max(np.abs(plain[:, 0] - x)) > 0.05 * np.ptp(x)
 
 
+@pytest.mark.slow
 def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
     """The conical twin plus cubic stiffening of 3e7 N/m^3 (nothing else): eq. (4) alone leaves a held-out error
     well above the noise; with `cubic` bounds it is found within 10% and the held-out error falls several times.
@@ -73,6 +75,7 @@ def test_cubic_stiffening_is_identified_where_the_actuator_has_it() -> None:
     assert written.model.parameters().cubic == 0.0 and identified_case(case, [plain]).axes[0].beyond_eq4 is None
 
 
+@pytest.mark.slow
 def test_a_richer_candidate_starts_from_the_one_it_contains() -> None:
     """Structure selection: the candidate with cubic stiffening gets the identified eq. (4) candidate of its units
     (cubic 0) as a start, and the search evaluates it: a trial with that fit's loss; a candidate

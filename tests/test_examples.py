@@ -60,6 +60,7 @@ def _run_example(name: str, out: Path) -> str:
     return proc.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(EXAMPLES))
 def test_example_runs(name: str, tmp_path: Path) -> None:
     lines, files = EXAMPLES[name]

@@ -62,6 +62,7 @@ def _run_until(args: list[str], out: Path, samples: int, timeout: float = 90) ->
 # ---------------------------------------------------------------------------------------- signals, one path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("sig", "code", "args", "after"),
     [
@@ -99,6 +100,7 @@ def test_a_termination_signal_stops_at_0_kV_and_closes_the_run(
     assert np.any(last.data["u"][:-1] > 0)
 
 
+@pytest.mark.slow
 def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: Path) -> None:
     args = ["identify", "--case", "planar", "--trials", "100000", "--set", "identify.refine_starts=0", *SHORT]
     args += ["--set", "identify.frequencies_hz=[1.0]", "--set", NO_SWEEP, "--no-plot"]
@@ -126,6 +128,7 @@ def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: 
     assert np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
 
 
+@pytest.mark.slow
 def test_sigkill_leaves_a_readable_file_that_says_it_is_incomplete(tmp_path: Path) -> None:
     proc, path = _run_until(["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"], tmp_path, 3000)
     proc.kill()
@@ -161,6 +164,7 @@ def small_disk(tmp_path: Path) -> object:
         subprocess.run(["umount", str(m)], capture_output=True)
 
 
+@pytest.mark.slow
 def test_a_run_larger_than_the_free_space_is_refused_before_it_starts(small_disk: object) -> None:
     disk = small_disk("1m")  # type: ignore[operator]
     res = subprocess.run(
@@ -173,6 +177,7 @@ def test_a_run_larger_than_the_free_space_is_refused_before_it_starts(small_disk
     assert not list(disk.iterdir())  # nothing half-written
 
 
+@pytest.mark.slow
 def test_the_disk_filling_up_during_a_run_keeps_a_whole_file(small_disk: object) -> None:
     """Another process fills the disk while the run records: the run's reserved space keeps it going."""
     disk = small_disk("20m")  # type: ignore[operator]
@@ -358,6 +363,7 @@ def test_data_in_the_wrong_units_is_refused_with_the_flag_that_fixes_it(
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_the_tools_own_export_is_read_back_with_its_units(tmp_path: Path) -> None:
     """`dea export` writes t_s, u_kV, x_m: `dea identify --data` reads them, units from the header."""
     rec = tmp_path / "rec.h5"
@@ -384,6 +390,7 @@ def test_the_tools_own_export_is_read_back_with_its_units(tmp_path: Path) -> Non
     assert res.exit_code == 0, res.output
 
 
+@pytest.mark.slow
 def test_csv_inputs_read_as_written(tmp_path: Path) -> None:
     """A byte-order mark before the header; t in ms named t_ms; t in ms given as t (refused, as --data does)."""
     t = np.arange(3000) * 1e-3
@@ -434,6 +441,7 @@ def test_a_track_of_the_limit_and_its_lead_in_and_endless_trials_are_refused(tmp
 # ---------------------------------------------------------------------------------------- outputs
 
 
+@pytest.mark.slow
 def test_two_identical_commands_at_once_write_two_runs(tmp_path: Path) -> None:
     args = [DEA, "sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--no-plot", "--out", str(tmp_path)]
     procs = [subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(3)]
@@ -512,6 +520,7 @@ def test_every_run_records_its_limits_and_the_safety_stop_records_0_kV(tmp_path:
     assert seg["u_sent"][-1, 0] == 0.0 and seg["u"][-1, 0] == 0.0 and seg["u_cmd"][-1, 0] > 0  # the stop, recorded
 
 
+@pytest.mark.slow
 def test_a_password_in_the_command_line_is_masked_in_the_run(tmp_path: Path) -> None:
     args = ["sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--no-plot"]
     url = "postgresql://user:secret@db.lab/dea?sslpassword=secret2"
@@ -550,7 +559,7 @@ def test_a_seed_out_of_range_is_refused_before_anything_runs(tmp_path: Path) -> 
         assert not (tmp_path / "i.h5").exists(), args
 
 
-@pytest.mark.parametrize("after_s", [0.1, 0.3, 0.8, 1.5])
+@pytest.mark.parametrize("after_s", [0.1, 0.3, 0.8, pytest.param(1.5, marks=pytest.mark.slow)])
 def test_ctrl_c_while_the_command_line_starts_is_interrupted_without_a_traceback(
     tmp_path: Path, after_s: float
 ) -> None:

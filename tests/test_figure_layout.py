@@ -122,6 +122,7 @@ def _data_lines(ax: Axes) -> Iterator[matplotlib.lines.Line2D]:
     return (ln for ln in ax.get_lines() if len(np.atleast_1d(ln.get_xdata())) > 2)
 
 
+@pytest.mark.slow
 def test_a_figure_says_its_number_once(figures: dict[str, Figure]) -> None:
     for name, fig in figures.items():
         if name == "response":
@@ -133,6 +134,7 @@ def test_a_figure_says_its_number_once(figures: dict[str, Figure]) -> None:
     assert figures["track-xy"]._suptitle.get_text().endswith("(Fig. 13)")
 
 
+@pytest.mark.slow
 def test_fit_panels_are_titled_in_words(figures: dict[str, Figure]) -> None:
     titles = [ax.get_title("right") for ax in figures["identify-fit_x"].axes if ax.get_title("right")]
     assert titles == [
@@ -148,6 +150,7 @@ def test_fit_panels_are_titled_in_words(figures: dict[str, Figure]) -> None:
             assert not re.search(r"\d{3}_|_fit_|validation_|sin_", t), f"{name}: a segment id in {t!r}"
 
 
+@pytest.mark.slow
 def test_every_data_line_is_named(figures: dict[str, Figure]) -> None:
     """In a legend, or the one line of its axes not in a legend, with a y label giving its unit."""
     for name, fig in figures.items():
@@ -162,6 +165,7 @@ def test_every_data_line_is_named(figures: dict[str, Figure]) -> None:
     assert "error (µm, right)" in [t.get_text() for t in fit.get_texts()]
 
 
+@pytest.mark.slow
 def test_figures_are_readable(figures: dict[str, Figure]) -> None:
     for name, fig in figures.items():
         w, h = fig.get_size_inches() * DPI
@@ -175,6 +179,7 @@ def test_figures_are_readable(figures: dict[str, Figure]) -> None:
     assert (round(w), round(h)) == (1320, 726)  # was a 2200x363 strip
 
 
+@pytest.mark.slow
 def test_sweep_labels_its_frequencies_and_marks_every_resonance(sweep: dea.Run, figures: dict[str, Figure]) -> None:
     ax = figures["fig6"].axes[0]
     minor = {t.get_text().replace("\N{MINUS SIGN}", "-") for t in ax.xaxis.get_minorticklabels() if t.get_text()}
@@ -186,6 +191,7 @@ def test_sweep_labels_its_frequencies_and_marks_every_resonance(sweep: dea.Run, 
     assert [t.get_text() for t in ax.texts] == [f" {f:.2f} Hz" for f in found]
 
 
+@pytest.mark.slow
 def test_the_loop_leaves_out_the_start_from_rest(
     sinusoid_quick: dea.Run, sinusoids_2dof: dea.Run, figures: dict[str, Figure]
 ) -> None:
@@ -225,6 +231,7 @@ def _fits(grid: T.Grid, width: int = 80) -> list[str]:
     return lines
 
 
+@pytest.mark.slow
 def test_identify_tables_fit_80_columns_with_units(identified: IdentifyReport) -> None:
     errors, params = T.identify_tables(identified)
     lines = _fits(errors)
@@ -252,6 +259,7 @@ def test_parameter_units() -> None:
     assert all(T.parameter_unit(n) for n in parameter_names(4, second_mode=True, cubic=True, hysteresis=True))
 
 
+@pytest.mark.slow
 def test_result_tables_fit_80_columns(sweep: dea.Run, sinusoids_2dof: dea.Run, tracks: dict[str, dea.Run]) -> None:
     grids = [T.sweep_table(sweep_summary(sweep), "conical: sweep")]
     grids.append(T.sinusoid_table(sinusoid_summary(sinusoids_2dof), "2dof: sinusoids"))

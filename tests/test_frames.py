@@ -66,6 +66,7 @@ def test_a_tree_is_written_as_netcdf_and_read_back(two_axes: dea.Run, tmp_path: 
     np.testing.assert_array_equal(back[name]["x"].values, tree[name]["x"].values)
 
 
+@pytest.mark.slow
 def test_an_identifications_parameters_and_trials_as_dataframes(identified: IdentifyReport) -> None:
     ident = identified.results[0]
     params = ident.to_dataframe()

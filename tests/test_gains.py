@@ -137,6 +137,7 @@ def test_a_tuned_set_is_used_only_if_it_does_as_well_on_the_rig() -> None:
         assert (res.rig_objective > res.rig_objective_start) == kept
 
 
+@pytest.mark.slow
 def test_cli_tune_saves_gains_that_load_back_as_the_retuned_set(tmp_path: Path) -> None:
     res = CliRunner().invoke(
         app,
@@ -191,6 +192,7 @@ SPEC = ControllerSpec("pd", "PD on U^2 (a plugin)", PD, PdGains, tunable=("kp", 
 '''
 
 
+@pytest.mark.slow
 def test_a_new_controller_is_one_file_and_an_entry_point_and_can_be_tuned(tmp_path: Path) -> None:
     """A controller from another package: configs validate its gains, --controller runs it, --tune tunes it."""
     import os

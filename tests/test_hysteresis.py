@@ -24,6 +24,7 @@ HYSTERESIS = (181.9, 3.194e-4)  # N/m, m: a Bouc-Wen spring of the size of the c
 HYST_BOUNDS = "identify.bounds.hysteresis={stiffness: [1, 1e4], yield_m: [1e-5, 1e-2]}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("f_hz", "tol"), [(2.0, 1e-4), (10.0, 5e-4)])
 def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> None:
     """The conical model with the paper profile's Bouc-Wen spring under an eq. (32) voltage, against Radau on the
@@ -59,6 +60,7 @@ def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> 
     assert 0.05 * np.ptp(x) < np.max(np.abs(both[1] - x[:-1])) < 0.2 * np.ptp(x)
 
 
+@pytest.mark.slow
 def test_hysteresis_is_identified_where_the_actuator_has_it() -> None:
     """The conical twin plus the paper profile's hysteresis alone: the true eq. (4) model predicts the held-out
     records 3.6-6.4% off; identified with `hysteresis` bounds, the term is found within 2% and the held-out error is
@@ -95,6 +97,7 @@ def test_bad_hysteresis_bounds_are_one_error_naming_the_field(tmp_path) -> None:
 HYST_TERM = "axes.0.beyond_eq4={hysteresis: {stiffness: 181.9, yield_m: 3.194e-4}}"
 
 
+@pytest.mark.slow
 def test_the_bouc_wen_state_advanced_per_sample_matches_radau_along_a_path() -> None:
     """The feedforward's Bouc-Wen state, advanced sample by sample on the path's increments (solved exactly per
     increment), against Radau on ``h' = v - (|v| h + v |h|) / (2 yield)`` along the same piecewise-linear path:
@@ -118,6 +121,7 @@ def test_the_bouc_wen_state_advanced_per_sample_matches_radau_along_a_path() -> 
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7 * y_m)
 
 
+@pytest.mark.slow
 def test_hysteresis_feedforward_cancels_the_identified_term_on_an_actuator_that_has_it() -> None:
     """`eerlsmc_hyst` on the conical DEA with the `paper` profile's Bouc-Wen spring in its model and its twin
     plant: at most half the paper's law's e_rms at 0.1 and 1 Hz (the same gains); without the term in the model it is

@@ -131,6 +131,7 @@ def test_coarsened_records_keep_the_force_and_the_sample_instants() -> None:
     np.testing.assert_array_equal(c.x, x[:1000:4])  # x at the start of each held interval
 
 
+@pytest.mark.slow
 def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(planar_1_3hz: Path) -> None:
     """With `patience`, the search ends when its best stops improving (before its 400 trials; the check starts at
     half of them); every step after it is announced to `stage`, and each stage's time is reported."""
@@ -155,6 +156,7 @@ def test_the_search_stops_at_its_plateau_and_the_refinement_reports_its_stages(p
     assert len(every.trial_losses) >= 140
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])
 def test_study_resumes_after_an_interruption(tmp_path: Path, planar_1_3hz: Path, kind: str) -> None:
     case = load_case(case="planar", overrides=[*QUICK, "identify.batch=8", "identify.refine_max_nfev=10"])
@@ -176,6 +178,7 @@ def test_study_resumes_after_an_interruption(tmp_path: Path, planar_1_3hz: Path,
     assert second.search_loss <= first.search_loss and second.fit is not None
 
 
+@pytest.mark.slow
 def test_cli_identify_from_recorded_data(tmp_path: Path, planar_data: Path) -> None:
     data = planar_data
     out = tmp_path / "out"
@@ -268,6 +271,7 @@ def test_cli_refuses_to_overwrite_and_needs_bounds(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "unknown sampler; choose one of tpe, gp, cmaes" in res.output
 
 
+@pytest.mark.slow
 def test_two_processes_share_one_study(tmp_path: Path, planar_data: Path) -> None:
     import subprocess
     import sys
@@ -366,6 +370,7 @@ def test_structure_is_judged_on_the_held_out_records_within_the_fitted_time_span
     assert judged_error(records[:2] + records[4:], errors[:2] + errors[4:]) == pytest.approx(30.0)
 
 
+@pytest.mark.slow
 def test_structure_auto_tries_1_to_6_units_and_keeps_the_best_held_out(tmp_path: Path) -> None:
     """A plant with two rheological units: `identify.structure: auto` identifies 1 to 6 units, scores each by its
     held-out error, and keeps the lowest score; fewer than two units predict the held-out record worse."""
@@ -391,6 +396,7 @@ def test_structure_auto_tries_1_to_6_units_and_keeps_the_best_held_out(tmp_path:
     assert chosen["units"] >= 2 and res.structure[0]["held_out_e_rms"] > chosen["held_out_e_rms"]
 
 
+@pytest.mark.slow
 def test_cli_structure_auto_tries_the_configs_candidates_and_says_what_won_by_how_much(tmp_path: Path) -> None:
     """`dea identify --structure auto`: 1 to 6 units, then the config's candidate terms beyond eq. (4) beside the
     best (here cubic stiffening alone), and a line naming the chosen structure against the next best."""

@@ -31,6 +31,7 @@ def _records(mp: ModelParameters, seed: int) -> list[Record]:
 TWINS = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 150.0, 90.0, 15.0], [0.46, 4.5, 2.7, 13.0])
 
 
+@pytest.mark.slow
 def test_units_with_one_relaxation_time_are_reported_as_their_sum() -> None:
     assert TWINS.eta[1] / TWINS.k[1] == pytest.approx(TWINS.eta[2] / TWINS.k[2])  # tau2 = tau3 = 0.03 s
     bounds = {**DEFAULT_BOUNDS, "k": [(1.0, 1e4)] * 4, "tau": [(1e-4, 0.05), (5e-3, 2.0), (5e-3, 2.0), (0.05, 50.0)]}
@@ -49,6 +50,7 @@ def test_units_with_one_relaxation_time_are_reported_as_their_sum() -> None:
         assert (lo <= t <= hi) if d else (np.isnan(lo) and np.isnan(hi)), name  # no interval for what is open
 
 
+@pytest.mark.slow
 def test_a_parameter_on_a_bound_is_flagged_and_gets_no_interval() -> None:
     mp = ModelParameters(0.3, 0.04, 325.0, 0.0, 0.0, 0.0, 0.032, [130.0, 240.0, 15.0], [0.46, 7.2, 13.4])
     bounds = {**DEFAULT_BOUNDS, "k": DEFAULT_BOUNDS["k"][:3], "tau": [(1e-4, 0.05), (5e-3, 2.0), (1.0, 50.0)]}
@@ -98,6 +100,7 @@ def test_table_i_merges_units_one_record_cannot_tell_apart() -> None:
     assert rows["k, unit 3 by tau (k4 / k4 / -)"][3] == "-"
 
 
+@pytest.mark.slow
 def test_the_corrected_coarse_refinement_finds_the_optimum_of_the_records_themselves() -> None:
     """At its point the corrected coarse loss is the loss on every sample; refined coarse with the correction, a
     perturbed start ends at the records' own optimum, where the uncorrected coarse optimum lies well above it."""
@@ -221,6 +224,7 @@ def test_a_fast_unit_for_eta0s_damping_merges_two_units_that_act_as_one() -> Non
     assert damping_to_fast_unit(fixed, np.delete(fit, space.free.index("eta0"))).shape == (0, len(fixed.free))
 
 
+@pytest.mark.slow
 def test_a_small_share_in_an_open_direction_does_not_leave_a_parameter_open() -> None:
     """p beside a slow unit (tau4 10 000 s, k4 0.6 N/m against p 325): the records leave k4 and tau4 open, and
     linearized they would move p by more than a factor e; the bounds let k4 move p by less than 100 N/m, so p

@@ -387,6 +387,7 @@ def test_a_record_at_its_own_rate_is_identified_at_that_rate(tmp_path: Path) -> 
 # ----------------------------------------------------------------------------------------------- the command
 
 
+@pytest.mark.slow
 def test_cli_identifies_a_semicolon_decimal_comma_csv_at_its_own_rate(tmp_path: Path) -> None:
     t, u, x = _record(Ts=5e-4, plan=((1.0, 3.0), (5.0, 1.0)))
     header = ["Time (s)", "Voltage (kV)", "Laser displacement (mm)"]

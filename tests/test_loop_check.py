@@ -107,6 +107,7 @@ def test_the_check_says_a_discontinuous_law_has_no_linearization() -> None:
             sampled_loop_radius(mp, make_controller(case, 0, name), obs)
 
 
+@pytest.mark.slow
 def test_the_observer_bandwidth_is_half_the_highest_that_settles_and_the_simulated_rig_agrees() -> None:
     """The DEA-MES's DOB variant on the `paper` profile: with omega_o unset it is half the highest bandwidth at
     which the sampled loop settles (twice it, less 3 %, settles; twice it, plus 3 %, rings), and the simulated

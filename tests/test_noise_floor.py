@@ -33,6 +33,7 @@ def _records(profile: str) -> list[Record]:
     return [r for r in experiments_from_run(run, case)["x"] if r.role == "fit"]
 
 
+@pytest.mark.slow
 def test_the_truth_sits_at_the_floor_and_only_a_fit_above_it_refines_another_start() -> None:
     case = load_case(case="planar")
     space = parameter_space(case, 0)
@@ -54,6 +55,7 @@ def test_the_truth_sits_at_the_floor_and_only_a_fit_above_it_refines_another_sta
     assert spared.fit is not None and above.fit is not None and spared.fit.loss <= above.fit.loss
 
 
+@pytest.mark.slow
 def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() -> None:
     """The 2-DOF X twin started with its units one band too high (a weak unit in band 1, the true units 1-3 in
     bands 2-4, the last held at band 4's lower bound of 10 s against its true 9.74 s): refined from there alone it
@@ -77,6 +79,7 @@ def test_a_fit_with_its_units_in_the_wrong_bands_is_rearranged_to_the_floor() ->
     assert any(abs(k / 35.19 - 1) < 0.05 and abs(t / 9.74 - 1) < 0.05 for k, t in found)
 
 
+@pytest.mark.slow
 def test_a_fit_at_the_floor_without_the_fast_unit_is_offered_one_for_eta0s_damping() -> None:
     """A conical fit a whole identification ended with on the twin (seed 5 of bench_intervals, these records):
     the true 3.5 ms unit gone into eta0 (0.443 against 0.041), the true unit 2 split in two (0.027 / 0.032 s),

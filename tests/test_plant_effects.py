@@ -4,6 +4,7 @@ solve_ivp integration of the same equations written out here, and their defining
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from dea_cli import signals
@@ -65,6 +66,7 @@ def _plant(mps: list[ModelParameters], kappa: np.ndarray) -> PlantArrays:
     )
 
 
+@pytest.mark.slow
 def test_every_effect_matches_an_independent_integration() -> None:
     case = load_case(case="2dof")
     mps = [a.model.parameters() for a in case.axes]

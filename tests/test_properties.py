@@ -24,6 +24,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 from cli_output import flat, stderr_of
 from hypothesis import HealthCheck, assume, example, given, settings
@@ -273,6 +274,7 @@ def mutated_text(mutation: tuple[str, str, Any, Any]) -> str:
 # ---------------------------------------------------------------------------------- config files, in-process
 
 
+@pytest.mark.slow
 @settings(FAST, max_examples=200)
 @given(mutation=config_mutations())
 @example(mutation=("conical", "insert", 0, "? [a, b]\n: 1"))  # found: TypeError: unhashable type: 'list'
@@ -327,6 +329,7 @@ set_items = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(FAST, max_examples=200)
 @given(case=st.sampled_from(CASE_NAMES), items=st.lists(set_items, min_size=1, max_size=3))
 @example(case="conical", items=["plant.seed={[1, 2]: 3}"])  # found: TypeError: unhashable type: 'list'
@@ -352,6 +355,7 @@ def test_set_overrides_validate_or_name_the_item(case: str, items: list[str]) ->
 # ------------------------------------------------------------------------------ the command line, end to end
 
 
+@pytest.mark.slow
 @settings(SLOW, max_examples=60)
 @given(mutation=st.one_of(config_mutations(), extreme_mutations()))
 @example(mutation=("conical", "replace", ("plant", "sensor", "noise_std"), 1.0))  # control: a safety stop, kept
@@ -431,6 +435,7 @@ def identify_csvs(draw: st.DrawFn) -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
+@pytest.mark.slow
 @settings(SLOW, max_examples=30)
 @given(
     content=identify_csvs(),
@@ -474,6 +479,7 @@ identify_options = st.lists(
 )
 
 
+@pytest.mark.slow
 @settings(SLOW, max_examples=15)
 @given(options=identify_options)
 @example(options=[("--set", "identify.seed=4294967296")])  # found: ValueError: Seed must be between 0 and 2**32 - 1
@@ -519,6 +525,7 @@ def trajectory_csvs(draw: st.DrawFn) -> bytes:
     return ("\n".join([header, *(",".join(r) for r in rows)]) + "\n").encode()
 
 
+@pytest.mark.slow
 @settings(SLOW, max_examples=30)
 @given(content=trajectory_csvs())
 @example(content=b"t,x\n\n\n")  # found: IndexError

@@ -71,6 +71,7 @@ def test_the_policy_stops_safely_when_the_loop_falls_behind(monkeypatch: pytest.
     assert np.max(seg["lateness_s"]) > 0.5e-3
 
 
+@pytest.mark.slow
 def test_cli_track_realtime_prints_its_timing(tmp_path: Path) -> None:
     res = CliRunner().invoke(
         app, ["track", "--traj", "sine", "--set", "control.track_period_s=0.5", "--set", UNSTOPPED[0], "--realtime",

@@ -120,6 +120,7 @@ def test_checks_flag_a_controller_worse_than_open_loop_and_missing_cells() -> No
     assert not any("0.1 Hz" in w or "0.5 Hz" in w for w in failed)
 
 
+@pytest.mark.slow
 def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> None:
     batch = tmp_path / "tiny.yaml"
     batch.write_text(yaml.safe_dump(TINY))
@@ -161,6 +162,7 @@ def test_reproduce_end_to_end_writes_report_runs_and_figures(tmp_path: Path) -> 
     assert "FAIL" not in res.output and "checks: " in res.output
 
 
+@pytest.mark.slow
 def test_interrupted_reproduce_keeps_what_ran_and_says_so(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     import dea_cli.workflows.control as C
     from dea_cli.io.runfile import read_run

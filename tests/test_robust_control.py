@@ -205,6 +205,7 @@ def test_the_sampled_loop_check_with_the_rigs_sensor_lag_agrees_with_the_simulat
     assert rows[6.8e-3].chattering_v > 3 * rows[1e-3].chattering_v
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("leak", [0.0, 1.0])
 def test_the_adaptive_estimates_do_not_drift_at_a_slow_reference(leak: float, monkeypatch: pytest.MonkeyPatch) -> None:
     """The conical `paper` actuator at 0.1 Hz, the adaptive variant after the paper's law (the film's drift has

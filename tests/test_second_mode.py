@@ -18,6 +18,7 @@ TS = 1e-3
 MODE_BOUNDS = "identify.bounds.second_mode={frequency_hz: [1, 50], damping_ratio: [0.005, 0.5], mass_ratio: [0.01, 1]}"
 
 
+@pytest.mark.slow
 def test_the_second_mode_integrates_as_a_mass_on_a_spring_and_damper() -> None:
     """ETDRK4 with the mode's two states against Radau on the equations written out: a 2.84 Hz mode (the conical
     DEA's) under a 2 Hz eq. (32) voltage, 3 s."""
@@ -46,6 +47,7 @@ def test_the_second_mode_integrates_as_a_mass_on_a_spring_and_damper() -> None:
     assert np.max(np.abs(got[:, -2] - ref_a[:, -2])) < 1e-9 * np.ptp(ref_a[:, -2])
 
 
+@pytest.mark.slow
 def test_a_second_mode_is_identified_where_the_actuator_has_one() -> None:
     """The conical twin plus a 2.84 Hz mode (the lab profile's, nothing else): eq. (4) alone leaves percent errors
     held out at 2 Hz, near the mode; with `second_mode` bounds the mode is found within 3% and the held-out error

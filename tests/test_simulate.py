@@ -44,7 +44,10 @@ def _radau_zoh(mp: ModelParameters, u: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("case", "i"), AXES)
-@pytest.mark.parametrize(("f", "duration"), [(0.1, 2.0), (1.0, 1.0), (10.0, 0.3)])
+@pytest.mark.parametrize(
+    ("f", "duration"),
+    [pytest.param(0.1, 2.0, marks=pytest.mark.slow), pytest.param(1.0, 1.0, marks=pytest.mark.slow), (10.0, 0.3)],
+)
 def test_matches_radau_within_1e4_of_stroke(case: str, i: int, f: float, duration: float) -> None:
     mp = _model(case, i)
     si = load_case(case=case).experiments.sinusoid
@@ -151,6 +154,7 @@ def test_2dof_cross_coupling_tens_of_micrometres() -> None:
     assert np.all(simulate_plant(uncoupled, u, TS)[:, 1, 0] == 0.0)
 
 
+@pytest.mark.slow
 def test_batch_equals_single_runs() -> None:
     base = _model("conical", 0)
     sets = [

@@ -54,6 +54,7 @@ def _listed(help_text: str) -> list[str]:
     return [w for w in words if w]
 
 
+@pytest.mark.slow
 def test_help_lists_the_commands_in_a_labs_order_and_shows_values_plainly() -> None:
     _, _, top = _answer("--help")
     listed = _listed(top)

@@ -252,6 +252,7 @@ def test_storage_is_opened_once_per_process(tmp_path: Path) -> None:
 # 2. workers starting together on a new SQLite file
 
 
+@pytest.mark.slow
 def test_workers_starting_together_on_a_new_sqlite_file(fast_dir: Path, data: Path) -> None:
     storage = f"sqlite:///{fast_dir / 'new.db'}"
     procs = [_worker(data, storage, 16, k) for k in range(3)]
@@ -266,6 +267,7 @@ def test_workers_starting_together_on_a_new_sqlite_file(fast_dir: Path, data: Pa
 # 3. a worker killed mid-search
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["sqlite", "journal"])
 def test_trials_of_a_killed_worker_are_failed_and_retried(fast_dir: Path, data: Path, kind: str) -> None:
     storage = f"sqlite:///{fast_dir / 's.db'}" if kind == "sqlite" else f"journal:{fast_dir / 's.log'}"
@@ -373,6 +375,7 @@ def test_optuna_symlink_lock_is_removed_after_the_grace_period(tmp_path: Path) -
 # 5. the refined result in the study
 
 
+@pytest.mark.slow
 def test_refined_result_is_recorded_in_the_study(fast_dir: Path, data: Path) -> None:
     storage = f"sqlite:///{fast_dir / 's.db'}"
     case = load_case(case="planar", overrides=[*FAST, "identify.refine_starts=1", "identify.refine_max_nfev=10"])
@@ -386,6 +389,7 @@ def test_refined_result_is_recorded_in_the_study(fast_dir: Path, data: Path) -> 
     assert attrs["intervals_method"] == "linearized"
 
 
+@pytest.mark.slow
 def test_bootstrap_intervals_replace_the_studys_linearized_ones(fast_dir: Path, data: Path) -> None:
     storage = f"sqlite:///{fast_dir / 'b.db'}"
     fast = [*FAST, "identify.refine_starts=1", "identify.refine_max_nfev=10"]
@@ -419,6 +423,7 @@ def postgresql() -> Iterator[str]:
         yield url
 
 
+@pytest.mark.slow
 def test_two_workers_share_a_postgresql_study(postgresql: str, data: Path) -> None:
     procs = [_worker(data, postgresql, 16, k) for k in (1, 2)]
     _start(procs)
@@ -430,6 +435,7 @@ def test_two_workers_share_a_postgresql_study(postgresql: str, data: Path) -> No
     assert {t.user_attrs["worker"].split()[-1] for t in trials} == {str(p.pid) for p in procs}
 
 
+@pytest.mark.slow
 def test_two_dea_identify_commands_share_a_postgresql_study(postgresql: str, data: Path, tmp_path: Path) -> None:
     """`dea identify` twice at once on one PostgreSQL study: the study ends with the trials asked for, run by
     both, and holds the refined result of the better worker."""

@@ -40,6 +40,7 @@ MAX_GAPS = 10
 an otherwise idle but shared 2-core VM) already move the tracking error by 3.6 noise sigmas."""
 
 
+@pytest.mark.slow
 def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> None:
     """Closed-loop tracking through the udp backend agrees with the in-process rig within the sensor noise. The
     target holds a command one more sample when the host is late for one (a gap in its sample counter), so the
@@ -70,6 +71,7 @@ def test_tracking_through_udp_agrees_with_the_in_process_rig(tmp_path: Path) -> 
     assert abs(e_udp - e_local) < 3 * noise, (e_udp, e_local, gaps)
 
 
+@pytest.mark.slow
 def test_one_percent_loss_is_survived_counted_and_reported(tmp_path: Path) -> None:
     """1% injected each way (about 2% of the round trips) with rig.udp.max_lost_fraction at 5%: the run ends,
     the numbers are in the run file and printed, with a warning (above rig.udp.warn_lost_fraction)."""
@@ -90,6 +92,7 @@ def test_one_percent_loss_is_survived_counted_and_reported(tmp_path: Path) -> No
     assert np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2)) < 20e-6
 
 
+@pytest.mark.slow
 def test_a_degraded_link_stops_the_run_with_its_numbers(tmp_path: Path) -> None:
     """30% injected loss: more than 1% of the last 1000 readings lost (rig.udp.max_lost_fraction) stops the run
     at 0 kV with exit 2 and the numbers, not a green run of 49 s for 22."""
@@ -102,6 +105,7 @@ def test_a_degraded_link_stops_the_run_with_its_numbers(tmp_path: Path) -> None:
     assert run.attrs["backend_udp_lost"] == 11
 
 
+@pytest.mark.slow
 def test_readings_lost_in_a_row_stop_the_run_safely(tmp_path: Path) -> None:
     with serving("--loss", "0.6", "--seed", "1") as (port, _):
         res = _track(port, tmp_path, "--set", "rig.udp.max_lost=4", "--set", "rig.udp.max_lost_fraction=1")
@@ -110,6 +114,7 @@ def test_readings_lost_in_a_row_stop_the_run_safely(tmp_path: Path) -> None:
     assert run.attrs["status"] == "aborted" and run.attrs["voltage_at_stop_kv"] == [0.0]
 
 
+@pytest.mark.slow
 def test_the_watchdog_zeroes_the_voltage_when_the_host_is_killed(tmp_path: Path) -> None:
     with serving("--watchdog-samples", "20") as (port, _):
         cmd = [*DEA, "track", "--case", "conical", "--traj", "sine", "--set", "control.track_period_s=30"]
@@ -131,6 +136,7 @@ def test_the_watchdog_zeroes_the_voltage_when_the_host_is_killed(tmp_path: Path)
     assert after["watchdog_sample"] - after["last_command_sample"] == 20
 
 
+@pytest.mark.slow
 def test_malformed_corrupt_replayed_and_foreign_packets_are_rejected_and_counted() -> None:
     with serving() as (port, _), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.settimeout(1.0)
@@ -152,6 +158,7 @@ def test_malformed_corrupt_replayed_and_foreign_packets_are_rejected_and_counted
     assert st["rejected_crc"] == 1 and st["rejected_version"] == 1, st
 
 
+@pytest.mark.slow
 def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_holds_0_kV() -> None:
     with serving("--watchdog-samples", "10000") as (port, _), socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.settimeout(1.0)
@@ -181,6 +188,7 @@ def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_hold
     assert after["u_kv"] == [0.0] and after["rejected_command"] == 2, after
 
 
+@pytest.mark.slow
 def test_the_udp_host_stops_on_a_refused_command(tmp_path: Path) -> None:
     from dea_cli.backends.udp import UdpRig
     from dea_cli.errors import BackendError
@@ -241,6 +249,7 @@ def _datagram(spec: dict[str, object]) -> tuple[bytes, np.ndarray | None]:
     return data, (values.copy() if ok else None)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.one_of(_FRAMED, st.binary(max_size=80).map(lambda b: {"raw": b})), max_size=25))
 def test_the_targets_parser_never_fails_and_never_applies_a_bad_packet(packets: list[dict[str, object]]) -> None:

@@ -86,6 +86,7 @@ def test_combination_names_and_band_dealing() -> None:
     assert dealt_to_bands(space, dealt) == dealt
 
 
+@pytest.mark.slow
 def test_identification_returns_its_units_by_tau(fitted: tuple) -> None:
     space, recs, _, _ = fitted
     start = dict(zip(space.free, map(float, space.free_values_of(TRUE))))  # the search's best: unit 1 the slower
