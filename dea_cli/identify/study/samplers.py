@@ -37,6 +37,8 @@ def _gp(seed: int, n_startup: int) -> Any:
 
 
 SAMPLERS: Registry[Callable[[int, int], Any]] = Registry("sampler")
+"""Optuna samplers by name: factory(seed, n_startup_trials) -> sampler (optuna imported when one is made):
+multivariate TPE (the default), a Gaussian process (needs PyTorch), CMA-ES."""
 for _name, _factory in zip(SAMPLER_NAMES, (_tpe, _gp, _cmaes), strict=True):
     SAMPLERS.add(_name, _factory)
 
