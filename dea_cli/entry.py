@@ -27,7 +27,17 @@ def main() -> None:
         code = 130
     except SystemExit as e:
         code = e.code
+        if _unreported_interrupt(e):
+            sys.stderr.write("interrupted\n")
     leave(code)
+
+
+def _unreported_interrupt(e: SystemExit) -> bool:
+    """Whether ``e`` is Typer's exit 130 for a Ctrl-C while it parsed the command line (before a command ran, so
+    no command reported it): Typer raises its ``Exit(130)`` from the ``KeyboardInterrupt`` and says nothing. A
+    command reports its own stops and exits with its exception chain cut (``from None``)."""
+    inner = e.__context__
+    return inner is not None and isinstance(inner.__cause__, KeyboardInterrupt)
 
 
 def leave(code: object) -> None:

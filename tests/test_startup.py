@@ -91,3 +91,33 @@ def test_the_fast_exit_keeps_what_was_printed_its_code_and_a_running_thread() ->
     assert (p.returncode, p.stderr) == (1, "a message\n")
     p = _leave("threading.Thread(target=lambda: (time.sleep(0.3), print('thread done'))).start()\nleave(None)")
     assert (p.returncode, p.stdout) == (0, "thread done\n")
+
+
+def _typer_exit(code: int, cause: BaseException | None) -> None:
+    """What Typer raises at the end of ``app()``: ``sys.exit`` while handling its ``Exit``, chained as Typer does."""
+    import typer
+
+    try:
+        if cause is None:
+            raise typer.Exit(code) from None
+        raise typer.Exit(code) from cause
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+
+
+@pytest.mark.parametrize(
+    ("cause", "said"), [(KeyboardInterrupt(), "interrupted\n"), (None, "")], ids=["while-parsing", "by-a-command"]
+)
+def test_a_ctrl_c_while_typer_parses_is_reported_once(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], cause: BaseException | None, said: str
+) -> None:
+    """Typer turns a Ctrl-C during its parsing into a silent exit 130: the entry point says 'interrupted'; a command
+    that reported its own stop (its exit chained ``from None``) is not reported twice."""
+    import dea_cli.cli
+    from dea_cli import entry
+
+    codes: list[object] = []
+    monkeypatch.setattr(dea_cli.cli, "app", lambda: _typer_exit(130, cause))
+    monkeypatch.setattr(entry, "leave", codes.append)
+    entry.main()
+    assert codes == [130] and capsys.readouterr().err == said
