@@ -18,8 +18,9 @@ Names are imported on first use, so ``import dea_cli`` stays light; the subpacka
 
 from __future__ import annotations
 
-from importlib import import_module
 from typing import TYPE_CHECKING, Any
+
+from .lazy import lazy_exports
 
 
 def _version() -> str:
@@ -124,17 +125,14 @@ if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, 
     from .workflows.track import run_track
 
 
+_exported, _ = lazy_exports(__name__, {n: m.removeprefix(f"{__name__}.") for n, m in _API.items()}, globals())
+
+
 def __getattr__(name: str) -> Any:
     if name == "__version__":
         globals()[name] = value = _version()
         return value
-    if name in _API:
-        value = getattr(import_module(_API[name]), name)
-        globals()[name] = value
-        return value
-    if name in _SUBPACKAGES:
-        return import_module(f"{__name__}.{name}")
-    raise AttributeError(f"module 'dea_cli' has no attribute {name!r}")
+    return _exported(name)
 
 
 def __dir__() -> list[str]:

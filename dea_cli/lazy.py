@@ -38,7 +38,8 @@ def lazy_exports(
 ) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
     """A package's ``__getattr__`` and ``__dir__`` (PEP 562) for ``exports`` (public name -> the submodule of
     ``package`` that defines it, relative): a name is imported from its submodule when first read, then kept in
-    ``namespace`` (the package's globals); a submodule's name imports the submodule."""
+    ``namespace`` (the package's globals); a submodule's name imports the submodule. ``dir()`` lists the public
+    names (``__all__``, else the exports) and the submodules imported so far, not the package's own machinery."""
 
     def __getattr__(name: str) -> Any:
         if name not in exports:
@@ -50,6 +51,7 @@ def lazy_exports(
         return value
 
     def __dir__() -> list[str]:
-        return sorted({*(n for n in namespace if not n.startswith("_")), *exports} - {"TYPE_CHECKING", "annotations"})
+        modules = (n for n, v in namespace.items() if isinstance(v, ModuleType) and not n.startswith("_"))
+        return sorted({*namespace.get("__all__", exports), *modules})
 
     return __getattr__, __dir__
