@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import math
 from functools import cache
 from pathlib import Path
 
@@ -212,6 +213,9 @@ double-precision FPU (Cortex-M7, -mfpu=fpv5-d16) or expect single-precision roun
 # range(array.shape[0]), calls of other kernels and of math's exp, sqrt, copysign, isfinite, abs); anything else
 # raises. Every value is a double (a for loop's index an int); an array argument is a pointer (const when only
 # read), its length the trailing ``int n``; a tuple returned comes out through trailing ``double *out<i>``.
+# A name C would read otherwise (a keyword, a <math.h> function, ``n``, a loop index also used as a value) raises;
+# a loop index divided is converted to double first (Python's / is a true division); an && within || is
+# parenthesized (-Wparentheses).
 
 KERNEL_MODULES = ("dea_cli.model.kernels", "dea_cli.control.kernels")
 """The modules whose ``numba.njit`` functions ``kernel_c`` translates."""
@@ -220,6 +224,15 @@ _MATH = {"abs": "fabs", "exp": "exp", "sqrt": "sqrt", "copysign": "copysign", "i
 _BINARY = {ast.Add: ("+", 12), ast.Sub: ("-", 12), ast.Mult: ("*", 13), ast.Div: ("/", 13)}
 _COMPARE = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 _ATOM = 100
+_C_WORDS = frozenset(
+    (
+        *("auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else", "enum", "extern"),
+        *("float", "for", "goto", "if", "inline", "int", "long", "register", "restrict", "return", "short", "signed"),
+        *("sizeof", "static", "struct", "switch", "typedef", "union", "unsigned", "void", "volatile", "while"),
+        *("fabs", "exp", "sqrt", "copysign", "isfinite", "pow"),
+    )
+)
+"""C's keywords and the <math.h> names the translation emits: no parameter or local may take one."""
 
 
 @cache
@@ -256,6 +269,17 @@ class _Kernel:
         self.ints = {n.target.id for n in nodes if isinstance(n, ast.For) and isinstance(n.target, ast.Name)}
         stores = {n.id for n in nodes if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
         self.locals = sorted(stores - set(self.params) - self.ints)
+        targets = {id(n.target) for n in nodes if isinstance(n, ast.For)}
+        assigned = {
+            n.id for n in nodes if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store) and id(n) not in targets
+        }
+        both = sorted(self.ints & (assigned | set(self.params)))
+        if both:
+            raise ValueError(f"kernel {fn.name}: {both[0]} is a loop index (an int in C) and a value; rename one")
+        names = {*self.params, *self.locals, *self.ints}
+        clash = sorted(names & (_C_WORDS | ({"n"} if self.sized else set())))
+        if clash:
+            raise ValueError(f"kernel {fn.name}: {', '.join(clash)} would mean something else in C; rename it")
         self.calls: list[str] = []
         self.body = [line for stmt in fn.body for line in self._stmt(stmt, 1)]
 
@@ -322,7 +346,7 @@ class _Kernel:
         """C for ``e`` and its precedence (an operand is parenthesized where C would otherwise regroup it)."""
         if isinstance(e, ast.Constant) and isinstance(e.value, bool):
             return str(int(e.value)), _ATOM
-        if isinstance(e, ast.Constant) and isinstance(e.value, (int, float)):
+        if isinstance(e, ast.Constant) and isinstance(e.value, (int, float)) and math.isfinite(e.value):
             return _num(e.value), _ATOM
         if isinstance(e, ast.Name):
             return e.id, _ATOM
@@ -336,7 +360,10 @@ class _Kernel:
             return f"pow({self._expr(e.left)[0]}, {self._expr(e.right)[0]})", _ATOM
         if isinstance(e, ast.BinOp) and type(e.op) in _BINARY:
             op, prec = _BINARY[type(e.op)]
-            return f"{self._operand(e.left, prec)} {op} {self._operand(e.right, prec + 1)}", prec
+            left = self._operand(e.left, prec)
+            if isinstance(e.op, ast.Div) and isinstance(e.left, ast.Name) and e.left.id in self.ints:
+                left = f"(double){left}"  # Python's / of two loop indices is a true division, C's is not
+            return f"{left} {op} {self._operand(e.right, prec + 1)}", prec
         if isinstance(e, ast.UnaryOp) and isinstance(e.op, (ast.USub, ast.Not)):
             text = self._operand(e.operand, _ATOM)
             return ("-" if isinstance(e.op, ast.USub) else "!") + (f"({text})" if text[0] in "-!" else text), 14
@@ -348,10 +375,12 @@ class _Kernel:
                 f"{self._operand(a, 11)} {_COMPARE[type(op)]} {self._operand(b, 11)}"
                 for a, op, b in zip(sides, e.ops, sides[1:])
             ]
-            return (parts[0], 9) if len(parts) == 1 else (" && ".join(f"({p})" for p in parts), 5)
-        if isinstance(e, ast.BoolOp):
+            return (parts[0], 9) if len(parts) == 1 else ("(" + " && ".join(f"({p})" for p in parts) + ")", _ATOM)
+        if isinstance(e, ast.BoolOp):  # an && within || parenthesized, as C compilers ask (-Wparentheses)
             op, prec = ("&&", 5) if isinstance(e.op, ast.And) else ("||", 4)
-            return f" {op} ".join(self._operand(v, prec + 1) for v in e.values), prec
+            return f" {op} ".join(
+                self._operand(v, _ATOM if isinstance(v, ast.BoolOp) else prec + 1) for v in e.values
+            ), prec
         if isinstance(e, ast.IfExp):
             test, body, orelse = (self._operand(x, 4) for x in (e.test, e.body, e.orelse))
             return f"{test} ? {body} : {orelse}", 3
