@@ -10,6 +10,7 @@ import typer
 
 from .app import app
 from .common import (
+    AllowPullInOpt,
     AxisOpt,
     BackendOpt,
     CaseOpt,
@@ -65,6 +66,7 @@ def sweep(
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """Frequency sweep, eq. (31), on each axis in turn: the amplitude-frequency response (Fig. 6)."""
     from ..workflows.characterize import run_sweep
@@ -73,7 +75,15 @@ def sweep(
     writer = run_writer(out, "sweep", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"sweep {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
-        run = run_sweep(c, axis, backend=backend, realtime=realtime, command=_command(), subscribers=[writer, bar])
+        run = run_sweep(
+            c,
+            axis,
+            allow_pull_in=allow_pull_in,
+            backend=backend,
+            realtime=realtime,
+            command=_command(),
+            subscribers=[writer, bar],
+        )
     _report(run, writer.path, plot, fmt, dpi)
 
 
@@ -93,6 +103,7 @@ def sinusoid(
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """Sinusoidal voltages, eq. (32), at the config's frequencies: creep and hysteresis (Fig. 7)."""
     from ..workflows.characterize import run_sinusoid
@@ -103,5 +114,13 @@ def sinusoid(
     bar = ProgressBar(f"sinusoid {c.name}")
     with cut_short_kept(writer), contextlib.closing(bar):
         subs = [writer, bar]
-        run = run_sinusoid(c, axes=axis, backend=backend, realtime=realtime, command=_command(), subscribers=subs)
+        run = run_sinusoid(
+            c,
+            axes=axis,
+            allow_pull_in=allow_pull_in,
+            backend=backend,
+            realtime=realtime,
+            command=_command(),
+            subscribers=subs,
+        )
     _report(run, writer.path, plot, fmt, dpi)

@@ -96,6 +96,14 @@ FormatOpt = Annotated[
 DpiOpt = Annotated[
     float, typer.Option("--dpi", callback=number(20, 1200), help="figure resolution (raster formats), 20-1200")
 ]
+AllowPullInOpt = Annotated[
+    bool,
+    typer.Option(
+        "--allow-pull-in",
+        help="run even when the model's pull-in (electromechanical instability) voltage is within "
+        "axes[].pull_in_margin of what the run can command (refused otherwise)",
+    ),
+]
 ModelOpt = Annotated[
     Path | None, typer.Option("--model", help="build the controller on an identified model (identify run .h5 or YAML)")
 ]

@@ -14,6 +14,7 @@ from ..limits import MAX_ENSEMBLE, MAX_TRIALS
 from ..names import FORMATS, INTERVAL_METHODS, STRUCTURES
 from .app import app, registered_names
 from .common import (
+    AllowPullInOpt,
     BackendOpt,
     CaseOpt,
     ConfigArg,
@@ -125,6 +126,7 @@ def identify(
     plot: PlotOpt = True,
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """Identify the model of eq. (4): eq. (32) on the rig (or recorded data), Bayesian optimization of
     eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
@@ -164,6 +166,7 @@ def identify(
             subscribers=[writer, bar],
             trials_progress=bars,
             stage_progress=bars.stage,
+            allow_pull_in=allow_pull_in,
         )
     path = writer.path
     report_identify(report, path, write_config)
@@ -215,10 +218,12 @@ def control(
             "--tune-ensemble", min=1, max=MAX_ENSEMBLE, help="plants tuned on: the model's twin + perturbed ones"
         ),
     ] = 6,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from ..workflows.control import run_control
     from ..workflows.controllers import controller_spec
+    from ..workflows.pull_in import check_pull_in
     from .gains import checked_gains, tuned_gains
     from .identify_report import say_run_file
     from .tables import control_table
@@ -231,6 +236,7 @@ def control(
     writer = run_writer(out, "control", c, plot=plot, fmt=fmt)
     path = writer.path
     if tune:  # every controller asked for that has gains of its own (the EERLSMC by default)
+        check_pull_in(c, mc, allow=allow_pull_in)  # before the tuning, not after it
         for name in dict.fromkeys(n.partition(":")[0] for n in controller or ["eerlsmc"]):
             if controller_spec(name).tunable:
                 mc = tuned_gains(mc, tune_trials, tune_ensemble, path, name, rig=c if backend == "sim" else None)
@@ -241,6 +247,7 @@ def control(
             controllers=controller or None,
             frequencies=freq,
             model=mc,
+            allow_pull_in=allow_pull_in,
             backend=backend,
             realtime=realtime,
             command=_command(),
@@ -282,6 +289,7 @@ def track(
             "--allow-saturation", help="play a trajectory beyond the actuator's range (refused otherwise), saturated"
         ),
     ] = False,
+    allow_pull_in: AllowPullInOpt = False,
     set_: SetOpt = None,
     profile: ProfileOpt = None,
     backend: BackendOpt = "sim",
@@ -317,6 +325,7 @@ def track(
             model=mc,
             ranges_m="model" if model_range else "measured",
             allow_saturation=allow_saturation,
+            allow_pull_in=allow_pull_in,
             backend=backend,
             realtime=realtime,
             command=_command(),

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -13,26 +14,78 @@ from .app import app
 from .common import DpiOpt, FormatOpt, PlotOpt, choice, expand_paths, reports_errors, save_figures
 from .console import console
 
+if TYPE_CHECKING:
+    from ..workflows.pull_in import AxisPullIn
+    from .tables import Grid
+
+ALLOW_OPTION = "--allow-pull-in"
+
 RunsArg = Annotated[list[Path], typer.Argument(help="run files (.h5) or directories of them")]
+ShowArg = Annotated[
+    list[Path],
+    typer.Argument(
+        help="run files (.h5) or directories of them; a model (.model.yaml) or config YAML: its pull-in margins"
+    ),
+]
 
 _WITH_DATA = ("sweep", "sinusoid", "track")  # kinds whose results are computed from the data
+_YAML = (".yaml", ".yml")
 
 
 def _run_files(paths: list[Path]) -> list[Path]:
     return expand_paths(paths, "*.h5", "run files")
 
 
+def _pull_in_table(rows: list[AxisPullIn], source: str) -> Grid:
+    """Per axis: the model's pull-in voltage, where, and its margin over the limit against the one asked for."""
+    from .tables import Grid
+
+    heads = ("axis", "pull-in (kV)", "x there (mm)", "limit (kV)", "margin", "asked", "run")
+    t = Grid(f"{source}: pull-in (electromechanical instability) of the model, static", heads)
+    for r in rows:
+        p = r.pull_in
+        x = f"{1e3 * p.displacement_m:.4g}" if math.isfinite(p.displacement_m) else "-"
+        if math.isinf(p.displacement_m):
+            x = "runs away"
+        known = not math.isnan(p.limit_kv)
+        verdict = "-" if not known else f"refused without {ALLOW_OPTION}" if r.refused else "ok"
+        t.rows.append(
+            (
+                r.axis,
+                f"{p.voltage_kv:.4g}" if p.exists else "none",
+                x,
+                f"{p.limit_kv:g}" if known else "-",
+                ("inf" if math.isinf(p.margin) else f"{100 * p.margin:.1f}%") if known else "-",
+                f"{100 * r.required:.3g}%" if known else "-",
+                verdict,
+            )
+        )
+    t.caption = (
+        "the first fold of the static branch from x = 0 of eq. (4) with the cubic spring and the hysteresis from rest; "
+        "margin (U_pull - U_limit) / U_limit"
+        + ("" if all(not math.isnan(r.pull_in.limit_kv) for r in rows) else "; no voltage limit known: give the config")
+    )
+    return t
+
+
 @app.command(epilog="Example: dea show runs/identify-conical-….h5   |   dea show runs/   (one line per run)")
 @reports_errors
 def show(
-    runs: RunsArg,
+    runs: ShowArg,
     details: Annotated[bool, typer.Option("--details", help="with several runs: every run in full")] = False,
 ) -> None:
     """What run files hold, at a glance: attributes, segments and results (identified parameters with their
-    intervals, tracking errors, sweep resonances), also for a run cut short or still being written."""
+    intervals and the model's pull-in margin, tracking errors, sweep resonances), also for a run cut short or
+    still being written. A model or config YAML: the pull-in margin of each axis's model."""
     from ..io.runfile import read_run
+    from ..workflows.pull_in import file_pull_in, identified_pull_in
     from .tables import print_results, print_run, runs_table
 
+    for p in [p for p in runs if p.suffix.lower() in _YAML]:
+        console.print(_pull_in_table(file_pull_in(p), str(p)))
+    runs = [p for p in runs if p.suffix.lower() not in _YAML]
+    if not runs:
+        return
     files = _run_files(runs)
     if len(files) > 1 and not details:
         good, bad = [], []
@@ -52,6 +105,8 @@ def show(
             run = read_run(p)
         print_run(run)
         print_results(run)
+        if run.attrs.get("kind") == "identify" and run.attrs.get("identified_models_yaml"):
+            console.print(_pull_in_table(identified_pull_in(run), "identified"))
 
 
 @app.command(epilog="Example: dea plot runs/control-conical-….h5 --format svg   |   dea plot runs/ --out figures/")

@@ -31,6 +31,7 @@ __all__ = [
     "SweepSection",
     "Unmodeled",
     "check_range",
+    "prediction_parameters",
 ]
 
 
@@ -182,11 +183,20 @@ class BeyondEq4(Strict):
 
 
 class Axis(Strict):
-    """One actuator axis: its name, the highest voltage its channel may receive, its eq. (4) model, and the terms
-    beyond it that serve prediction (none by default)."""
+    """One actuator axis: its name, the highest voltage its channel may receive (and how far below the model's
+    pull-in voltage that must lie), its eq. (4) model, and the terms beyond it that serve prediction (none by
+    default)."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$", description="axis name, e.g. x")
     voltage_limit_kv: Pos = Field(description="largest voltage this channel may ever receive, kV")
+    pull_in_margin: float = Field(
+        0.1,
+        ge=0,
+        le=100,
+        description="smallest margin of the model's pull-in (electromechanical instability) voltage over the highest "
+        "voltage a run can command here (voltage_limit_kv for a closed loop, a record's peak in open loop), as the "
+        "fraction (U_pull - U) / U; a run with less is refused before arming (--allow-pull-in runs it)",
+    )
     model: ModelSection
     beyond_eq4: BeyondEq4 | None = Field(
         None, description="terms beyond eq. (4) for prediction, the twin plant and tuning (not for the controllers)"
@@ -194,13 +204,18 @@ class Axis(Strict):
 
     def prediction_parameters(self) -> ModelParameters:
         """The eq. (4) model with the terms beyond it (what predictions simulate)."""
-        mp, extra = self.model.parameters(), self.beyond_eq4
-        if extra is None:
-            return mp
-        mode = extra.second_mode.physical(mp.m) if extra.second_mode else ()
-        h = extra.hysteresis
-        hyst = (h.stiffness, h.yield_m) if h else ()
-        return dataclasses.replace(mp, cubic=extra.cubic, second_mode=mode, hysteresis=hyst)
+        return prediction_parameters(self.model, self.beyond_eq4)
+
+
+def prediction_parameters(model: ModelSection, extra: BeyondEq4 | None) -> ModelParameters:
+    """An eq. (4) model section with the terms beyond it (none: ``extra`` None) as one ``ModelParameters``."""
+    mp = model.parameters()
+    if extra is None:
+        return mp
+    mode = extra.second_mode.physical(mp.m) if extra.second_mode else ()
+    h = extra.hysteresis
+    hyst = (h.stiffness, h.yield_m) if h else ()
+    return dataclasses.replace(mp, cubic=extra.cubic, second_mode=mode, hysteresis=hyst)
 
 
 class SweepSection(Strict):

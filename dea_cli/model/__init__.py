@@ -15,6 +15,7 @@ if TYPE_CHECKING:
     from .parameters import SCALAR_NAMES, ModelParameters
     from .response import ModelResponse, simulate
     from .simulate import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
+    from .stability import PullIn, pull_in
 
 _EXPORTS = {
     "ForceDecomposition": "equations",
@@ -31,6 +32,8 @@ _EXPORTS = {
     "simulate_batch": "simulate",
     "simulate_records": "simulate",
     "simulate_states": "simulate",
+    "PullIn": "stability",
+    "pull_in": "stability",
 }
 """Each public name, and the submodule it comes from (imported when the name is first read)."""
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, globals())
@@ -40,9 +43,11 @@ __all__ = [
     "ForceDecomposition",
     "ModelParameters",
     "ModelResponse",
+    "PullIn",
     "batch_coefficients",
     "etd_coefficients",
     "force_decomposition",
+    "pull_in",
     "required_voltage",
     "rhs",
     "simulate",

@@ -157,7 +157,13 @@ def sweep_summary(run: Run) -> list[dict[str, Any]]:
     return rows
 
 
-def run_sweep(case: CaseConfig, axes: Sequence[str] | None = None, **recording: Unpack[Recording]) -> Run:
+def run_sweep(
+    case: CaseConfig,
+    axes: Sequence[str] | None = None,
+    *,
+    allow_pull_in: bool = False,
+    **recording: Unpack[Recording],
+) -> Run:
     """The frequency sweep of eq. (31) on each axis in turn, the others at 0 kV (what `dea sweep` runs).
 
     Parameters
@@ -166,6 +172,9 @@ def run_sweep(case: CaseConfig, axes: Sequence[str] | None = None, **recording: 
         The case: its rig and ``experiments.sweep`` (A1, A2 in kV; f1, f2 in Hz; T in s).
     axes : sequence of str, optional
         Sweep only these axes.
+    allow_pull_in : bool
+        Play it even when its peak voltage comes within ``axes[].pull_in_margin`` of the model's pull-in voltage
+        (refused before arming otherwise).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -186,13 +195,15 @@ def run_sweep(case: CaseConfig, axes: Sequence[str] | None = None, **recording: 
     --------
     [`run_sinusoid`][dea_cli.run_sinusoid]: the eq. (32) records; [`Run`][dea_cli.Run]: what it returns.
     """
-    return record(case, "sweep", sweep_plan(case, axes), **recording)
+    return record(case, "sweep", sweep_plan(case, axes), allow_pull_in=allow_pull_in, **recording)
 
 
 def run_sinusoid(
     case: CaseConfig,
     frequencies: Sequence[float] | None = None,
     axes: Sequence[str] | None = None,
+    *,
+    allow_pull_in: bool = False,
     **recording: Unpack[Recording],
 ) -> Run:
     """The sinusoidal voltages of eq. (32) at each frequency on each axis in turn (what `dea sinusoid` runs).
@@ -205,6 +216,9 @@ def run_sinusoid(
         Frequencies, Hz (default: the config's).
     axes : sequence of str, optional
         Excite only these axes.
+    allow_pull_in : bool
+        Play them even when their peak voltage comes within ``axes[].pull_in_margin`` of the model's pull-in
+        voltage (refused before arming otherwise).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -226,4 +240,5 @@ def run_sinusoid(
     [`run_sweep`][dea_cli.run_sweep]: eq. (31); [`identify_model`][dea_cli.identify_model]: eq. (4) from such
     records; [`read_run`][dea_cli.read_run]: a run written with ``path=`` read back.
     """
-    return record(case, "sinusoid", sinusoid_plan(case, frequencies, axes), **recording)
+    plans = sinusoid_plan(case, frequencies, axes)
+    return record(case, "sinusoid", plans, allow_pull_in=allow_pull_in, **recording)

@@ -29,6 +29,7 @@ from ..rig import SafeRig
 from ..signals import excitation as signals
 from ..signals.metrics import chattering, cross_coupling_errors, prediction_errors
 from .controllers import control_section, default_controllers, make_controller, make_observers
+from .pull_in import check_pull_in
 from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
 from .references import after_first_cycle, record_duration, tracking_reference
 
@@ -153,6 +154,7 @@ def run_control(
     controllers: Sequence[str] | None = None,
     frequencies: Sequence[float] | None = None,
     model: CaseConfig | None = None,
+    allow_pull_in: bool = False,
     **recording: Unpack[Recording],
 ) -> ControlResult:
     """Open loop and each controller at each frequency on each axis: the rows of Tables IV / V (`dea control`).
@@ -167,6 +169,9 @@ def run_control(
         Eq. (34) frequencies, Hz (default: ``control.frequencies_hz``).
     model : CaseConfig, optional
         The config whose models the controllers, observers and references use (an identified one).
+    allow_pull_in : bool
+        Run even when that model's pull-in voltage lies within ``axes[].pull_in_margin`` of the voltage limit
+        (refused before arming otherwise: a closed loop can command the limit).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -194,6 +199,7 @@ def run_control(
     controllers = list(default_controllers(mc) if controllers is None else controllers)
     freqs = list(frequencies or c.frequencies_hz)
     ctls = [[make_controller(mc, i, n) for i in range(len(case.axes))] for n in controllers]  # fail early
+    check_pull_in(case, mc, allow=allow_pull_in)
     rows: list[ControlRow] = []
     ranges: dict[str, tuple[float, float]] = {}
     backend, seed = recording.get("backend", "sim"), recording.get("seed")

@@ -28,6 +28,7 @@ from ..model import SCALAR_NAMES
 from ..results import Run
 from .characterize import sinusoid_plan, sweep_plan
 from .models import axis_entry, identified_case, model_section
+from .pull_in import check_pull_in, plan_peaks
 from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
 
 if TYPE_CHECKING:
@@ -156,6 +157,7 @@ def run_identify(
     study_name: str | None = None,
     trials_progress: Callable[[str], Callable[[int, int, float], None]] | None = None,
     stage_progress: Callable[[str], Callable[[str], None]] | None = None,
+    allow_pull_in: bool = False,
     **recording: Unpack[Recording],
 ) -> IdentifyReport:
     """Identify every axis of ``case`` from eq. (32) records made on the rig or read from files (`dea identify`).
@@ -181,6 +183,9 @@ def run_identify(
     stage_progress : callable, optional
         ``stage_progress(axis)`` returns the callback ``(text)`` told of each step after the search (the
         refinement's stages, the intervals).
+    allow_pull_in : bool
+        Record on the rig even when the records' peak voltage comes within ``axes[].pull_in_margin`` of the
+        config's model's pull-in voltage (refused before arming otherwise; records from files are not checked).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -211,6 +216,8 @@ def run_identify(
     _check_storage(storage)
     files = experiments_from_files(data, case, x_unit, None, u_unit, columns) if data else None
     held = experiments_from_files(validate, case, x_unit, "validation", u_unit, columns) if validate else None
+    if files is None:  # recorded on the rig: the peak it plays against the config's model's pull-in
+        check_pull_in(case, peaks_kv=plan_peaks(identify_plans(case), len(case.axes)), allow=allow_pull_in)
     attrs = {
         **run_attrs(case, "identify", backend if files is None else "data", recording.get("command", ""), seed=seed),
         "data_files": [str(p) for p in [*data, *validate]] or ["(recorded on the rig)"],

@@ -17,7 +17,7 @@ from ..identify.search import Identification
 from ..identify.structure import mode_summary
 from ..model import SCALAR_NAMES, ModelParameters
 
-__all__ = ["axis_entry", "beyond_section", "case_with_models", "identified_case", "model_section"]
+__all__ = ["axis_entry", "beyond_section", "case_with_models", "identified_case", "identified_models", "model_section"]
 
 
 def _rounded(v: float, digits: int) -> float:
@@ -70,29 +70,35 @@ def identified_case(case: CaseConfig, results: Sequence[Identification]) -> Case
     return CaseConfig.model_validate(data)
 
 
-def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
-    """``case`` with its axes' models (and their terms beyond eq. (4)) taken from an identification: an identify
-    run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+def identified_models(source: Path, option: str = "--model") -> dict[str, tuple[dict[str, Any], dict[str, Any] | None]]:
+    """The models an identification gives per axis name, ``(model, beyond_eq4)`` sections: from an identify run
+    file (.h5), its ``.model.yaml``, or a config (``option``: what errors name it by)."""
     from ..io.runfile import read_run
 
     if source.suffix == ".h5":
         run = read_run(source, with_data=False)
         text = run.attrs.get("identified_models_yaml")
         if not text:
-            raise DataError(f"--model {source}: not an identify run (no identified_models_yaml)")
+            raise DataError(f"{option} {source}: not an identify run (no identified_models_yaml)")
     else:
         try:
             text = source.read_text()
         except OSError as e:
-            raise DataError(f"--model {source}: cannot read ({e})") from None
+            raise DataError(f"{option} {source}: cannot read ({e})") from None
     expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
     try:
-        doc = load_yaml(text, f"--model {source}")
-        axes = {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
+        doc = load_yaml(text, f"{option} {source}")
+        return {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
     except ConfigError as e:
         raise DataError(f"{e}; expected {expected}") from None
     except (AttributeError, TypeError, KeyError):
-        raise DataError(f"--model {source}: not {expected}") from None
+        raise DataError(f"{option} {source}: not {expected}") from None
+
+
+def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
+    """``case`` with its axes' models (and their terms beyond eq. (4)) taken from an identification: an identify
+    run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+    axes = identified_models(source)
     missing = [a.name for a in case.axes if a.name not in axes]
     if missing:
         raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")

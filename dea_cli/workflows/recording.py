@@ -28,6 +28,7 @@ from ..rig import Block, Reading, SafeRig
 from ..rig.interrupts import HeldSignals
 from ..rig.pacing import segment_timing
 from ..subscriber import Subscriber
+from .pull_in import check_pull_in, plan_peaks
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -178,15 +179,25 @@ def _record_block(seg: Segment, k: int, cmd: np.ndarray, block: Block, before: R
     seg.extend(t=(k + np.arange(n)) * rig.Ts, u_cmd=cmd[:n], u_sent=rig.limited(cmd[:n]), u=block.u, x=x, **extras)
 
 
-def record(case: CaseConfig, kind: str, plans: Sequence[SegmentPlan], **recording: Unpack[Recording]) -> Run:
+def record(
+    case: CaseConfig,
+    kind: str,
+    plans: Sequence[SegmentPlan],
+    *,
+    allow_pull_in: bool = False,
+    **recording: Unpack[Recording],
+) -> Run:
     """Open the rig, play ``plans`` and return the run (also written to ``recording["path"]``, if given, and to
     every subscriber as it is recorded).
 
-    The run ends complete, or aborted with the reason (a safety stop, Ctrl-C), which is re-raised.
+    Refused before arming when the peak of the commands comes within ``axes[].pull_in_margin`` of the model's
+    pull-in voltage (``dea_cli.workflows.pull_in``), unless ``allow_pull_in``. The run ends complete, or aborted
+    with the reason (a safety stop, Ctrl-C), which is re-raised.
     """
     backend, seed = recording.get("backend", "sim"), recording.get("seed")
     planned = sum(len(p.u_cmd) for p in plans)
     check_samples(planned, f"the {kind} of {case.name} ({len(plans)} records)", MAX_RUN_SAMPLES)
+    check_pull_in(case, peaks_kv=plan_peaks(plans, len(case.axes)), allow=allow_pull_in)
     subs = recording_subscribers(recording)
     with open_rig(case, backend, seed=seed, realtime=bool(recording.get("realtime"))) as rig:
         attrs = run_attrs(case, kind, backend, recording.get("command", ""), rig, seed)

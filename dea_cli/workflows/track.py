@@ -27,6 +27,7 @@ from ..signals.trajectories import LEAD_IN_S, TRAJECTORIES, lead_in, trajectory
 from .control import open_loop_plan, open_loop_range
 from .controllers import control_section as _section
 from .controllers import make_controller, make_observers
+from .pull_in import check_pull_in
 from .recording import Recording, recording_subscribers, rig_attrs, run_attrs, run_segments
 from .references import model_range, record_duration, reference_amplitude
 
@@ -117,6 +118,7 @@ def run_track(
     model: CaseConfig | None = None,
     ranges_m: RangeSource = "measured",
     allow_saturation: bool = False,
+    allow_pull_in: bool = False,
     **recording: Unpack[Recording],
 ) -> TrackResult:
     """Track a named or tabulated trajectory with one controller after a 2 s lead-in (`dea track`).
@@ -141,6 +143,9 @@ def run_track(
     allow_saturation : bool
         Play a trajectory that leaves that range (or the model's static range at the voltage limit) instead of
         refusing it; it then runs saturated there.
+    allow_pull_in : bool
+        Run even when the controllers' model has its pull-in voltage within ``axes[].pull_in_margin`` of the
+        voltage limit (refused before arming otherwise: a closed loop can command the limit).
     **recording : Recording
         How the run is recorded: ``backend``, ``seed``, ``command``, ``path`` (an HDF5 file), ``subscribers``.
 
@@ -163,6 +168,7 @@ def run_track(
     sinusoids of Tables IV and V.
     """
     mc = model or case
+    check_pull_in(case, mc, allow=allow_pull_in)  # before arming: the model's pull-in against the limit
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
     given: list[tuple[float, float]] | None = None  # None: measured in the run
