@@ -19,6 +19,7 @@ from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.config.case import packaged_case_path
 from dea_cli.errors import ConfigError, DeaError
+from dea_cli.io.runfile import read_run
 from dea_cli.model import ModelParameters, PullIn, pull_in, simulate, static_equilibrium
 from dea_cli.workflows.pull_in import check_pull_in, pull_in_margins
 
@@ -127,6 +128,19 @@ def test_the_model_held_just_below_pull_in_settles_and_just_above_runs_away() ->
     assert not np.all(np.abs(past) < 3 * r.displacement_m)
 
 
+def test_an_undamped_step_runs_away_a_few_percent_below_the_static_pull_in() -> None:
+    """Why a margin: a voltage step from rest overshoots. The planar DEA's Table I model, undamped and without its
+    units (their stiffness under a fast step only helps), stays bounded after a step to 0.92 U_pull (past the
+    fold's x, then back) and runs away after one to 0.95 (the energy balance puts it at 0.933): inside the default
+    10%."""
+    mp = replace(load_case(case="planar").axes[0].model.parameters(), k=(), eta=(), eta0=1e-4)
+    r = pull_in(mp, 5.0)
+    with np.errstate(all="ignore"):
+        below, above = (simulate(mp, np.full(2000, f * r.voltage_kv), 1e-4).x for f in (0.92, 0.95))
+    assert r.displacement_m < np.max(below) < 1.5 * r.displacement_m
+    assert not np.all(np.abs(above) < 10 * r.displacement_m)
+
+
 def test_the_packaged_cases_keep_their_margins_and_run() -> None:
     """The Table I models: planar 35.3 kV, DEA-MES 14.3, 2-DOF X 16.0 and Y 11.9 (conical: none), far above the
     5 / 4 kV limits (the numbers in docs/guide/stability.md); none is refused."""
@@ -184,7 +198,9 @@ def test_allow_pull_in_runs_it(tmp_path: Path) -> None:
     args = ["track", "--case", "conical", *set_options(sets), "--traj", "sine", "--model-range", "--no-plot"]
     res = CliRunner().invoke(app, [*args, "--allow-pull-in", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
-    assert len(list(tmp_path.glob("track-conical-*.h5"))) == 1
+    (run,) = tmp_path.glob("track-conical-*.h5")
+    fold = pull_in(load_case(case="conical", overrides=[BELOW]).axes[0].model.parameters())
+    assert 0 < read_run(run).segments[-1]["x"].max() < fold.displacement_m
 
 
 def test_show_prints_the_identified_models_margin(tmp_path: Path) -> None:
@@ -198,15 +214,17 @@ def test_show_prints_the_identified_models_margin(tmp_path: Path) -> None:
     entry = yaml.safe_load(model_yaml.read_text())["axes"][0]["model"]
     mp = ModelParameters(**{k: v for k, v in entry.items() if k not in ("k", "eta")}, k=entry["k"], eta=entry["eta"])
     expected = pull_in(mp, 5.0)
+    volts = f"{expected.voltage_kv:.4g}" if expected.exists else "none"
+    margin = f"{100 * expected.margin:.1f}%" if expected.exists else "inf"
     for path in (run, model_yaml):
         res = runner.invoke(app, ["show", str(path)])
         assert res.exit_code == 0, res.output
         assert "pull-in (electromechanical instability)" in res.output
-        assert f"{expected.voltage_kv:.4g}" in res.output and f"{100 * expected.margin:.1f}%" in res.output
+        assert volts in res.output and margin in res.output
     alone = tmp_path / "alone" / "m.model.yaml"
     alone.parent.mkdir()
     alone.write_text(model_yaml.read_text())
     res = runner.invoke(app, ["show", str(alone)])
-    assert res.exit_code == 0 and f"{expected.voltage_kv:.4g}" in res.output and "no voltage limit" in res.output
+    assert res.exit_code == 0 and volts in res.output and "no voltage limit" in " ".join(res.output.split())
     res = runner.invoke(app, ["show", str(packaged_case_path("planar"))])
     assert res.exit_code == 0 and "35.34" in res.output and "606.9%" in res.output, res.output
