@@ -56,6 +56,7 @@ _API = {
     "run_identify": "dea_cli.workflows.identify",
     "run_control": "dea_cli.workflows.control",
     "run_track": "dea_cli.workflows.track",
+    "analyze_slope": "dea_cli.workflows.slope",
     "DeaError": "dea_cli.errors",
 }
 """The public names, and the module each comes from."""
@@ -85,6 +86,7 @@ __all__ = [
     "RheologicalObserver",
     "Run",
     "__version__",
+    "analyze_slope",
     "closed_loop",
     "identify_model",
     "load_case",
@@ -122,6 +124,7 @@ if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, 
     from .workflows.control import run_control
     from .workflows.controllers import make_controllers, make_observers
     from .workflows.identify import run_identify
+    from .workflows.slope import analyze_slope
     from .workflows.track import run_track
 
 

@@ -38,3 +38,7 @@ FIGURES_QUICK = ("experiments.sinusoid.cycles=2", "experiments.sinusoid.min_dura
 def set_options(overrides: Iterable[str]) -> list[str]:
     """The overrides as the command line's ``--set KEY=VALUE`` options."""
     return [a for s in overrides for a in ("--set", s)]
+
+
+TRIANGLE_QUICK = ("control.track_period_s=2",)
+"""Triangles over two 2 s periods (4 s after the lead-in): the critical slope's closed-loop runs, quickly."""

@@ -84,7 +84,7 @@ class DeaCommand(_TidyHelp, TyperCommand):
 
 
 LAB_ORDER = (
-    *("sweep", "sinusoid", "identify", "control", "track", "reproduce"),
+    *("sweep", "sinusoid", "identify", "control", "track", "analyze-slope", "reproduce"),
     *("show", "plot", "export", "forces", "export-controller", "rig-serve", "schema", "backends", "version"),
 )
 """The commands as `dea --help` lists them: in a lab's order, then the run files, the real rig, the facts."""

@@ -30,6 +30,8 @@ __all__ = [
     "print_run",
     "runs_table",
     "sinusoid_table",
+    "slope_table",
+    "slopes_tried_table",
     "sweep_table",
     "track_table",
 ]
@@ -279,6 +281,66 @@ def track_table(run: Run) -> Grid:
     return t
 
 
+def slope_table(run: Run) -> Grid:
+    """A critical-slope run per axis: the critical slope beside the paper's restricted one (a reference value),
+    e_rms there, the gentlest slope beyond the bound, and what limits the loop: U^2 clamped and at the amplifier's
+    slew limit (at the critical slope / beyond it), the slew the ramps demand, T_R of eq. (27) against the
+    half-period; narrow, the limits in a table of their own."""
+    from ..io.paper import paper_values
+
+    paper = paper_values()["text_figures"]["triangle_max_slope_mm_per_s"]
+    bound = float(run.attrs.get("bound_pct", math.nan))
+    case = run.attrs.get("case", "")
+    title = f"{case}: the critical triangle slope, e_rms (eq. (35)) within {bound:g}%"
+    keys = ("axis", "critical (mm/s)", "paper (mm/s)", "e_rms (%)", "beyond (mm/s)")
+    limits = ("U^2 clamped", "at slew limit", "ramp slew (kV/s)", "T_R / reached / half-period (ms)", "limited by")
+    cells: list[tuple[tuple[str, ...], tuple[str, ...]]] = []
+    amp = set()
+    for r in yaml.safe_load(str(run.attrs.get("slope_yaml", "[]"))) or []:
+        crit, over = float(r["critical_m_per_s"]), float(r["beyond_m_per_s"])
+        shown = _f(crit, 1e3, 3) if math.isfinite(crit) else f"< {float(r['slope']) * 1e3:.3g}"
+        if math.isfinite(crit) and not math.isfinite(over):
+            shown = f">= {shown}"
+        ref = f"{paper[r['key']]:g}" if r["key"] in paper else "-"
+        k = (str(r["axis"]), shown, ref, _f(r["e_rms_pct"], 1, 2), _f(over, 1e3, 3))
+
+        def pair(name: str, r: dict[str, Any] = r) -> str:
+            at, past = 100 * float(r[name]), 100 * float(r[f"beyond_{name}"])
+            return f"{at:.1f}%" + (f" / {past:.1f}%" if math.isfinite(past) else "")
+
+        t_r = " / ".join(f"{1e3 * r[k]:.3g}" for k in ("reaching_time_s", "reached_s", "half_period_s"))
+        ramp = f"{r['slew_demanded_kv_per_s']:.3g}"
+        cells.append((k, (pair("clamped_fraction"), pair("slew_fraction"), ramp, t_r, str(r["limited_by"]))))
+        amp.add(float(r["slew_limit_kv_per_s"]))
+    caption = (
+        "paper: the slopes its triangles were restricted to (Fig. 12A; reference values). After the lead-in, at the "
+        "critical slope / at the gentlest beyond the bound; ramp slew: the model inverse's along the ramps, of the "
+        f"amplifier's {', '.join(f'{a:g}' for a in sorted(amp))} kV/s; T_R: eq. (27) after a corner, reached: delta "
+        "back in the boundary layer after one, as run; limited by: the largest share of the time where the bound "
+        "breaks."
+    )
+    wide = Grid(title, (*keys, *limits), [(*k, *v) for k, v in cells], caption)
+    narrow_keys = Grid(title, keys, [k for k, _v in cells])
+    narrow_limits = Grid(f"{case}: what limits the critical slope", ("axis", *limits), [(k[0], *v) for k, v in cells])
+    narrow_limits.caption = caption
+    wide.narrow = Group(narrow_keys, narrow_limits)
+    return wide
+
+
+def slopes_tried_table(run: Run) -> Grid:
+    """Every slope a critical-slope run tried per axis, by slope: e_rms and whether it is within the bound."""
+    bound = float(run.attrs.get("bound_pct", math.nan))
+    t = Grid(f"{run.attrs.get('case', '')}: e_rms at each slope tried", ("axis", "slope (mm/s)", "e_rms (%)", "within"))
+    for axis in run.channels:
+        g = run.groups.get(f"slope/{axis}")
+        if g is None:
+            continue
+        pairs = sorted(zip(g.data["slope_m_per_s"].tolist(), g.data["e_rms_pct"].tolist()))
+        for s, e in pairs:
+            t.rows.append((axis, f"{s * 1e3:.4g}", _f(e, 1, 2), "yes" if e <= bound else "no"))
+    return t
+
+
 def _identified_table(run: Run, axis: str) -> Grid:
     """The parameters identified for one axis, with their 95% intervals where the records determine them."""
     g = run.groups.get(f"identify/{axis}")
@@ -337,7 +399,7 @@ def _record_errors_table(run: Run) -> Grid:
 
 def print_results(run: Run) -> None:
     """What a run found, by its kind: sweep resonances, sinusoid creep and hysteresis, identified parameters
-    with their intervals and errors, Tables IV / V rows, tracking errors."""
+    with their intervals and errors, Tables IV / V rows, tracking errors, critical slopes."""
     kind = run.attrs.get("kind")
     if kind in ("sweep", "sinusoid") and any(s.n for s in run.segments):
         from ..workflows.characterize import sinusoid_summary, sweep_summary
@@ -355,6 +417,8 @@ def print_results(run: Run) -> None:
         console.print(control_table(rows, str(run.attrs.get("case", ""))))
     elif kind == "track" and run.attrs.get("errors_yaml"):
         console.print(track_table(run))
+    elif kind == "slope" and run.attrs.get("slope_yaml"):
+        console.print(slope_table(run), slopes_tried_table(run), sep="\n")
 
 
 def _headline(run: Run) -> str:
@@ -369,6 +433,9 @@ def _headline(run: Run) -> str:
         return f"closed-loop e_rms {min(e):.2f}-{max(e):.2f}%" if e else "-"
     if kind == "track" and run.attrs.get("errors_yaml"):
         return ", ".join(f"{r['axis']} e_rms {r['e_rms']:.2f}%" for r in yaml.safe_load(str(run.attrs["errors_yaml"])))
+    if kind == "slope" and run.attrs.get("slope_yaml"):
+        rows = yaml.safe_load(str(run.attrs["slope_yaml"]))
+        return ", ".join(f"{r['axis']} critical {1e3 * float(r['critical_m_per_s']):.3g} mm/s" for r in rows)
     return "-"
 
 

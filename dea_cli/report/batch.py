@@ -40,6 +40,7 @@ class QuickSettings(Strict):
     control_cycles: float = Field(2.0, gt=0)
     control_min_duration_s: float = Field(3.0, gt=0)
     track_period_s: float = Field(5.0, gt=0)
+    slope_steps: int = Field(6, ge=0, le=40, description="bisection steps of the critical triangle slope")
 
 
 class ControlStep(Strict):
@@ -77,6 +78,11 @@ class BatchFile(Strict):
     identify_trials: int | None = Field(None, ge=1, description="optuna trials per axis (default: the config's)")
     control: ControlStep | None = Field(None, description="eq. (34) tracking (Tables III-V)")
     track: dict[str, list[str]] = Field(default_factory=dict, description="per case: trajectories (Figs. 12, 13)")
+    slope: bool = Field(
+        False,
+        description="the critical triangle slope per axis, beside the slopes the paper restricted its triangles to "
+        "(beyond the paper: `dea analyze-slope`)",
+    )
     quick: QuickSettings = QuickSettings()
 
     @model_validator(mode="after")
@@ -136,6 +142,7 @@ class Plan(Strict):
     identify_trials: int | None = None
     control: ControlStep | None = None
     track: list[str] = Field(default_factory=list)
+    slope: bool = False
     tables: list[str] = Field(default_factory=list)
     figures: list[int] = Field(default_factory=list)
     quick: QuickSettings = QuickSettings()
@@ -156,6 +163,7 @@ def merge_plan(batches: Sequence[BatchFile]) -> list[Plan]:
         for c in b.cases:
             p = plans.setdefault(c, Plan(case=c, quick=b.quick))
             p.sweep = p.sweep or b.sweep
+            p.slope = p.slope or b.slope
             if b.identify_trials is not None:
                 p.identify_trials = max(p.identify_trials or 0, b.identify_trials)
             if b.control is not None:  # the tuning size comes from the batches that tune

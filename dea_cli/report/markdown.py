@@ -13,12 +13,14 @@ import platform
 from importlib.metadata import version
 from pathlib import Path
 
+from ..control.slope import SHARE_FLOOR
 from ..io.paper import paper_table_ii, paper_tracking, paper_values
 from ..workflows.control import result_controller
 from .calibration import calibration_cells, calibration_checks
 from .reproduce import Check, Reproduction
 from .tables import (
     calibration,
+    critical_slopes,
     fmt,
     md_table,
     resonances,
@@ -235,6 +237,32 @@ def _trajectories(rep: Reproduction) -> list[str]:
     ]
 
 
+def _critical_slopes(rep: Reproduction) -> list[str]:
+    """The critical triangle slope per case (beyond the paper), beside the slopes the paper restricted them to."""
+    outs = [o for o in rep.outcomes if o.slope is not None]
+    if not outs:
+        return []
+    bound = outs[0].slope.bound_pct if outs[0].slope is not None else math.nan
+    lines = [
+        "## The critical triangle slope (beyond the paper)",
+        "",
+        "The paper restricts its triangles (Fig. 12A) to the slopes in its column (reference values: the slopes "
+        "it ran, not a critical slope) and leaves the critical slope to future work. Here, per axis, the steepest "
+        f"slope whose e_rms (eq. (35), after the lead-in) stays within {bound:g}%, the paper's bound on its "
+        "triangles: bisected on a log scale over closed-loop runs of the paper's law on this rig (the compiled "
+        "loop, seeded), on the identified model with the gains this run selected, within the 0.1 Hz open-loop "
+        "range. Beyond: the gentlest slope tried beyond the bound. After the lead-in, at the critical slope / "
+        "beyond it: the share of samples with U^2 clamped and at the amplifier's slew limit; at the critical "
+        "slope: the slew the ramps demand (model inverse) against the amplifier's, T_R of eq. (27) after a corner "
+        "(delta jumps by 2 xi times the slope there) and the time delta took back into the boundary layer as the "
+        "loop ran (eq. (27) leaves out K1 and bounds it from above), against the half-period. `limited by` names "
+        "the largest share of the time of the three (the reaching as run per half-period the third) where the "
+        f"bound breaks, when it reaches {100 * SHARE_FLOOR:g}%.",
+        "",
+    ]
+    return [*lines, *critical_slopes(outs), ""]
+
+
 def _figures_and_runs(rep: Reproduction) -> list[str]:
     figs: dict[int, list[Path]] = {}
     for o in rep.outcomes:
@@ -270,6 +298,7 @@ def write_report(rep: Reproduction) -> tuple[Path, list[Check]]:
         *[line for o in rep.outcomes for line in resonances(o)],
         "",
         *_trajectories(rep),
+        *_critical_slopes(rep),
         *_figures_and_runs(rep),
     ]
     path = rep.out / "report.md"

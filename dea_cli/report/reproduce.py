@@ -2,7 +2,8 @@
 
 Per case: the eq. (31) sweep (Fig. 6) -> eq. (32) records and identification (Tables I, II, Figs. 7-9) ->
 EERLSMC gains tuned on the *identified* model (Table III) -> eq. (34) tracking, open loop against EERLSMC
-with Table III and with the tuned gains (Tables IV, V, Figs. 10, 11) -> trajectories (Figs. 12, 13). Every
+with Table III and with the tuned gains (Tables IV, V, Figs. 10, 11) -> the critical triangle slope (beyond the
+paper, `dea analyze-slope`) -> trajectories (Figs. 12, 13). Every
 step writes its HDF5 run under ``<out>/runs`` and its figures under ``<out>/figures``; the report is
 written by ``dea_cli.report``.
 """
@@ -23,6 +24,7 @@ from ..workflows.control import ControlRow, run_control
 from ..workflows.controllers import default_controllers, make_controller
 from ..workflows.identify import IdentifyReport, run_identify
 from ..workflows.recording import record
+from ..workflows.slope import STEPS, SlopeResult, analyze_slope
 from ..workflows.track import RangeSource, TrackResult, run_track
 from ..workflows.tune import TuneResult, tune_case
 from .batch import BatchFile, Plan, merge_plan
@@ -55,6 +57,7 @@ class CaseOutcome:
     not_run: dict[str, str] = field(default_factory=dict)  # a variant beyond the paper that was refused -> why
     reference_ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)  # axis -> 0.1 Hz open loop
     tracks: list[TrackResult] = field(default_factory=list)
+    slope: SlopeResult | None = None  # the critical triangle slope per axis (batches with ``slope: true``)
     figures: dict[int, list[Path]] = field(default_factory=dict)
     runs: list[Path] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
@@ -191,6 +194,26 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
     return mc
 
 
+def _slope_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -> None:
+    """The critical triangle slope per axis on the rig, the controllers on the model the tracking uses, within the
+    0.1 Hz open-loop ranges the control step measured (measured here when it did not run)."""
+    from .figures import save_figures, slope_figures
+
+    c, name = o.config, o.config.name
+    steps = o.plan.quick.slope_steps if rep.quick else STEPS
+    say(f"{name}: the critical triangle slope ({steps} bisection steps)")
+    path = rep.out / "runs" / f"slope-{name}.h5"
+    o.runs.append(path)
+    ranges: RangeSource = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else "measured"
+
+    def run() -> SlopeResult:  # timed with its figures: what the step adds to a reproduction
+        r = analyze_slope(c, model=mc, ranges_m=ranges, steps=steps, command="dea reproduce", path=path)
+        o.add_figures(12, save_figures(slope_figures(r.run), rep.out / "figures" / f"fig12-slope-{name}"))
+        return r
+
+    o.slope = _timed(o, "slope", run)
+
+
 def _track_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, traj: str, say: Say) -> None:
     from .figures import save_figures, track_figures
 
@@ -217,6 +240,8 @@ def _run_case(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     mc = o.identified = table_iii_only(report.identified)  # gains come from Table III and this run's tuning only
     if o.plan.control is not None:
         mc = _control_step(o, rep, mc, say)
+    if o.plan.slope:
+        _slope_step(o, rep, mc, say)
     for traj in o.plan.track:
         _track_step(o, rep, mc, traj, say)
 

@@ -17,6 +17,7 @@ from .reproduce import CaseOutcome
 
 __all__ = [
     "calibration",
+    "critical_slopes",
     "fmt",
     "md_table",
     "resonances",
@@ -297,3 +298,45 @@ def resonances(o: CaseOutcome) -> list[str]:
             )
         out.append(line)
     return out
+
+
+def critical_slopes(outcomes: list[CaseOutcome]) -> list[str]:
+    """One row per case and axis: the critical triangle slope beside the slope the paper restricted its triangles to
+    (a reference value, not a critical slope), e_rms there, the gentlest slope beyond the bound, what limits the
+    loop (at the critical slope / beyond it); then e_rms at every slope tried."""
+    paper = paper_values()["text_figures"]["triangle_max_slope_mm_per_s"]
+    rows, tried = [], []
+    for o, a in ((c, a) for c in outcomes if c.slope is not None for a in c.slope.axes):
+        lim, b = a.limits, a.bisection
+        ref = float(paper.get(a.key, math.nan))
+        crit = b.critical * 1e3
+        shown = fmt_g(crit) if math.isfinite(crit) else f"below {fmt_g(lim.slope * 1e3)}"
+        if math.isfinite(crit) and not math.isfinite(b.beyond):
+            shown = f"at least {shown}"
+
+        def pair(name: str, a: Any = a) -> str:
+            at, past = (100 * getattr(x, name) if x is not None else math.nan for x in (a.limits, a.beyond))
+            return f"{at:.1f}%" + (f" / {past:.1f}%" if math.isfinite(past) else "")
+
+        rows.append(
+            [
+                o.config.name,
+                a.key,
+                fmt_g(ref),
+                shown,
+                f"{crit / ref:.2g}x" if math.isfinite(crit) and ref > 0 else "-",
+                fmt(a.e_rms_pct),
+                fmt_g(b.beyond * 1e3),
+                pair("clamped_fraction"),
+                pair("slew_fraction"),
+                f"{fmt_g(lim.slew_demanded_kv_per_s)} / {fmt_g(lim.slew_limit_kv_per_s)}",
+                " / ".join(fmt_g(1e3 * v) for v in (lim.reaching_time_s, lim.reached_s, lim.half_period_s)),
+                a.limited_by,
+            ]
+        )
+        pairs = ", ".join(f"{fmt_g(s * 1e3)}: {fmt(e)}" for s, e in sorted(b.tried))
+        tried.append(f"- {o.config.name} {a.key}, e_rms (%) at each slope tried (mm/s): {pairs}")
+    head = ["case", "axis", "paper's slope (mm/s)", "critical slope (mm/s)", "critical / paper", "e_rms (%)"]
+    head += ["beyond (mm/s)", "U^2 clamped", "at slew limit", "ramp slew / amp (kV/s)"]
+    head += ["T_R / reached / half-period (ms)"]
+    return [*md_table([*head, "limited by"], rows), "", *tried]

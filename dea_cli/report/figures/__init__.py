@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 from ...results import Run
 from .characterize import response_figure, sinusoid_figure, sweep_figure
 from .identify import fit_figure, forces_figure, identify_figures
+from .slope import slope_figure, slope_figures
 from .style import save_figure
 from .tracking import TrackingRow, control_figures, drawing_figure, track_figures, tracking_figure
 
@@ -26,6 +27,8 @@ __all__ = [
     "save_figure",
     "save_figures",
     "sinusoid_figure",
+    "slope_figure",
+    "slope_figures",
     "sweep_figure",
     "track_figures",
     "tracking_figure",
@@ -34,7 +37,8 @@ __all__ = [
 
 def run_figures(run: Run) -> list[Figure]:
     """The figures of a run, by its kind: sweep (Fig. 6), sinusoid (Fig. 7), identify (Figs. 7-9 and the
-    held-out records), control (Figs. 10, 11), track (Figs. 10-13)."""
+    held-out records), control (Figs. 10, 11), track (Figs. 10-13), slope (e_rms against the triangle's slope, the
+    tracking at the critical slope)."""
     kind = run.attrs.get("kind")
     if kind == "sweep":
         return [sweep_figure(run)]
@@ -46,6 +50,8 @@ def run_figures(run: Run) -> list[Figure]:
         return control_figures(run)
     if kind in ("track", "tracking"):
         return track_figures(run)
+    if kind == "slope":
+        return slope_figures(run)
     return []
 
 
