@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_input_solution
 
 from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
@@ -24,7 +24,7 @@ CUBIC_BOUNDS = "identify.bounds.cubic=[0, 1e8]"
 
 @pytest.mark.slow
 def test_cubic_stiffening_integrates_as_a_spring_force_cubic_x3() -> None:
-    """ETDRK4 with the cubic term against Radau on the force written out: the conical DEA with 3e7 N/m^3 (about
+    """ETDRK4 with the cubic term against LSODA on the force written out: the conical DEA with 3e7 N/m^3 (about
     11% of p x at its 1.1 mm stroke) under a 2 Hz eq. (32) voltage, 3 s; the model's rhs is that force."""
     mp = replace(load_case(case="conical").axes[0].model.parameters(), cubic=3e7)
     t = np.arange(3000) * TS
@@ -36,11 +36,7 @@ def test_cubic_stiffening_integrates_as_a_spring_force_cubic_x3() -> None:
         f = uk * uk * (mp.a * x * x + mp.b * x + mp.c) - mp.eta0 * v - mp.p * x - mp.q * x * x - 3e7 * x**3 - k @ z
         return [v, f / mp.m, *(v - k / eta * z)]
 
-    y, ref = np.zeros(mp.n_states), [np.zeros(mp.n_states)]
-    for uk in u:
-        y = solve_ivp(written_out, (0, TS), y, method="Radau", rtol=1e-10, atol=1e-14, args=(uk,)).y[:, -1]
-        ref.append(y)
-    got, ref_a = simulate_states(mp, u, TS), np.array(ref)
+    got, ref_a = simulate_states(mp, u, TS), held_input_solution(written_out, np.zeros(mp.n_states), u, TS)
     x = ref_a[:, 0]
     assert 3e7 * np.max(x) ** 3 > 0.1 * mp.p * np.max(x)
     assert np.max(np.abs(got[:, 0] - x)) < 1e-8 * np.ptp(x)

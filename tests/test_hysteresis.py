@@ -7,8 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
+from zoh import held_input_solution
 
 from dea_cli.cli import app
 from dea_cli.config import load_case
@@ -27,7 +27,7 @@ HYST_BOUNDS = "identify.bounds.hysteresis={stiffness: [1, 1e4], yield_m: [1e-5, 
 @pytest.mark.slow
 @pytest.mark.parametrize(("f_hz", "tol"), [(2.0, 1e-4), (10.0, 5e-4)])
 def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> None:
-    """The conical model with the paper profile's Bouc-Wen spring under an eq. (32) voltage, against Radau on the
+    """The conical model with the paper profile's Bouc-Wen spring under an eq. (32) voltage, against LSODA on the
     force and the hysteretic state written out (``h' = v - (|v| h + v |h|) / (2 yield)``, force ``k h``): within
     ``tol`` of the stroke (the term's force is held over each step at h of its middle), where the term itself moves
     x by 5-15% of the stroke; in a batch beside such a set, a set without it is eq. (4) (to rounding)."""
@@ -42,11 +42,7 @@ def test_hysteresis_integrates_as_a_bouc_wen_spring(f_hz: float, tol: float) -> 
         f = uk * uk * (mp.a * x * x + mp.b * x + mp.c) - mp.eta0 * v - mp.p * x - mp.q * x * x - k @ z - hk * h
         return [v, f / mp.m, *(v - k / eta * z), v - (abs(v) * h + v * abs(h)) / (2 * y_m)]
 
-    y, ref = np.zeros(mp.n_states + 1), [np.zeros(mp.n_states + 1)]
-    for uk in u:
-        y = solve_ivp(written_out, (0, TS), y, method="Radau", rtol=1e-10, atol=1e-14, args=(uk,)).y[:, -1]
-        ref.append(y)
-    ref_a = np.array(ref)
+    ref_a = held_input_solution(written_out, np.zeros(mp.n_states + 1), u, TS)
     x = ref_a[:, 0]
     assert np.max(np.abs(ref_a[:, -1])) == pytest.approx(y_m, rel=0.01)  # it saturates at the yield
     got = simulate_states(mp, u, TS)[:, 0]
@@ -100,7 +96,7 @@ HYST_TERM = "axes.0.beyond_eq4={hysteresis: {stiffness: 181.9, yield_m: 3.194e-4
 @pytest.mark.slow
 def test_the_bouc_wen_state_advanced_per_sample_matches_radau_along_a_path() -> None:
     """The feedforward's Bouc-Wen state, advanced sample by sample on the path's increments (solved exactly per
-    increment), against Radau on ``h' = v - (|v| h + v |h|) / (2 yield)`` along the same piecewise-linear path:
+    increment), against LSODA on ``h' = v - (|v| h + v |h|) / (2 yield)`` along the same piecewise-linear path:
     two sines, so h reverses, saturates and crosses zero."""
     from dea_cli.model.kernels import bouc_wen_advance
 
@@ -112,10 +108,8 @@ def test_the_bouc_wen_state_advanced_per_sample_matches_radau_along_a_path() -> 
     def rate(_t: float, h: np.ndarray, vk: float) -> list[float]:
         return [vk - (abs(vk) * h[0] + vk * abs(h[0])) / (2 * y_m)]
 
-    ref, h, got = [0.0], np.zeros(1), [0.0]
+    ref, got = list(held_input_solution(rate, np.zeros(1), v, dt)[:, 0]), [0.0]
     for k in range(len(v)):
-        h = solve_ivp(rate, (0, dt), h, method="Radau", rtol=1e-10, atol=1e-14, args=(v[k],)).y[:, -1]
-        ref.append(float(h[0]))
         got.append(bouc_wen_advance(got[-1], x[k + 1] - x[k], y_m))
     assert np.max(np.abs(ref)) > 0.9 * y_m and np.min(ref) < -0.5 * y_m  # it saturates and reverses
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-7 * y_m)

@@ -1,11 +1,11 @@
 """The simulated plant's effects beyond eq. (4) (the `lab` and `paper` profiles) against an independent
-solve_ivp integration of the same equations written out here, and their defining properties."""
+LSODA integration of the same equations written out here, and their defining properties."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_input_solution
 
 from dea_cli import signals
 from dea_cli.config import load_case
@@ -76,11 +76,8 @@ def test_every_effect_matches_an_independent_integration() -> None:
     plant = _plant(mps, kappa)
     got = simulate_plant(plant, u, TS)
     y = np.zeros(plant.n_axes * plant.n_states)
-    ref = [y.reshape(plant.n_axes, -1).copy()]
-    for uk in u:
-        sol = solve_ivp(_plant_rhs, (0, TS), y, method="Radau", rtol=1e-9, atol=1e-14, args=(mps, uk, kappa))
-        y = sol.y[:, -1]
-        ref.append(y.reshape(plant.n_axes, -1).copy())
+    ref = held_input_solution(lambda t, y, uk: _plant_rhs(t, y, mps, uk, kappa), y, u, TS)
+    ref = list(ref.reshape(len(ref), plant.n_axes, -1))
     ref_x = np.array(ref)[:, :, 0]
     stroke = np.ptp(ref_x, axis=0)
     assert np.all(np.max(np.abs(got[:, :, 0] - ref_x), axis=0) < 1e-3 * stroke)

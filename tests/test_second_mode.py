@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_input_solution
 
 from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
@@ -20,7 +20,7 @@ MODE_BOUNDS = "identify.bounds.second_mode={frequency_hz: [1, 50], damping_ratio
 
 @pytest.mark.slow
 def test_the_second_mode_integrates_as_a_mass_on_a_spring_and_damper() -> None:
-    """ETDRK4 with the mode's two states against Radau on the equations written out: a 2.84 Hz mode (the conical
+    """ETDRK4 with the mode's two states against LSODA on the equations written out: a 2.84 Hz mode (the conical
     DEA's) under a 2 Hz eq. (32) voltage, 3 s."""
     mp0 = load_case(case="conical").axes[0].model.parameters()
     m2, w = 0.1 * mp0.m, 2 * np.pi * 2.84
@@ -37,12 +37,7 @@ def test_the_second_mode_integrates_as_a_mass_on_a_spring_and_damper() -> None:
         f = uk * uk * (mp.a * x * x + mp.b * x + mp.c) - mp.eta0 * v - mp.p * x - mp.q * x * x - k @ z - fs
         return [v, f / mp.m, *(v - k / eta * z), w2, fs / m2]
 
-    y, ref = np.zeros(mp.n_states), []
-    ref.append(y)
-    for uk in u:
-        y = solve_ivp(rhs, (0, TS), y, method="Radau", rtol=1e-10, atol=1e-14, args=(uk,)).y[:, -1]
-        ref.append(y)
-    got, ref_a = simulate_states(mp, u, TS), np.array(ref)
+    got, ref_a = simulate_states(mp, u, TS), held_input_solution(rhs, np.zeros(mp.n_states), u, TS)
     assert np.max(np.abs(got[:, 0] - ref_a[:, 0])) < 1e-9 * np.ptp(ref_a[:, 0])
     assert np.max(np.abs(got[:, -2] - ref_a[:, -2])) < 1e-9 * np.ptp(ref_a[:, -2])
 

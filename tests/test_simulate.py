@@ -1,11 +1,11 @@
-"""Both integrators (the model's ETDRK4, the plant's RK4) against an independent solve_ivp integration;
+"""Both integrators (the model's ETDRK4, the plant's RK4) against an independent integration (LSODA);
 equilibria, creep, hysteresis, coupling."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from zoh import held_input_solution
 
 from dea_cli import signals
 from dea_cli.backends.sim import plant_arrays
@@ -33,14 +33,9 @@ def _eq4(t: float, y: np.ndarray, mp: ModelParameters, u: float) -> np.ndarray:
 
 
 def _radau_zoh(mp: ModelParameters, u: np.ndarray) -> np.ndarray:
-    """Reference: Radau (rtol 1e-9) restarted on every sample interval with the voltage held."""
-    y = np.zeros(2 + mp.rheological_units)
-    xs = [0.0]
-    for uk in u:
-        sol = solve_ivp(_eq4, (0.0, TS), y, method="Radau", rtol=1e-9, atol=1e-13, args=(mp, float(uk)))
-        y = sol.y[:, -1]
-        xs.append(y[0])
-    return np.array(xs)
+    """Reference: LSODA restarted on every sample interval with the voltage held (tests/zoh.py)."""
+    y0 = np.zeros(2 + mp.rheological_units)
+    return held_input_solution(lambda t, y, uk: _eq4(t, y, mp, float(uk)), y0, u, TS)[:, 0]
 
 
 @pytest.mark.parametrize(("case", "i"), AXES)
@@ -48,7 +43,7 @@ def _radau_zoh(mp: ModelParameters, u: np.ndarray) -> np.ndarray:
     ("f", "duration"),
     [pytest.param(0.1, 2.0, marks=pytest.mark.slow), pytest.param(1.0, 1.0, marks=pytest.mark.slow), (10.0, 0.3)],
 )
-def test_matches_radau_within_1e4_of_stroke(case: str, i: int, f: float, duration: float) -> None:
+def test_matches_an_independent_solver_within_1e4_of_stroke(case: str, i: int, f: float, duration: float) -> None:
     mp = _model(case, i)
     si = load_case(case=case).experiments.sinusoid
     u = signals.sinusoid_voltage(signals.sample_times(duration, TS), si.B1, si.B2, f)
