@@ -80,7 +80,7 @@ def test_the_limits_on_arrays_and_the_largest_share_names_the_limit() -> None:
 
     assert limits(clamped=0.3, slew=0.1, t_r=0.2).limited_by == "voltage saturation"
     assert limits(slew=0.2, t_r=0.1).limited_by == "amplifier slew"
-    assert limits(demanded=600.0).limited_by == "amplifier slew"  # the ramps alone ask for more than it gives
+    assert limits(demanded=600.0).limited_by == NO_LIMIT  # judged on what the loop ran, not on the demand
     assert limits(clamped=0.01, t_r=0.2).limited_by == "reaching time"
     below = SHARE_FLOOR * 0.9
     assert limits(clamped=below, slew=below, t_r=below).limited_by == NO_LIMIT
@@ -218,3 +218,32 @@ def test_the_reproduction_reports_the_critical_slope_beside_the_papers() -> None
     assert float(cells[3]) == pytest.approx(1e3 * o.slope.axes[0].critical_m_per_s, rel=1e-3)
     assert cells[-1] == o.slope.axes[0].limited_by
     assert "reference values" in text and "conical conical, e_rms (%) at each slope tried (mm/s): 0.1: " in text
+
+
+def test_the_tables_fit_80_columns_and_the_figures_are_readable() -> None:
+    """Every cell of the tables on one line within 80 columns; the figures within 1800 px, an aspect of at most 3,
+    no text under 8 pt, the figure number said once."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.text import Text
+    from rich.console import Console
+
+    from dea_cli.cli.tables import slope_table, slopes_tried_table
+
+    r = dea.analyze_slope(_case("2dof"), ranges_m="model", steps=2)
+    for grid in (slope_table(r.run), slopes_tried_table(r.run)):
+        console = Console(width=80, record=True)
+        console.print(grid)
+        lines = console.export_text().splitlines()
+        assert max(len(line) for line in lines) <= 80
+        for row in grid.rows:
+            assert all(any(cell in line for line in lines) for cell in row), row
+    figures = r.plot()
+    assert [f.get_label() for f in figures] == ["slope", "critical"]
+    for fig in figures:
+        w, h = fig.get_size_inches() * 110
+        assert w <= 1800 and h <= 1800 and max(w, h) / min(w, h) <= 3.0
+        small = [t.get_text() for t in fig.findobj(Text) if t.get_visible() and t.get_text() and t.get_fontsize() < 8]
+        assert not small, small
+        assert fig._suptitle is not None and fig._suptitle.get_text().count("(Fig. 12A") == 1  # type: ignore[attr-defined]

@@ -10,6 +10,7 @@ import typer
 from ..names import FORMATS
 from .app import app, registered_names
 from .common import (
+    AllowPullInOpt,
     CaseOpt,
     ConfigArg,
     DpiOpt,
@@ -74,6 +75,7 @@ def analyze_slope(
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
     model: ModelOpt = None,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """The critical slope of the triangle reference per axis: the steepest whose e_rms stays within the bound.
 
@@ -100,6 +102,7 @@ def analyze_slope(
             ranges_m="model" if model_range else "measured",
             slopes_mm_per_s=slopes,
             steps=steps,
+            allow_pull_in=allow_pull_in,
             command=_command(),
             subscribers=[writer],
         )

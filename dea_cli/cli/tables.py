@@ -283,9 +283,9 @@ def track_table(run: Run) -> Grid:
 
 def slope_table(run: Run) -> Grid:
     """A critical-slope run per axis: the critical slope beside the paper's restricted one (a reference value),
-    e_rms there, the gentlest slope beyond the bound, and what limits the loop: U^2 clamped and at the amplifier's
-    slew limit (at the critical slope / beyond it), the slew the ramps demand, T_R of eq. (27) against the
-    half-period; narrow, the limits in a table of their own."""
+    e_rms there, the gentlest slope beyond the bound, and what limits the loop: the shares of the time clamped, at
+    the amplifier's slew limit and reaching (at the critical slope / beyond it), the slew the ramps demand, T_R of
+    eq. (27) and the reaching as run against the half-period; narrow, the limits in tables of their own."""
     from ..io.paper import paper_values
 
     paper = paper_values()["text_figures"]["triangle_max_slope_mm_per_s"]
@@ -293,7 +293,8 @@ def slope_table(run: Run) -> Grid:
     case = run.attrs.get("case", "")
     title = f"{case}: the critical triangle slope, e_rms (eq. (35)) within {bound:g}%"
     keys = ("axis", "critical (mm/s)", "paper (mm/s)", "e_rms (%)", "beyond (mm/s)")
-    limits = ("U^2 clamped", "at slew limit", "ramp slew (kV/s)", "T_R / reached / half-period (ms)", "limited by")
+    limits: tuple[str, ...] = ("U^2 clamped", "at slew limit", "reaching", "ramp slew (kV/s)")
+    limits += ("T_R / reached / half-period (ms)", "limited by")
     cells: list[tuple[tuple[str, ...], tuple[str, ...]]] = []
     amp = set()
     for r in yaml.safe_load(str(run.attrs.get("slope_yaml", "[]"))) or []:
@@ -304,26 +305,33 @@ def slope_table(run: Run) -> Grid:
         ref = f"{paper[r['key']]:g}" if r["key"] in paper else "-"
         k = (str(r["axis"]), shown, ref, _f(r["e_rms_pct"], 1, 2), _f(over, 1e3, 3))
 
-        def pair(name: str, r: dict[str, Any] = r) -> str:
-            at, past = 100 * float(r[name]), 100 * float(r[f"beyond_{name}"])
+        def pair(name: str, r: dict[str, Any] = r) -> str:  # a share at the critical slope / beyond it
+            def share(p: str) -> float:
+                if name == "reaching":
+                    return 100 * float(r[f"{p}reached_s"]) / float(r[f"{p}half_period_s"])
+                return 100 * float(r[f"{p}{name}"])
+
+            at, past = share(""), share("beyond_")
             return f"{at:.1f}%" + (f" / {past:.1f}%" if math.isfinite(past) else "")
 
-        t_r = " / ".join(f"{1e3 * r[k]:.3g}" for k in ("reaching_time_s", "reached_s", "half_period_s"))
-        ramp = f"{r['slew_demanded_kv_per_s']:.3g}"
-        cells.append((k, (pair("clamped_fraction"), pair("slew_fraction"), ramp, t_r, str(r["limited_by"]))))
+        t_r = " / ".join(f"{1e3 * r[n]:.4g}" for n in ("reaching_time_s", "reached_s", "half_period_s"))
+        shares = (pair("clamped_fraction"), pair("slew_fraction"), pair("reaching"))
+        cells.append((k, (*shares, f"{r['slew_demanded_kv_per_s']:.3g}", t_r, str(r["limited_by"]))))
         amp.add(float(r["slew_limit_kv_per_s"]))
     caption = (
-        "paper: the slopes its triangles were restricted to (Fig. 12A; reference values). After the lead-in, at the "
-        "critical slope / at the gentlest beyond the bound; ramp slew: the model inverse's along the ramps, of the "
-        f"amplifier's {', '.join(f'{a:g}' for a in sorted(amp))} kV/s; T_R: eq. (27) after a corner, reached: delta "
-        "back in the boundary layer after one, as run; limited by: the largest share of the time where the bound "
-        "breaks."
+        "paper: the slopes its triangles were restricted to (Fig. 12A; reference values). Shares of the time after "
+        "the lead-in, at the critical slope / at the gentlest beyond the bound (reaching: per half-period); ramp "
+        "slew: the model inverse's largest along the ramps, of the amplifier's "
+        f"{', '.join(f'{a:g}' for a in sorted(amp))} kV/s; T_R: eq. (27) after a corner, reached: delta back in the "
+        "boundary layer after one, as run; limited by: the largest share where the bound breaks."
     )
     wide = Grid(title, (*keys, *limits), [(*k, *v) for k, v in cells], caption)
     narrow_keys = Grid(title, keys, [k for k, _v in cells])
-    narrow_limits = Grid(f"{case}: what limits the critical slope", ("axis", *limits), [(k[0], *v) for k, v in cells])
-    narrow_limits.caption = caption
-    wide.narrow = Group(narrow_keys, narrow_limits)
+    share_grid = Grid(f"{case}: what limits the critical slope", ("axis", *limits[:3], limits[-1]))
+    share_grid.rows = [(k[0], *v[:3], v[-1]) for k, v in cells]
+    times = Grid(f"{case}: slew and reaching at the critical slope", ("axis", *limits[3:5]))
+    times.rows, times.caption = [(k[0], *v[3:5]) for k, v in cells], caption
+    wide.narrow = Group(narrow_keys, share_grid, times)
     return wide
 
 

@@ -160,11 +160,10 @@ class SlopeLimits:
 
     @property
     def shares(self) -> dict[str, float]:
-        """Each limit of ``LIMITS`` as a share of the time: clamped, at the slew limit, reaching."""
-        slew = self.slew_fraction
-        if self.slew_demanded_kv_per_s >= self.slew_limit_kv_per_s:  # the ramps alone ask for more: every sample
-            slew = 1.0
-        return dict(zip(LIMITS, (self.clamped_fraction, slew, self.reaching_share)))
+        """Each limit of ``LIMITS`` as a share of the time the loop spent in it: clamped, at the slew limit,
+        reaching (the slew the ramps demand is the model inverse's, beside them: a fast rheological unit's transient
+        after a corner can ask for more than the amplifier gives without the loop spending long at its limit)."""
+        return dict(zip(LIMITS, (self.clamped_fraction, self.slew_fraction, self.reaching_share)))
 
     @property
     def limited_by(self) -> str:

@@ -252,12 +252,14 @@ def _critical_slopes(rep: Reproduction) -> list[str]:
         "triangles: bisected on a log scale over closed-loop runs of the paper's law on this rig (the compiled "
         "loop, seeded), on the identified model with the gains this run selected, within the 0.1 Hz open-loop "
         "range. Beyond: the gentlest slope tried beyond the bound. After the lead-in, at the critical slope / "
-        "beyond it: the share of samples with U^2 clamped and at the amplifier's slew limit; at the critical "
-        "slope: the slew the ramps demand (model inverse) against the amplifier's, T_R of eq. (27) after a corner "
-        "(delta jumps by 2 xi times the slope there) and the time delta took back into the boundary layer as the "
-        "loop ran (eq. (27) leaves out K1 and bounds it from above), against the half-period. `limited by` names "
-        "the largest share of the time of the three (the reaching as run per half-period the third) where the "
-        f"bound breaks, when it reaches {100 * SHARE_FLOOR:g}%.",
+        "beyond it: the share of samples with U^2 clamped and at the amplifier's slew limit, and of each ramp "
+        "spent reaching the sliding surface again after its corner; at the critical slope: the largest slew the "
+        "ramps demand (model inverse, the corner samples left out) against the amplifier's, T_R of eq. (27) after "
+        "a corner (delta jumps by 2 xi times the slope there) and the time delta took back into the boundary layer "
+        "as the loop ran (eq. (27) leaves out K1 and bounds it from above), against the half-period. `limited by` "
+        "names the largest of the three shares of the time the loop spent limited (clamped, at the slew limit, "
+        "reaching per half-period) where the bound breaks, when it reaches "
+        f"{100 * SHARE_FLOOR:g}%.",
         "",
     ]
     return [*lines, *critical_slopes(outs), ""]

@@ -314,7 +314,7 @@ def critical_slopes(outcomes: list[CaseOutcome]) -> list[str]:
         if math.isfinite(crit) and not math.isfinite(b.beyond):
             shown = f"at least {shown}"
 
-        def pair(name: str, a: Any = a) -> str:
+        def pair(name: str, a: Any = a) -> str:  # a share of the time at the critical slope / beyond it
             at, past = (100 * getattr(x, name) if x is not None else math.nan for x in (a.limits, a.beyond))
             return f"{at:.1f}%" + (f" / {past:.1f}%" if math.isfinite(past) else "")
 
@@ -329,6 +329,7 @@ def critical_slopes(outcomes: list[CaseOutcome]) -> list[str]:
                 fmt_g(b.beyond * 1e3),
                 pair("clamped_fraction"),
                 pair("slew_fraction"),
+                pair("reaching_share"),
                 f"{fmt_g(lim.slew_demanded_kv_per_s)} / {fmt_g(lim.slew_limit_kv_per_s)}",
                 " / ".join(fmt_g(1e3 * v) for v in (lim.reaching_time_s, lim.reached_s, lim.half_period_s)),
                 a.limited_by,
@@ -337,6 +338,6 @@ def critical_slopes(outcomes: list[CaseOutcome]) -> list[str]:
         pairs = ", ".join(f"{fmt_g(s * 1e3)}: {fmt(e)}" for s, e in sorted(b.tried))
         tried.append(f"- {o.config.name} {a.key}, e_rms (%) at each slope tried (mm/s): {pairs}")
     head = ["case", "axis", "paper's slope (mm/s)", "critical slope (mm/s)", "critical / paper", "e_rms (%)"]
-    head += ["beyond (mm/s)", "U^2 clamped", "at slew limit", "ramp slew / amp (kV/s)"]
+    head += ["beyond (mm/s)", "U^2 clamped", "at slew limit", "reaching / half-period", "ramp slew / amp (kV/s)"]
     head += ["T_R / reached / half-period (ms)"]
     return [*md_table([*head, "limited by"], rows), "", *tried]

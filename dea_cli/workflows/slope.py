@@ -47,6 +47,7 @@ from ..signals.reference import Reference
 from ..sim.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from .control import open_loop_plan, open_loop_range
 from .controllers import control_section, make_controller, make_observers
+from .pull_in import check_pull_in
 from .recording import Recording, recording_subscribers, run_attrs, run_segments
 from .references import model_range
 from .track import RangeSource, build_reference
@@ -192,6 +193,7 @@ def analyze_slope(
     ranges_m: RangeSource = "measured",
     slopes_mm_per_s: tuple[float, float] = SLOPES_MM_PER_S,
     steps: int = STEPS,
+    allow_pull_in: bool = False,
     **recording: Unpack[Recording],
 ) -> SlopeResult:
     """The critical slope of the triangle reference per axis: the steepest whose e_rms stays within the bound.
@@ -214,6 +216,9 @@ def analyze_slope(
         The lowest and highest slope bisected, mm/s.
     steps : int
         Bisection steps after the two ends (the bracket ends ``(high / low)^(2^-steps)`` wide).
+    allow_pull_in : bool
+        Run even when the controllers' model has its pull-in voltage within ``axes[].pull_in_margin`` of the
+        voltage limit (refused before any run otherwise, as `dea track` refuses it).
     **recording : Recording
         ``seed`` (default: the config's ``plant.seed``), ``command``, ``path`` (an HDF5 file), ``subscribers``;
         the backend is the simulated rig (``sim``), never paced.
@@ -241,6 +246,7 @@ def analyze_slope(
     if recording.get("backend", "sim") != "sim" or recording.get("realtime"):
         raise DeaError("the critical slope runs the compiled loop of the simulated rig: no other backend, not paced")
     mc = model or case
+    check_pull_in(case, mc, allow=allow_pull_in)  # a closed loop can command the limit
     names = [a.name for a in case.axes]
     for i in range(len(names)):
         if not has_compiled_twin(make_controller(mc, i, controller)):
