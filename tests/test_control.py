@@ -258,6 +258,15 @@ def test_cli_track_default_case_and_a_2d_drawing(tmp_path: Path) -> None:
     )
     assert res.exit_code == 0, res.output
     assert "closes on itself within" in res.output and len(list((tmp_path / "b").glob("*_xy.png"))) == 1
+    run = read_run(next((tmp_path / "b").glob("*.h5")))
+    rms_um, max_um = 1e6 * run.attrs["contour_rms_m"], 1e6 * run.attrs["contour_max_m"]
+    assert f"contour error (the pen's distance from the drawn path): RMS {rms_um:.1f} µm" in " ".join(
+        res.output.split()
+    )
+    seg = run.segments[-1]
+    n0 = int(seg.attrs["lead_in_samples"])
+    timed = np.sqrt(np.mean(np.sum((seg["x"][n0:, :2] - seg["x_r"][n0:, :2]) ** 2, axis=1)))
+    assert 0 < rms_um <= 1e6 * timed and max_um >= rms_um  # never more than the error at the same instant
     res = runner.invoke(app, ["track", "--traj", "circle", "--out", str(tmp_path / "c")])
     assert res.exit_code == 2 and "needs two axes" in res.output and not (tmp_path / "c").exists()
 

@@ -337,6 +337,9 @@ def track(
     console.print(
         track_table(r.run), _reference_ranges(r.ranges_m, "model's predicted 0.1 Hz" if model_range else None), sep="\n"
     )
+    if r.contour_m is not None:
+        rms, top = (1e6 * v for v in r.contour_m)
+        console.print(f"contour error (the pen's distance from the drawn path): RMS {rms:.1f} µm, max {top:.1f} µm")
     if r.closure is not None:
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
     say_run_file(path, r.run)

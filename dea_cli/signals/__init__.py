@@ -16,7 +16,7 @@ from .excitation import (
     tabulated,
     triangle,
 )
-from .metrics import chattering, cross_coupling_errors, prediction_errors
+from .metrics import chattering, contour_errors, cross_coupling_errors, prediction_errors
 from .reference import Reference
 from .trajectories import TRAJECTORIES, lead_in, trajectory
 
@@ -26,6 +26,7 @@ __all__ = [
     "amplitude_frequency",
     "changing_sine",
     "chattering",
+    "contour_errors",
     "creep_drift",
     "cross_coupling_errors",
     "cycle_bounds",

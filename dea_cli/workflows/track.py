@@ -21,7 +21,7 @@ from ..model import required_voltage, static_equilibrium
 from ..results import Run, Segment
 from ..rig import SafeRig
 from ..signals.excitation import tabulated
-from ..signals.metrics import chattering, tracking_errors
+from ..signals.metrics import chattering, contour_errors, tracking_errors
 from ..signals.reference import Reference
 from ..signals.trajectories import LEAD_IN_S, TRAJECTORIES, lead_in, trajectory
 from .control import open_loop_plan, open_loop_range
@@ -51,6 +51,7 @@ class TrackResult:
     closure: float | None  # 2-D drawings: gap between the last period's ends / the drawing's size
     feasibility: list[str]
     ranges_m: dict[str, tuple[float, float]] = field(default_factory=dict)  # axis -> the range used (min, max), m
+    contour_m: tuple[float, float] | None = None  # 2-D: (RMS, max) distance of the pen from the drawn path, m
 
     @property
     def path(self) -> Path | None:
@@ -199,15 +200,17 @@ def run_track(
         run.set_attrs(reference_ranges_m_yaml=yaml.safe_dump({n: list(r) for n, r in zip(names, ranges)}))
         ref = Reference.from_samples(x_r, Ts)
         seg = run_closed_loop(rig, ctls, obs, ref, run, f"track_{Path(traj).stem}", seg_attrs)
-        errors, chatter, closure = _measured(case, run, seg, n0, period, ctls)
+        errors, chatter, closure, contour = _measured(case, run, seg, n0, period, ctls)
     feas = _feasibility(mc, ref, n0)
-    return TrackResult(run, traj, controller, seg, n0, errors, chatter, closure, feas, dict(zip(names, ranges)))
+    ranges_used = dict(zip(names, ranges))
+    return TrackResult(run, traj, controller, seg, n0, errors, chatter, closure, feas, ranges_used, contour)
 
 
 def _measured(
     case: CaseConfig, run: Run, seg: Segment, n0: int, period: int, ctls: list[Controller]
-) -> tuple[list[tuple[str, float, float]], list[float], float | None]:
-    """e_m / e_rms per axis after the lead-in, chattering, the closure of a drawing; stored as the run's rows."""
+) -> tuple[list[tuple[str, float, float]], list[float], float | None, tuple[float, float] | None]:
+    """e_m / e_rms per axis after the lead-in, chattering, the closure and the contour error of a drawing; stored
+    as the run's rows and attributes."""
     names = [a.name for a in case.axes]
     x, xr, u = seg["x"], seg["x_r"], seg["u"]
     measured = [tracking_errors(xr[n0:, i], x[n0:, i]) for i in range(len(names))]
@@ -217,6 +220,7 @@ def _measured(
         p0, p1 = x[-period - 1, :2], x[-1, :2]
         size = float(np.max(np.ptp(xr[n0:, :2], axis=0)))
         closure = float(np.linalg.norm(p1 - p0) / size)
+    contour = contour_errors(xr[n0:, :2], x[n0:, :2]) if len(names) == 2 and seg.n > n0 + 1 else None
     chatter = [1e3 * chattering(u[n0:, i]) for i in range(len(names))]
     sensor_span = float(np.ptp(case.rig.sensor.range_m))
     rows = [
@@ -225,7 +229,9 @@ def _measured(
         for n, m, ch, c in zip(names, measured, chatter, ctls)
     ]
     run.set_attrs(errors_yaml=yaml.safe_dump(rows, sort_keys=False), closure=closure if closure is not None else -1.0)
-    return errors, chatter, closure
+    if contour is not None:
+        run.set_attrs(contour_rms_m=contour[0], contour_max_m=contour[1])
+    return errors, chatter, closure, contour
 
 
 def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:

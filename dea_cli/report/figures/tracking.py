@@ -78,10 +78,21 @@ def tracking_figure(rows: Sequence[TrackingRow], title: str, label: str = "") ->
     return fig
 
 
-def drawing_figure(x_r: np.ndarray, x: np.ndarray, start: int, title: str, label: str = "xy") -> Figure:
-    """The 2-D drawing (Fig. 13): y against x, reference and measured, in mm."""
+def drawing_figure(
+    x_r: np.ndarray,
+    x: np.ndarray,
+    start: int,
+    title: str,
+    label: str = "xy",
+    contour_m: tuple[float, float] | None = None,
+) -> Figure:
+    """The 2-D drawing (Fig. 13): y against x, reference and measured, in mm; with its contour error (RMS, max
+    distance of the pen from the drawn path, m) in a corner when given."""
     fig, axes = new_figure(label, 1, 1, (5.5, 5.8))
     ax = axes[0, 0]
+    if contour_m is not None:
+        text = f"contour error: RMS {1e6 * contour_m[0]:.1f} µm, max {1e6 * contour_m[1]:.1f} µm"
+        ax.text(0.02, 0.02, text, transform=ax.transAxes, fontsize=8, va="bottom")
     ax.plot(x_r[start:, 0] * MM, x_r[start:, 1] * MM, color="0.3", ls="--", lw=1.0, label="reference")
     ax.plot(x[start:, 0] * MM, x[start:, 1] * MM, color="C0", lw=0.8, label="measured")
     ax.set_xlabel("x (mm)")
@@ -108,7 +119,12 @@ def track_figures(run: Run, seg: Segment | None = None, title: str | None = None
     ]
     out = [tracking_figure(rows, numbered(title, "Figs. 10, 11"))]
     if len(names) == 2:
-        out.append(drawing_figure(seg["x_r"], seg["x"], start, numbered(title, "Fig. 13")))
+        contour = (
+            (float(run.attrs["contour_rms_m"]), float(run.attrs["contour_max_m"]))
+            if "contour_rms_m" in run.attrs
+            else None
+        )
+        out.append(drawing_figure(seg["x_r"], seg["x"], start, numbered(title, "Fig. 13"), contour_m=contour))
     return out
 
 
