@@ -47,6 +47,7 @@ nav:
       - "Experiments: sweep, sinusoid": guide/experiments.md
       - Identification: guide/identification.md
       - Control and tracking: guide/control.md
+      - The critical triangle slope: guide/slope.md
       - "Pull-in: the electromechanical instability": guide/stability.md
       - Reproducing the paper: guide/reproduce.md
       - Configs: guide/configs.md
