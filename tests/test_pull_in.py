@@ -113,6 +113,21 @@ def test_static_equilibrium_ends_where_the_fold_is(name: str) -> None:
             static_equilibrium(mp, r.voltage_kv * (1 + 1e-6))
 
 
+def test_a_stiffening_spring_holds_a_static_equilibrium_past_p_equal_b_u2() -> None:
+    """p = 1, q = 10, a = b = c = 1: at 1.41 kV the linear stiffness p - b U^2 is gone but q - a U^2 still holds a
+    stable root (x = 0.566); the branch ends only at the ceiling, U^2 = q / a (3.16 kV)."""
+    mp = _model(p=1.0, q=10.0, a=1.0, b=1.0, c=1.0)
+    x = static_equilibrium(mp, 1.41)
+    u2 = 1.41**2
+    assert (mp.q - mp.a * u2) * x**2 + (mp.p - mp.b * u2) * x - mp.c * u2 == pytest.approx(0.0, abs=1e-12)
+    assert u2 * (2 * mp.a * x + mp.b) - (mp.p + 2 * mp.q * x) < 0  # stable: the net force falls with x
+    r = pull_in(mp, 5.0)
+    assert r.voltage_kv == pytest.approx(np.sqrt(10.0))
+    assert static_equilibrium(mp, r.voltage_kv * (1 - 1e-6)) > 0
+    with pytest.raises(ValueError, match="electromechanical instability"):
+        static_equilibrium(mp, r.voltage_kv * (1 + 1e-6))
+
+
 def test_the_model_held_just_below_pull_in_settles_and_just_above_runs_away() -> None:
     """The model's own response (no rheological units, so it settles within seconds): a voltage ramped to 0.98
     U_pull and held settles below the fold's x; ramped to 1.02 U_pull it passes the fold and runs away."""

@@ -55,7 +55,9 @@ def static_equilibrium(params: ModelParameters, u_kv: float) -> float:
     A = params.q - params.a * u2
     B = params.p - params.b * u2
     disc = B * B + 4.0 * A * params.c * u2
-    if B <= 0 or disc < 0:
+    # the branch from rest is stable while d/dx of the net force, -(2 A x + B) = -sqrt(disc), is negative; with a
+    # stiffening spring (A > 0) it continues past B = 0
+    if disc < 0 or B + np.sqrt(max(disc, 0.0)) <= 0:
         raise ValueError(f"no static equilibrium at U = {u_kv} kV (electromechanical instability)")
     return float(2.0 * params.c * u2 / (B + np.sqrt(disc)))
 
