@@ -45,18 +45,19 @@ def analyze_slope(
     case: CaseOpt = None,
     bound: Annotated[
         float | None,
-        typer.Option("--bound", help="the e_rms bound, % (default: the paper's on its triangles, Fig. 12A, 3.81)"),
+        typer.Option("--bound", help="the e_rms bound, % (default: the paper's on its triangles, Fig. 12A)"),
     ] = None,
     slopes: Annotated[
         tuple[float, float],
-        typer.Option("--slopes", help="the lowest and highest slope bisected, mm/s"),
+        typer.Option("--slopes", metavar="LOW HIGH", help="the lowest and highest slope bisected, mm/s"),
     ] = (0.1, 100.0),
     steps: Annotated[int, typer.Option("--steps", help="bisection steps after the two ends (0-40)")] = 10,
     controller: Annotated[
         str,
         typer.Option(
             "--controller",
-            help="the EERLSMC or a variant of it (the compiled loop): one of {controllers}",
+            help="the EERLSMC (its selected gains) or a variant with its reaching law, eq. (13): the compiled loop "
+            "runs that family only",
             autocompletion=completes(lambda: registered_names("controllers")),
         ),
     ] = "eerlsmc",
@@ -81,8 +82,9 @@ def analyze_slope(
 
     Per axis, the slope of `dea track --traj triangle` is bisected over simulated closed-loop runs of the EERLSMC
     (the compiled loop, seeded) on the case's plant profile; reported with e_rms at every slope tried and, at the
-    critical slope, the share of samples with U^2 clamped, the share at the amplifier's slew limit, the slew the
-    ramps demand and T_R of eq. (27) against the triangle's half-period."""
+    critical slope and the gentlest beyond it, the shares of the time the loop spent with U^2 clamped, at the
+    amplifier's slew limit and reaching the sliding surface again after a corner, the slew the ramps demand and
+    T_R of eq. (27) against the triangle's half-period."""
     from ..workflows.slope import analyze_slope as run_analysis
     from ..workflows.slope import check_inputs
     from .identify_report import say_run_file
