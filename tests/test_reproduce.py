@@ -88,6 +88,14 @@ def test_directory_of_batches_and_refused_outputs(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "alreadyholdsareproduction" in _flat(res.output)
 
 
+def test_a_case_outside_the_batches_is_refused_before_anything_runs(tmp_path: Path) -> None:
+    res = CliRunner().invoke(app, ["reproduce", "table_iv", "--case", "2dof", "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2 and "--case 2dof: not a case of these batches; allowed: planar, conical, mes" in " ".join(
+        res.output.split()
+    )
+    assert not (tmp_path / "out").exists()
+
+
 def test_merging_takes_the_larger_settings() -> None:
     a = BatchFile.model_validate({**TINY, "control": {"tune": False, "tune_trials": 5}, "track": {}})
     b = BatchFile.model_validate(

@@ -36,7 +36,10 @@ def _batch_paths(paths: list[Path]) -> list[Path]:
     return expand_paths(named, "*.yaml", "batch files", skip=NOT_BATCHES)
 
 
-@app.command(epilog="Example: dea reproduce --quick   |   dea reproduce table_iv --profile lab --out rep/")
+@app.command(
+    epilog="Example: dea reproduce --quick   |   dea reproduce table_iv --profile lab --out rep/   |   "
+    "dea reproduce table_iv --quick --case conical"
+)
 @reports_errors
 def reproduce(
     batches: Annotated[
@@ -51,6 +54,10 @@ def reproduce(
     seed: Annotated[int | None, typer.Option("--seed", help="seed of the sensor noise and the identification")] = None,
     out: Annotated[
         Path | None, typer.Option("--out", help="report directory (default reports/<date>, never overwritten)")
+    ] = None,
+    case: Annotated[
+        list[str] | None,
+        typer.Option("--case", metavar="NAME", help="only this case of the batches (repeatable; default: all)"),
     ] = None,
 ) -> None:
     """The whole framework in a lab's order (sweep -> identify -> tune -> control -> track), report.md beside
@@ -67,7 +74,8 @@ def reproduce(
         out, n = base, 2
         while (out / "report.md").exists() or (out / "runs").exists():
             out, n = base.with_name(f"{base.name}-{n}"), n + 1
-    rep = run_reproduce(bs, out, profile=profile, quick=quick, seed=seed, say=lambda m: err_console.print(escape(m)))
+    say = lambda m: err_console.print(escape(m))  # noqa: E731
+    rep = run_reproduce(bs, out, profile=profile, quick=quick, seed=seed, cases=case, say=say)
     path, checks = write_report(rep)
     failed = [c for c in checks if not c.ok]
     console.print(f"report: {path} ({rep.wall_s:.0f} s); checks: {len(checks) - len(failed)} of {len(checks)} hold")

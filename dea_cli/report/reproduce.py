@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config.case import CaseConfig, load_case
-from ..errors import DeaError, interruption
+from ..errors import DataError, DeaError, interruption
 from ..workflows.characterize import sweep_plan, sweep_summary
 from ..workflows.control import ControlRow, run_control
 from ..workflows.controllers import default_controllers, make_controller
@@ -253,11 +253,19 @@ def run_reproduce(
     profile: str | None = None,
     quick: bool = False,
     seed: int | None = None,
+    cases: Sequence[str] | None = None,
     say: Say = lambda _m: None,
 ) -> Reproduction:
-    """Run every case of the batches (merged: each step once per case); Ctrl-C stops after saving what ran."""
+    """Run every case of the batches (merged: each step once per case), or only ``cases`` among them; Ctrl-C
+    stops after saving what ran."""
     t0 = time.perf_counter()
     plans = merge_plan(batches)
+    if cases:
+        known = [p.case for p in plans]
+        unknown = [c for c in cases if c not in known]
+        if unknown:
+            raise DataError(f"--case {', '.join(unknown)}: not a case of these batches; allowed: {', '.join(known)}")
+        plans = [p for p in plans if p.case in cases]
     configs = [load_case(case=p.case, overrides=case_overrides(p, profile, quick, seed)) for p in plans]  # fail early
     check_out(out)
     try:
