@@ -104,6 +104,8 @@ def report_identify(report: Any, path: Path, write_config: Path | None) -> None:
                 f"(their 95% interval spans more than a factor e, or they sit near a bound){combos}",
                 soft_wrap=True,
             )
+    for line in coupling_lines(report):
+        console.print(line, soft_wrap=True)
     model_path = path.with_suffix(".model.yaml")
     write_new(model_path, report.model_yaml)
     console.print("identified model (drops into a config's axes):")
@@ -112,6 +114,25 @@ def report_identify(report: Any, path: Path, write_config: Path | None) -> None:
     if write_config is not None:
         write_new(write_config, report.identified.to_yaml())
         console.print(f"config:   {write_config}")
+
+
+def coupling_lines(report: Any) -> list[str]:
+    """The cross-coupling identified between the axes, one line per pair, with its 95 % interval."""
+    names = [a.name for a in report.case.axes]
+    out = []
+    for f in getattr(report, "couplings", []):
+        parts = []
+        for j, n in enumerate(f.names):
+            scale, unit = (100.0, " %") if n == "fraction" else (1.0, " N/m")
+            parts.append(
+                f"{n} {f.values[j] * scale:.4g}{unit} [{f.low95[j] * scale:.4g}, {f.high95[j] * scale:.4g}] (95%)"
+            )
+        tried = ", ".join(f"{k} {v * 1e6:.3g} µm" for k, v in f.scores.items())
+        out.append(
+            f"coupling {names[f.source]} -> {names[f.onto]}: {'; '.join(parts)}; undriven axis's prediction error "
+            f"{f.fit_rms_m * 1e6:.3g} µm rms fitted, {f.held_out_rms_m * 1e6:.3g} µm held out (structures: {tried})"
+        )
+    return out
 
 
 def _stages(seconds: dict[str, float]) -> str:

@@ -173,6 +173,15 @@ class CaseConfig(Strict):
                 raise FieldProblem(
                     "plant.coupling", "must have zeros on its diagonal (an axis does not couple to itself)"
                 )
+        for i, a in enumerate(self.axes):
+            for other in a.coupling or {}:
+                if other not in names or other == a.name:
+                    allowed = [m for m in names if m != a.name]
+                    raise FieldProblem(
+                        f"axes.{i}.coupling.{other}",
+                        f"names {'the axis itself' if other == a.name else 'no axis'}; a coupling comes from another "
+                        f"axis: {allowed}",
+                    )
         for profile in ("lab", "paper"):
             for name in getattr(self.plant, profile):
                 if name not in names:
@@ -191,6 +200,16 @@ class CaseConfig(Strict):
         for f in self.identify.frequencies_hz + self.identify.validation.frequencies_hz:
             if f >= nyq:
                 raise FieldProblem("identify", f"frequency {f:g} Hz must be below Nyquist {nyq:g} Hz")
+
+    def model_coupling(self) -> np.ndarray:
+        """The model's cross-coupling (axes, axes, 2): ``[i, j] = (fraction, stiffness)`` of axis j onto axis i
+        (``axes[i].coupling``; zeros where none is given)."""
+        names = [a.name for a in self.axes]
+        out = np.zeros((len(names), len(names), 2))
+        for i, a in enumerate(self.axes):
+            for other, c in (a.coupling or {}).items():
+                out[i, names.index(other)] = (c.fraction, c.stiffness)
+        return out
 
     def effects(self, axis: Axis) -> Unmodeled:
         """What the simulated plant adds to ``axis``'s eq. (4) model: the profile's effects (``lab``, ``paper``),

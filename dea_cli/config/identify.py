@@ -113,11 +113,18 @@ class IdentifyCandidates(Strict):
     second_mode: ModeBounds | None = Field(None, description="a second mechanical mode (see bounds.second_mode)")
     cubic: Range | None = Field(None, description="cubic stiffening, N/m^3 (see bounds.cubic)")
     hysteresis: HysteresisBounds | None = Field(None, description="Bouc-Wen hysteresis (see bounds.hysteresis)")
+    coupling_stiffness: Range | None = Field(
+        None,
+        description="several axes: the cross-coupling's stiffness term, N/m (force on an axis per displacement of "
+        "the other), tried beside the fraction of the other's actuation force",
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> IdentifyCandidates:
-        if self.cubic is not None:
-            check_range(self.cubic, "cubic")
+        for name in ("cubic", "coupling_stiffness"):
+            r = getattr(self, name)
+            if r is not None:
+                check_range(r, name)
         return self
 
 

@@ -21,6 +21,7 @@ from ..validated import FieldProblem, NonNeg, Pos, Strict
 __all__ = [
     "PROFILES",
     "Axis",
+    "AxisCoupling",
     "BeyondEq4",
     "ExperimentsSection",
     "ModelSection",
@@ -182,6 +183,17 @@ class BeyondEq4(Strict):
     hysteresis: Hysteresis | None = None
 
 
+class AxisCoupling(Strict):
+    """The model's cross-coupling onto an axis from another (a term beyond eq. (4), eq. (36)'s C_m and C_rms): the
+    force ``fraction * F_j + stiffness * x_j`` of the other axis j (its actuation force F_j of eq. (3), its
+    displacement x_j) acting on this one."""
+
+    fraction: float = Field(ge=-1.0, le=1.0, description="fraction of the other axis's actuation force acting here")
+    stiffness: float = Field(0.0, description="force here per displacement of the other axis, N/m (0: none)")
+    ci95: tuple[float, float] | None = Field(None, description="the identification's 95 % interval of fraction")
+    source: str = Field("", description="where the values come from (e.g. the identification that found them)")
+
+
 class Axis(Strict):
     """One actuator axis: its name, the highest voltage its channel may receive (and how far below the model's
     pull-in voltage that must lie), its eq. (4) model, and the terms beyond it that serve prediction (none by
@@ -200,6 +212,12 @@ class Axis(Strict):
     model: ModelSection
     beyond_eq4: BeyondEq4 | None = Field(
         None, description="terms beyond eq. (4) for prediction, the twin plant and tuning (not for the controllers)"
+    )
+    coupling: dict[str, AxisCoupling] | None = Field(
+        None,
+        max_length=7,
+        description="the model's cross-coupling onto this axis, per other axis's name (2-DOF: prediction and the "
+        "eerlsmc_coupl controller's feedforward; the simulated plant's own is plant.coupling)",
     )
 
     def prediction_parameters(self) -> ModelParameters:

@@ -42,7 +42,7 @@ def _as_plant(params: ModelParameters) -> tuple[np.ndarray, np.ndarray, np.ndarr
     scal = plant_row(params, cubic=params.cubic, second_mode=params.second_mode)[None, :]
     k = np.array([params.k], dtype=float).reshape(1, -1)
     eta = np.array([params.eta], dtype=float).reshape(1, -1)
-    return scal, k, eta, np.zeros((1, 1))
+    return scal, k, eta, np.zeros((1, 1, 2))
 
 
 def static_equilibrium(params: ModelParameters, u_kv: float) -> float:

@@ -23,6 +23,7 @@ __all__ = [
     "actuation_gain",
     "bouc_wen_advance",
     "bouc_wen_rate",
+    "coupling_force",
     "mode_force",
     "passive_force",
     "plant_derivs",
@@ -155,6 +156,14 @@ def mode_force(k2, c2, x, v, y2, w2):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, inline="always")
+def coupling_force(fraction, stiffness, fa_j, x_j):  # pragma: no cover - compiled
+    """``fraction fa_j + stiffness x_j``: the force another axis j exerts on this one, its actuation force ``fa_j``
+    (eq. (3), N) shared by ``fraction``, and its displacement ``x_j`` pulling through ``stiffness`` (N/m) (a term
+    beyond eq. (4): the cross-coupling of a 2-DOF DEA, eq. (36))."""
+    return fraction * fa_j + stiffness * x_j
+
+
+@numba.njit(cache=True, inline="always")
 def bouc_wen_rate(v, h, yield_m):  # pragma: no cover - compiled
     """``h' = v - (|v| h + v |h|) / (2 yield_m)``: the Bouc-Wen hysteretic displacement (n = 1, A = 1,
     beta = gamma = 1 / (2 yield_m)); its force is ``stiffness h`` (a term beyond eq. (4))."""
@@ -180,7 +189,8 @@ def bouc_wen_advance(h, dx, yield_m):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, fastmath=True, inline="always")
 def plant_derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - compiled
-    """Time derivative of the plant state s (axes, ns) under the voltages u, into ``out``; fa: work (axes,).
+    """Time derivative of the plant state s (axes, ns) under the voltages u, into ``out``; fa: work (axes,);
+    kappa (axes, axes, 2): the ``coupling_force`` of axis j on axis i, ``kappa[i, j] = (fraction, stiffness)``.
     Eq. (4) per axis from the terms above, plus the effects a real DEA adds (coupling, drift, the film's RC)."""
     n_axes = s.shape[0]
     nz = k.shape[1]
@@ -204,7 +214,7 @@ def plant_derivs(s, u, scal, k, eta, kappa, fa, out):  # pragma: no cover - comp
         f = fa[i] - passive_force(scal[i, S.ETA0], p, scal[i, S.Q], scal[i, S.CUBIC], x, v, visco)
         for j in range(n_axes):
             if j != i:
-                f += kappa[i, j] * fa[j]
+                f += coupling_force(kappa[i, j, 0], kappa[i, j, 1], fa[j], s[j, 0])
         for j in range(nz):
             out[i, 2 + j] = unit_rate(v, k[i, j], eta[i, j], s[i, 2 + j])
         m2 = scal[i, S.M2]

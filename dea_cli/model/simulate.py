@@ -24,13 +24,14 @@ import numpy as np
 from scipy.linalg import expm
 from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped]  # it ships no type information
 
-from .kernels import bouc_wen_advance
+from .kernels import actuation_gain, bouc_wen_advance, coupling_force
 from .parameters import ModelParameters
 
 __all__ = [
     "batch_coefficients",
     "etd_coefficients",
     "simulate_batch",
+    "simulate_coupled",
     "simulate_records",
     "simulate_states",
     "zero_order_hold",
@@ -268,3 +269,110 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
     starts = np.zeros(1, dtype=np.int64)
     ns = models[0].n_states
     return _kernels(*_flags(co))[0](co, _held([u_kv], True), starts, np.zeros(ns))
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _coupled_forces(g, co, x, u, kappa, nu):  # pragma: no cover - compiled
+    """Each axis's force beyond its exact linear part at the stage displacements ``x`` (axes,), into ``nu``: its own
+    ``N(x)`` (``g`` (axes, 4) its Horner coefficients, as ``_step`` forms them) plus the ``coupling_force`` of every
+    other axis (``kappa`` (axes, axes, 2)), whose actuation force is eq. (3) at its own stage displacement."""
+    n = x.shape[0]
+    for i in range(n):
+        nu[i] = _force(g[i, 0], g[i, 1], g[i, 2], g[i, 3], x[i], True)
+    for i in range(n):
+        for j in range(n):
+            if j != i:
+                L = co.shape[1]
+                fa = u[j] * u[j] * actuation_gain(co[j, L + _A], co[j, L + _B], co[j, L + _C], x[j])
+                nu[i] += coupling_force(kappa[i, j, 0], kappa[i, j, 1], fa, x[j])
+
+
+@numba.njit(cache=True, fastmath=True)
+def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
+    """Every axis of a coupled model from rest over the held voltages ``u`` (N, axes): one ETDRK4 step per sample
+    for all axes together, the coupling forces evaluated at every stage (so the scheme stays fourth-order in them),
+    each axis's hysteresis held over the step as ``_advance`` holds it. Returns x (N + 1, axes)."""
+    n = co.shape[0]
+    nsm = 0
+    for i in range(n):
+        nsm = max(nsm, ns[i])
+    y = np.zeros((n, nsm))
+    ey = np.zeros((n, nsm))
+    e2y = np.zeros(n)
+    g = np.zeros((n, 4))
+    hl = np.zeros((n, 2))
+    x0 = np.zeros(n)
+    xs = np.zeros(n)
+    nu, na, nb, nc = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+    L = co.shape[1]
+    out = np.zeros((u.shape[0] + 1, n))
+    for t in range(u.shape[0]):
+        for i in range(n):
+            m = ns[i]
+            o_e2 = m * m
+            u2 = u[t, i] * u[t, i]
+            f_held = 0.0
+            hk, hy = co[i, L + _HK], co[i, L + _HY]
+            if hk != 0.0:
+                f_held = -hk * bouc_wen_advance(hl[i, 0], 0.5 * hl[i, 1], hy)
+            g[i, 0] = u2 * co[i, L + _C] + f_held
+            g[i, 1] = u2 * co[i, L + _B]
+            g[i, 2] = u2 * co[i, L + _A] - co[i, L + _Q]
+            g[i, 3] = -co[i, L + _CUBIC]
+            acc2 = 0.0
+            for r in range(m):
+                acc = 0.0
+                for c in range(m):
+                    acc += co[i, r * m + c] * y[i, c]
+                ey[i, r] = acc
+                acc2 += co[i, o_e2 + r] * y[i, r]
+            e2y[i] = acc2
+            x0[i] = y[i, 0]
+            xs[i] = y[i, 0]
+        _coupled_forces(g, co, xs, u[t], kappa, nu)
+        for i in range(n):
+            xs[i] = e2y[i] + co[i, ns[i] * ns[i] + ns[i]] * nu[i]
+        _coupled_forces(g, co, xs, u[t], kappa, na)
+        for i in range(n):
+            xs[i] = e2y[i] + co[i, ns[i] * ns[i] + ns[i]] * na[i]
+        _coupled_forces(g, co, xs, u[t], kappa, nb)
+        for i in range(n):
+            m = ns[i]
+            q2 = co[i, m * m + m]
+            xs[i] = ey[i, 0] + co[i, m * m + m + 1] * nu[i] + q2 * (2.0 * nb[i] - nu[i])
+        _coupled_forces(g, co, xs, u[t], kappa, nc)
+        for i in range(n):
+            m = ns[i]
+            o_f = m * m + m + 2
+            for r in range(m):
+                y[i, r] = ey[i, r] + co[i, o_f + r] * nu[i] + 2.0 * co[i, o_f + m + r] * (na[i] + nb[i])
+                y[i, r] += co[i, o_f + 2 * m + r] * nc[i]
+            if co[i, L + _HK] != 0.0:
+                hl[i, 1] = y[i, 0] - x0[i]
+                hl[i, 0] = bouc_wen_advance(hl[i, 0], hl[i, 1], co[i, L + _HY])
+            out[t + 1, i] = y[i, 0]
+    return out
+
+
+def simulate_coupled(
+    models: Sequence[ModelParameters], coupling: np.ndarray, u_kv: np.ndarray, Ts: float
+) -> np.ndarray:
+    """Displacement of the axes of one actuator (one model each) coupled by ``coupling`` (axes, axes, 2) (the
+    ``coupling_force`` of axis j on axis i: ``(fraction, stiffness)``, zero on the diagonal) under the held voltages
+    ``u_kv`` (N, axes), from rest; x (N + 1, axes) at ``0, Ts, ..., N Ts``. Without coupling each column is the
+    axis's own eq. (4) response (``simulate_states``)."""
+    u = np.ascontiguousarray(u_kv, dtype=float).reshape(len(u_kv), -1)
+    n = len(models)
+    if u.shape[1] != n:
+        raise ValueError(f"voltage record has {u.shape[1]} columns for {n} axes")
+    kap = np.ascontiguousarray(coupling, dtype=float).reshape(n, n, 2)
+    with one_blas_thread():
+        rows = [etd_coefficients(mp, Ts) for mp in models]
+    ns = np.array([mp.n_states for mp in models], dtype=np.int64)
+    width = max(len(r) for r in rows)
+    co = np.zeros((n, width))
+    for i, r in enumerate(rows):  # each row's FORCE_ROW at the end of the padded row, where the kernel reads it
+        body = len(r) - len(FORCE_ROW)
+        co[i, :body] = r[:body]
+        co[i, width - len(FORCE_ROW) :] = r[body:]
+    return _run_coupled(co, ns, u, kap)

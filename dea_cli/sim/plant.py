@@ -43,7 +43,9 @@ class PlantArrays:
            drift_p, rc``
            (the slots of ``PlantSlot``)
     k, eta: (axes, nz) rheological units (a unit with k = 0 does nothing)
-    kappa: (axes, axes) fraction of axis j's actuation force that acts on axis i (diagonal 0)
+    kappa: (axes, axes, 2) the coupling of axis j onto axis i (diagonal 0): ``kappa[i, j, 0]`` the fraction of axis
+           j's actuation force acting on axis i, ``kappa[i, j, 1]`` the stiffness (N/m) through which axis j's
+           displacement pulls axis i (``dea_cli.model.kernels.coupling_force``)
     """
 
     scal: np.ndarray
@@ -72,6 +74,7 @@ class PlantArrays:
         second_mode: Sequence[tuple[float, float, float]] | None = None,
         extra_units: Sequence[Sequence[tuple[float, float]]] | None = None,
         kappa: np.ndarray | None = None,
+        kappa_x: np.ndarray | None = None,
         hysteresis: Sequence[tuple[float, float]] | None = None,
         drift: Sequence[tuple[float, ...]] | None = None,
         electrode_rc: Sequence[float] | None = None,
@@ -81,8 +84,9 @@ class PlantArrays:
         second_mode: per axis ``(m2, k2, c2)``; extra_units: per axis a list of ``(k, eta)``; hysteresis: per
         axis the Bouc-Wen ``(stiffness N/m, yield displacement m)``; drift: per axis ``(fractional rise of the
         actuation force, time constant s, voltage kV that drives it fully[, fractional change of p])``;
-        electrode_rc: per axis the time constant s from the amplifier's output to the film's voltage. Zeros (a zero
-        time constant for the drift) switch an effect off.
+        electrode_rc: per axis the time constant s from the amplifier's output to the film's voltage; kappa, kappa_x
+        (axes, axes): the fraction of axis j's actuation force and the stiffness of axis j's displacement acting on
+        axis i. Zeros (a zero time constant for the drift) switch an effect off.
         """
         n = len(models)
         units = [list(zip(mp.k, mp.eta)) + list(extra_units[i] if extra_units else []) for i, mp in enumerate(models)]
@@ -105,7 +109,10 @@ class PlantArrays:
                 for i, mp in enumerate(models)
             ]
         )
-        kap = np.zeros((n, n)) if kappa is None else np.asarray(kappa, dtype=float).reshape(n, n)
+        kap = np.zeros((n, n, 2))
+        for slot, given in enumerate((kappa, kappa_x)):
+            if given is not None:
+                kap[:, :, slot] = np.asarray(given, dtype=float).reshape(n, n)
         return cls(scal, k, eta, kap)
 
     def max_rate(self) -> float:

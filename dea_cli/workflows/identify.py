@@ -4,7 +4,7 @@ write one run file holding the data, the predictions, the optimizer history and 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -16,6 +16,7 @@ from ..config.case import CaseConfig
 from ..config.identify import IdentifySection
 from ..errors import DataError, DeaError
 from ..identify.bootstrap import with_bootstrap
+from ..identify.coupling import COUPLING_NAMES, CouplingFit, CouplingRecord, identify_coupling
 from ..identify.fitting import ParameterSpace, Record, search_space
 from ..identify.search import Identification, SearchOptions, TrialsProgress, identify_records
 from ..identify.structure import TERM_LABELS, mode_summary, select_structure
@@ -27,14 +28,22 @@ from ..limits import check_seed
 from ..model import SCALAR_NAMES
 from ..results import Run
 from .characterize import sinusoid_plan, sweep_plan
-from .models import axis_entry, identified_case, model_section
+from .models import axis_entry, coupling_sections, identified_case, model_section
 from .pull_in import check_pull_in, plan_peaks
 from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
-__all__ = ["IdentifyReport", "identify_axis", "identify_plans", "parameter_space", "run_identify"]
+__all__ = [
+    "IdentifyReport",
+    "coupling_records",
+    "identify_axis",
+    "identify_couplings",
+    "identify_plans",
+    "parameter_space",
+    "run_identify",
+]
 
 
 @dataclass
@@ -48,6 +57,7 @@ class IdentifyReport:
     experiments: dict[str, list[Record]]
     model_yaml: str
     interrupted: str  # why the search stopped early (a Ctrl-C, a signal), or ""
+    couplings: list[CouplingFit] = field(default_factory=list)  # between the axes (two or more axes recorded)
 
     @property
     def path(self) -> Path | None:
@@ -241,13 +251,80 @@ def run_identify(
         search = {"trials": trials, "sampler": sampler, "seed": sampler_seed, "storage": storage}
         search["study_name"] = study_name
         results = _identify_axes(case, run, exps, search, trials_progress, stage_progress)
-        identified = identified_case(case, results)
-        model_yaml = yaml.safe_dump({"axes": [axis_entry(r) for r in results]}, sort_keys=False)
+        couplings = identify_couplings(case, run, results)
+        if couplings:
+            _add_couplings(run, case, couplings)
+        identified = identified_case(case, results, couplings)
+        coupled = coupling_sections(couplings, [a.name for a in case.axes], "dea identify")
+        entries = [axis_entry(r) | ({"coupling": coupled[r.axis]} if r.axis in coupled else {}) for r in results]
+        model_yaml = yaml.safe_dump({"axes": entries}, sort_keys=False)
         run.set_attrs(identified_models_yaml=model_yaml, fixed=list(ident.fixed))
         interrupted = next((r.interrupted for r in results if r.interrupted), "")
         if interrupted:
             run.finish("aborted", f"{interrupted}; the best result found so far is kept")
-    return IdentifyReport(run, case, identified, results, exps, model_yaml, interrupted)
+    return IdentifyReport(run, case, identified, results, exps, model_yaml, interrupted, couplings)
+
+
+def coupling_records(run: Run, case: CaseConfig) -> list[CouplingRecord]:
+    """The run's records of every axis with one driven (eq. (32) sinusoids fitted, the eq. (31) sweep and the
+    held-out frequencies held out, as the axes' own records are), in the case's axis order; none from records
+    of one axis each (data files)."""
+    names, channels = [a.name for a in case.axes], run.channels
+    if len(names) < 2 or any(n not in channels for n in names):
+        return []
+    cols = [channels.index(n) for n in names]
+    out = []
+    for s in run.segments:
+        kind, axis = s.attrs.get("kind"), s.attrs.get("axis")
+        if kind not in ("sinusoid", "sweep") or axis not in names or s.n == 0 or "u" not in s or "x" not in s:
+            continue
+        if np.ndim(s["u"]) != 2 or np.shape(s["u"])[1] != len(channels):
+            continue
+        role = str(s.attrs.get("role") or ("fit" if kind == "sinusoid" else "validation"))
+        u, x = np.asarray(s["u"])[:, cols], np.asarray(s["x"])[:, cols]
+        Ts = float(s.attrs.get("Ts", run.attrs.get("Ts", case.rig.Ts)))
+        out.append(CouplingRecord(s.name, u, x, Ts, names.index(str(axis)), "fit" if role == "fit" else "validation"))
+    return out
+
+
+def identify_couplings(case: CaseConfig, run: Run, results: Sequence[Identification]) -> list[CouplingFit]:
+    """The coupling between the axes (``identify_coupling``) from the run's records that drive one axis, on the
+    models just identified; with ``identify.structure: auto`` and ``identify.candidates.coupling_stiffness`` the
+    stiffness term is tried too. None for one axis, an identification cut short or records of one axis each."""
+    records = coupling_records(run, case)
+    if not records or len(results) != len(case.axes) or any(r.interrupted for r in results):
+        return []
+    ident = _section(case)
+    cand = ident.candidates
+    stiffness = cand.coupling_stiffness if ident.structure == "auto" and cand is not None else None
+    return identify_coupling([r.model for r in results], records, stiffness)
+
+
+def _add_couplings(run: Run, case: CaseConfig, fits: Sequence[CouplingFit]) -> None:
+    """The couplings as the run's group ``identify/coupling``: per pair (``<source>-><onto>``) the values and
+    95 % intervals of ``COUPLING_NAMES`` (0 where not identified), the structures' scores, the prediction errors."""
+    names = [a.name for a in case.axes]
+
+    def row(f: CouplingFit, what: np.ndarray) -> list[float]:
+        return [float(what[f.names.index(n)]) if n in f.names else 0.0 for n in COUPLING_NAMES]
+
+    run.add_group(
+        "identify/coupling",
+        {
+            "pairs": [f"{names[f.source]}->{names[f.onto]}" for f in fits],
+            "param_names": list(COUPLING_NAMES),
+            "structures": [f.structure for f in fits],
+            "scores_yaml": yaml.safe_dump([f.scores for f in fits]),
+            "coupling_yaml": yaml.safe_dump(coupling_sections(fits, names), sort_keys=False),
+        },
+        {
+            "values": np.array([row(f, f.values) for f in fits]),
+            "ci95_low": np.array([row(f, f.low95) for f in fits]),
+            "ci95_high": np.array([row(f, f.high95) for f in fits]),
+            "fit_rms_m": np.array([f.fit_rms_m for f in fits]),
+            "held_out_rms_m": np.array([f.held_out_rms_m for f in fits]),
+        },
+    )
 
 
 def _identify_axes(
@@ -348,7 +425,7 @@ def auto_structure(
     mp = case.axes[axis].model.parameters()
     fixed = {f: float(getattr(mp, f)) for f in ident.fixed if f in SCALAR_NAMES}
     bounds = ident.bounds.model_dump()
-    tried = ident.candidates.model_dump() if ident.candidates is not None else {}
+    tried = ident.candidates.model_dump(exclude={"coupling_stiffness"}) if ident.candidates is not None else {}
     bounds |= {t: r for t, r in tried.items() if r is not None and bounds.get(t) is None}
     terms = [t for t in TERM_LABELS if bounds.get(t) is not None]
     return select_structure(records, fixed, bounds, terms, options, progress, stage)

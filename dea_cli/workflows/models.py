@@ -13,11 +13,20 @@ import yaml
 from ..config.case import CaseConfig
 from ..config.yamlfile import load_yaml
 from ..errors import ConfigError, DataError
+from ..identify.coupling import CouplingFit
 from ..identify.search import Identification
 from ..identify.structure import mode_summary
 from ..model import SCALAR_NAMES, ModelParameters
 
-__all__ = ["axis_entry", "beyond_section", "case_with_models", "identified_case", "identified_models", "model_section"]
+__all__ = [
+    "axis_entry",
+    "beyond_section",
+    "case_with_models",
+    "coupling_sections",
+    "identified_case",
+    "identified_models",
+    "model_section",
+]
 
 
 def _rounded(v: float, digits: int) -> float:
@@ -60,19 +69,49 @@ def axis_entry(res: Identification) -> dict[str, Any]:
     return entry | ({"beyond_eq4": extra} if extra else {})
 
 
-def identified_case(case: CaseConfig, results: Sequence[Identification]) -> CaseConfig:
-    """The config with each identified axis's model (and its terms beyond eq. (4), or none) replaced."""
+def coupling_sections(
+    fits: Sequence[CouplingFit], names: Sequence[str], source: str = "", digits: int = 6
+) -> dict[str, dict[str, Any]]:
+    """Identified couplings as config `axes[].coupling` sections, per axis name they act on: per other axis its
+    fraction (with its 95 % interval) and, where identified, its stiffness."""
+
+    def r(v: float) -> float:
+        return _rounded(v, digits)
+
+    out: dict[str, dict[str, Any]] = {}
+    for f in fits:
+        entry: dict[str, Any] = {"fraction": r(f.value("fraction"))}
+        if "stiffness" in f.names:
+            entry["stiffness"] = r(f.value("stiffness"))
+        i = f.names.index("fraction")
+        entry["ci95"] = [r(f.low95[i]), r(f.high95[i])]
+        if source:
+            entry["source"] = source
+        out.setdefault(names[f.onto], {})[names[f.source]] = entry
+    return out
+
+
+def identified_case(
+    case: CaseConfig, results: Sequence[Identification], couplings: Sequence[CouplingFit] = ()
+) -> CaseConfig:
+    """The config with each identified axis's model (and its terms beyond eq. (4), or none) replaced, and the
+    couplings identified (``coupling_sections``) as its axes' ``coupling``."""
     data = case.model_dump(mode="json")
     by_axis = {r.axis: axis_entry(r) for r in results}
+    coupled = coupling_sections(couplings, [a.name for a in case.axes], "dea identify")
     for a in data["axes"]:
         if a["name"] in by_axis:
             a["model"], a["beyond_eq4"] = by_axis[a["name"]]["model"], by_axis[a["name"]].get("beyond_eq4")
+        if couplings:
+            a["coupling"] = coupled.get(a["name"])
     return CaseConfig.model_validate(data)
 
 
-def identified_models(source: Path, option: str = "--model") -> dict[str, tuple[dict[str, Any], dict[str, Any] | None]]:
-    """The models an identification gives per axis name, ``(model, beyond_eq4)`` sections: from an identify run
-    file (.h5), its ``.model.yaml``, or a config (``option``: what errors name it by)."""
+def identified_models(
+    source: Path, option: str = "--model"
+) -> dict[str, tuple[dict[str, Any], dict[str, Any] | None, dict[str, Any] | None]]:
+    """The models an identification gives per axis name, ``(model, beyond_eq4, coupling)`` sections: from an
+    identify run file (.h5), its ``.model.yaml``, or a config (``option``: what errors name it by)."""
     from ..io.runfile import read_run
 
     if source.suffix == ".h5":
@@ -88,7 +127,7 @@ def identified_models(source: Path, option: str = "--model") -> dict[str, tuple[
     expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
     try:
         doc = load_yaml(text, f"{option} {source}")
-        return {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
+        return {a["name"]: (a["model"], a.get("beyond_eq4"), a.get("coupling")) for a in doc.get("axes", [])}
     except ConfigError as e:
         raise DataError(f"{e}; expected {expected}") from None
     except (AttributeError, TypeError, KeyError):
@@ -96,13 +135,13 @@ def identified_models(source: Path, option: str = "--model") -> dict[str, tuple[
 
 
 def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
-    """``case`` with its axes' models (and their terms beyond eq. (4)) taken from an identification: an identify
-    run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
+    """``case`` with its axes' models (their terms beyond eq. (4), their coupling) taken from an identification: an
+    identify run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
     axes = identified_models(source)
     missing = [a.name for a in case.axes if a.name not in axes]
     if missing:
         raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")
     data = case.model_dump(mode="json")
     for a in data["axes"]:
-        a["model"], a["beyond_eq4"] = axes[a["name"]]
+        a["model"], a["beyond_eq4"], a["coupling"] = axes[a["name"]]
     return CaseConfig.from_yaml(yaml.safe_dump(data), f"--model {source}")

@@ -160,12 +160,12 @@ def file_pull_in(path: Path) -> list[AxisPullIn]:
     return _with_models(case, identified_models(path, "dea show"), str(path))
 
 
-def _with_models(case: CaseConfig | None, models: dict[str, tuple[Any, Any]], source: str) -> list[AxisPullIn]:
+def _with_models(case: CaseConfig | None, models: dict[str, tuple[Any, ...]], source: str) -> list[AxisPullIn]:
     """The pull-in of each model given (axis name -> its `model` and `beyond_eq4` sections), against ``case``'s
     limits for that axis (none without a case, or for an axis it does not have)."""
     axes = {a.name: (i, a) for i, a in enumerate(case.axes)} if case is not None else {}
     rows = []
-    for name, (model, extra) in models.items():
+    for name, (model, extra, *_) in models.items():
         try:
             mp = prediction_parameters(
                 ModelSection.model_validate(model), BeyondEq4.model_validate(extra) if extra else None

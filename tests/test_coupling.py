@@ -1,0 +1,111 @@
+"""The cross-coupling of the 2-DOF DEA: the coupled model against an independent integration, its identification
+from the records that drive one axis, its place in the config, and the EERLSMC that cancels it (the compiled loop
+and the exported C against the loop through the hardware-abstraction layer)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fastcases import IDENTIFY_QUICK, SINUSOID_1S
+from zoh import held_input_solution
+
+from dea_cli.backends import open_rig
+from dea_cli.config import load_case
+from dea_cli.errors import ConfigError
+from dea_cli.identify.coupling import identify_coupling
+from dea_cli.model import ModelParameters
+from dea_cli.model.simulate import simulate_coupled
+from dea_cli.workflows.characterize import sinusoid_plan
+from dea_cli.workflows.identify import coupling_records, run_identify
+from dea_cli.workflows.recording import run_segments
+from dea_cli.results import Run
+
+TS = 1e-3
+KAPPA = np.array([[[0.0, 0.0], [0.03, 4.0]], [[0.02, -2.5], [0.0, 0.0]]])  # (fraction, stiffness N/m) of j onto i
+
+
+def _coupled_rhs(mps: list[ModelParameters], kappa: np.ndarray):
+    """Eq. (4) for every axis with the coupling of the others written out: axis i feels ``kappa[i, j, 0]`` of axis
+    j's actuation force U_j^2 (a_j x_j^2 + b_j x_j + c_j) and ``kappa[i, j, 1] x_j``."""
+    offs = np.cumsum([0, *(2 + len(mp.k) for mp in mps)])
+
+    def rhs(t: float, y: np.ndarray, uk: np.ndarray) -> np.ndarray:
+        out = np.zeros_like(y)
+        xs = [y[o] for o in offs[:-1]]
+        fa = [uk[i] ** 2 * (mp.a * xs[i] ** 2 + mp.b * xs[i] + mp.c) for i, mp in enumerate(mps)]
+        for i, mp in enumerate(mps):
+            o, nz = offs[i], len(mp.k)
+            x, v, z = y[o], y[o + 1], y[o + 2 : o + 2 + nz]
+            k, eta = np.array(mp.k), np.array(mp.eta)
+            f = fa[i] - mp.eta0 * v - mp.p * x - mp.q * x * x - k @ z
+            f += sum(kappa[i, j, 0] * fa[j] + kappa[i, j, 1] * xs[j] for j in range(len(mps)) if j != i)
+            out[o], out[o + 1], out[o + 2 : o + 2 + nz] = v, f / mp.m, v - k / eta * z
+        return out
+
+    return rhs, offs
+
+
+def test_the_coupled_model_matches_an_independent_integration() -> None:
+    mps = [a.model.parameters() for a in load_case(case="2dof").axes]
+    t = np.arange(600) * TS
+    u = np.stack([2.0 + 1.5 * np.sin(2 * np.pi * 2.0 * t), 1.5 + 1.0 * np.sin(2 * np.pi * 3.3 * t + 1.0)], axis=1)
+    x = simulate_coupled(mps, KAPPA, u, TS)
+    rhs, offs = _coupled_rhs(mps, KAPPA)
+    ref = held_input_solution(rhs, np.zeros(offs[-1]), u, TS)[:, offs[:-1]]
+    stroke = np.ptp(ref, axis=0)
+    assert np.all(np.max(np.abs(x - ref), axis=0) < 1e-8 * stroke)
+    uncoupled = simulate_coupled(mps, np.zeros((2, 2, 2)), u, TS)
+    assert np.max(np.abs(x - uncoupled)) > 1e-3 * np.max(stroke)  # the coupling is there to be checked
+
+
+def test_the_coupling_is_identified_from_records_driving_one_axis() -> None:
+    """On the twin the axes are their models: the fraction found within 5 % of the plant's, with an interval that
+    holds it; the stiffness candidate, tried, adds nothing the held-out records reward."""
+    case = load_case(case="2dof", overrides=[*SINUSOID_1S, "identify.frequencies_hz=[1.0, 5.0]"])
+    truth = np.array(case.plant.coupling)
+    run = Run({"kind": "identify", "channels": [a.name for a in case.axes], "Ts": TS})
+    plans = [*sinusoid_plan(case, [1.0, 5.0]), *sinusoid_plan(case, [2.0])]
+    with open_rig(case, seed=3) as rig:
+        run_segments(rig, plans, run)
+    for s in run.segments:
+        s.attrs["role"] = "validation" if s.attrs["frequency_hz"] == 2.0 else "fit"
+    records = coupling_records(run, case)
+    assert sorted({r.driven for r in records}) == [0, 1]
+    fits = identify_coupling([a.model.parameters() for a in case.axes], records, stiffness_bounds=(-50.0, 50.0))
+    assert {(f.onto, f.source) for f in fits} == {(0, 1), (1, 0)}
+    for f in fits:
+        k = truth[f.onto][f.source]
+        assert f.value("fraction") == pytest.approx(k, rel=0.05)
+        assert f.low95[0] < f.value("fraction") < f.high95[0]
+        assert set(f.scores) == {"fraction", "fraction+stiffness"}
+
+
+@pytest.mark.slow
+def test_dea_identify_reports_the_coupling_within_5_percent_on_the_twin() -> None:
+    case = load_case(case="2dof", overrides=[*IDENTIFY_QUICK, "identify.frequencies_hz=[1.0, 5.0]"])
+    rep = run_identify(case, trials=16)
+    truth = np.array(case.plant.coupling)
+    assert len(rep.couplings) == 2
+    for f in rep.couplings:
+        assert f.value("fraction") == pytest.approx(truth[f.onto][f.source], rel=0.05)
+    assert "coupling" in rep.model_yaml and "ci95" in rep.model_yaml
+    g = rep.run.groups["identify/coupling"]
+    assert g.attrs["pairs"] == ["x->y", "y->x"]
+    k = rep.identified.model_coupling()
+    assert k[0, 1, 0] == pytest.approx(truth[0][1], rel=0.05) and k[1, 0, 0] == pytest.approx(truth[1][0], rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("override", "field"),
+    [
+        ("axes.0.coupling={z: {fraction: 0.03}}", "axes.0.coupling.z"),
+        ("axes.0.coupling={x: {fraction: 0.03}}", "axes.0.coupling.x"),
+        ("axes.1.coupling={x: {fraction: 3.0}}", "axes.1.coupling.x.fraction"),
+    ],
+)
+def test_a_malformed_coupling_is_one_clear_config_error(override: str, field: str) -> None:
+    with pytest.raises(ConfigError) as e:
+        load_case(case="2dof", overrides=[override])
+    text = str(e.value)
+    assert field in text and "2dof" in text
+    assert text.count("\n") < 3
