@@ -222,6 +222,7 @@ def _trajectories(rep: Reproduction) -> list[str]:
             t.name,
             ", ".join(f"{a} {fmt(m)} / {fmt(r)}" for a, m, r in t.errors),
             f"{100 * t.closure:.2f}%" if t.closure is not None and t.name in DRAWINGS else "-",
+            f"{1e6 * t.contour_m[0]:.1f} / {1e6 * t.contour_m[1]:.1f}" if t.contour_m is not None else "-",
         ]
         for o, t in tracks
     ]
@@ -230,9 +231,10 @@ def _trajectories(rep: Reproduction) -> list[str]:
         "",
         f"Paper (Fig. 12A, triangles): e_m <= {bound['e_m']}%, e_rms <= {bound['e_rms']}%. After a 2 s"
         " lead-in, in % of each axis's reference range; a step's e_m includes the jump itself."
-        " Closure: the gap between the ends of the last period of a drawing, in % of its size.",
+        " Closure: the gap between the ends of the last period of a drawing, in % of its size. Contour error"
+        " (beyond the paper): the distance of the measured point from the drawn path, wherever along it, RMS / max.",
         "",
-        *md_table(["case", "trajectory", "e_m / e_rms (%) per axis", "closure (2-D)"], rows),
+        *md_table(["case", "trajectory", "e_m / e_rms (%) per axis", "closure (2-D)", "contour (µm, 2-D)"], rows),
         "",
     ]
 
