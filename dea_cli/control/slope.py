@@ -133,8 +133,7 @@ def corner_reaching_time(ctl: SlidingModeController, slope: float) -> float:
     law = ctl.law
     if not isinstance(law, EnhancedExponentialReachingLaw):
         return math.nan
-    rate = ctl.xi * ctl.w_scale / ctl.model.m
-    return reaching_time_bound(2 * ctl.xi * slope, rate * law.K2, law.alpha, law.beta, law.gamma)
+    return reaching_time_bound(2 * ctl.xi * slope, ctl.surface_rate_gain * law.K2, law.alpha, law.beta, law.gamma)
 
 
 @dataclass(frozen=True)

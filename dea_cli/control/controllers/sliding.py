@@ -185,6 +185,12 @@ class SlidingModeController(Controller):
         super().reset()
         self.law.reset()
 
+    @property
+    def surface_rate_gain(self) -> float:
+        """delta' per unit of the reaching law's U_R on the model, ``xi w / m`` (eq. (12)'s weight w: 1 as printed,
+        m / xi in the delta_rate form, where delta' = U_R): eq. (27)'s K2 is the law's times this."""
+        return self.xi * self.w_scale / self.model.m
+
     def u_squared(self, s: ControlInput) -> float:
         if isinstance(self.law, EnhancedExponentialReachingLaw):  # the compiled loop's kernel, on its vector
             u2, delta = _k.eerlsmc_u_squared(self.parameter_vector(), s.x, s.v, s.viscoelastic, s.x_r, s.v_r, s.a_r)
