@@ -45,7 +45,9 @@ INTERVAL_METHODS = ("linearized", "bootstrap")
 STRUCTURES = ("fixed", "auto")
 """How `dea identify` chooses the model's structure (`identify.structure`, `--structure`)."""
 
-EXPORTABLE = ("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive", "eerlsmc_hyst")
+EXPORTABLE = (
+    *("eerlsmc", "eerlsmc_xr", "eerlsmc_dob", "eerlsmc_dob_i", "eerlsmc_adaptive", "eerlsmc_hyst", "eerlsmc_coupl"),
+)
 """Controllers with a C twin (the EERLSMC's gain sets too: ``eerlsmc:table_iii``, ``eerlsmc:retuned``)."""
 
 TEXT_SUFFIXES = (".csv", ".tsv", ".txt")

@@ -15,10 +15,10 @@ from dea_cli.errors import ConfigError
 from dea_cli.identify.coupling import identify_coupling
 from dea_cli.model import ModelParameters
 from dea_cli.model.simulate import simulate_coupled
+from dea_cli.results import Run
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import coupling_records, run_identify
 from dea_cli.workflows.recording import run_segments
-from dea_cli.results import Run
 
 TS = 1e-3
 KAPPA = np.array([[[0.0, 0.0], [0.03, 4.0]], [[0.02, -2.5], [0.0, 0.0]]])  # (fraction, stiffness N/m) of j onto i
@@ -109,3 +109,37 @@ def test_a_malformed_coupling_is_one_clear_config_error(override: str, field: st
     text = str(e.value)
     assert field in text and "2dof" in text
     assert text.count("\n") < 3
+
+
+def _table_v_reference(case):  # one axis tracks 1 Hz, the other holds (Table V)
+    from dea_cli.signals import excitation
+    from dea_cli.signals.reference import Reference
+    from dea_cli.workflows.references import reference_amplitude
+
+    C1, C2, _ = reference_amplitude(case, 0, 1.0)
+    t = excitation.sample_times(2.0, TS)
+    xr = np.full((len(t), 2), case.control.hold_m)
+    xr[:, 0] = excitation.sinusoid_reference(t, C1, C2, 1.0)
+    return Reference.from_samples(xr, TS)
+
+
+@pytest.mark.parametrize("velocity", ["alpha_beta", "backward"])
+def test_the_coupled_law_compiled_reproduces_the_hal_loop_exactly(velocity: str) -> None:
+    from dea_cli.backends.sim import SimRig
+    from dea_cli.control.loop import run_closed_loop
+    from dea_cli.sim.fastloop import fast_closed_loop, has_compiled_twin
+    from dea_cli.workflows.controllers import make_controllers, make_observers
+
+    case = load_case(case="2dof", overrides=[f"control.velocity={velocity}", "plant.profile=paper"])
+    ref = _table_v_reference(case)
+    ctls = make_controllers(case, "eerlsmc_coupl")
+    assert all(has_compiled_twin(c) for c in ctls)
+    with open_rig(case) as rig:
+        seg = run_closed_loop(rig, ctls, make_observers(case), ref)
+    fast = fast_closed_loop(SimRig(case), make_controllers(case, "eerlsmc_coupl"), make_observers(case), ref)
+    assert fast.completed == len(ref.x)
+    np.testing.assert_array_equal(fast.x, seg["x"])
+    np.testing.assert_array_equal(fast.u, seg["u"])
+    np.testing.assert_array_equal(fast.delta, seg["delta"])
+    plain = fast_closed_loop(SimRig(case), make_controllers(case, "eerlsmc"), make_observers(case), ref)
+    assert np.max(np.abs(plain.u[:, 1] - fast.u[:, 1])) > 1e-3  # the feedforward acts: the held axis differs

@@ -26,20 +26,25 @@ FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"]
 HARNESS = r"""
 #include <stdio.h>
 #include "dea_controller.h"
-/* stdin: per sample, per axis: x_meas x_r v_r a_r; stdout: per sample the voltage of every axis */
+/* stdin: per sample, per axis: x_meas x_r v_r a_r; stdout: per sample the voltage of every axis. Every axis's
+   measurement and last voltage go to each step (what a coupled law sees; the others ignore them). */
 int main(void) {
     dea_ctl_state s[DEA_AXES];
-    double in[DEA_AXES][4];
+    double in[DEA_AXES][4], x_axes[DEA_AXES], u_axes[DEA_AXES], u_next[DEA_AXES];
     long n = 0;
     int i;
+    for (i = 0; i < DEA_AXES; i++) u_axes[i] = 0.0;
     for (;;) {
-        for (i = 0; i < DEA_AXES; i++)
+        for (i = 0; i < DEA_AXES; i++) {
             if (scanf("%lf %lf %lf %lf", &in[i][0], &in[i][1], &in[i][2], &in[i][3]) != 4) return 0;
+            x_axes[i] = in[i][0];
+        }
         for (i = 0; i < DEA_AXES; i++) {
             if (n == 0) { dea_ctl_init(&s[i], i); dea_ctl_reset(&s[i], in[i][0]); }
-            double u = dea_ctl_step(&s[i], in[i][0], in[i][1], in[i][2], in[i][3]);
-            printf("%.17g%c", u, i + 1 < DEA_AXES ? ' ' : '\n');
+            u_next[i] = dea_ctl_step_axes(&s[i], in[i][0], in[i][1], in[i][2], in[i][3], x_axes, u_axes);
+            printf("%.17g%c", u_next[i], i + 1 < DEA_AXES ? ' ' : '\n');
         }
+        for (i = 0; i < DEA_AXES; i++) u_axes[i] = u_next[i];
         n++;
     }
 }
@@ -69,6 +74,7 @@ def compile_controller(files: dict[str, str], where: Path) -> Path:
         pytest.param("2dof", "eerlsmc_dob", marks=pytest.mark.slow),
         ("mes", "eerlsmc_xr"),
         ("conical", "eerlsmc_hyst"),
+        ("2dof", "eerlsmc_coupl"),
     ],
 )
 def test_the_c_controller_gives_the_python_commands(tmp_path: Path, case_name: str, controller: str) -> None:

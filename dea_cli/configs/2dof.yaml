@@ -23,6 +23,8 @@ axes:
       c: 0.017
       k: [325.8, 66.83, 35.19, 0.011]       # N/m, rheological units 1-4
       eta: [7.18, 36.39, 342.76, 2097.28]   # N s/m
+    coupling:              # the model's cross-coupling onto x (eq. 36); the paper's eq. (4) has none: identified
+      y: {fraction: 0.03001, ci95: [0.0300029, 0.0300118], source: "dea identify configs/2dof.yaml (twin)"}
   - name: y
     voltage_limit_kv: 4.0      # breakdown-safe limit (Section IV-B)
     model:                 # Table I of the paper (2dof_y), eq. (4); SI units, U in kV
@@ -35,6 +37,8 @@ axes:
       c: 0.015
       k: [296.34, 62.44, 31.85, 0.011]       # N/m, rheological units 1-4
       eta: [6.4, 35.48, 325.32, 1961.49]   # N s/m
+    coupling:              # the model's cross-coupling onto y (eq. 36)
+      x: {fraction: 0.02999, ci95: [0.029989, 0.029996], source: "dea identify configs/2dof.yaml (twin)"}
 experiments:                # Section IV-B defaults
   sweep: {A1: 2.0, A2: 2.0, f1: 0.1, f2: 15.0, T: 150.0}    # eq. (31), kV; f_inst runs 0.05..14.95 Hz
   sinusoid:                 # eq. (32), kV
@@ -58,6 +62,7 @@ identify:                   # dea identify (Section IV-B ii): the same generic b
     second_mode: {frequency_hz: [1.0, 50.0], damping_ratio: [0.005, 0.5], mass_ratio: [0.01, 1.0]}
     cubic: [0.0, 1.0e+9]    # N/m^3
     hysteresis: {stiffness: [1.0, 1.0e+4], yield_m: [1.0e-5, 1.0e-2]}   # N/m, m
+    coupling_stiffness: [-100.0, 100.0]   # N/m: the cross-coupling through the other axis's displacement
   frequencies_hz: [0.1, 1.0, 5.0, 10.0]   # eq. (32) records fitted (Table II)
   validation: {sweep: true, frequencies_hz: [2.0]}   # held out: the eq. (31) sweep and 2 Hz
   trials: 300

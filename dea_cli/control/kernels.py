@@ -20,6 +20,7 @@ from ..model.kernels import (
     PlantSlot,
     actuation_gain,
     bouc_wen_advance,
+    coupling_force,
     passive_force,
     unit_update,
     viscoelastic_force,
@@ -31,6 +32,7 @@ __all__ = [
     "backward_difference",
     "clamped_voltage",
     "commanded_u_squared",
+    "coupling_feedforward",
     "eerl_reaching_law",
     "eerlsmc_u_squared",
     "equivalent_force",
@@ -126,6 +128,18 @@ def hysteresis_feedforward(hs, x_r, k_h, yield_m):  # pragma: no cover - compile
     hs[0] = bouc_wen_advance(hs[0], x_r - hs[1], yield_m)
     hs[1] = x_r
     return k_h * hs[0]
+
+
+@numba.njit(cache=True, inline="always")
+def coupling_feedforward(fraction, stiffness, ga, gb, gc, x, u):  # pragma: no cover - compiled
+    """The model's coupling force on an axis from the others, N: ``coupling_force`` of each axis j (its row's
+    ``fraction[j]``, ``stiffness[j]``, zero for the axis itself), its actuation force eq. (3) from its measured
+    ``x[j]`` and its last command ``u[j]`` (``ga, gb, gc``: its a, b, c), summed in axis order. The coupled
+    EERLSMC subtracts it from eq. (9)'s passive forces: the actuation then leaves it to the other axis."""
+    acc = 0.0
+    for j in range(x.shape[0]):
+        acc += coupling_force(fraction[j], stiffness[j], u[j] * u[j] * actuation_gain(ga[j], gb[j], gc[j], x[j]), x[j])
+    return acc
 
 
 @numba.njit(cache=True)

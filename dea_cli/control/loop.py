@@ -99,9 +99,19 @@ class _Tracking:
     def commands(self, k: int, r: Reading, u: np.ndarray) -> np.ndarray:
         """Sample k's commands into ``u`` from the reading ``r`` at t_k (each observer, then its controller)."""
         ref = self.ref
+        x_axes, u_last = np.array(r.x, dtype=float), u.copy()  # what a coupled law sees of every axis
         for i, (c, o) in enumerate(zip(self.controllers, self.observers)):
             o.make_step(float(r.x[i]))
-            s = ControlInput(o.x, o.v, o.viscoelastic_force, float(ref.x[k, i]), float(ref.v[k, i]), float(ref.a[k, i]))
+            s = ControlInput(
+                o.x,
+                o.v,
+                o.viscoelastic_force,
+                float(ref.x[k, i]),
+                float(ref.v[k, i]),
+                float(ref.a[k, i]),
+                x_axes,
+                u_last,
+            )
             u[i] = c.make_step(s)
         return u
 

@@ -1,6 +1,7 @@
 """The controller of a case as dependency-free C99 for a real-time target: the observer of
 Proposition 3 (with its velocity estimator), the EERLSMC of eqs. (5)-(13) or one of its model-error variants
-(spring terms on the reference, DOB, integral surface, adaptive p and c, hysteresis feedforward), and the clamp of
+(spring terms on the reference, DOB, integral surface, adaptive p and c, hysteresis feedforward, the coupling of
+the other axes fed forward), and the clamp of
 U^2 to [0, U_max^2], with the model's parameters and the gains as constants. ``init / reset / step``, no
 allocation, no library beyond <math.h>.
 
@@ -23,6 +24,7 @@ from pathlib import Path
 from ..config.case import CaseConfig
 from ..control.controllers import Controller, EnhancedExponentialReachingLaw, SlidingModeController
 from ..control.controllers.compensated import CompensatedSMC
+from ..control.controllers.coupled import CouplingFeedforwardSMC
 from ..control.observer import AlphaBetaVelocity, RheologicalObserver
 from ..names import EXPORTABLE
 from ..workflows.controllers import make_controller, make_observers
@@ -63,6 +65,11 @@ void dea_ctl_reset(dea_ctl_state *s, double x0);
 /* Every sample: the measured displacement (m) and the reference with its two derivatives (m, m/s, m/s^2);
    returns the voltage to apply until the next sample, kV, within [0, U_max]. */
 double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r);
+/* The same with what a coupled law (eerlsmc_coupl) sees of every axis: x_axes[DEA_AXES] every axis's measured
+   displacement at this sample (m), u_axes[DEA_AXES] every axis's voltage of the last sample (kV; zeros at the
+   first). The other laws ignore them; dea_ctl_step is this without them (no coupling fed forward). */
+double dea_ctl_step_axes(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r,
+                         const double *x_axes, const double *u_axes);
 
 #endif
 """
@@ -75,6 +82,8 @@ typedef struct {{
     double {fields};
     int n_units, alpha_beta, dob, spring_ref;
     double k[DEA_MAX_UNITS], decay[DEA_MAX_UNITS], gain[DEA_MAX_UNITS];
+    int coupled;  /* the coupling of the other axes fed forward (eerlsmc_coupl) */
+    double cq_fraction[DEA_AXES], cq_stiffness[DEA_AXES], cq_a[DEA_AXES], cq_b[DEA_AXES], cq_c[DEA_AXES];
 }} dea_axis_params;
 
 static const dea_axis_params P[DEA_AXES] = {{
@@ -105,6 +114,11 @@ void dea_ctl_reset(dea_ctl_state *s, double x0) {{
 static double clamp(double v, double lo, double hi) {{ return v < lo ? lo : (v > hi ? hi : v); }}
 
 double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r) {{
+    return dea_ctl_step_axes(s, x_meas, x_r, v_r, a_r, 0, 0);
+}}
+
+double dea_ctl_step_axes(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r,
+                         const double *x_axes, const double *u_axes) {{
     const dea_axis_params *p = &P[s->axis];
     double x, v, visco, g0, delta, f_hat, u2, u, clamped;
     if (p->alpha_beta) {{  /* Kalata's alpha-beta filter */
@@ -120,6 +134,9 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
     visco = viscoelastic_force(p->k, s->z, p->n_units);
     if (p->hyst_k > 0.0)  /* the identified hysteresis force along the reference (eerlsmc_hyst) */
         visco = visco + hysteresis_feedforward(s->hyst, x_r, p->hyst_k, p->hyst_y);
+    if (p->coupled && x_axes && u_axes)  /* the model's coupling force of the other axes (eerlsmc_coupl) */
+        visco = visco - coupling_feedforward(p->cq_fraction, p->cq_stiffness, p->cq_a, p->cq_b, p->cq_c, x_axes,
+                                             u_axes, DEA_AXES);
     if (!p->dob) {{  /* eqs. (5), (9), (12); the spring terms on x, or on x_r (eerlsmc_xr) */
         delta = sliding_surface(p->xi, p->lam, x, v, x_r, v_r);
         f_hat = equivalent_force(p->m, p->eta0, p->p, p->q, p->xi, p->lam, p->spring_ref ? x_r : x, v, visco, v_r, a_r);
@@ -167,6 +184,7 @@ STEP_KERNELS = (
     "unit_update",
     "viscoelastic_force",
     "hysteresis_feedforward",
+    "coupling_feedforward",
     "sliding_surface",
     "equivalent_force",
     "passive_force",
@@ -434,7 +452,7 @@ def _num(v: float) -> str:
     return r if any(ch in r for ch in ".en") else r + ".0"
 
 
-def _axis_params(ctl: Controller, obs: RheologicalObserver, n: int) -> str:
+def _axis_params(ctl: Controller, obs: RheologicalObserver, n: int, axes: int) -> str:
     """One axis's constants: ``ctl`` is one of the ``EXPORTABLE`` (the EERLSMC or a model-error variant of it)."""
     if not isinstance(ctl, SlidingModeController) or not isinstance(ctl.law, EnhancedExponentialReachingLaw):
         raise ValueError(f"controller {ctl.name!r} has no C twin: the C is of the EERLSMC and its variants")
@@ -465,7 +483,10 @@ def _axis_params(ctl: Controller, obs: RheologicalObserver, n: int) -> str:
     scalars = ", ".join(_num(values[f]) for f in FIELDS)
     ints = f"{len(obs.k)}, {int(ab)}, {int(dob)}, {int(ctl.spring_at == 'x_r')}"
     arr = ", ".join("{" + ", ".join(_num(v) for v in a) + "}" for a in arrays)
-    return f"    {{{scalars},\n     {ints},\n     {arr}}}"
+    coupling = ctl.coupling if isinstance(ctl, CouplingFeedforwardSMC) else None
+    rows = coupling if coupling is not None else [[0.0] * axes] * 5
+    cq = ", ".join("{" + ", ".join(_num(v) for v in r) + "}" for r in rows)
+    return f"    {{{scalars},\n     {ints},\n     {arr},\n     {int(coupling is not None)}, {cq}}}"
 
 
 def controller_sources(case: CaseConfig, controller: str = "eerlsmc") -> dict[str, str]:
@@ -485,7 +506,7 @@ def controller_sources(case: CaseConfig, controller: str = "eerlsmc") -> dict[st
     units = max(len(o.k) for o in observers)
     names = ", ".join(f"{i} = {a.name}" for i, a in enumerate(case.axes))
     banner = f"generated by `dea export-controller`: case {case.name}, controller {controller}; do not edit"
-    params = ",\n".join(_axis_params(c, o, units) for c, o in zip(ctls, observers))
+    params = ",\n".join(_axis_params(c, o, units, len(ctls)) for c, o in zip(ctls, observers))
     return {
         "dea_controller.h": HEADER.format(banner=banner, axes=len(ctls), units=units, names=names),
         "dea_controller.c": SOURCE.format(

@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from ..control.controllers import EnhancedExponentialReachingLaw, SlidingModeController
+from ..control.controllers.coupled import CouplingFeedforwardSMC
 from ..control.observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 from ..signals.reference import Reference
 from .loop_kernel import closed_loop
@@ -96,6 +97,10 @@ def fast_closed_loop(
         raise ValueError(f"need one controller and one observer per axis ({na})")
     vkind, vab = _velocity(observers)
     cp = np.stack([compiled_parameters(c) for c in controllers])
+    cq, coupled = np.zeros((na, 5, na)), np.zeros(na, dtype=np.bool_)
+    for i, c in enumerate(controllers):
+        if isinstance(c, CouplingFeedforwardSMC) and c.coupling is not None:
+            cq[i], coupled[i] = c.coupling, True
     nz = max(len(o.z) for o in observers)
     od, og, okk = np.ones((na, nz)), np.zeros((na, nz)), np.zeros((na, nz))
     for i, o in enumerate(observers):
@@ -107,6 +112,8 @@ def fast_closed_loop(
         vr,
         ar,
         cp,
+        cq,
+        coupled,
         state.limits_kv,
         od,
         og,

@@ -15,6 +15,7 @@ from ..control.kernels import (
     alpha_beta,
     backward_difference,
     clamped_voltage,
+    coupling_feedforward,
     eerlsmc_u_squared,
     hysteresis_feedforward,
     unit_update,
@@ -31,11 +32,12 @@ C = CtlSlot
 
 @numba.njit(cache=True)
 def closed_loop(
-    xr, vr, ar, cp, limits, od, og, ok, vkind, vab, Ts, rp, beta_s, scal, k, eta, kappa, h, nsub, noise
+    xr, vr, ar, cp, cq, coupled, limits, od, og, ok, vkind, vab, Ts, rp, beta_s, scal, k, eta, kappa, h, nsub, noise
 ):  # pragma: no cover - compiled
     """The EERLSMC loop on the simulated rig: per sample the observer (velocity ``vkind`` 0: backward
-    difference, 1: alpha-beta with ``vab``), the hysteresis feedforward where ``cp`` holds one, eq. (12) with the
-    controller's U^2 clamp, the safety layer's
+    difference, 1: alpha-beta with ``vab``), the hysteresis feedforward where ``cp`` holds one, the coupling
+    feedforward where ``coupled`` (``cq`` (axes, 5, axes): per axis its ``CouplingFeedforwardSMC.coupling``, from
+    every axis's measurement and last command), eq. (12) with the controller's U^2 clamp, the safety layer's
     clamp to ``limits``, then DAC, amplifier, plant and sensor. Returns (x, u, delta, clamped, samples run)."""
     n, na = xr.shape
     ns = STATES_BEYOND_UNITS + k.shape[1]  # the plant's state layout (dea_cli.model.kernels)
@@ -44,6 +46,7 @@ def closed_loop(
     amp, filt, xm = np.zeros(na), np.zeros(na), np.zeros(na)
     inr = np.zeros(na, dtype=np.bool_)
     xe, ve, last, u = np.zeros(na), np.zeros(na), np.zeros(na), np.zeros(na)
+    ucmd, ulast = np.zeros(na), np.zeros(na)  # the controllers' commands, and those of the last sample
     hs = np.zeros((na, 2))  # hysteresis feedforward: its state along x_r and the last x_r, from rest
     z = np.zeros(od.shape)
     x_out, u_out, d_out = np.zeros((n, na)), np.zeros((n, na)), np.zeros((n, na))
@@ -53,6 +56,8 @@ def closed_loop(
         xe[i] = xm[i]
         last[i] = xm[i]
     for t in range(n):
+        for i in range(na):
+            ulast[i] = ucmd[i]
         for i in range(na):
             if vkind == 0:
                 v = backward_difference(xm[i], last[i], Ts)
@@ -65,9 +70,12 @@ def closed_loop(
             visco = viscoelastic_force(ok[i], z[i])
             if cp[i, C.HYST_K] > 0.0:
                 visco = visco + hysteresis_feedforward(hs[i], xr[t, i], cp[i, C.HYST_K], cp[i, C.HYST_Y])
+            if coupled[i]:
+                visco = visco - coupling_feedforward(cq[i, 0], cq[i, 1], cq[i, 2], cq[i, 3], cq[i, 4], xm, ulast)
             u2, delta = eerlsmc_u_squared(cp[i], xe[i], v, visco, xr[t, i], vr[t, i], ar[t, i])
             ui, clamped = clamped_voltage(u2, cp[i, C.U_MAX])
             sat[i] += clamped
+            ucmd[i] = ui
             u[i] = min(max(ui, 0.0), limits[i])
             d_out[t, i] = delta
             x_out[t, i] = xm[i]

@@ -10,6 +10,7 @@ from ..config.case import CaseConfig
 from ..config.control import GAIN_SETS, ControlSection
 from ..control.controllers import CONTROLLERS, Controller, ControllerSpec, EerlsmcGains, SlidingModeController
 from ..control.controllers.compensated import CompensatedGains, CompensatedSMC
+from ..control.controllers.coupled import CouplingFeedforwardSMC
 from ..control.controllers.sliding import discrete_gain, reaching_time_bound
 from ..control.observer import RheologicalObserver, make_velocity
 from ..control.stability import NotLinearizable, eso_bandwidth, lag_margin, sampled_loop_radius
@@ -126,6 +127,9 @@ def make_controller(case: CaseConfig, axis: int, name: str) -> Controller:
         ctl = spec.build(model, gains, a.voltage_limit_kv, case.rig.Ts)
     except ValueError as e:  # a stability condition checked at construction
         raise DeaError(f"{where}: {e}") from None
+    if isinstance(ctl, CouplingFeedforwardSMC):  # the model's coupling onto this axis, the axes' eq. (3) gains
+        kappa = case.model_coupling()[axis]
+        ctl.set_coupling(kappa[:, 0], kappa[:, 1], [(b.model.a, b.model.b, b.model.c) for b in case.axes])
     if isinstance(ctl, SlidingModeController) and ctl.spring_at == "x_r":  # nothing cancels the spring: check
         c = control_section(case)
         radius = sampled_radius(case, axis, ctl)

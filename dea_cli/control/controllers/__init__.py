@@ -11,7 +11,7 @@ import warnings
 from importlib.metadata import entry_points
 
 from ...registry import Registry
-from . import compensated, hysteresis, pid, sliding
+from . import compensated, coupled, hysteresis, pid, sliding
 from .base import ControlInput, Controller, ControllerSpec
 from .pid import PID, PidGains
 from .sliding import (
@@ -44,7 +44,7 @@ __all__ = [
 
 CONTROLLERS: Registry[ControllerSpec] = Registry("controller")
 """Every controller by name (the first is the paper's, the default)."""
-for _spec in (*sliding.SPECS, *compensated.SPECS, *hysteresis.SPECS, pid.SPEC):
+for _spec in (*sliding.SPECS, *compensated.SPECS, *hysteresis.SPECS, *coupled.SPECS, pid.SPEC):
     CONTROLLERS.add(_spec.name, _spec)
 
 GROUP = "dea_cli.controllers"

@@ -32,6 +32,8 @@ class ControlInput:
     x_r: float  # reference, m
     v_r: float = 0.0  # m/s
     a_r: float = 0.0  # m/s^2
+    x_axes: np.ndarray | None = None  # every axis's measured displacement at this sample, m (a multi-axis loop)
+    u_axes: np.ndarray | None = None  # every axis's command over the last sample, kV (zeros at the first)
 
 
 class Controller(ABC):
