@@ -11,4 +11,4 @@ control:
   tune: true
   tune_trials: 60
   tune_ensemble: 6
-  variants: [eerlsmc_adaptive]  # beyond the paper, reported beside its EERLSMC
+  variants: [eerlsmc_adaptive, eerlsmc_coupl, eerlsmc_dob]  # beyond the paper, reported beside its EERLSMC
