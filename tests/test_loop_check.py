@@ -158,3 +158,17 @@ def test_control_warns_before_arming_naming_a_gain_set_that_settles_or_saying_no
         assert f"{name}, axis x:" in text
     assert "smc, axis x: a discontinuous reaching law" in text
     assert "eerlsmc_dob, axis x: spectral radius" in text and "observer bandwidth omega_o =" in text
+
+
+@pytest.mark.parametrize("form", ["printed", "delta_rate"])
+def test_the_reaching_time_bound_of_analyze_takes_the_forms_weight(form: str) -> None:
+    """Eq. (27) is written for delta' = U_R; as printed, eq. (12) gives delta' = (xi / m) U_R, so its K2 is the
+    law's times xi / m there (the conical DEA: a T_R six times longer than K2 as written says)."""
+    from dea_cli.control.controllers.sliding import reaching_time_bound
+    from dea_cli.workflows.controllers import analyze, control_section
+
+    case = load_case(case="conical", overrides=["control.gains=table_iii", f"control.eerlsmc.x.form={form}"])
+    e, m = control_section(case).gain_set("x"), case.axes[0].model.m
+    row = analyze(case)[0]
+    k2 = e.K2 * e.xi / m if form == "printed" else e.K2
+    assert row["T_R_s"] == pytest.approx(reaching_time_bound(row["delta0"], k2, e.alpha, e.beta, e.gamma), rel=1e-12)

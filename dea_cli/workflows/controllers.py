@@ -280,6 +280,8 @@ def analyze(case: CaseConfig) -> list[dict[str, Any]]:
         C1, _, _ = reference_amplitude(case, i, 0.1)
         delta0 = e.lam * 2 * C1
         g = e.K1 + e.K2 / e.omega
+        law = make_controller(case, i, "eerlsmc")
+        rate = law.surface_rate_gain if isinstance(law, SlidingModeController) else 1.0  # eq. (27)'s K2 factor
         rows.append(
             {
                 "axis": a.name,
@@ -288,7 +290,7 @@ def analyze(case: CaseConfig) -> list[dict[str, Any]]:
                 "gTs_printed": discrete_gain(g, e.xi, a.model.m, "printed", case.rig.Ts),
                 "gTs_delta_rate": discrete_gain(g, e.xi, a.model.m, "delta_rate", case.rig.Ts),
                 "delta0": delta0,
-                "T_R_s": reaching_time_bound(delta0, e.K2, e.alpha, e.beta, e.gamma),
+                "T_R_s": reaching_time_bound(delta0, rate * e.K2, e.alpha, e.beta, e.gamma),
             }
         )
     return rows
