@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 from dea_cli import signals
 from dea_cli.config import load_case
 from dea_cli.model import rhs
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.sim.plant import PlantArrays, simulate_plant, substeps_for
 
 TS = 1e-3

@@ -31,7 +31,7 @@ from dea_cli.identify.fitting import Record, loss
 from dea_cli.identify.search import Identification
 from dea_cli.io.paper import paper_table_ii
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import batch_coefficients, simulate_records, simulate_states
+from dea_cli.model.integration import batch_coefficients, simulate_records, simulate_states
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import parameter_space, run_identify
 

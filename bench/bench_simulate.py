@@ -15,7 +15,7 @@ import numpy as np
 from dea_cli import signals
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import batch_coefficients, simulate_batch, simulate_records, simulate_states
+from dea_cli.model.integration import batch_coefficients, simulate_batch, simulate_records, simulate_states
 from dea_cli.sim.plant import PlantArrays, simulate_plant
 
 TS = 1e-3

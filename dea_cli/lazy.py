@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import pkgutil
 import sys
 from collections.abc import Callable, Mapping
 from types import ModuleType
@@ -39,7 +40,13 @@ def lazy_exports(
     """A package's ``__getattr__`` and ``__dir__`` (PEP 562) for ``exports`` (public name -> the submodule of
     ``package`` that defines it, relative): a name is imported from its submodule when first read, then kept in
     ``namespace`` (the package's globals); a submodule's name imports the submodule. ``dir()`` lists the public
-    names (``__all__``, else the exports) and the submodules imported so far, not the package's own machinery."""
+    names (``__all__``, else the exports) and the submodules imported so far, not the package's own machinery.
+
+    An export may not share its name with a submodule: importing that submodule would bind the name to the module
+    in the package (the import system does), and the export would then depend on what was imported before."""
+    clash = sorted(set(exports) & {m.name for m in pkgutil.iter_modules(namespace.get("__path__", []))})
+    if clash:
+        raise ImportError(f"{package}: {', '.join(clash)} is both a public name and a submodule")
 
     def __getattr__(name: str) -> Any:
         if name not in exports:

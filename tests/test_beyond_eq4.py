@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.models import beyond_section, case_with_models
 from dea_cli.workflows.recording import record

@@ -27,7 +27,7 @@ from dea_cli.identify.fitting import DEFAULT_BOUNDS, Record, refine, search_spac
 from dea_cli.identify.intervals import _natural_scale, polish, uncertainty
 from dea_cli.identify.race import noise_sigma
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 
 TS = 1e-3
 NOISE = 0.5e-6  # m, the sensor noise of the simulated rig

@@ -22,7 +22,7 @@ from dea_cli.control.observer import AlphaBetaVelocity, BackwardDifference, Rheo
 from dea_cli.io.runfile import read_run
 from dea_cli.io.runwriter import RunFileWriter
 from dea_cli.model import required_voltage, static_equilibrium
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.results import Run
 from dea_cli.signals.reference import Reference
 

@@ -14,7 +14,7 @@ from dea_cli.config import load_case
 from dea_cli.errors import ConfigError
 from dea_cli.identify.coupling import identify_coupling
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_coupled
+from dea_cli.model.integration import simulate_coupled
 from dea_cli.results import Run
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import coupling_records, run_identify

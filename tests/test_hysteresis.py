@@ -13,7 +13,7 @@ from zoh import held_input_solution
 from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
-from dea_cli.model.simulate import batch_coefficients, simulate_records, simulate_states
+from dea_cli.model.integration import batch_coefficients, simulate_records, simulate_states
 from dea_cli.signals.metrics import prediction_errors
 from dea_cli.workflows.identify import identify_axis, identify_plans
 from dea_cli.workflows.models import identified_case

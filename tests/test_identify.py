@@ -20,7 +20,7 @@ from dea_cli.identify.fitting import Record, coarsened, loss
 from dea_cli.identify.structure import judged_error
 from dea_cli.io.runfile import read_run
 from dea_cli.io.sources import experiments_from_run
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.signals.metrics import cross_coupling_errors, prediction_errors
 from dea_cli.workflows.characterize import sinusoid_plan
 from dea_cli.workflows.identify import identify_axis, identify_plans, parameter_space

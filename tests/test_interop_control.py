@@ -13,7 +13,7 @@ control = pytest.importorskip("control")
 from dea_cli.config import load_case  # noqa: E402
 from dea_cli.interop.pycontrol import linearize, nonlinear_system  # noqa: E402
 from dea_cli.model import ModelParameters, static_equilibrium  # noqa: E402
-from dea_cli.model.simulate import simulate_states  # noqa: E402
+from dea_cli.model.integration import simulate_states  # noqa: E402
 
 TS = 1e-3
 U0 = 3.0  # kV, the operating point of the linearizations

@@ -10,7 +10,7 @@ from dea_cli import signals
 from dea_cli.identify.fitting import DEFAULT_BOUNDS, Record, refine, search_space
 from dea_cli.identify.intervals import polish, uncertainty
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 
 TS = 1e-3
 NOISE = 0.5e-6  # m, the sensor noise of the simulated rig

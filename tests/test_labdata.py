@@ -23,7 +23,7 @@ from dea_cli.errors import DataError
 from dea_cli.identify.fitting import Record, loss, predictions, search_space
 from dea_cli.identify.search import SearchOptions, identify_records
 from dea_cli.io.sources import experiments_from_lab_file
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.signals.excitation import sinusoid_voltage
 from dea_cli.workflows.identify import parameter_space
 

@@ -36,3 +36,33 @@ def test_a_controller_built_from_a_config_compiles_on_its_first_step() -> None:
         "assert np.isfinite(u) and 0 <= u <= 5.0, u\n"
     )
     assert "numba" in _loaded_after(code)
+
+
+def test_a_public_name_is_the_same_object_whatever_was_imported_first() -> None:
+    """Every package's public names, read after all of its submodules were imported (as a user's script may do
+    first), are the objects their defining modules hold: none is shadowed by a submodule of the same name."""
+    code = (
+        "import importlib, pkgutil\n"
+        "import dea_cli\n"
+        "for pkg in ('dea_cli', 'dea_cli.model', 'dea_cli.control', 'dea_cli.identify'):\n"
+        "    p = importlib.import_module(pkg)\n"
+        "    for m in pkgutil.iter_modules(p.__path__):\n"
+        "        importlib.import_module(f'{pkg}.{m.name}')\n"
+        "    for name in p.__all__:\n"
+        "        obj = getattr(p, name)\n"
+        "        assert not (type(obj).__name__ == 'module' and obj.__name__ == f'{pkg}.{name}'), (pkg, name)\n"
+        "from dea_cli.model import simulate\n"
+        "assert callable(simulate), simulate\n"
+    )
+    _loaded_after(code)
+
+
+def test_a_public_name_that_is_also_a_submodule_is_refused() -> None:
+    import pytest
+
+    import dea_cli.model
+    from dea_cli.lazy import lazy_exports
+
+    namespace = {"__path__": list(dea_cli.model.__path__)}
+    with pytest.raises(ImportError, match="integration is both a public name and a submodule"):
+        lazy_exports("dea_cli.model", {"integration": "response"}, namespace)

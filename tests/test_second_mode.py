@@ -10,7 +10,7 @@ from zoh import held_input_solution
 from dea_cli.config import load_case
 from dea_cli.io.sources import experiments_from_run
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 from dea_cli.workflows.identify import identify_axis, identify_plans
 from dea_cli.workflows.recording import record
 

@@ -11,7 +11,7 @@ from dea_cli import signals
 from dea_cli.backends.sim import plant_arrays
 from dea_cli.config import load_case
 from dea_cli.model import ModelParameters, force_decomposition, rhs, static_equilibrium
-from dea_cli.model.simulate import simulate_batch, simulate_states
+from dea_cli.model.integration import simulate_batch, simulate_states
 from dea_cli.signals import analysis
 from dea_cli.sim.plant import PlantArrays, Stepper, simulate_plant, substeps_for
 from dea_cli.workflows.forces import replay_states

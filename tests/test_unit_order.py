@@ -13,7 +13,7 @@ from dea_cli.identify.intervals import uncertainty
 from dea_cli.identify.search import SearchOptions, identify_records
 from dea_cli.identify.unit_order import dealt_to_bands, renumber_combination, renumbered, tau_permutation
 from dea_cli.model import ModelParameters
-from dea_cli.model.simulate import simulate_states
+from dea_cli.model.integration import simulate_states
 
 TS = 1e-3
 # unit 1 slower than unit 2, each inside its band: bands 1 and 2 overlap at 5-50 ms

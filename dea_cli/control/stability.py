@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..model import ModelParameters
-from ..model.simulate import zero_order_hold
+from ..model.integration import zero_order_hold
 from .observer import AlphaBetaVelocity, BackwardDifference, RheologicalObserver
 
 if TYPE_CHECKING:

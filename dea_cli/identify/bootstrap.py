@@ -25,7 +25,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 from scipy.special import chdtri  # chi-square's inverse survival function: scipy.stats costs 0.4 s to import
 
-from ..model.simulate import one_blas_thread
+from ..model.integration import one_blas_thread
 from .fitting import Fit, ParameterSpace, Record, loss, predictions
 from .intervals import DETERMINED_WIDTH, Z95, Uncertainty, _natural_scale
 from .race import noise_sigma, refine_from_starts, split_starts

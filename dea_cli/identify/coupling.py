@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..model import ModelParameters
-from ..model.simulate import simulate_coupled
+from ..model.integration import simulate_coupled
 from .intervals import Z95
 from .structure import best_structure
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..model.simulate import batch_coefficients, simulate_records
+from ..model.integration import batch_coefficients, simulate_records
 from .geodesic import geodesic_lm
 from .space import CUBIC, DEFAULT_BOUNDS, MODE_NAMES, ParameterSpace, search_space
 

@@ -24,7 +24,7 @@ import optuna
 
 from ..errors import DeaError, interruption
 from ..model import ModelParameters
-from ..model.simulate import one_blas_thread
+from ..model.integration import one_blas_thread
 from ..signals.metrics import prediction_errors
 from ..studies import quiet_optuna
 from .fitting import Fit, ParameterSpace, Record, loss, predictions

@@ -12,9 +12,9 @@ from ..lazy import lazy_exports
 
 if TYPE_CHECKING:
     from .equations import ForceDecomposition, force_decomposition, required_voltage, rhs, static_equilibrium
+    from .integration import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
     from .parameters import SCALAR_NAMES, ModelParameters
     from .response import ModelResponse, simulate
-    from .simulate import batch_coefficients, etd_coefficients, simulate_batch, simulate_records, simulate_states
     from .stability import PullIn, pull_in
 
 _EXPORTS = {
@@ -27,11 +27,11 @@ _EXPORTS = {
     "ModelParameters": "parameters",
     "ModelResponse": "response",
     "simulate": "response",
-    "batch_coefficients": "simulate",
-    "etd_coefficients": "simulate",
-    "simulate_batch": "simulate",
-    "simulate_records": "simulate",
-    "simulate_states": "simulate",
+    "batch_coefficients": "integration",
+    "etd_coefficients": "integration",
+    "simulate_batch": "integration",
+    "simulate_records": "integration",
+    "simulate_states": "integration",
     "PullIn": "stability",
     "pull_in": "stability",
 }

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from .equations import ForceDecomposition, force_decomposition
+from .integration import simulate_states
 from .parameters import ModelParameters
-from .simulate import simulate_states
 
 __all__ = ["ModelResponse", "simulate"]
 

@@ -11,7 +11,7 @@ A *plant* generalizes the model with what a real actuator adds (cubic stiffening
 mechanical mode, extra rheological units, cross-coupling of the actuation forces between axes); with
 those set to zero it is eq. (4) exactly. The simulated rig steps it one sample at a time
 (``Stepper``); the model alone, for replay and identification, has the faster exponential
-integrator of ``dea_cli.model.simulate``.
+integrator of ``dea_cli.model.integration``.
 State layout per axis: ``[x, v, z_1 .. z_nz, y2, w2, h, d]`` (y2, w2: the second-mode mass; h: Bouc-Wen; d: drift).
 """
 

@@ -9,7 +9,7 @@ import numpy as np
 from ..config.case import CaseConfig
 from ..errors import DataError
 from ..model import ForceDecomposition, ModelParameters, force_decomposition
-from ..model.simulate import simulate_states
+from ..model.integration import simulate_states
 from ..results import Run
 
 __all__ = ["SegmentForces", "replay_states", "run_case", "run_forces"]
