@@ -4,12 +4,16 @@ and the exported C against the loop through the hardware-abstraction layer)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from fastcases import IDENTIFY_QUICK, SINUSOID_1S
+from typer.testing import CliRunner
 from zoh import held_input_solution
 
 from dea_cli.backends import open_rig
+from dea_cli.cli import app
 from dea_cli.config import load_case
 from dea_cli.errors import ConfigError
 from dea_cli.identify.coupling import identify_coupling
@@ -81,9 +85,9 @@ def test_the_coupling_is_identified_from_records_driving_one_axis() -> None:
 
 
 @pytest.mark.slow
-def test_dea_identify_reports_the_coupling_within_5_percent_on_the_twin() -> None:
+def test_dea_identify_reports_the_coupling_within_5_percent_on_the_twin(tmp_path: Path) -> None:
     case = load_case(case="2dof", overrides=[*IDENTIFY_QUICK, "identify.frequencies_hz=[1.0, 5.0]"])
-    rep = run_identify(case, trials=16)
+    rep = run_identify(case, trials=16, path=tmp_path / "i.h5")
     truth = np.array(case.plant.coupling)
     assert len(rep.couplings) == 2
     for f in rep.couplings:
@@ -93,6 +97,12 @@ def test_dea_identify_reports_the_coupling_within_5_percent_on_the_twin() -> Non
     assert g.attrs["pairs"] == ["x->y", "y->x"]
     k = rep.identified.model_coupling()
     assert k[0, 1, 0] == pytest.approx(truth[0][1], rel=0.05) and k[1, 0, 0] == pytest.approx(truth[1][0], rel=0.05)
+    shown = CliRunner().invoke(app, ["show", str(tmp_path / "i.h5")])  # dea show reads it back from the file
+    assert shown.exit_code == 0, shown.output
+    text = " ".join(shown.output.split())
+    for f in rep.couplings:
+        pair = f"{case.axes[f.source].name} -> {case.axes[f.onto].name}"
+        assert f"coupling {pair}: fraction {100 * f.value('fraction'):.4g} % [" in text
 
 
 @pytest.mark.parametrize(

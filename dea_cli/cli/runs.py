@@ -15,6 +15,7 @@ from .common import DpiOpt, FormatOpt, PlotOpt, choice, expand_paths, reports_er
 from .console import console
 
 if TYPE_CHECKING:
+    from ..results import Run
     from ..workflows.pull_in import AxisPullIn
     from .tables import Grid
 
@@ -107,6 +108,28 @@ def show(
         print_results(run)
         if run.attrs.get("kind") == "identify" and run.attrs.get("identified_models_yaml"):
             console.print(_pull_in_table(identified_pull_in(run), "identified"))
+        for line in _coupling_lines(run):
+            console.print(line)
+
+
+def _coupling_lines(run: Run) -> list[str]:
+    """The cross-coupling an identification found between the axes (its ``identify/coupling`` group), a line per
+    pair with the 95 % interval."""
+    g = run.groups.get("identify/coupling")
+    if g is None or "values" not in g.data:
+        return []
+    names = list(g.attrs["param_names"])
+    out = []
+    for k, pair in enumerate(g.attrs["pairs"]):
+        parts = []
+        for j, n in enumerate(names):
+            v, lo, hi = (float(g.data[key][k][j]) for key in ("values", "ci95_low", "ci95_high"))
+            if v == 0.0 and lo == 0.0 and hi == 0.0:
+                continue  # not identified in this pair's structure
+            scale, unit = (100.0, " %") if n == "fraction" else (1.0, " N/m")
+            parts.append(f"{n} {v * scale:.4g}{unit} [{lo * scale:.4g}, {hi * scale:.4g}] (95%)")
+        out.append(f"coupling {pair.replace('->', ' -> ')}: {'; '.join(parts)}")
+    return out
 
 
 @app.command(epilog="Example: dea plot runs/control-conical-….h5 --format svg   |   dea plot runs/ --out figures/")
