@@ -45,12 +45,10 @@ from ..results import Run
 from ..signals.metrics import tracking_errors
 from ..signals.reference import Reference
 from ..sim.fastloop import FastRun, fast_closed_loop, has_compiled_twin
-from .control import open_loop_plan, open_loop_range
 from .controllers import control_section, make_controller, make_observers
 from .pull_in import check_pull_in
-from .recording import Recording, recording_subscribers, run_attrs, run_segments
-from .references import model_range
-from .track import RangeSource, build_reference
+from .recording import Recording, recording_subscribers, run_attrs
+from .track import RangeSource, build_reference, given_ranges, measured_ranges
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -148,15 +146,6 @@ def _loop(case: CaseConfig, mc: CaseConfig, controller: str, ref: Reference, see
     """The compiled loop of ``controller`` (built on ``mc``) on a fresh simulated rig of ``case``."""
     ctls = [cast(SlidingModeController, make_controller(mc, i, controller)) for i in range(len(mc.axes))]
     return fast_closed_loop(SimRig(case, seed), ctls, make_observers(mc), ref)
-
-
-def _measured_ranges(case: CaseConfig, mc: CaseConfig, run: Run, seed: int | None) -> list[tuple[float, float]]:
-    """Each axis's 0.1 Hz open-loop record (eq. (32)) on the simulated rig, recorded in ``run``: the ranges the
-    triangles span ``control.span`` of, as `dea track` measures them."""
-    c = control_section(mc)
-    with open_rig(case, "sim", seed=seed) as rig:
-        run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
-    return [open_loop_range(s, i, case.rig.Ts) for i, s in enumerate(run.of_kind("open_loop"))]
 
 
 def _limits(case: CaseConfig, mc: CaseConfig, controller: str, t: _Trial, i: int, seed: int | None) -> SlopeLimits:
@@ -258,14 +247,13 @@ def analyze_slope(
     attrs = {**run_attrs(case, "slope", "sim", recording.get("command", ""), seed=seed), "trajectory": "triangle"}
     attrs |= {"controller": controller, "bound_pct": bound, "slopes_m_per_s": [lo * 1e-3, hi * 1e-3]}
     attrs["bisection_steps"] = int(steps)
-    given: list[tuple[float, float]] | None = None
-    if not isinstance(ranges_m, str):
-        given = [(float(a), float(b)) for a, b in ranges_m]
-    elif ranges_m == "model":
-        given = [model_range(mc, i) for i in range(len(mc.axes))]
+    given = given_ranges(mc, ranges_m)
     trials: dict[float, _Trial] = {}
     with Run(attrs, recording_subscribers(recording)) as run:
-        ranges = given if given is not None else _measured_ranges(case, mc, run, seed)
+        if given is None:  # the triangles span control.span of the 0.1 Hz open-loop ranges, as dea track measures
+            with open_rig(case, "sim", seed=seed) as rig:
+                given = measured_ranges(case, mc, rig, run)
+        ranges = given
         run.set_attrs(reference_ranges_m_yaml=yaml.safe_dump({n: list(r) for n, r in zip(names, ranges)}))
 
         def trial(slope: float) -> _Trial:

@@ -34,7 +34,15 @@ from .references import model_range, record_duration, reference_amplitude
 if TYPE_CHECKING:
     from typing_extensions import Unpack
 
-__all__ = ["RangeSource", "TrackResult", "build_reference", "reachable_span", "run_track"]
+__all__ = [
+    "RangeSource",
+    "TrackResult",
+    "build_reference",
+    "given_ranges",
+    "measured_ranges",
+    "reachable_span",
+    "run_track",
+]
 
 
 @dataclass
@@ -172,11 +180,7 @@ def run_track(
     check_pull_in(case, mc, allow=allow_pull_in)  # before arming: the model's pull-in against the limit
     Ts = case.rig.Ts
     names = [a.name for a in case.axes]
-    given: list[tuple[float, float]] | None = None  # None: measured in the run
-    if not isinstance(ranges_m, str):
-        given = [(float(lo), float(hi)) for lo, hi in ranges_m]
-    elif ranges_m == "model":
-        given = [model_range(mc, i) for i in range(len(mc.axes))]
+    given = given_ranges(mc, ranges_m)  # None: measured in the run
     x_r, n0, period = build_reference(mc, traj, x_unit, given)  # until measured, on the model's range
     if not allow_saturation:  # before arming: what no voltage within the limit holds, by the model
         _refuse_beyond(x_r, n0, mc, reachable_span(mc), "the model's static range at the voltage limit", traj)
@@ -191,7 +195,7 @@ def run_track(
         Run({**attrs, **rig_attrs(rig)}, recording_subscribers(recording)) as run,
     ):
         if given is None:
-            ranges = _measured_ranges(case, mc, rig, run)
+            ranges = measured_ranges(case, mc, rig, run)
             x_r, n0, period = build_reference(mc, traj, x_unit, ranges)
             if not allow_saturation:
                 _refuse_beyond(x_r, n0, mc, ranges, "the range it reached in its 0.1 Hz open-loop record", traj)
@@ -238,7 +242,17 @@ def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:
     return len(case.axes) * round(record_duration(_section(mc), 0.1) / case.rig.Ts)
 
 
-def _measured_ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run) -> list[tuple[float, float]]:
+def given_ranges(mc: CaseConfig, ranges_m: RangeSource) -> list[tuple[float, float]] | None:
+    """The ranges a ``RangeSource`` gives before anything runs: the ranges themselves, the model's (``"model"``), or
+    None for ``"measured"`` (``measured_ranges``, in the run)."""
+    if not isinstance(ranges_m, str):
+        return [(float(lo), float(hi)) for lo, hi in ranges_m]
+    if ranges_m == "model":
+        return [model_range(mc, i) for i in range(len(mc.axes))]
+    return None
+
+
+def measured_ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run) -> list[tuple[float, float]]:
     """The range per axis measured now: each axis's 0.1 Hz open-loop record (eq. (32)), recorded in ``run``."""
     c = _section(mc)
     run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
