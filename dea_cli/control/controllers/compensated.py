@@ -74,8 +74,7 @@ class CompensatedSMC(SlidingModeController):
     compiled = False  # the observer is not in the compiled loop: it runs through the HAL
 
     def __init__(self, model: ModelParameters, g: CompensatedGains, u_max_kv: float, Ts: float) -> None:
-        law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
-        super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
+        super().__init__(model, g.xi, g.lam, EnhancedExponentialReachingLaw.from_gains(g), u_max_kv, Ts, g.form)
         if g.omega_o is None:
             raise ValueError("omega_o unset: give it, or build through dea_cli.make_controllers (from the loop check)")
         self.eso = ExtendedStateObserver(model.m, g.omega_o, Ts)

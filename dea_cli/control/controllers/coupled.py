@@ -32,8 +32,7 @@ class CouplingFeedforwardSMC(SlidingModeController):
     name = "eerlsmc_coupl"
 
     def __init__(self, model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> None:
-        law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
-        super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
+        super().__init__(model, g.xi, g.lam, EnhancedExponentialReachingLaw.from_gains(g), u_max_kv, Ts, g.form)
         self.coupling: np.ndarray | None = None
 
     def set_coupling(

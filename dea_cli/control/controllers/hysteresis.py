@@ -36,8 +36,7 @@ class HysteresisFeedforwardSMC(SlidingModeController):
                 "needs the axis's hysteresis term (axes[].beyond_eq4.hysteresis: stiffness, yield_m); identify it "
                 "with identify.bounds.hysteresis, then pass the model (--model)"
             )
-        law = EnhancedExponentialReachingLaw(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
-        super().__init__(model, g.xi, g.lam, law, u_max_kv, Ts, g.form)
+        super().__init__(model, g.xi, g.lam, EnhancedExponentialReachingLaw.from_gains(g), u_max_kv, Ts, g.form)
         self.hysteresis = (float(model.hysteresis[0]), float(model.hysteresis[1]))  # stiffness N/m, yield m
         self._hs = np.zeros(2)  # the Bouc-Wen state along the reference and the last x_r, from rest
 

@@ -98,6 +98,11 @@ class EnhancedExponentialReachingLaw:
         if not self.gamma < 1:
             raise ValueError(f"EERLSMC needs gamma < 1 for a finite reaching time (eq. 27), got {self.gamma}")
 
+    @classmethod
+    def from_gains(cls, g: EerlsmcGains) -> EnhancedExponentialReachingLaw:
+        """The law of a gain set's K1, K2, alpha, beta, gamma and omega (Table III)."""
+        return cls(g.K1, g.K2, g.alpha, g.beta, g.gamma, g.omega)
+
     def __call__(self, delta: float, Ts: float) -> float:
         return float(_k.eerl_reaching_law(delta, self.K1, self.K2, self.alpha, self.beta, self.gamma, self.omega))
 
