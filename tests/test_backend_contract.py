@@ -27,7 +27,9 @@ def _example_daq() -> Callable:  # type: ignore[type-arg]
     return mod.open_daq_rig
 
 
-@pytest.mark.parametrize("backend", ["sim", pytest.param("sim paced", marks=pytest.mark.slow), "example daq"])
+@pytest.mark.parametrize(
+    "backend", ["sim", pytest.param("sim paced", marks=[pytest.mark.slow, pytest.mark.realtime]), "example daq"]
+)
 @pytest.mark.parametrize("case_name", ["conical", "2dof"])
 def test_shipped_backends_keep_the_contract(backend: str, case_name: str) -> None:
     case = load_case(case=case_name)
@@ -40,6 +42,7 @@ def test_shipped_backends_keep_the_contract(backend: str, case_name: str) -> Non
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_the_udp_backend_keeps_the_contract() -> None:
     """Through `dea rig-serve` on the loopback (the reference real-time target)."""
     from udpserve import serving

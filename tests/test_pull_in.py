@@ -234,8 +234,9 @@ def test_show_prints_the_identified_models_margin(tmp_path: Path) -> None:
     for path in (run, model_yaml):
         res = runner.invoke(app, ["show", str(path)])
         assert res.exit_code == 0, res.output
-        assert "pull-in (electromechanical instability)" in res.output
-        assert volts in res.output and margin in res.output
+        text = " ".join(res.output.split())  # as wrapped to the terminal's width
+        assert "pull-in (electromechanical instability)" in text
+        assert volts in text and margin in text
     alone = tmp_path / "alone" / "m.model.yaml"
     alone.parent.mkdir()
     alone.write_text(model_yaml.read_text())

@@ -20,6 +20,8 @@ from dea_cli.io.runfile import read_run
 from dea_cli.signals import excitation as signals
 from dea_cli.workflows.recording import SegmentPlan, record
 
+pytestmark = pytest.mark.realtime  # paced to the wall clock: alone on the machine (conftest)
+
 
 def _plan(case, seconds: float) -> list[SegmentPlan]:  # type: ignore[no-untyped-def]
     t = signals.sample_times(seconds, case.rig.Ts)

@@ -113,6 +113,7 @@ def test_interrupted_run_keeps_what_it_recorded(tmp_path: Path, monkeypatch: pyt
     assert calls["n"] == 2
 
 
+@pytest.mark.realtime
 def test_a_signal_stops_a_paced_block_at_the_next_sample(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """In real time (--realtime) a block of 1000 samples takes 1 s: Ctrl-C during its 300th sample stops it
     after that sample, with a row at 0 kV, not 700 samples (0.7 s at kilovolts) later."""

@@ -20,8 +20,14 @@ def blocks(page: Path) -> list[tuple[str, str]]:
     return [(m.group(1), m.group(2)) for m in BLOCK.finditer(page.read_text())]
 
 
+def _marks(page: Path) -> list[pytest.MarkDecorator]:
+    """A page that paces a run to the wall clock or serves the real-time target runs alone (conftest)."""
+    text = page.read_text()
+    return [pytest.mark.realtime] if "--realtime" in text or "rig-serve" in text else []
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("page", TUTORIALS, ids=[p.stem for p in TUTORIALS])
+@pytest.mark.parametrize("page", [pytest.param(p, id=p.stem, marks=_marks(p)) for p in TUTORIALS])
 def test_the_tutorial_runs_as_written(page: Path, tmp_path: Path) -> None:
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
     env["COLUMNS"] = "120"

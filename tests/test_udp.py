@@ -25,6 +25,8 @@ from dea_cli.io.runfile import read_run
 from dea_cli.rig import udp_protocol as P
 from dea_cli.workflows.track import run_track
 
+pytestmark = pytest.mark.realtime  # paced to the wall clock: alone on the machine (conftest)
+
 TRACK = ["--set", "control.track_period_s=1", "--model-range"]
 """2 s lead-in + 2 cycles of 1 s: 4 s of samples, spanning the model's range (no 0.1 Hz record of 30 s first)."""
 
