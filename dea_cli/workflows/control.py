@@ -4,9 +4,10 @@ Open loop ("No controller", as the paper computes it): eq. (32) on the axis, the
 min/max of the 0.1 Hz record, the voltage by its own min/max, and e_m / e_rms of eq. (35) of the normalized
 displacement against the normalized voltage (in % of full scale). Closed loop: eq. (34) on the axis while the
 other axes hold ``control.hold_m``; e_m / e_rms of x against x_r, and C_m / C_rms of eq. (36) on the other axes.
-Every metric leaves out the first cycle (the start from rest). The references are centred in the range the
-actuator reached in its 0.1 Hz open-loop record (measured in the same run, as the paper normalizes), and the
-amplitude at each frequency is the largest (up to ``control.span`` of that range) whose model inverse needs at
+Every metric leaves out the first cycle (the start from rest). At each frequency every controller runs in turn
+before the next frequency (an actuator that changes with use meets them in about the same state). The references
+are centred in the range the actuator reached in its 0.1 Hz open-loop record (measured in the same run, as the
+paper normalizes), and the amplitude at each frequency is the largest (up to ``control.span`` of that range) whose model inverse needs at
 most ``u_margin`` of the voltage limit and never a negative U^2.
 """
 
@@ -215,8 +216,12 @@ def run_control(
         for i, a in enumerate(case.axes):
             open_rows, ranges[a.name] = _open_loop_rows(case, c, rig, run, i, freqs)
             rows += open_rows
-            for name, per_axis in zip(controllers, ctls):
-                rows += [_tracking_row(case, mc, rig, run, i, f, name, per_axis, ranges[a.name]) for f in freqs]
+            tracking = {  # each frequency in turn, every controller at it: an actuator that drifts with use
+                (name, f): _tracking_row(case, mc, rig, run, i, f, name, per_axis, ranges[a.name])  # meets each
+                for f in freqs  # controller in about the same state
+                for name, per_axis in zip(controllers, ctls)
+            }
+            rows += [tracking[name, f] for name in controllers for f in freqs]
         run.set_attrs(rows_yaml=_rows_yaml(rows), reference_ranges_m_yaml=_ranges_yaml(ranges))
     return ControlResult(rows, run, ranges)
 
