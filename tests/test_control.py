@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fastcases import CONTROL_QUICK
 from typer.testing import CliRunner
 
 from dea_cli import signals
@@ -175,6 +176,19 @@ def test_cli_control_end_to_end(tmp_path: Path) -> None:
     assert err < 0.01  # EERLSMC on the twin conical DEA at 1 Hz: well under 1 % e_rms
     figs = sorted(p.name for p in tmp_path.glob("*.png"))  # Figs. 10, 11: one per axis and controller
     assert len(figs) == 2 and figs[0].endswith("_eerlsmc_x.png") and figs[1].endswith("_pid_x.png")
+
+
+def test_at_each_frequency_every_controller_runs_before_the_next_frequency() -> None:
+    """An actuator that drifts with use meets the controllers of one table cell in about the same state; the rows
+    keep their order (per controller, then frequency)."""
+    from dea_cli.workflows.control import run_control
+
+    case = load_case(case="conical", overrides=list(CONTROL_QUICK))
+    result = run_control(case, controllers=["eerlsmc", "pid"], frequencies=[1.0, 2.0])
+    played = [(s.attrs["frequency_hz"], s.attrs["controller"]) for s in result.run.of_kind("tracking", "x")]
+    assert played == [(1.0, "eerlsmc"), (1.0, "pid"), (2.0, "eerlsmc"), (2.0, "pid")]
+    rows = [(r.controller, r.frequency_hz) for r in result.rows if r.controller != "open loop"]
+    assert rows == [("eerlsmc", 1.0), ("eerlsmc", 2.0), ("pid", 1.0), ("pid", 2.0)]
 
 
 @pytest.mark.slow
