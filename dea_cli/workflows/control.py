@@ -7,8 +7,8 @@ other axes hold ``control.hold_m``; e_m / e_rms of x against x_r, and C_m / C_rm
 Every metric leaves out the first cycle (the start from rest). At each frequency every controller runs in turn
 before the next frequency (an actuator that changes with use meets them in about the same state). The references
 are centred in the range the actuator reached in its 0.1 Hz open-loop record (measured in the same run, as the
-paper normalizes), and the amplitude at each frequency is the largest (up to ``control.span`` of that range) whose model inverse needs at
-most ``u_margin`` of the voltage limit and never a negative U^2.
+paper normalizes), and the amplitude at each frequency is the largest (up to ``control.span`` of that range)
+whose model inverse needs at most ``u_margin`` of the voltage limit and never a negative U^2.
 """
 
 from __future__ import annotations
