@@ -70,7 +70,7 @@ def zero_order_hold(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray,
 
 FORCE_ROW = ("a", "b", "c", "q", "cubic", "hysteresis_k", "hysteresis_yield")
 """The last entries of a coefficient set: what the force beyond the exact linear part needs, in this order
-(``_etd_batch`` writes them, ``_step``, ``_advance`` and ``_flags`` read them at the offsets below)."""
+(``_etd_batch`` writes them, ``_held_force``, ``_advance`` and ``_flags`` read them at the offsets below)."""
 _A, _B, _C, _Q, _CUBIC, _HK, _HY = range(-len(FORCE_ROW), 0)  # from the end of a set's row
 
 
@@ -112,27 +112,20 @@ def _force(g0, g1, g2, g3, x, cubic):  # pragma: no cover - compiled
     return g0 + x * (g1 + g2 * x)
 
 
-@numba.njit(cache=True, inline="always", fastmath=True)
-def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
-    """One ETDRK4 step in place, with the extra force ``f_held`` held over it (the hysteresis term; 0.0 without).
-    co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), then ``FORCE_ROW``].
-
-    With U held, the force beyond the exact linear part is ``U^2 actuation_gain(x) - (spring_force(x) - p x)``
-    (``dea_cli.model.kernels``), here in Horner form, ``N(x) = g0 + x (g1 + g2 x)`` (a cubic with the cubic term,
-    only when ``cubic``: the records' kernel is compiled once with it and once without, as a branch on it slowed
-    the hot loop by a few percent): its coefficients are formed once per step, which shortens the chain of
-    dependent operations through the four stages (``actuation_gain`` and ``spring_force`` evaluated at each stage
-    instead ran 15-25% slower on identification's records).
-    """
-    o_e2 = ns * ns
-    o_q = o_e2 + ns
-    o_f = o_q + 2
-    o_n = o_f + 3 * ns - _A  # the end of the row: FORCE_ROW's offsets count from here
+@numba.njit(inline="always", fastmath=True)
+def _held_force(u, co, f_held):  # pragma: no cover - compiled
+    """``(g0, g1, g2, g3)`` of ``N(x) = g0 + x (g1 + x (g2 + g3 x))`` with U held over the step: ``U^2
+    actuation_gain(x) - (spring_force(x) - p x)`` (``dea_cli.model.kernels``) plus the extra force ``f_held``,
+    from the set's row ``co`` (``FORCE_ROW`` at its end)."""
+    L = co.shape[0]
     u2 = u * u
-    g0 = u2 * co[o_n + _C] + f_held
-    g1 = u2 * co[o_n + _B]
-    g2 = u2 * co[o_n + _A] - co[o_n + _Q]
-    g3 = -co[o_n + _CUBIC]
+    return u2 * co[L + _C] + f_held, u2 * co[L + _B], u2 * co[L + _A] - co[L + _Q], -co[L + _CUBIC]
+
+
+@numba.njit(inline="always", fastmath=True)
+def _linear(y, ey, co, ns):  # pragma: no cover - compiled
+    """The exact linear map of a step: ``ey = E y`` in place, and returns row 0 of ``E2 y`` (the half step)."""
+    o_e2 = ns * ns
     e2y = 0.0
     for i in range(ns):
         acc = 0.0
@@ -140,17 +133,43 @@ def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
             acc += co[i * ns + j] * y[j]
         ey[i] = acc
         e2y += co[o_e2 + i] * y[i]
-    q2 = co[o_q]
-    x = y[0]
-    nu = _force(g0, g1, g2, g3, x, cubic)
-    x = e2y + q2 * nu
-    na = _force(g0, g1, g2, g3, x, cubic)
-    x = e2y + q2 * na
-    nb = _force(g0, g1, g2, g3, x, cubic)
-    x = ey[0] + co[o_q + 1] * nu + q2 * (2.0 * nb - nu)
-    nc = _force(g0, g1, g2, g3, x, cubic)
+    return e2y
+
+
+@numba.njit(inline="always", fastmath=True)
+def _last_stage_x(ey, co, ns, nu, nb):  # pragma: no cover - compiled
+    """x at the last ETDRK4 stage, from the first (``nu``) and third (``nb``) stage forces."""
+    o_q = ns * ns + ns
+    return ey[0] + co[o_q + 1] * nu + co[o_q] * (2.0 * nb - nu)
+
+
+@numba.njit(inline="always", fastmath=True)
+def _combine(y, ey, co, ns, nu, na, nb, nc):  # pragma: no cover - compiled
+    """The step's end state in place, from the linear map ``ey`` and the four stage forces."""
+    o_f = ns * ns + ns + 2
     for i in range(ns):
         y[i] = ey[i] + co[o_f + i] * nu + 2.0 * co[o_f + ns + i] * (na + nb) + co[o_f + 2 * ns + i] * nc
+
+
+@numba.njit(cache=True, inline="always", fastmath=True)
+def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
+    """One ETDRK4 step in place, with the extra force ``f_held`` held over it (the hysteresis term; 0.0 without).
+    co = [E (ns*ns), E2 row 0 (ns), q2_0, r, F1, F2, F3 (ns each), then ``FORCE_ROW``].
+
+    The force beyond the exact linear part, ``N(x)``, is in Horner form (a cubic with the cubic term, only when
+    ``cubic``: the records' kernel is compiled once with it and once without, as a branch on it slowed the hot
+    loop by a few percent): its coefficients are formed once per step (``_held_force``), which shortens the chain
+    of dependent operations through the four stages (``actuation_gain`` and ``spring_force`` evaluated at each
+    stage instead ran 15-25% slower on identification's records).
+    """
+    g0, g1, g2, g3 = _held_force(u, co, f_held)
+    e2y = _linear(y, ey, co, ns)
+    q2 = co[ns * ns + ns]
+    nu = _force(g0, g1, g2, g3, y[0], cubic)
+    na = _force(g0, g1, g2, g3, e2y + q2 * nu, cubic)
+    nb = _force(g0, g1, g2, g3, e2y + q2 * na, cubic)
+    nc = _force(g0, g1, g2, g3, _last_stage_x(ey, co, ns, nu, nb), cubic)
+    _combine(y, ey, co, ns, nu, na, nb, nc)
 
 
 @numba.njit(cache=True, inline="always", fastmath=True)
@@ -274,24 +293,24 @@ def simulate_batch(models: Sequence[ModelParameters], u_kv: np.ndarray, Ts: floa
 @numba.njit(cache=True, inline="always", fastmath=True)
 def _coupled_forces(g, co, x, u, kappa, nu):  # pragma: no cover - compiled
     """Each axis's force beyond its exact linear part at the stage displacements ``x`` (axes,), into ``nu``: its own
-    ``N(x)`` (``g`` (axes, 4) its Horner coefficients, as ``_step`` forms them) plus the ``coupling_force`` of every
+    ``N(x)`` (``g`` (axes, 4) its Horner coefficients, ``_held_force``'s) plus the ``coupling_force`` of every
     other axis (``kappa`` (axes, axes, 2)), whose actuation force is eq. (3) at its own stage displacement."""
     n = x.shape[0]
+    L = co.shape[1]
     for i in range(n):
         nu[i] = _force(g[i, 0], g[i, 1], g[i, 2], g[i, 3], x[i], True)
     for i in range(n):
         for j in range(n):
             if j != i:
-                L = co.shape[1]
                 fa = u[j] * u[j] * actuation_gain(co[j, L + _A], co[j, L + _B], co[j, L + _C], x[j])
                 nu[i] += coupling_force(kappa[i, j, 0], kappa[i, j, 1], fa, x[j])
 
 
 @numba.njit(cache=True, fastmath=True)
 def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
-    """Every axis of a coupled model from rest over the held voltages ``u`` (N, axes): one ETDRK4 step per sample
-    for all axes together, the coupling forces evaluated at every stage (so the scheme stays fourth-order in them),
-    each axis's hysteresis held over the step as ``_advance`` holds it. Returns x (N + 1, axes)."""
+    """Every axis of a coupled model from rest over the held voltages ``u`` (N, axes): ``_step``'s ETDRK4 step per
+    sample for all axes together, the coupling forces evaluated at every stage (so the scheme stays fourth-order in
+    them), each axis's hysteresis held over the step as ``_advance`` holds it. Returns x (N + 1, axes)."""
     n = co.shape[0]
     nsm = 0
     for i in range(n):
@@ -309,24 +328,11 @@ def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
     for t in range(u.shape[0]):
         for i in range(n):
             m = ns[i]
-            o_e2 = m * m
-            u2 = u[t, i] * u[t, i]
             f_held = 0.0
-            hk, hy = co[i, L + _HK], co[i, L + _HY]
-            if hk != 0.0:
-                f_held = -hk * bouc_wen_advance(hl[i, 0], 0.5 * hl[i, 1], hy)
-            g[i, 0] = u2 * co[i, L + _C] + f_held
-            g[i, 1] = u2 * co[i, L + _B]
-            g[i, 2] = u2 * co[i, L + _A] - co[i, L + _Q]
-            g[i, 3] = -co[i, L + _CUBIC]
-            acc2 = 0.0
-            for r in range(m):
-                acc = 0.0
-                for c in range(m):
-                    acc += co[i, r * m + c] * y[i, c]
-                ey[i, r] = acc
-                acc2 += co[i, o_e2 + r] * y[i, r]
-            e2y[i] = acc2
+            if co[i, L + _HK] != 0.0:
+                f_held = -co[i, L + _HK] * bouc_wen_advance(hl[i, 0], 0.5 * hl[i, 1], co[i, L + _HY])
+            g[i, 0], g[i, 1], g[i, 2], g[i, 3] = _held_force(u[t, i], co[i], f_held)
+            e2y[i] = _linear(y[i, :m], ey[i, :m], co[i], m)
             x0[i] = y[i, 0]
             xs[i] = y[i, 0]
         _coupled_forces(g, co, xs, u[t], kappa, nu)
@@ -337,16 +343,11 @@ def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
             xs[i] = e2y[i] + co[i, ns[i] * ns[i] + ns[i]] * na[i]
         _coupled_forces(g, co, xs, u[t], kappa, nb)
         for i in range(n):
-            m = ns[i]
-            q2 = co[i, m * m + m]
-            xs[i] = ey[i, 0] + co[i, m * m + m + 1] * nu[i] + q2 * (2.0 * nb[i] - nu[i])
+            xs[i] = _last_stage_x(ey[i, : ns[i]], co[i], ns[i], nu[i], nb[i])
         _coupled_forces(g, co, xs, u[t], kappa, nc)
         for i in range(n):
             m = ns[i]
-            o_f = m * m + m + 2
-            for r in range(m):
-                y[i, r] = ey[i, r] + co[i, o_f + r] * nu[i] + 2.0 * co[i, o_f + m + r] * (na[i] + nb[i])
-                y[i, r] += co[i, o_f + 2 * m + r] * nc[i]
+            _combine(y[i, :m], ey[i, :m], co[i], m, nu[i], na[i], nb[i], nc[i])
             if co[i, L + _HK] != 0.0:
                 hl[i, 1] = y[i, 0] - x0[i]
                 hl[i, 0] = bouc_wen_advance(hl[i, 0], hl[i, 1], co[i, L + _HY])
