@@ -16,7 +16,7 @@ import numpy as np
 
 from ...lazy import lazy_module
 from ...model import ModelParameters
-from .base import ControlInput, Controller, ControllerSpec
+from .base import ControlInput, ControllerSpec
 from .sliding import TUNABLE, EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
 
 _k = lazy_module("dea_cli.control.kernels")  # numba, compiled on the first step: a config loads none
@@ -53,15 +53,11 @@ class CouplingFeedforwardSMC(SlidingModeController):
         return super().u_squared(replace(s, viscoelastic=s.viscoelastic - self.feedforward(s)))
 
 
-def _build(model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
-    return CouplingFeedforwardSMC(model, g, u_max_kv, Ts)
-
-
 SPECS = (
     ControllerSpec(
         "eerlsmc_coupl",
         "EERLSMC with the model's cross-coupling from the other axes fed forward (axes[].coupling)",
-        _build,
+        CouplingFeedforwardSMC,
         EerlsmcGains,
         tunable=TUNABLE,
     ),

@@ -15,7 +15,7 @@ import numpy as np
 
 from ...lazy import lazy_module
 from ...model import ModelParameters
-from .base import ControlInput, Controller, ControllerSpec
+from .base import ControlInput, ControllerSpec
 from .sliding import TUNABLE, EerlsmcGains, EnhancedExponentialReachingLaw, SlidingModeController
 
 _k = lazy_module("dea_cli.control.kernels")  # numba, compiled on the first step: a config loads none
@@ -54,15 +54,11 @@ class HysteresisFeedforwardSMC(SlidingModeController):
         return super().u_squared(replace(s, viscoelastic=s.viscoelastic + force))
 
 
-def _build(model: ModelParameters, g: EerlsmcGains, u_max_kv: float, Ts: float) -> Controller:
-    return HysteresisFeedforwardSMC(model, g, u_max_kv, Ts)
-
-
 SPECS = (
     ControllerSpec(
         "eerlsmc_hyst",
         "EERLSMC with the identified Bouc-Wen hysteresis force fed forward along the reference",
-        _build,
+        HysteresisFeedforwardSMC,
         EerlsmcGains,
         tunable=TUNABLE,
         beyond_eq4=True,
