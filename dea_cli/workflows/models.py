@@ -26,6 +26,7 @@ __all__ = [
     "identified_case",
     "identified_models",
     "model_section",
+    "models_in",
 ]
 
 
@@ -107,11 +108,26 @@ def identified_case(
     return CaseConfig.model_validate(data)
 
 
-def identified_models(
-    source: Path, option: str = "--model"
-) -> dict[str, tuple[dict[str, Any], dict[str, Any] | None, dict[str, Any] | None]]:
-    """The models an identification gives per axis name, ``(model, beyond_eq4, coupling)`` sections: from an
-    identify run file (.h5), its ``.model.yaml``, or a config (``option``: what errors name it by)."""
+AxisModels = dict[str, tuple[dict[str, Any], dict[str, Any] | None, dict[str, Any] | None]]
+"""Per axis name, its ``(model, beyond_eq4, coupling)`` sections."""
+
+
+def models_in(text: str, label: str) -> AxisModels:
+    """The models of a YAML text with ``axes: [{name, model[, beyond_eq4, coupling]}, ...]`` (an identify run's
+    ``identified_models_yaml``, a ``.model.yaml``, a config); ``label`` names it in errors."""
+    expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
+    try:
+        doc = load_yaml(text, label)
+        return {a["name"]: (a["model"], a.get("beyond_eq4"), a.get("coupling")) for a in doc.get("axes", [])}
+    except ConfigError as e:
+        raise DataError(f"{e}; expected {expected}") from None
+    except (AttributeError, TypeError, KeyError):
+        raise DataError(f"{label}: not {expected}") from None
+
+
+def identified_models(source: Path, option: str = "--model") -> AxisModels:
+    """The models an identification gives (``models_in``): from an identify run file (.h5), its ``.model.yaml``, or
+    a config (``option``: what errors name it by)."""
     from ..io.runfile import read_run
 
     if source.suffix == ".h5":
@@ -124,14 +140,7 @@ def identified_models(
             text = source.read_text()
         except OSError as e:
             raise DataError(f"{option} {source}: cannot read ({e})") from None
-    expected = "an identify run (.h5), its .model.yaml, or a config: YAML with `axes: [{name, model}, ...]`"
-    try:
-        doc = load_yaml(text, f"{option} {source}")
-        return {a["name"]: (a["model"], a.get("beyond_eq4"), a.get("coupling")) for a in doc.get("axes", [])}
-    except ConfigError as e:
-        raise DataError(f"{e}; expected {expected}") from None
-    except (AttributeError, TypeError, KeyError):
-        raise DataError(f"{option} {source}: not {expected}") from None
+    return models_in(text, f"{option} {source}")
 
 
 def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:

@@ -132,10 +132,10 @@ def identified_pull_in(run: Run) -> list[AxisPullIn]:
     text = run.attrs.get("identified_models_yaml")
     if not text:
         return []
+    from .models import models_in
+
     case = CaseConfig.from_yaml(str(run.attrs["config_yaml"]), f"{run.path}: its config")
-    doc = load_yaml(str(text), f"{run.path}: its identified models")
-    models = {a["name"]: (a["model"], a.get("beyond_eq4")) for a in doc.get("axes", [])}
-    return _with_models(case, models, str(run.path))
+    return _with_models(case, models_in(str(text), f"{run.path}: its identified models"), str(run.path))
 
 
 def file_pull_in(path: Path) -> list[AxisPullIn]:
