@@ -4,9 +4,9 @@ the fast cases of fastcases.py (seeded, as every run of the simulated rig and ev
 Tests marked ``slow`` (registered in pyproject.toml) are left out of the fast lane: ``pytest -m "not slow"``.
 A shared fixture hands the same object to every test that asks for it: a test must not change it.
 
-The suite runs on every core (``pytest -n auto``, pytest-xdist). A test marked ``realtime`` paces samples to the
-wall clock or serves a real-time target, so it runs alone: it waits for the tests running on the other workers
-to end, and none starts until it has (``machine``)."""
+The suite runs on every core (``pytest -n auto``, pytest-xdist). A test marked ``realtime`` depends on the wall
+clock (it paces samples, serves a real-time target or signals a process at a set time), so it runs alone: it
+waits for the tests running on the other workers to end, and none starts until it has (``machine``)."""
 
 from __future__ import annotations
 

@@ -559,6 +559,7 @@ def test_a_seed_out_of_range_is_refused_before_anything_runs(tmp_path: Path) -> 
         assert not (tmp_path / "i.h5").exists(), args
 
 
+@pytest.mark.realtime  # a signal at a set time after the start: a busy machine starts slower (conftest)
 @pytest.mark.parametrize("after_s", [0.1, 0.3, 0.8, pytest.param(1.5, marks=pytest.mark.slow)])
 def test_ctrl_c_while_the_command_line_starts_is_interrupted_without_a_traceback(
     tmp_path: Path, after_s: float
