@@ -214,20 +214,25 @@ def _kernels(cubic: bool, hysteresis: bool) -> tuple[Any, Any]:
     by a few percent). Returns ``(sets, states)``: x (sets, N) of every set in parallel, and every state (N, ns)
     of one set."""
 
-    @numba.njit(cache=True, parallel=True, fastmath=True)
     def sets(co, u, starts, y0):  # pragma: no cover - compiled
         x = np.empty((co.shape[0], u.shape[0], 1))
         for b in numba.prange(co.shape[0]):
             _run(co[b], u, starts, y0, x[b], cubic, hysteresis)
         return x[:, :, 0]
 
-    @numba.njit(cache=True, fastmath=True)
     def states(co, u, y0):  # pragma: no cover - compiled
         out = np.empty((u.shape[0], y0.shape[0]))
         _run(co, u, np.zeros(1, dtype=np.int64), y0, out, cubic, hysteresis)
         return out
 
-    return sets, states
+    # each pair of flags its own name: compiled code of one variant, cached by one process, is never taken for
+    # another's (same-named closures of one signature, compiled in two processes, share their symbols' names)
+    for f in (sets, states):
+        f.__name__ = f.__qualname__ = f"{f.__name__}_cubic{int(cubic)}_hysteresis{int(hysteresis)}"
+    return (
+        numba.njit(cache=True, parallel=True, fastmath=True)(sets),
+        numba.njit(cache=True, fastmath=True)(states),
+    )
 
 
 def _flags(co: np.ndarray) -> tuple[bool, bool]:
