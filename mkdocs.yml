@@ -54,6 +54,7 @@ nav:
       - The plant profiles: guide/profiles.md
       - The rig and real hardware: guide/rig.md
       - Run files: guide/runfiles.md
+      - The live view: guide/live.md
       - Faults and limits: guide/faults.md
       - Numerics and benchmarks: guide/numerics.md
   - Validation: validation.md
@@ -74,6 +75,7 @@ nav:
       - Workflows: api/workflows.md
       - I/O: api/io.md
       - Results: api/results.md
+      - Live view: api/live.md
       - Report: api/report.md
 not_in_nav: |
   reference/floors.md

@@ -123,6 +123,21 @@ MEASUREMENTS = (
         default=False,
     ),
     Measurement(
+        "live",
+        "Pacing with a live page open",
+        "`--realtime` lateness without a live view, with one polled by a client process, and with its page open in "
+        "headless Chromium, in one process (the normal scheduler).",
+        (PY, "bench/bench_live.py", "--seconds", "20", "--rounds", "2"),
+        default=False,
+    ),
+    Measurement(
+        "live_fifo",
+        "Pacing with a live page open, under SCHED_FIFO",
+        "The same runs with the paced records under SCHED_FIFO (`rig.realtime.priority = 50`, as root).",
+        (PY, "bench/bench_live.py", "--seconds", "20", "--rounds", "2", "--priority", "50"),
+        default=False,
+    ),
+    Measurement(
         "udp",
         "The udp backend on the loopback",
         "Lost, late and watchdog counts of a 1 kHz round trip to `dea rig-serve` for one minute.",

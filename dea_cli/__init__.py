@@ -57,6 +57,8 @@ _API = {
     "run_control": "dea_cli.workflows.control",
     "run_track": "dea_cli.workflows.track",
     "analyze_slope": "dea_cli.workflows.slope",
+    "LiveView": "dea_cli.live.view",
+    "view_run": "dea_cli.live.view",
     "DeaError": "dea_cli.errors",
 }
 """The public names, and the module each comes from."""
@@ -67,6 +69,7 @@ _SUBPACKAGES = (
     "identify",
     "interop",
     "io",
+    "live",
     "model",
     "report",
     "results",
@@ -81,6 +84,7 @@ __all__ = [
     "EERLSMC",
     "CaseConfig",
     "DeaError",
+    "LiveView",
     "ModelParameters",
     "Reference",
     "RheologicalObserver",
@@ -102,6 +106,7 @@ __all__ = [
     "run_track",
     "simulate",
     "trajectory",
+    "view_run",
 ]
 
 if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, imported eagerly
@@ -114,6 +119,7 @@ if TYPE_CHECKING:  # for type checkers and documentation tools: the same names, 
     from .errors import DeaError
     from .identify.arrays import identify_model
     from .io.runfile import read_run
+    from .live.view import LiveView, view_run
     from .model.parameters import ModelParameters
     from .model.response import simulate
     from .results import Run

@@ -10,6 +10,7 @@ __all__ = [
     "DataError",
     "DeaError",
     "SafetyStop",
+    "StoppedFromPage",
     "Terminated",
     "did_you_mean",
     "interruption",
@@ -47,6 +48,13 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
         self.signal_name = signal.Signals(signum).name
         super().__init__(f"terminated by {self.signal_name}")
+
+
+class StoppedFromPage(KeyboardInterrupt):
+    """The Stop button of a live page was pressed: the run stops as on Ctrl-C (it arrives as a SIGINT)."""
+
+    def __init__(self) -> None:
+        super().__init__("stopped from the live page")
 
 
 def interruption(e: BaseException) -> str:

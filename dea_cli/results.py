@@ -134,6 +134,13 @@ class Segment:
     def __contains__(self, key: str) -> bool:
         return key in self._arrays
 
+    def snapshot(self) -> tuple[int, Mapping[str, np.ndarray]]:
+        """The number of rows recorded so far and the arrays holding them, for a reader on another thread (a
+        live page): rows below that number are final, whatever the recording thread does meanwhile (the arrays
+        may be longer; a grown array is a new one, its rows copied first)."""
+        n = self.n
+        return n, self._arrays
+
     def column(self, key: str, axis: int) -> np.ndarray:
         """Dataset ``key`` of one axis, (N,): column ``axis`` of an (N, axes) dataset, or the only column of
         a one-axis dataset (a record of the segment's own axis, e.g. ``x_pred``)."""

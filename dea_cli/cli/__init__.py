@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import batch, characterize, deploy, info, lab, runs, slope  # noqa: F401  (each module registers its commands)
+from . import batch, characterize, deploy, info, lab, live, runs, slope  # noqa: F401  (each module registers its commands)
 from .app import app
 
 __all__ = ["app"]

@@ -79,13 +79,35 @@ class _TidyHelp:
         super().format_help(ctx, formatter)  # type: ignore[misc]
 
 
+OPTIONAL_VALUES = {"--live": "0"}
+"""Options whose value may be left out (``--live`` alone, ``--live 8050``): given without a number, the value here."""
+
+
+def with_optional_values(args: list[str]) -> list[str]:
+    """``args`` with each option of ``OPTIONAL_VALUES`` not followed by a number given its default value (Typer's
+    parser has no options with an optional value); a config path after ``--live`` stays the config."""
+    out: list[str] = []
+    i = 0
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            return out + args[i:]
+        nxt = args[i + 1] if i + 1 < len(args) else ""
+        out.append(f"{a}={OPTIONAL_VALUES[a]}" if a in OPTIONAL_VALUES and not nxt.isdigit() else a)
+        i += 1
+    return out
+
+
 class DeaCommand(_TidyHelp, TyperCommand):
-    """A `dea` command, its help tidied."""
+    """A `dea` command, its help tidied, its options with optional values completed (``--live``)."""
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        return super().parse_args(ctx, with_optional_values(list(args)))
 
 
 LAB_ORDER = (
     *("sweep", "sinusoid", "identify", "control", "track", "analyze-slope", "reproduce"),
-    *("show", "plot", "export", "forces", "export-controller", "rig-serve", "schema", "backends", "version"),
+    *("show", "view", "plot", "export", "forces", "export-controller", "rig-serve", "schema", "backends", "version"),
 )
 """The commands as `dea --help` lists them: in a lab's order, then the run files, the real rig, the facts."""
 

@@ -31,6 +31,7 @@ from .common import (
     save_figures,
 )
 from .console import ProgressBar, console
+from .live import LiveOpt, followers, live_session
 
 if TYPE_CHECKING:
     from ..results import Run
@@ -67,6 +68,7 @@ def sweep(
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
     allow_pull_in: AllowPullInOpt = False,
+    live: LiveOpt = None,
 ) -> None:
     """Frequency sweep, eq. (31), on each axis in turn: the amplitude-frequency response (Fig. 6)."""
     from ..workflows.characterize import run_sweep
@@ -74,7 +76,7 @@ def sweep(
     c = _case(config, case, set_, profile, seed)
     writer = run_writer(out, "sweep", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"sweep {c.name}")
-    with cut_short_kept(writer), contextlib.closing(bar):
+    with live_session(live) as view, cut_short_kept(writer), contextlib.closing(bar):
         run = run_sweep(
             c,
             axis,
@@ -82,7 +84,7 @@ def sweep(
             backend=backend,
             realtime=realtime,
             command=_command(),
-            subscribers=[writer, bar],
+            subscribers=[writer, bar, *followers(view)],
         )
     _report(run, writer.path, plot, fmt, dpi)
 
@@ -104,6 +106,7 @@ def sinusoid(
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
     allow_pull_in: AllowPullInOpt = False,
+    live: LiveOpt = None,
 ) -> None:
     """Sinusoidal voltages, eq. (32), at the config's frequencies: creep and hysteresis (Fig. 7)."""
     from ..workflows.characterize import run_sinusoid
@@ -112,8 +115,8 @@ def sinusoid(
     c = _case(config, case, set_, profile, seed, extra)
     writer = run_writer(out, "sinusoid", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"sinusoid {c.name}")
-    with cut_short_kept(writer), contextlib.closing(bar):
-        subs = [writer, bar]
+    with live_session(live) as view, cut_short_kept(writer), contextlib.closing(bar):
+        subs = [writer, bar, *followers(view)]
         run = run_sinusoid(
             c,
             axes=axis,

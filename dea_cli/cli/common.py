@@ -179,7 +179,7 @@ def reports_errors(fn: F) -> F:
                 err_console.print(f"[red]error:[/red] {escape(str(e))}", highlight=False, soft_wrap=True)
                 raise typer.Exit(e.exit_code) from None
             except KeyboardInterrupt as e:
-                err_console.print(f"[yellow]{escape(str(e)) if isinstance(e, Terminated) else 'interrupted'}[/yellow]")
+                err_console.print(f"[yellow]{escape(str(e)) or 'interrupted'}[/yellow]")
                 raise typer.Exit(128 + received[0] if received else 130) from None
             except typer.Exit as e:  # a command that ended on an interruption it caught (identify keeps its best)
                 raise typer.Exit(128 + received[0] if received and e.exit_code == 130 else e.exit_code) from None

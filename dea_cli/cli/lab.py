@@ -38,6 +38,7 @@ from .common import (
     save_figures,
 )
 from .console import ProgressBar, console, err_console
+from .live import LiveOpt, fan_out, followers, live_session
 
 
 def _reference_ranges(ranges_m: dict[str, tuple[float, float]], source: str | None = None) -> str:
@@ -127,6 +128,7 @@ def identify(
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
     allow_pull_in: AllowPullInOpt = False,
+    live: LiveOpt = None,
 ) -> None:
     """Identify the model of eq. (4): eq. (32) on the rig (or recorded data), Bayesian optimization of
     eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
@@ -147,7 +149,7 @@ def identify(
         check_writable(write_config, "--write-config")
     writer = run_writer(out, "identify", c, plot=plot, fmt=fmt, model_yaml=True)
     bars, bar = TrialsBars(), ProgressBar(f"record {c.name}")
-    with cut_short_kept(writer), contextlib.closing(bars), contextlib.closing(bar):
+    with live_session(live) as view, cut_short_kept(writer), contextlib.closing(bars), contextlib.closing(bar):
         report = run_identify(
             c,
             data=data or (),
@@ -163,9 +165,9 @@ def identify(
             backend=backend,
             realtime=realtime,
             command=_command(),
-            subscribers=[writer, bar],
-            trials_progress=bars,
-            stage_progress=bars.stage,
+            subscribers=[writer, bar, *followers(view)],
+            trials_progress=fan_out(bars, view.trials_progress if view else None),
+            stage_progress=fan_out(bars.stage, view.stage_progress if view else None),
             allow_pull_in=allow_pull_in,
         )
     path = writer.path
@@ -219,6 +221,7 @@ def control(
         ),
     ] = 6,
     allow_pull_in: AllowPullInOpt = False,
+    live: LiveOpt = None,
 ) -> None:
     """Eq. (34) tracking at the config's frequencies: open loop against the controllers (Tables IV and V)."""
     from ..workflows.control import run_control
@@ -241,7 +244,7 @@ def control(
             if controller_spec(name).tunable:
                 mc = tuned_gains(mc, tune_trials, tune_ensemble, path, name, rig=c if backend == "sim" else None)
     bar = ProgressBar(f"control {c.name}")
-    with cut_short_kept(writer), contextlib.closing(bar):
+    with live_session(live) as view, cut_short_kept(writer), contextlib.closing(bar):
         result = run_control(
             c,
             controllers=controller or None,
@@ -251,7 +254,7 @@ def control(
             backend=backend,
             realtime=realtime,
             command=_command(),
-            subscribers=[writer, bar],
+            subscribers=[writer, bar, *followers(view)],
         )
     console.print(control_table(result.rows, c.name), _reference_ranges(result.ranges_m), sep="\n")
     say_run_file(writer.path, result.run)
@@ -300,6 +303,7 @@ def track(
     fmt: FormatOpt = "png",
     dpi: DpiOpt = 110,
     model: ModelOpt = None,
+    live: LiveOpt = None,
 ) -> None:
     """Track a trajectory with one controller (Figs. 10-13).
 
@@ -316,7 +320,7 @@ def track(
     checked_gains(mc, False, [controller])
     writer = run_writer(out, "track", c, plot=plot, fmt=fmt)
     bar = ProgressBar(f"track {c.name}")
-    with cut_short_kept(writer), contextlib.closing(bar):
+    with live_session(live) as view, cut_short_kept(writer), contextlib.closing(bar):
         r = run_track(
             c,
             traj,
@@ -329,7 +333,7 @@ def track(
             backend=backend,
             realtime=realtime,
             command=_command(),
-            subscribers=[writer, bar],
+            subscribers=[writer, bar, *followers(view)],
         )
     path = writer.path
     for w in r.feasibility:

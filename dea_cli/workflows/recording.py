@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "BLOCK_SAMPLES",
+    "PACED_BLOCK_SAMPLES",
     "Recording",
     "SegmentPlan",
     "record",
@@ -74,6 +75,10 @@ def recording_subscribers(recording: Recording) -> list[Subscriber]:
 
 BLOCK_SAMPLES = 1000
 """Samples per buffered block of an open-loop record (1 s at 1 kHz): how often a Ctrl-C is seen and rows saved."""
+
+PACED_BLOCK_SAMPLES = 100
+"""Samples per block when every sample is paced on the clock (``realtime``): a live page sees the rows of a
+paced record every 0.1 s at 1 kHz (a block boundary costs the loop tens of microseconds, not a late sample)."""
 
 
 @dataclass(frozen=True)
@@ -123,11 +128,13 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
 
     Row k of a segment holds t_k, the command and the applied voltage over [t_k, t_k + Ts), and the
     reading at t_k, so the model replays a record as ``x[k+1] = step(x[k], u[k])`` from rest. The commands
-    go to the rig in buffered blocks of ``BLOCK_SAMPLES`` (``Rig.play_block``), each recorded as it returns.
+    go to the rig in buffered blocks of ``BLOCK_SAMPLES`` (``PACED_BLOCK_SAMPLES`` on a rig paced in real time:
+    ``Rig.play_block``), each recorded as it returns.
     A segment cut short (a signal, a safety stop, a run file that can take no more) ends at the next sample
     with a row at the 0 kV the stop set; a signal then goes on to its handler.
     """
     cols, seg = None, None
+    block_samples = PACED_BLOCK_SAMPLES if rig.info().get("realtime") else BLOCK_SAMPLES
     with HeldSignals() as held:
         try:
             for plan in plans:
@@ -138,7 +145,7 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
                 attrs = {**plan.attrs, "Ts": rig.Ts, "planned_samples": len(plan.u_cmd)}
                 seg, k, asked = run.begin_segment(plan.name, attrs, cols, len(plan.u_cmd)), 0, None
                 while k < len(plan.u_cmd) and not held.pending:
-                    cmd, block = plan.u_cmd[k : k + BLOCK_SAMPLES], Block.of_readings([], len(rig.channels))
+                    cmd, block = plan.u_cmd[k : k + block_samples], Block.of_readings([], len(rig.channels))
                     try:
                         block = rig.play_block(cmd, stop=held.requested)
                     except DeaError as e:  # a safety stop: the rows played, then the stop's row

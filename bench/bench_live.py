@@ -1,0 +1,149 @@
+"""Does a live page slow a `--realtime` run? Late samples without a view and with one, in one process.
+
+Run: python bench/bench_live.py [--seconds 20] [--rounds 2] [--case conical] [--priority 50]
+`dea track --realtime` as the API runs it (the 0.1 Hz open-loop record, then the EERLSMC tracking a sine for
+``--seconds``, the run file written), ``--rounds`` times each of: no live view; a live view whose page is polled
+10+ times a second by a client process (what the view itself costs the run: its handing thread and its server
+process); a live view whose page is open in headless Chromium (from Debian's packages, through selenium), drawing
+as a user's would. Printed per run: the lateness of the tracking record's samples (p50 / p99 / max, the samples
+later than Ts / 2) and of the open-loop record, the page's refreshes per second, and the CPU the browser took.
+``--priority`` runs the paced records under SCHED_FIFO (``rig.realtime.priority``; needs CAP_SYS_NICE).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dea_cli.config import load_case
+from dea_cli.live import LiveView
+from dea_cli.rig.pacing import lateness_summary
+from dea_cli.workflows.track import run_track
+
+POLLER = """
+import sys, time, urllib.request
+url = sys.argv[1].replace("/?", "/state?")
+while True:
+    began = time.monotonic()
+    try:
+        urllib.request.urlopen(url, timeout=5).read()
+    except OSError:
+        break
+    time.sleep(max(0.0, 0.08 - (time.monotonic() - began)))
+"""
+
+
+def browser(profile: Path) -> Any:
+    """Headless Chromium through selenium, or None where either is missing."""
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        return None
+    if chromium is None or driver is None:
+        return None
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = chromium
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--window-size=1400,1000",
+        f"--user-data-dir={profile}",
+    ):
+        opts.add_argument(flag)
+    return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
+
+
+def browser_cpu_s() -> float:
+    """CPU seconds used so far by the Chromium processes on this machine (from /proc)."""
+    total = 0
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            continue
+        if "chrom" in stat[stat.index("(") + 1 : stat.rindex(")")]:
+            fields = stat[stat.rindex(")") + 2 :].split()
+            total += int(fields[11]) + int(fields[12])  # utime, stime
+    return total / os.sysconf("SC_CLK_TCK")
+
+
+def timing(seg: Any, Ts: float) -> str:
+    t = lateness_summary(np.ravel(seg["lateness_s"][1:]), Ts)
+    return (
+        f"p50 {t['p50_s'] * 1e6:5.1f} us, p99 {t['p99_s'] * 1e6:6.1f} us, max {t['max_s'] * 1e3:6.3f} ms, "
+        f"{t['late_samples']:3d} of {t['samples']} later than Ts/2"
+    )
+
+
+def one_run(case: Any, how: str, d: Path, k: int) -> None:
+    """One `dea track --realtime` run: ``how`` is "none", "client" or "chromium"."""
+    with ExitStack() as stack:
+        view = stack.enter_context(LiveView()) if how != "none" else None
+        said = "no live view"
+        if view is not None and how == "chromium":
+            driver = browser(d / f"profile{k}")
+            if driver is None:
+                print("(no chromium / chromedriver / selenium here: the browser runs are skipped)")
+                return
+            stack.callback(driver.quit)
+            driver.get(view.url)
+            said = "live view, page open in headless Chromium"
+        elif view is not None:
+            poller = subprocess.Popen([sys.executable, "-c", POLLER, view.url])
+            stack.callback(poller.kill)
+            said = "live view, page polled by a client process"
+        cpu0, t0 = browser_cpu_s(), time.monotonic()
+        res = run_track(case, "sine", realtime=True, path=d / f"t{k}.h5", subscribers=[view] if view else [])
+        took = time.monotonic() - t0
+        cpu = (browser_cpu_s() - cpu0) / took
+    if view is not None:  # the server counts the refreshes it answered, told when the view closes
+        said += f": {view.polls / took:.1f} page refreshes/s"
+    if how == "chromium":
+        said += f", the browser took {cpu:.2f} CPU cores"
+    Ts = case.rig.Ts
+    print(said)
+    print(f"  tracking record:  {timing(res.segment, Ts)}")
+    print(f"  open-loop record: {timing(res.run.segments[0], Ts)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=20.0)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--case", default="conical")
+    ap.add_argument("--priority", type=int, default=None, help="SCHED_FIFO priority of the paced records")
+    args = ap.parse_args()
+    overrides = [f"control.track_period_s={args.seconds / 2:g}", "rig.realtime.max_late_fraction=1"]  # measure
+    if args.priority is not None:  # a SCHED_FIFO task must sleep part of each sample
+        overrides += [f"rig.realtime.priority={args.priority}", "rig.realtime.spin_s=0.0003"]
+    case = load_case(case=args.case, overrides=overrides)
+    sched = f"SCHED_FIFO {args.priority}" if args.priority is not None else "the normal scheduler"
+    print(
+        f"{args.case}: `dea track --realtime` (0.1 Hz open loop, then {args.seconds:g} s of tracking at "
+        f"{1 / case.rig.Ts:g} Hz), {sched}, {os.cpu_count()} CPUs"
+    )
+    with tempfile.TemporaryDirectory() as d:
+        for r in range(args.rounds):
+            print(f"-- round {r + 1}")
+            for k, how in enumerate(("none", "client", "chromium")):
+                one_run(case, how, Path(d), 3 * r + k)
+
+
+if __name__ == "__main__":
+    main()

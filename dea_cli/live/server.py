@@ -1,0 +1,199 @@
+"""The live page's HTTP server: Python's own threading HTTP server on 127.0.0.1, serving the page, plotly.js from
+the installed plotly package (nothing from the internet), the run's state as JSON, and the Stop button. Every
+request about the run needs the random token printed with the URL.
+
+It runs in a process of its own (``python -m dea_cli.live FD``, started by ``LiveView``), told of the run
+over a socket: parsing requests and encoding JSON take an interpreter, and the run's own would make the
+recording thread wait for it (Python runs one thread at a time), late by up to a switch interval (5 ms) and,
+under SCHED_FIFO, behind a server thread the browser keeps from a CPU.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import secrets
+import signal
+import threading
+import time
+from collections.abc import Callable
+from http import HTTPStatus
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from importlib import resources
+from importlib.util import find_spec
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+from ..errors import DeaError
+from .mirror import Mirror
+
+__all__ = ["LiveServer", "plotly_js", "serve"]
+
+HOST = "127.0.0.1"
+
+
+def plotly_js() -> Path:
+    """plotly.min.js as the plotly package installs it (the ``live`` extra); a clear error without it."""
+    spec = find_spec("plotly")
+    for d in (spec.submodule_search_locations or []) if spec else []:
+        if (Path(d) / "package_data" / "plotly.min.js").is_file():
+            return Path(d) / "package_data" / "plotly.min.js"
+    raise DeaError("a live page needs plotly.js from the plotly package: pip install 'dea-cli[live]'")
+
+
+class LiveServer:
+    """Serves ``mirror`` at ``url`` (with its token) until ``close()``; ``on_stop`` (None: a read-only view) is
+    called by the Stop button, whose request then waits for the run to end and answers with its status."""
+
+    def __init__(
+        self, mirror: Mirror, port: int = 0, on_stop: Callable[[], None] | None = None, token: str | None = None
+    ) -> None:
+        self.mirror = mirror
+        self.on_stop = on_stop
+        self.token = token or secrets.token_urlsafe(18)
+        self.last_poll = 0.0  # monotonic time of the page's last state request
+        self.polls = 0  # state requests served (a page refreshing 10 times a second makes 10 a second)
+        self.final_served = threading.Event()  # the page was sent the run's final status
+        self._page = resources.files("dea_cli.live").joinpath("page.html").read_bytes()
+        self._js = plotly_js()
+        try:
+            self._httpd = ThreadingHTTPServer((HOST, port), _handler(self))
+        except OSError as e:
+            raise DeaError(
+                f"--live {port}: cannot serve on {HOST}:{port} ({e.strerror or e}); give another port, "
+                "or none for any free one"
+            ) from None
+        self._httpd.daemon_threads = True
+        self.port = int(self._httpd.server_address[1])
+        self._thread = threading.Thread(target=self._httpd.serve_forever, name="dea-live", daemon=True)
+
+    @property
+    def url(self) -> str:
+        """The page's address, with the token."""
+        return f"http://{HOST}:{self.port}/?token={self.token}"
+
+    def start(self) -> LiveServer:
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._httpd.shutdown()
+        self._httpd.server_close()
+
+    def allowed(self, token: str) -> bool:
+        return secrets.compare_digest(token.encode(), self.token.encode())
+
+
+def _handler(server: LiveServer) -> type[BaseHTTPRequestHandler]:
+    class Handler(BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"
+
+        def log_message(self, format: str, *args: Any) -> None:  # the terminal is the run's
+            return
+
+        def _send(self, status: int, body: bytes, kind: str, cache: bool = False) -> None:
+            self.send_response(status)
+            self.send_header("Content-Type", kind)
+            self.send_header("Content-Length", str(len(body)))
+            self.send_header("Cache-Control", "max-age=86400" if cache else "no-store")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def _json(self, status: int, obj: Any) -> None:
+            self._send(status, json.dumps(obj, separators=(",", ":")).encode(), "application/json")
+
+        def _token_ok(self, query: dict[str, list[str]]) -> bool:
+            given = self.headers.get("X-Dea-Token") or query.get("token", [""])[0]
+            if server.allowed(given):
+                return True
+            self._json(HTTPStatus.FORBIDDEN, {"error": "wrong or missing token: open the URL the command printed"})
+            return False
+
+        def do_GET(self) -> None:
+            url = urlsplit(self.path)
+            query = parse_qs(url.query)
+            if url.path == "/plotly.min.js":  # the library, not the run: no token
+                self._send(HTTPStatus.OK, server._js.read_bytes(), "text/javascript", cache=True)
+            elif url.path == "/":
+                if self._token_ok(query):
+                    self._send(HTTPStatus.OK, server._page, "text/html; charset=utf-8")
+            elif url.path == "/state":
+                if self._token_ok(query):
+                    server.last_poll = time.monotonic()
+                    server.polls += 1
+                    final = server.mirror.finished.is_set()
+                    seg = query.get("segment", ["-1"])[0]
+                    state = server.mirror.state(int(seg) if seg.lstrip("-").isdigit() else -1, query.get("v", [""])[0])
+                    state["stoppable"] = server.on_stop is not None
+                    self._json(HTTPStatus.OK, state)
+                    if final:
+                        server.final_served.set()
+            else:
+                self._json(HTTPStatus.NOT_FOUND, {"error": f"no {url.path} here"})
+
+        def do_POST(self) -> None:
+            url = urlsplit(self.path)
+            length = int(self.headers.get("Content-Length") or 0)
+            if length:
+                self.rfile.read(min(length, 1 << 16))
+            if url.path != "/stop":
+                self._json(HTTPStatus.NOT_FOUND, {"error": f"no {url.path} here"})
+                return
+            if not self._token_ok(parse_qs(url.query)):
+                return
+            if server.on_stop is None:
+                self._json(HTTPStatus.METHOD_NOT_ALLOWED, {"error": "this view of a run file is read-only"})
+                return
+            mirror = server.mirror
+            if not mirror.finished.is_set():
+                server.on_stop()
+                mirror.finished.wait(10.0)
+            status, reason = mirror.status()
+            self._json(HTTPStatus.OK, {"status": status, "reason": reason})
+            if mirror.finished.is_set():
+                server.final_served.set()
+
+    return Handler
+
+
+def serve(conn: Connection) -> int:
+    """The server process: told its port, token and whether the run can be stopped (``("config", port, token,
+    stoppable)``), it answers ``("ready", port)`` or ``("error", text)``, then applies each batch of messages to
+    its ``Mirror`` and tells ``("stop",)`` when the Stop button is pressed, until ``[("close", linger_s)]``
+    (it answers ``("closed", polls)``) or the run's process is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C in the terminal is the run's to take
+    _, port, token, stoppable = conn.recv()
+    lock = threading.Lock()
+
+    def tell(message: tuple[Any, ...]) -> None:
+        with lock:
+            conn.send(message)
+
+    mirror = Mirror()
+    try:
+        server = LiveServer(mirror, port, on_stop=(lambda: tell(("stop",))) if stoppable else None, token=token)
+    except DeaError as e:
+        tell(("error", str(e)))
+        return 1
+    server.start()
+    tell(("ready", server.port))
+    linger = 0.0
+    try:
+        while True:
+            batch = conn.recv()
+            if batch and batch[-1][0] == "close":
+                mirror.apply(batch[:-1])
+                linger = float(batch[-1][1])
+                break
+            mirror.apply(batch)
+    except (EOFError, OSError):  # the run's process has gone: nothing more to show
+        pass
+    # a page that was following the run is given a moment to fetch its end
+    if linger and mirror.finished.is_set() and time.monotonic() - server.last_poll < 2 * linger:
+        server.final_served.wait(linger)
+    server.close()
+    with contextlib.suppress(OSError):
+        tell(("closed", server.polls))
+    return 0
