@@ -14,6 +14,7 @@ import contextlib
 import json
 import secrets
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -43,6 +44,16 @@ def plotly_js() -> Path:
     raise DeaError("a live page needs plotly.js from the plotly package: pip install 'dea-cli[live]'")
 
 
+class _Server(ThreadingHTTPServer):
+    """Python's threading HTTP server, quiet about a page that went away mid-answer (a closed tab, a reload)."""
+
+    daemon_threads = True
+
+    def handle_error(self, request: Any, client_address: Any) -> None:
+        if not isinstance(sys.exc_info()[1], ConnectionError):
+            super().handle_error(request, client_address)
+
+
 class LiveServer:
     """Serves ``mirror`` at ``url`` (with its token) until ``close()``; ``on_stop`` (None: a read-only view) is
     called by the Stop button, whose request then waits for the run to end and answers with its status."""
@@ -59,13 +70,12 @@ class LiveServer:
         self._page = resources.files("dea_cli.live").joinpath("page.html").read_bytes()
         self._js = plotly_js()
         try:
-            self._httpd = ThreadingHTTPServer((HOST, port), _handler(self))
+            self._httpd = _Server((HOST, port), _handler(self))
         except OSError as e:
             raise DeaError(
                 f"--live {port}: cannot serve on {HOST}:{port} ({e.strerror or e}); give another port, "
                 "or none for any free one"
             ) from None
-        self._httpd.daemon_threads = True
         self.port = int(self._httpd.server_address[1])
         self._thread = threading.Thread(target=self._httpd.serve_forever, name="dea-live", daemon=True)
 
