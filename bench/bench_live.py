@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -24,6 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from chromium import CHROMIUM, DRIVER, MISSING, headless_chromium
 
 from dea_cli.config import load_case
 from dea_cli.live import LiveView
@@ -41,32 +43,6 @@ while True:
         break
     time.sleep(max(0.0, 0.08 - (time.monotonic() - began)))
 """
-
-
-def browser(profile: Path) -> Any:
-    """Headless Chromium through selenium, or None where either is missing."""
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.service import Service
-    except ImportError:
-        return None
-    if chromium is None or driver is None:
-        return None
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = chromium
-    for flag in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-dev-shm-usage",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--window-size=1400,1000",
-        f"--user-data-dir={profile}",
-    ):
-        opts.add_argument(flag)
-    return webdriver.Chrome(service=Service(executable_path=driver), options=opts)
 
 
 def browser_cpu_s() -> float:
@@ -97,10 +73,10 @@ def one_run(case: Any, how: str, d: Path, k: int) -> None:
         view = stack.enter_context(LiveView()) if how != "none" else None
         said = "no live view"
         if view is not None and how == "chromium":
-            driver = browser(d / f"profile{k}")
-            if driver is None:
-                print("(no chromium / chromedriver / selenium here: the browser runs are skipped)")
+            if CHROMIUM is None or DRIVER is None:
+                print(f"({MISSING}: the browser runs are skipped)")
                 return
+            driver = headless_chromium(d / f"profile{k}")
             stack.callback(driver.quit)
             driver.get(view.url)
             said = "live view, page open in headless Chromium"

@@ -10,16 +10,14 @@ the printed URL in headless Chromium (Debian's chromium and chromium-driver, thr
 from __future__ import annotations
 
 import argparse
-import re
-import shutil
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from selenium import webdriver
-from selenium.webdriver.chrome.service import Service
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from chromium import CHROMIUM, DRIVER, MISSING, headless_chromium, printed_url
 
 DEA = str(Path(sys.executable).with_name("dea"))
 
@@ -29,28 +27,18 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "img" / "live.png")
     ap.add_argument("--seconds", type=float, default=12.0)
     args = ap.parse_args()
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if chromium is None or driver is None:
-        sys.exit("needs chromium and chromedriver (apt-get install chromium chromium-driver)")
+    if CHROMIUM is None or DRIVER is None:
+        sys.exit(MISSING)
     with tempfile.TemporaryDirectory() as d:
-        opts = webdriver.ChromeOptions()
-        opts.binary_location = chromium
-        for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1400,900"):
-            opts.add_argument(flag)
-        opts.add_argument(f"--user-data-dir={Path(d) / 'profile'}")
-        browser = webdriver.Chrome(service=Service(executable_path=driver), options=opts)  # before the run starts
+        browser = headless_chromium(Path(d) / "profile", window="1400,900")  # before the run starts
         cmd = [DEA, "track", "--case", "2dof", "--traj", "xsine-ytriangle", "--model-range", "--realtime", "--live"]
         cmd += ["--no-plot", "--out", str(Path(d) / "track.h5")]
         cmd += ["--set", "rig.realtime.max_late_fraction=1"]  # the browser shares the machine's cores: a picture
         proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
-        assert proc.stderr is not None
         try:
-            url = ""
-            while not url:
-                line = proc.stderr.readline()
-                if not line:
-                    sys.exit(f"dea track ended before its live view started (exit {proc.wait()})")
-                url = m.group(0) if (m := re.search(r"http://127\.0\.0\.1:\d+/\?token=\S+", line)) else ""
+            url = printed_url(proc)
+            if url is None:
+                sys.exit(f"dea track printed no live view's URL (exit {proc.poll()})")
             browser.get(url)
             time.sleep(args.seconds)
             args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -9,12 +9,9 @@ from __future__ import annotations
 
 import json
 import os
-import re
-import shutil
 import signal
 import subprocess
 import sys
-import threading
 import time
 import urllib.error
 import urllib.request
@@ -24,13 +21,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+from chromium import CHROMIUM, DRIVER, MISSING, headless_chromium, printed_url
 
 import dea_cli as dea
 from dea_cli.live import LiveView, view_run
 
 DEA = str(Path(sys.executable).with_name("dea"))
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-DRIVER = shutil.which("chromedriver")
 
 
 @pytest.fixture
@@ -39,28 +35,8 @@ def browser(tmp_path: Path) -> Iterator[Any]:
     if CHROMIUM is None or DRIVER is None:
         if os.environ.get("DEA_REQUIRE_BROWSER"):
             pytest.fail("chromium and chromedriver are needed (apt-get install chromium chromium-driver)")
-        pytest.skip("no chromium / chromedriver on this machine (apt-get install chromium chromium-driver)")
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in (
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-dev-shm-usage",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--window-size=1400,1000",
-        f"--user-data-dir={tmp_path / 'chromium-profile'}",
-    ):
-        opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(executable_path=DRIVER), options=opts)
-    driver.set_page_load_timeout(30)
+        pytest.skip(MISSING)
+    driver = headless_chromium(tmp_path / "chromium-profile")
     try:
         yield driver
     finally:
@@ -69,24 +45,11 @@ def browser(tmp_path: Path) -> Iterator[Any]:
 
 def _url_from(proc: subprocess.Popen[str], timeout: float = 60) -> str:
     """The page's URL, as the command printed it on stderr."""
-    assert proc.stderr is not None
-    found: list[str] = []
-
-    def read() -> None:
-        assert proc.stderr is not None
-        for line in proc.stderr:
-            m = re.search(r"http://127\.0\.0\.1:\d+/\?token=[\w-]+", line)
-            if m:
-                found.append(m.group(0))
-                return
-
-    t = threading.Thread(target=read, daemon=True)
-    t.start()
-    t.join(timeout)
-    if not found:
+    url = printed_url(proc, timeout)
+    if url is None:
         proc.kill()
         raise AssertionError(f"no URL printed within {timeout} s: {proc.communicate()}")
-    return found[0]
+    return url
 
 
 def _points(driver: Any) -> int:
