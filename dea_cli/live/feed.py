@@ -60,7 +60,6 @@ class LiveFeed(Subscriber):
         self._lock = threading.Lock()
         self.run: Run | None = None
         self.segments: list[Segment] = []
-        self.finished = threading.Event()  # the run ended (its status is final)
         self._events: list[Message] = []  # what happened since the last drain, in order (the rows apart)
         self._sent: list[int] = []  # rows of each segment handed over
         self._run_sent: dict[str, Any] = {}
@@ -98,7 +97,6 @@ class LiveFeed(Subscriber):
     def stop(self, run: Run) -> None:
         with self._lock:
             self._events.append(("finished",))
-        self.finished.set()
 
     def trials_progress(self, axis: str) -> Callable[[int, int, float], None]:
         """The callback ``(done, total, best_loss)`` of an axis's search (``run_identify(trials_progress=...)``)."""

@@ -124,7 +124,8 @@ class Mirror:
         trial. ``since``: the ``version`` the page holds; when nothing changed, only ``{"unchanged": True}``."""
         with self._lock:
             segments = self.segments
-            shown = segments[segment] if segments and -len(segments) <= segment < len(segments) else None
+            index = segment + len(segments) if segment < 0 else segment  # -1: the latest
+            shown = segments[index] if 0 <= index < len(segments) else None
             n_trials = sum(len(t) for t, _, _ in self._trials.values())
             version = f"{self._changes}:{len(segments)}:{segment}:{n_trials}"
             if since == version:
@@ -147,7 +148,7 @@ class Mirror:
                     {"index": i, "name": s.name, "complete": s.complete, "closed": s.closed}
                     for i, s in enumerate(segments)
                 ],
-                "shown": None if shown is None else self._series(segments.index(shown), shown),
+                "shown": None if shown is None else self._series(index, shown),
                 "trials": {
                     a: {
                         "trial": _b64(np.array(t)),

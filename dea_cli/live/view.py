@@ -117,12 +117,11 @@ class LiveView(LiveFeed):
         try:
             conn.send(("config", self.port, self.token, self._stoppable))  # the token never on a command line
             reply = conn.recv() if conn.poll(STARTUP_S) else ("error", "the live page's server did not start")
-        except BaseException:  # a Ctrl-C while it starts, or a server that died
+            if reply[0] != "ready":
+                raise DeaError(str(reply[1]))
+        except BaseException:  # it could not serve, a Ctrl-C while it started, or it died
             self._end_server(0.0)
             raise
-        if reply[0] != "ready":
-            self._end_server(0.0)
-            raise DeaError(str(reply[1]))
         self.port = int(reply[1])
 
     def _hand_over(self) -> None:
