@@ -172,17 +172,29 @@ def _step(y, ey, u, co, ns, cubic, f_held):  # pragma: no cover - compiled
     _combine(y, ey, co, ns, nu, na, nb, nc)
 
 
+@numba.njit(inline="always", fastmath=True)
+def _held_hysteresis(co, hl):  # pragma: no cover - compiled
+    """The hysteresis term's force ``k h`` held over a step, at h of the step's middle (extrapolated from the step
+    before); ``hl`` = [h, last dx], ``co`` the set's row."""
+    L = co.shape[0]
+    return -co[L + _HK] * bouc_wen_advance(hl[0], 0.5 * hl[1], co[L + _HY])
+
+
+@numba.njit(inline="always", fastmath=True)
+def _move_hysteresis(co, hl, dx):  # pragma: no cover - compiled
+    """h moved exactly over the step's ``dx`` (``bouc_wen_advance``), in ``hl`` = [h, last dx]."""
+    hl[1] = dx
+    hl[0] = bouc_wen_advance(hl[0], dx, co[co.shape[0] + _HY])
+
+
 @numba.njit(cache=True, inline="always", fastmath=True)
 def _advance(y, ey, u, co, ns, cubic, hysteresis, hl):  # pragma: no cover - compiled
-    """One sample: an eq. (4) step, or with ``hysteresis`` the term's force ``k h`` held over the step at h of the
-    step's middle (extrapolated from the step before), then h moved exactly over the step's dx
-    (``bouc_wen_advance``); ``hl`` = [h, last dx]."""
+    """One sample: an eq. (4) step, or with ``hysteresis`` the term's force held over the step
+    (``_held_hysteresis``), then h moved over the step's dx (``_move_hysteresis``); ``hl`` = [h, last dx]."""
     if hysteresis:
-        hk, hy = co[co.shape[0] + _HK], co[co.shape[0] + _HY]
         x0 = y[0]
-        _step(y, ey, u, co, ns, cubic, -hk * bouc_wen_advance(hl[0], 0.5 * hl[1], hy))
-        hl[1] = y[0] - x0
-        hl[0] = bouc_wen_advance(hl[0], hl[1], hy)
+        _step(y, ey, u, co, ns, cubic, _held_hysteresis(co, hl))
+        _move_hysteresis(co, hl, y[0] - x0)
     else:
         _step(y, ey, u, co, ns, cubic, 0.0)
 
@@ -333,9 +345,7 @@ def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
     for t in range(u.shape[0]):
         for i in range(n):
             m = ns[i]
-            f_held = 0.0
-            if co[i, L + _HK] != 0.0:
-                f_held = -co[i, L + _HK] * bouc_wen_advance(hl[i, 0], 0.5 * hl[i, 1], co[i, L + _HY])
+            f_held = _held_hysteresis(co[i], hl[i]) if co[i, L + _HK] != 0.0 else 0.0
             g[i, 0], g[i, 1], g[i, 2], g[i, 3] = _held_force(u[t, i], co[i], f_held)
             e2y[i] = _linear(y[i, :m], ey[i, :m], co[i], m)
             x0[i] = y[i, 0]
@@ -354,8 +364,7 @@ def _run_coupled(co, ns, u, kappa):  # pragma: no cover - compiled
             m = ns[i]
             _combine(y[i, :m], ey[i, :m], co[i], m, nu[i], na[i], nb[i], nc[i])
             if co[i, L + _HK] != 0.0:
-                hl[i, 1] = y[i, 0] - x0[i]
-                hl[i, 0] = bouc_wen_advance(hl[i, 0], hl[i, 1], co[i, L + _HY])
+                _move_hysteresis(co[i], hl[i], y[i, 0] - x0[i])
             out[t + 1, i] = y[i, 0]
     return out
 
