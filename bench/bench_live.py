@@ -2,9 +2,9 @@
 
 Run: python bench/bench_live.py [--seconds 20] [--rounds 2] [--case conical] [--priority 50]
 `dea track --realtime` as the API runs it (the 0.1 Hz open-loop record, then the EERLSMC tracking a sine for
-``--seconds``, the run file written), ``--rounds`` times each of: no live view; a live view whose page is polled
-10+ times a second by a client process (what the view itself costs the run: its handing thread and its server
-process); a live view whose page is open in headless Chromium (from Debian's packages, through selenium), drawing
+``--seconds``, the run file written), ``--rounds`` times each of: no live view; a live view whose stream of
+states (12.5 a second) a client process reads (what the view itself costs the run: its handing thread and its
+server process); a live view whose page is open in headless Chromium (from Debian's packages, through selenium), drawing
 as a user's would. Printed per run: the lateness of the tracking record's samples (p50 / p99 / max, the samples
 later than Ts / 2) and of the open-loop record, the page's refreshes per second, and the CPU the browser took.
 ``--priority`` runs the paced records under SCHED_FIFO (``rig.realtime.priority``; needs CAP_SYS_NICE).
@@ -32,16 +32,15 @@ from dea_cli.live import LiveView
 from dea_cli.rig.pacing import lateness_summary
 from dea_cli.workflows.track import run_track
 
-POLLER = """
-import sys, time, urllib.request
-url = sys.argv[1].replace("/?", "/state?")
-while True:
-    began = time.monotonic()
-    try:
-        urllib.request.urlopen(url, timeout=5).read()
-    except OSError:
-        break
-    time.sleep(max(0.0, 0.08 - (time.monotonic() - began)))
+LISTENER = """
+import sys, urllib.request
+url = sys.argv[1].replace("/?", "/events?")
+try:
+    with urllib.request.urlopen(url, timeout=30) as stream:  # the page's stream of states, read as a page would
+        for line in stream:
+            pass
+except OSError:
+    pass
 """
 
 
@@ -81,9 +80,9 @@ def one_run(case: Any, how: str, d: Path, k: int) -> None:
             driver.get(view.url)
             said = "live view, page open in headless Chromium"
         elif view is not None:
-            poller = subprocess.Popen([sys.executable, "-c", POLLER, view.url])
-            stack.callback(poller.kill)
-            said = "live view, page polled by a client process"
+            listener = subprocess.Popen([sys.executable, "-c", LISTENER, view.url])
+            stack.callback(listener.kill)
+            said = "live view, its stream read by a client process"
         cpu0, t0 = browser_cpu_s(), time.monotonic()
         res = run_track(case, "sine", realtime=True, path=d / f"t{k}.h5", subscribers=[view] if view else [])
         took = time.monotonic() - t0

@@ -11,7 +11,7 @@ import threading
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CHROMIUM", "DRIVER", "MISSING", "headless_chromium", "printed_url"]
+__all__ = ["CHROMIUM", "DRIVER", "MISSING", "headless_chromium", "page_errors", "printed_url"]
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
@@ -45,9 +45,15 @@ def headless_chromium(profile: Path, window: str = "1400,1000") -> Any:
         f"--user-data-dir={profile}",
     ):
         opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})  # the page's console, for page_errors
     driver = webdriver.Chrome(service=Service(executable_path=DRIVER), options=opts)
     driver.set_page_load_timeout(30)
     return driver
+
+
+def page_errors(driver: Any) -> list[str]:
+    """The errors the page's scripts raised or logged since the last call (its console's SEVERE entries)."""
+    return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
 
 
 def printed_url(proc: subprocess.Popen[str], timeout: float = 60) -> str | None:

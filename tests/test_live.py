@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from chromium import CHROMIUM, DRIVER, MISSING, headless_chromium, printed_url
+from chromium import CHROMIUM, DRIVER, MISSING, headless_chromium, page_errors, printed_url
 
 import dea_cli as dea
 from dea_cli.live import LiveView, view_run
@@ -52,20 +52,21 @@ def _url_from(proc: subprocess.Popen[str], timeout: float = 60) -> str:
     return url
 
 
+def _x_drawn(driver: Any) -> list[float]:
+    """The times of the points of x drawn on the first axis's chart (what its uPlot chart holds), [] before the
+    first draw."""
+    script = "const p = window.liveCharts && window.liveCharts[0]; return p ? Array.from(p.charts[0].data[0]) : []"
+    return [float(t) for t in driver.execute_script(script)]
+
+
 def _points(driver: Any) -> int:
-    """Points drawn of x on the first axis's plot (what plotly holds), 0 before the first draw."""
-    n = driver.execute_script(
-        "const d = document.getElementById('axis-0'); return d && d.data ? d.data[0].x.length : 0"
-    )
-    return int(n)
+    """Points drawn of x on the first axis's chart, 0 before the first draw."""
+    return len(_x_drawn(driver))
 
 
 def _last_t(driver: Any) -> float:
-    """The time of the last point drawn on the first axis's plot, s (-1 before the first draw)."""
-    script = (
-        "const d = document.getElementById('axis-0'); return d && d.data ? d.data[0].x[d.data[0].x.length - 1] : -1"
-    )
-    return float(driver.execute_script(script))
+    """The time of the last point drawn on the first axis's chart, s (-1 before the first draw)."""
+    return (_x_drawn(driver) or [-1.0])[-1]
 
 
 def _wait(what: Any, timeout: float, message: str) -> Any:
@@ -91,7 +92,9 @@ def test_a_live_run_is_drawn_as_it_records_and_its_stop_button_is_the_safe_stop(
         first, t0 = _points(browser), _last_t(browser)
         # the points grow (up to the 1600 of a decimated record; this test sees its first second or two)
         _wait(lambda: _points(browser) > first and _last_t(browser) > t0, 10, f"no points drawn after {first}")
+        _wait(lambda: _last_t(browser) > 1.0, 10, "the page did not follow the run's first second")
         assert proc.poll() is None, "the 150 s sweep ended before the page could stop it"
+        assert page_errors(browser) == []
         browser.save_screenshot(str(tmp_path / "live.png"))
         browser.find_element("id", "stop").click()
         rc = proc.wait(30)
@@ -130,6 +133,7 @@ def test_dea_view_shows_a_finished_run_read_only(browser: Any, tmp_path: Path) -
         assert not browser.find_element("id", "stop").is_displayed()  # read-only: no Stop button
         axes = browser.execute_script("return document.querySelectorAll('.axis').length")
         assert axes == 2  # x and y
+        assert page_errors(browser) == []
         browser.save_screenshot(str(tmp_path / "view.png"))
         token = url.split("token=")[1]
         req = urllib.request.Request(url.split("/?")[0] + "/stop", method="POST", headers={"X-Dea-Token": token})
@@ -149,7 +153,7 @@ def test_a_wrong_token_is_refused_and_stops_nothing(tmp_path: Path) -> None:
     run = dea.run_sinusoid(case, [2.0])
     with view_run(run) as v:
         base, token = v.url.split("/?token=")
-        for path in ("/", "/state"):
+        for path in ("/", "/state", "/events"):
             for given in ("", "?token=" + "x" * len(token), "?token=" + token[:-1]):
                 with pytest.raises(urllib.error.HTTPError) as refused:
                     urllib.request.urlopen(base + path + given, timeout=10)

@@ -63,6 +63,7 @@ class Mirror:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)  # told by apply, waited on by the page's stream
         self.finished = threading.Event()  # the run ended (its status is final)
         self.run: dict[str, Any] = {}
         self.segments: list[_Segment] = []
@@ -112,6 +113,14 @@ class Mirror:
                 else:
                     raise ValueError(f"a live view cannot take the message {kind!r}")
                 self._changes += 1
+            self._changed.notify_all()
+
+    def wait_for_change(self, seen: int, timeout: float) -> int:
+        """The count of changes once it differs from ``seen`` (what an earlier call returned; -1 at first), or
+        after ``timeout`` s as it is."""
+        with self._changed:
+            self._changed.wait_for(lambda: self._changes != seen, timeout)
+            return self._changes
 
     def status(self) -> tuple[str, str]:
         """The run's status and, when it was cut short, why."""

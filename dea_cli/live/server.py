@@ -1,6 +1,10 @@
-"""The live page's HTTP server: Python's own threading HTTP server on 127.0.0.1, serving the page, plotly.js from
-the installed plotly package (nothing from the internet), the run's state as JSON, and the Stop button. Every
-request about the run needs the random token printed with the URL.
+"""The live page's HTTP server: Python's own threading HTTP server on 127.0.0.1, serving the page, the uPlot
+library shipped inside the package (nothing from the internet), the run's state as a stream of server-sent events
+(and once, as JSON), and the Stop button. Every request about the run needs the random token printed with the URL.
+
+The page listens to one stream rather than polling: a browser spends about as much CPU on a request as on
+drawing what it brought (measured in headless Chromium: 0.1 of a core for 12.5 requests a second, whatever their
+size, against 0.02 for as many events on one stream), and on a 2-core machine that CPU is the paced loop's.
 
 It runs in a process of its own (``python -m dea_cli.live FD``, started by ``LiveView``), told of the run
 over a socket: parsing requests and encoding JSON take an interpreter, and the run's own would make the
@@ -21,27 +25,30 @@ from collections.abc import Callable
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
-from importlib.util import find_spec
 from multiprocessing.connection import Connection
-from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs, urlsplit
 
 from ..errors import DeaError
 from .mirror import Mirror
 
-__all__ = ["LiveServer", "plotly_js", "serve"]
+__all__ = ["LiveServer", "serve"]
 
 HOST = "127.0.0.1"
+PUSH_S = 0.08  # a change is sent when it comes, but at most this often (12.5 refreshes a second)
+KEEPALIVE_S = 5.0  # a quiet stream sends a comment this often, so a page that went away ends its thread
 
 
-def plotly_js() -> Path:
-    """plotly.min.js as the plotly package installs it (the ``live`` extra); a clear error without it."""
-    spec = find_spec("plotly")
-    for d in (spec.submodule_search_locations or []) if spec else []:
-        if (Path(d) / "package_data" / "plotly.min.js").is_file():
-            return Path(d) / "package_data" / "plotly.min.js"
-    raise DeaError("a live page needs plotly.js from the plotly package: pip install 'dea-cli[live]'")
+# the page's library, served without a token (it is the same for every run): path -> (body, content type)
+STATIC = {"/uPlot.iife.min.js": "text/javascript", "/uPlot.min.css": "text/css"}
+
+
+def static_files() -> dict[str, tuple[bytes, str]]:
+    """The page and its library as the package installs them, read once."""
+    here = resources.files("dea_cli.live")
+    files = {path: (here.joinpath("static", path[1:]).read_bytes(), kind) for path, kind in STATIC.items()}
+    files["/"] = (here.joinpath("page.html").read_bytes(), "text/html; charset=utf-8")
+    return files
 
 
 class _Server(ThreadingHTTPServer):
@@ -64,11 +71,11 @@ class LiveServer:
         self.mirror = mirror
         self.on_stop = on_stop
         self.token = token or secrets.token_urlsafe(18)
-        self.last_poll = 0.0  # monotonic time of the page's last state request
-        self.polls = 0  # state requests served (a page refreshing 10 times a second makes 10 a second)
-        self.final_served = threading.Event()  # the page was sent the run's final status
-        self._page = resources.files("dea_cli.live").joinpath("page.html").read_bytes()
-        self._js = plotly_js()
+        self.last_poll = 0.0  # monotonic time a page last asked for the state or was sent it
+        self.polls = 0  # states sent (a page refreshing 12.5 times a second is sent 12.5 a second)
+        self.final_served = threading.Event()  # a page was sent the run's final status
+        self.closing = threading.Event()  # the server is closing: streams end
+        self._files = static_files()
         try:
             self._httpd = _Server((HOST, port), _handler(self))
         except OSError as e:
@@ -89,6 +96,7 @@ class LiveServer:
         return self
 
     def close(self) -> None:
+        self.closing.set()
         self._httpd.shutdown()
         self._httpd.server_close()
 
@@ -124,24 +132,57 @@ def _handler(server: LiveServer) -> type[BaseHTTPRequestHandler]:
         def do_GET(self) -> None:
             url = urlsplit(self.path)
             query = parse_qs(url.query)
-            if url.path == "/plotly.min.js":  # the library, not the run: no token
-                self._send(HTTPStatus.OK, server._js.read_bytes(), "text/javascript", cache=True)
+            if url.path in STATIC:  # the library, not the run: no token
+                self._send(HTTPStatus.OK, *server._files[url.path], cache=True)
             elif url.path == "/":
                 if self._token_ok(query):
-                    self._send(HTTPStatus.OK, server._page, "text/html; charset=utf-8")
+                    self._send(HTTPStatus.OK, *server._files["/"])
             elif url.path == "/state":
                 if self._token_ok(query):
-                    server.last_poll = time.monotonic()
-                    server.polls += 1
                     final = server.mirror.finished.is_set()
-                    seg = query.get("segment", ["-1"])[0]
-                    state = server.mirror.state(int(seg) if seg.lstrip("-").isdigit() else -1, query.get("v", [""])[0])
-                    state["stoppable"] = server.on_stop is not None
+                    state = self._state(_segment(query), query.get("v", [""])[0])
                     self._json(HTTPStatus.OK, state)
                     if final:
                         server.final_served.set()
+            elif url.path == "/events":
+                if self._token_ok(query):
+                    self._stream(_segment(query))
             else:
                 self._json(HTTPStatus.NOT_FOUND, {"error": f"no {url.path} here"})
+
+        def _state(self, segment: int, since: str) -> dict[str, Any]:
+            server.last_poll = time.monotonic()
+            state = server.mirror.state(segment, since)
+            if "unchanged" not in state:
+                state["stoppable"] = server.on_stop is not None
+                server.polls += 1
+            return state
+
+        def _stream(self, segment: int) -> None:
+            """The state of the run and of ``segment`` as server-sent events: each change as it comes, at most one
+            every PUSH_S, until the page goes away or the server closes."""
+            self.send_response(HTTPStatus.OK)
+            self.send_header("Content-Type", "text/event-stream")
+            self.send_header("Cache-Control", "no-store")
+            self.end_headers()
+            self.close_connection = True
+            mirror, version, seen = server.mirror, "", -1
+            sent = said = time.monotonic() - PUSH_S
+            while not server.closing.is_set():
+                seen = mirror.wait_for_change(seen, 0.25)  # woken by a change, or to see the server closing
+                server.closing.wait(max(0.0, PUSH_S - (time.monotonic() - sent)))
+                final = mirror.finished.is_set()
+                state = self._state(segment, version)
+                now = time.monotonic()
+                if "unchanged" not in state:
+                    version, sent, said = state["version"], now, now
+                    self.wfile.write(b"data: " + json.dumps(state, separators=(",", ":")).encode() + b"\n\n")
+                elif now - said > KEEPALIVE_S:
+                    self.wfile.write(b": still here\n\n")
+                    said = now
+                self.wfile.flush()  # a page that went away: ConnectionError, which ends this thread quietly
+                if final:  # the page holds the state as it was after the run ended
+                    server.final_served.set()
 
         def do_POST(self) -> None:
             url = urlsplit(self.path)
@@ -166,6 +207,12 @@ def _handler(server: LiveServer) -> type[BaseHTTPRequestHandler]:
                 server.final_served.set()
 
     return Handler
+
+
+def _segment(query: dict[str, list[str]]) -> int:
+    """The segment a page asks for: its index, or -1 for the latest."""
+    seg = query.get("segment", ["-1"])[0]
+    return int(seg) if seg.lstrip("-").isdigit() else -1
 
 
 def serve(conn: Connection) -> int:

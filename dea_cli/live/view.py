@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import DeaError, StoppedFromPage
 from .feed import LiveFeed
-from .server import HOST, plotly_js
+from .server import HOST
 
 if TYPE_CHECKING:
     from ..results import Run
@@ -64,7 +64,6 @@ class LiveView(LiveFeed):
 
     def __init__(self, port: int = 0, stoppable: bool = True) -> None:
         super().__init__()
-        plotly_js()  # the live extra is there, or a clear error before anything starts
         self.port = port
         self.token = secrets.token_urlsafe(18)
         self.polls = 0  # the page's state requests the server answered (known after the view closed)

@@ -76,9 +76,10 @@ def recording_subscribers(recording: Recording) -> list[Subscriber]:
 BLOCK_SAMPLES = 1000
 """Samples per buffered block of an open-loop record (1 s at 1 kHz): how often a Ctrl-C is seen and rows saved."""
 
-PACED_BLOCK_SAMPLES = 100
+PACED_BLOCK_SAMPLES = 40
 """Samples per block when every sample is paced on the clock (``realtime``): a live page sees the rows of a
-paced record every 0.1 s at 1 kHz (a block boundary costs the loop tens of microseconds, not a late sample)."""
+paced record every 40 ms at 1 kHz, more often than it refreshes (a block boundary costs the loop tens of
+microseconds, not a late sample)."""
 
 
 @dataclass(frozen=True)
