@@ -87,8 +87,8 @@ def one_run(case: Any, how: str, d: Path, k: int) -> None:
         res = run_track(case, "sine", realtime=True, path=d / f"t{k}.h5", subscribers=[view] if view else [])
         took = time.monotonic() - t0
         cpu = (browser_cpu_s() - cpu0) / took
-    if view is not None:  # the server counts the refreshes it answered, told when the view closes
-        said += f": {view.polls / took:.1f} page refreshes/s"
+    if view is not None:  # the server counts the states it sent, told when the view closes
+        said += f": {view.refreshes / took:.1f} page refreshes/s"
     if how == "chromium":
         said += f", the browser took {cpu:.2f} CPU cores"
     Ts = case.rig.Ts

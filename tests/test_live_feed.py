@@ -30,7 +30,7 @@ def test_the_envelope_keeps_every_peak_and_grows_as_it_would_be_made_at_once() -
     v = np.column_stack([np.sin(t), rng.normal(size=N)])
     v[54_321, 0], v[77_777, 1] = 9.0, -9.0  # one-sample spikes, as a sensor glitch draws them
     grown = Envelope(2)
-    for n in (10, 1_600, 1_601, 1_700, 5_000, 20_001, 64_000, N):  # as a page polls a growing record
+    for n in (10, 1_600, 1_601, 1_700, 5_000, 20_001, 64_000, N):  # as a page follows a growing record
         tg, vg = grown.points(_rows(t, v), n)
         assert len(tg) <= 2 * grown.cap + 2 * grown.size, n
         assert np.all(np.diff(tg) >= 0) and tg[-1] == t[n - 1]

@@ -71,8 +71,8 @@ class LiveServer:
         self.mirror = mirror
         self.on_stop = on_stop
         self.token = token or secrets.token_urlsafe(18)
-        self.last_poll = 0.0  # monotonic time a page last asked for the state or was sent it
-        self.polls = 0  # states sent (a page refreshing 12.5 times a second is sent 12.5 a second)
+        self.last_seen = 0.0  # monotonic time a page last asked for the state or was sent it
+        self.refreshes = 0  # states sent (a page refreshing 12.5 times a second is sent 12.5 a second)
         self.final_served = threading.Event()  # a page was sent the run's final status
         self.closing = threading.Event()  # the server is closing: streams end
         self._files = static_files()
@@ -151,11 +151,11 @@ def _handler(server: LiveServer) -> type[BaseHTTPRequestHandler]:
                 self._json(HTTPStatus.NOT_FOUND, {"error": f"no {url.path} here"})
 
         def _state(self, segment: int, since: str) -> dict[str, Any]:
-            server.last_poll = time.monotonic()
+            server.last_seen = time.monotonic()
             state = server.mirror.state(segment, since)
             if "unchanged" not in state:
                 state["stoppable"] = server.on_stop is not None
-                server.polls += 1
+                server.refreshes += 1
             return state
 
         def _stream(self, segment: int) -> None:
@@ -219,7 +219,7 @@ def serve(conn: Connection) -> int:
     """The server process: told its port, token and whether the run can be stopped (``("config", port, token,
     stoppable)``), it answers ``("ready", port)`` or ``("error", text)``, then applies each batch of messages to
     its ``Mirror`` and tells ``("stop",)`` when the Stop button is pressed, until ``[("close", linger_s)]``
-    (it answers ``("closed", polls)``) or the run's process is gone."""
+    (it answers ``("closed", refreshes)``) or the run's process is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C in the terminal is the run's to take
     _, port, token, stoppable = conn.recv()
     lock = threading.Lock()
@@ -248,9 +248,9 @@ def serve(conn: Connection) -> int:
     except (EOFError, OSError):  # the run's process has gone: nothing more to show
         pass
     # a page that was following the run is given a moment to fetch its end
-    if linger and mirror.finished.is_set() and time.monotonic() - server.last_poll < 2 * linger:
+    if linger and mirror.finished.is_set() and time.monotonic() - server.last_seen < 2 * linger:
         server.final_served.wait(linger)
     server.close()
     with contextlib.suppress(OSError):
-        tell(("closed", server.polls))
+        tell(("closed", server.refreshes))
     return 0

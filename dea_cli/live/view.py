@@ -35,7 +35,8 @@ HAND_OVER_S = 0.05
 """How often the run's news (new rows, segments, the search's progress) are handed to the page's server."""
 
 LINGER_S = 1.0
-"""After the run, how long a page that was polling is given to fetch the final status before the server closes."""
+"""After the run, how long a page that was following it is given to receive the final status before the server
+closes."""
 
 STARTUP_S = 30.0
 """How long the server process may take to start (an interpreter and numpy) before the view gives up."""
@@ -66,7 +67,7 @@ class LiveView(LiveFeed):
         super().__init__()
         self.port = port
         self.token = secrets.token_urlsafe(18)
-        self.polls = 0  # the page's state requests the server answered (known after the view closed)
+        self.refreshes = 0  # the states the server sent the page (known after the view closed)
         self._stoppable = stoppable
         self._asked = False
         self._previous: Any = None
@@ -148,7 +149,7 @@ class LiveView(LiveFeed):
                 while conn.poll(linger + 5.0):
                     reply = conn.recv()
                     if reply[0] == "closed":
-                        self.polls = int(reply[1])
+                        self.refreshes = int(reply[1])
                         break
         except (EOFError, OSError):
             pass
