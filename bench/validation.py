@@ -125,8 +125,8 @@ MEASUREMENTS = (
     Measurement(
         "live",
         "Pacing with a live page open",
-        "`--realtime` lateness without a live view, with one polled by a client process, and with its page open in "
-        "headless Chromium, in one process (the normal scheduler).",
+        "`--realtime` lateness without a live view, with one whose stream a client process reads, and with its page "
+        "open in headless Chromium, in one process (the normal scheduler).",
         (PY, "bench/bench_live.py", "--seconds", "20", "--rounds", "2"),
         default=False,
     ),
