@@ -6,19 +6,25 @@ A shared fixture hands the same object to every test that asks for it: a test mu
 
 The suite runs on every core (``pytest -n auto``, pytest-xdist). A test marked ``realtime`` depends on the wall
 clock (it paces samples, serves a real-time target or signals a process at a set time), so it runs alone: it
-waits for the tests running on the other workers to end, and none starts until it has (``machine``)."""
+waits for the tests running on the other workers to end, and none starts until it has (``Machine``)."""
 
 from __future__ import annotations
 
 import fcntl
 import os
 import tempfile
-from collections.abc import Generator, Iterator
-from contextlib import contextmanager
+from collections.abc import Generator
 from pathlib import Path
 from typing import Any
 
 import pytest
+
+# The workers of `pytest -n auto` already keep every core busy: numba's parallel loops (simulate_batch) get one
+# thread each, in the workers and in the commands they start. Two threads per worker spent half as much CPU again
+# for the same results (they run one simulation per thread: no sum changes order).
+if int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) > 1:
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
 from fastcases import FIGURES_QUICK
 
 import dea_cli as dea
@@ -32,30 +38,61 @@ def conical_identification() -> Any:
     return dea.run_identify(case, trials=8)  # an IdentifyReport
 
 
-@contextmanager
-def machine(alone: bool) -> Iterator[None]:
-    """The machine shared among the workers of one pytest-xdist run, or had ``alone``: a readers-writer lock on two
+def _realtime(item: pytest.Item | None) -> bool:
+    return item is not None and item.get_closest_marker("realtime") is not None
+
+
+class Machine:
+    """The machine shared among the workers of one pytest-xdist run, or had alone: a readers-writer lock on two
     files of the run (a gate every test passes and a room, shared by the tests, taken whole by one that runs
     alone; it holds the gate while it waits, so the others queue behind it instead of keeping the room busy).
     Without workers, nothing to share."""
-    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
-    if run is None:
-        yield
-        return
-    base = Path(tempfile.gettempdir()) / f"dea-tests-{run}"
-    with open(f"{base}.gate", "a") as gate, open(f"{base}.room", "a") as room:
+
+    def __init__(self) -> None:
+        run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+        self.base = Path(tempfile.gettempdir()) / f"dea-tests-{run}" if run else None
+        self.alone = False
+        self._held: list[int] = []  # the two files' descriptors while held (closing one lets go of its lock)
+
+    def enter(self, alone: bool) -> None:
+        if self.base is None or self._held:
+            return
+        self.alone = alone
+        gate, room = (os.open(f"{self.base}.{name}", os.O_WRONLY | os.O_CREAT, 0o600) for name in ("gate", "room"))
+        self._held = [room, gate]
         fcntl.flock(gate, fcntl.LOCK_EX)
         fcntl.flock(room, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
         if not alone:
             fcntl.flock(gate, fcntl.LOCK_UN)
-        try:
-            yield
-        finally:
-            fcntl.flock(room, fcntl.LOCK_UN)
-            fcntl.flock(gate, fcntl.LOCK_UN)
+
+    def leave(self) -> None:
+        for fd in self._held:  # the room, then the gate
+            os.close(fd)
+        self._held, self.alone = [], False
+
+
+MACHINE = Machine()
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The realtime tests first and in one xdist group (one worker runs them, in a row: ``--dist loadgroup`` in
+    pyproject), so the machine is had alone once, not once per test with a drain of the other workers each; the
+    tests of the session's identification in another."""
+    alone = [i for i in items if _realtime(i)]
+    for i in alone:
+        i.add_marker(pytest.mark.xdist_group("realtime"))
+    items[:] = alone + [i for i in items if not _realtime(i)]
+    for i in items:  # the tests of the session's identification on one worker: it is made once
+        if "conical_identification" in getattr(i, "fixturenames", ()) and not _realtime(i):
+            i.add_marker(pytest.mark.xdist_group("conical_identification"))
 
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Generator[None, object, object]:
-    with machine(item.get_closest_marker("realtime") is not None):
+    """A realtime test has the machine alone, kept for the next test when that one is realtime too."""
+    MACHINE.enter(_realtime(item))
+    try:
         return (yield)
+    finally:
+        if not (MACHINE.alone and _realtime(nextitem)):
+            MACHINE.leave()
