@@ -14,7 +14,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import tomllib
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10: the same parser, from PyPI (the docs extra)
+    import tomli as tomllib
 
 from dea_cli.config.case import CaseConfig
 
