@@ -4,9 +4,10 @@ Run: python bench/bench_live.py [--seconds 20] [--rounds 2] [--case conical] [--
 `dea track --realtime` as the API runs it (the 0.1 Hz open-loop record, then the EERLSMC tracking a sine for
 ``--seconds``, the run file written), ``--rounds`` times each of: no live view; a live view whose stream of
 states (12.5 a second) a client process reads (what the view itself costs the run: its handing thread and its
-server process); a live view whose page is open in headless Chromium (from Debian's packages, through selenium), drawing
-as a user's would. Printed per run: the lateness of the tracking record's samples (p50 / p99 / max, the samples
-later than Ts / 2) and of the open-loop record, the page's refreshes per second, and the CPU the browser took.
+server process); a live view whose page is open in headless Chromium (from Debian's packages, through
+selenium), drawing as a user's would. Printed per run: the lateness of the tracking record's samples (p50 / p99
+/ max, the samples later than Ts / 2) and of the open-loop record, the page's refreshes per second, and the CPU
+the browser took.
 ``--priority`` runs the paced records under SCHED_FIFO (``rig.realtime.priority``; needs CAP_SYS_NICE).
 """
 

@@ -79,12 +79,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     pyproject), so the machine is had alone once, not once per test with a drain of the other workers each; the
     tests of the session's identification in another."""
     alone = [i for i in items if _realtime(i)]
+    shared = [i for i in items if not _realtime(i)]
     for i in alone:
         i.add_marker(pytest.mark.xdist_group("realtime"))
-    items[:] = alone + [i for i in items if not _realtime(i)]
-    for i in items:  # the tests of the session's identification on one worker: it is made once
-        if "conical_identification" in getattr(i, "fixturenames", ()) and not _realtime(i):
+    for i in shared:  # the tests of the session's identification on one worker: it is made once
+        if "conical_identification" in getattr(i, "fixturenames", ()):
             i.add_marker(pytest.mark.xdist_group("conical_identification"))
+    items[:] = alone + shared
 
 
 @pytest.hookimpl(wrapper=True)

@@ -34,7 +34,7 @@ def browser(tmp_path: Path) -> Iterator[Any]:
     """A headless Chromium (from Debian's packages, nothing downloaded), closed after the test."""
     if CHROMIUM is None or DRIVER is None:
         if os.environ.get("DEA_REQUIRE_BROWSER"):
-            pytest.fail("chromium and chromedriver are needed (apt-get install chromium chromium-driver)")
+            pytest.fail(MISSING)
         pytest.skip(MISSING)
     driver = headless_chromium(tmp_path / "chromium-profile")
     try:

@@ -4,7 +4,7 @@ library shipped inside the package (nothing from the internet), the run's state 
 
 The page listens to one stream rather than polling: a browser spends about as much CPU on a request as on
 drawing what it brought (measured in headless Chromium: 0.1 of a core for 12.5 requests a second, whatever their
-size, against 0.02 for as many events on one stream), and on a 2-core machine that CPU is the paced loop's.
+size, against 0.01-0.02 for as many events on one stream), and on a 2-core machine that CPU is the paced loop's.
 
 It runs in a process of its own (``python -m dea_cli.live FD``, started by ``LiveView``), told of the run
 over a socket: parsing requests and encoding JSON take an interpreter, and the run's own would make the
