@@ -120,9 +120,11 @@ def check_config_error(msg: str, source: str, top_keys: set[str]) -> None:
 
 
 def top_keys_of(text: str) -> set[str]:
-    """The top-level keys of YAML text (as the validator sees them), or none if it does not load as a mapping."""
+    """The top-level keys of YAML text (as the validator sees them), or none if it does not load as a mapping. Read
+    with libyaml's parser where PyYAML has it: the pure-Python one takes time quadratic in the nesting of the deep
+    mutations."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except (yaml.YAMLError, RecursionError, TypeError):
         return set()
     return {str(k) for k in data} if isinstance(data, dict) else set()

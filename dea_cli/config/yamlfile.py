@@ -4,7 +4,7 @@ duplicate keys (YAML lets the last one win silently; a config must not)."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
@@ -14,20 +14,16 @@ from ..limits import MAX_CONFIG_BYTES, MAX_YAML_DEPTH, MAX_YAML_VALUES
 __all__ = ["load_yaml", "read_text"]
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """The safe loader, refusing a mapping that gives one key twice and nesting deeper than the limit."""
+if TYPE_CHECKING:
+    _BASE = yaml.SafeLoader
+else:  # libyaml's parser where PyYAML was built with it (its wheels are): a config loads in 3 ms, not 20
+    _BASE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_OPEN = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
+_CLOSE = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 
-    _depth = 0
 
-    def compose_node(self, parent: yaml.Node | None, index: yaml.Node | int | None) -> yaml.Node:
-        self._depth += 1
-        try:
-            if self._depth > MAX_YAML_DEPTH:
-                line = self.peek_event().start_mark.line + 1
-                raise ConfigError(f"line {line}: nested more than {MAX_YAML_DEPTH} levels (a config needs under ten)")
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
+class _UniqueKeyLoader(_BASE):
+    """The safe loader, refusing a mapping that gives one key twice."""
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, int] = {}
@@ -59,6 +55,20 @@ def _check_expanded(data: Any) -> None:
             stack.extend(node)
 
 
+def _check_depth(text: str) -> None:
+    """Refuse text whose nodes nest deeper than the limit, from its parser's events (before a node is composed:
+    the composer recurses once per level)."""
+    depth = 0
+    for event in yaml.parse(text, Loader=_BASE):
+        if isinstance(event, _CLOSE):
+            depth -= 1
+        elif isinstance(event, yaml.NodeEvent):  # a mapping, a sequence, a scalar or an alias: one level more
+            if depth + 1 > MAX_YAML_DEPTH:
+                line = event.start_mark.line + 1 if event.start_mark is not None else "?"
+                raise ConfigError(f"line {line}: nested more than {MAX_YAML_DEPTH} levels (a config needs under ten)")
+            depth += isinstance(event, _OPEN)
+
+
 def load_yaml(text: str, source: str) -> Any:
     """Parse YAML text from ``source`` (a file name, or an option) with duplicate keys refused."""
     if len(text.encode()) > MAX_CONFIG_BYTES:
@@ -66,6 +76,7 @@ def load_yaml(text: str, source: str) -> Any:
             f"{source}: {len(text.encode()) / 1e6:.1f} MB; a YAML input may be at most {MAX_CONFIG_BYTES // 1024} KiB"
         )
     try:
+        _check_depth(text)
         data = yaml.load(text, Loader=_UniqueKeyLoader)
         _check_expanded(data)
         return data
@@ -73,6 +84,9 @@ def load_yaml(text: str, source: str) -> Any:
         raise ConfigError(f"{source}: {e}") from None
     except yaml.YAMLError as e:
         raise ConfigError(f"{source}: not valid YAML: {e}") from None
+    except UnicodeEncodeError as e:  # a lone surrogate (from an undecodable byte of a command line): no text
+        ch, at = ord(e.object[e.start]), e.start
+        raise ConfigError(f"{source}: not valid YAML: unacceptable character #x{ch:04x} at position {at}") from None
     except RecursionError:
         raise ConfigError(f"{source}: nested too deeply to be a config (lists or mappings inside each other)") from None
 
