@@ -6,13 +6,15 @@ A shared fixture hands the same object to every test that asks for it: a test mu
 
 The suite runs on every core (``pytest -n auto``, pytest-xdist). A test marked ``realtime`` depends on the wall
 clock (it paces samples, serves a real-time target or signals a process at a set time), so it runs alone: it
-waits for the tests running on the other workers to end, and none starts until it has (``Machine``)."""
+waits for the tests running on the other workers to end, and none starts until it has (``Machine``). The
+realtime tests run first, on one worker, while the others wait."""
 
 from __future__ import annotations
 
 import fcntl
 import os
 import tempfile
+import time
 from collections.abc import Generator
 from pathlib import Path
 from typing import Any
@@ -48,21 +50,33 @@ class Machine:
     alone; it holds the gate while it waits, so the others queue behind it instead of keeping the room busy).
     Without workers, nothing to share."""
 
+    FIRST_WAIT_S = 30.0  # how long a worker's first shared test waits for the realtime tests to begin
+
     def __init__(self) -> None:
         run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
         self.base = Path(tempfile.gettempdir()) / f"dea-tests-{run}" if run else None
         self.alone = False
+        self.started = False  # this worker has run a test
         self._held: list[int] = []  # the two files' descriptors while held (closing one lets go of its lock)
 
-    def enter(self, alone: bool) -> None:
+    def enter(self, alone: bool, realtime_ahead: bool) -> None:
+        """Take the room (whole when ``alone``). The realtime tests come first: a worker's first shared test, when
+        the session has realtime tests, lets them begin (up to ``FIRST_WAIT_S``), since otherwise the worker that
+        runs them waits for whatever long test the others began with."""
         if self.base is None or self._held:
             return
-        self.alone = alone
+        if not self.started and not alone and realtime_ahead:
+            begun, deadline = Path(f"{self.base}.begun"), time.monotonic() + self.FIRST_WAIT_S
+            while not begun.exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+        self.started, self.alone = True, alone
         gate, room = (os.open(f"{self.base}.{name}", os.O_WRONLY | os.O_CREAT, 0o600) for name in ("gate", "room"))
         self._held = [room, gate]
         fcntl.flock(gate, fcntl.LOCK_EX)
         fcntl.flock(room, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
-        if not alone:
+        if alone:
+            Path(f"{self.base}.begun").touch()
+        else:
             fcntl.flock(gate, fcntl.LOCK_UN)
 
     def leave(self) -> None:
@@ -77,7 +91,7 @@ MACHINE = Machine()
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """The realtime tests first and in one xdist group (one worker runs them, in a row: ``--dist loadgroup`` in
     pyproject), so the machine is had alone once, not once per test with a drain of the other workers each; the
-    tests of the session's identification in another."""
+    tests of the session's identification in another; the long tutorials before the rest."""
     alone = [i for i in items if _realtime(i)]
     shared = [i for i in items if not _realtime(i)]
     for i in alone:
@@ -85,13 +99,16 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for i in shared:  # the tests of the session's identification on one worker: it is made once
         if "conical_identification" in getattr(i, "fixturenames", ()):
             i.add_marker(pytest.mark.xdist_group("conical_identification"))
-    items[:] = alone + shared
+    # the tutorials (about 20 s each, nothing shared) next, so that the run does not end with one worker on one
+    tutorials = [i for i in shared if i.path.name == "test_tutorials.py"]
+    items[:] = alone + tutorials + [i for i in shared if i.path.name != "test_tutorials.py"]
 
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Generator[None, object, object]:
     """A realtime test has the machine alone, kept for the next test when that one is realtime too."""
-    MACHINE.enter(_realtime(item))
+    alone = _realtime(item)
+    MACHINE.enter(alone, not MACHINE.started and not alone and any(map(_realtime, item.session.items)))
     try:
         return (yield)
     finally:
