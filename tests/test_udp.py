@@ -22,6 +22,7 @@ from udpserve import DEA, serving, stats
 
 from dea_cli.config import load_case
 from dea_cli.io.runfile import read_run
+from dea_cli.results import Segment
 from dea_cli.rig import udp_protocol as P
 from dea_cli.workflows.track import run_track
 
@@ -88,10 +89,24 @@ def test_one_percent_loss_is_survived_counted_and_reported(tmp_path: Path) -> No
     assert run.attrs["backend_udp_lost"] == lost and run.attrs["backend_udp_commands"] == seg.n
     out = " ".join((res.stdout + res.stderr).split())
     assert f"udp link: {seg.n} commands; readings lost {lost}" in out and "warning" in out, out
-    gaps = int(np.sum(np.diff(np.ravel(seg["udp_sample"])) != 1))  # the injected losses and the host's late samples
-    if gaps > served["dropped_injected"] + MAX_GAPS:  # as above: a host that cannot keep 1 kHz cannot be judged
-        pytest.skip(f"{gaps} gaps in the target's sample counter for {served['dropped_injected']} injected losses")
+    late = late_samples(seg, served["dropped_injected"])
+    if late > MAX_GAPS:  # as above: a host that cannot keep 1 kHz cannot be judged
+        pytest.skip(f"the host was late for {late} of {seg.n} samples besides the {lost} lost readings (CPU load)")
     assert np.sqrt(np.mean((seg["x"] - seg["x_r"])[2000:] ** 2)) < 20e-6
+
+
+def late_samples(seg: Segment, dropped: int) -> int:
+    """The steps of the target's sample counter other than 1 that ``dropped`` injected losses do not explain: the
+    host was late. A dropped command loses its reading: the host repeats the last one (a step of 0) and takes the
+    next after ``rig.udp.timeout_samples`` (a step of about 5); a dropped reading is sent again with the next
+    sample (a step of 2). The first step is the host's setup between ARM and its first command."""
+    steps = np.diff(np.ravel(seg["udp_sample"]))
+    lost_step = np.diff(np.ravel(seg["udp_lost"])) > 0  # the step onto a row whose reading was lost
+    explained = lost_step | np.concatenate([[False], lost_step[:-1]])  # it and the step after it
+    explained[0] = True
+    other = (steps != 1) & ~explained
+    dropped_readings = dropped - int(np.sum(lost_step))
+    return int(np.sum(other)) - min(int(np.sum(other & (steps == 2))), max(dropped_readings, 0))
 
 
 @pytest.mark.slow
