@@ -1,6 +1,7 @@
 """Does a live page slow a `--realtime` run? Late samples without a view and with one, in one process.
 
-Run: python bench/bench_live.py [--seconds 20] [--rounds 2] [--case conical] [--priority 50]
+Run: python bench/bench_live.py [--seconds 20] [--rounds 2] [--case conical] [--priority 50] [--spin S]
+     [--views none,client,chromium] [--cpu 1 --browser-cpus 0]
 `dea track --realtime` as the API runs it (the 0.1 Hz open-loop record, then the EERLSMC tracking a sine for
 ``--seconds``, the run file written), ``--rounds`` times each of: no live view; a live view whose stream of
 states (12.5 a second) a client process reads (what the view itself costs the run: its handing thread and its
@@ -9,6 +10,8 @@ selenium), drawing as a user's would. Printed per run: the lateness of the track
 / max, the samples later than Ts / 2) and of the open-loop record, the page's refreshes per second, and the CPU
 the browser took.
 ``--priority`` runs the paced records under SCHED_FIFO (``rig.realtime.priority``; needs CAP_SYS_NICE).
+``--cpu`` pins the paced loop (``rig.realtime.cpu``) and ``--browser-cpus`` starts the browser on other CPUs: a
+machine with a core to spare for the loop.
 """
 
 from __future__ import annotations
@@ -67,8 +70,8 @@ def timing(seg: Any, Ts: float) -> str:
     )
 
 
-def one_run(case: Any, how: str, d: Path, k: int) -> None:
-    """One `dea track --realtime` run: ``how`` is "none", "client" or "chromium"."""
+def one_run(case: Any, how: str, d: Path, k: int, browser_cpus: set[int] | None = None) -> None:
+    """One `dea track --realtime` run: ``how`` is "none", "client" or "chromium" (started on ``browser_cpus``)."""
     with ExitStack() as stack:
         view = stack.enter_context(LiveView()) if how != "none" else None
         said = "no live view"
@@ -76,7 +79,13 @@ def one_run(case: Any, how: str, d: Path, k: int) -> None:
             if CHROMIUM is None or DRIVER is None:
                 print(f"({MISSING}: the browser runs are skipped)")
                 return
-            driver = headless_chromium(d / f"profile{k}")
+            mine = os.sched_getaffinity(0)
+            if browser_cpus is not None:  # the browser's processes inherit it
+                os.sched_setaffinity(0, browser_cpus)
+            try:
+                driver = headless_chromium(d / f"profile{k}")
+            finally:
+                os.sched_setaffinity(0, mine)
             stack.callback(driver.quit)
             driver.get(view.url)
             said = "live view, page open in headless Chromium"
@@ -104,21 +113,31 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--case", default="conical")
     ap.add_argument("--priority", type=int, default=None, help="SCHED_FIFO priority of the paced records")
+    ap.add_argument("--spin", type=float, default=None, help="rig.realtime.spin_s (s; 0.0003 under --priority)")
+    ap.add_argument("--views", default="none,client,chromium", help="the runs of each round, in order")
+    ap.add_argument("--cpu", type=int, default=None, help="rig.realtime.cpu: the CPU the paced loop is pinned to")
+    ap.add_argument("--browser-cpus", default=None, help="the CPUs the browser may use, e.g. 0 (default: all)")
     args = ap.parse_args()
     overrides = [f"control.track_period_s={args.seconds / 2:g}", "rig.realtime.max_late_fraction=1"]  # measure
     if args.priority is not None:  # a SCHED_FIFO task must sleep part of each sample
         overrides += [f"rig.realtime.priority={args.priority}", "rig.realtime.spin_s=0.0003"]
+    if args.spin is not None:
+        overrides.append(f"rig.realtime.spin_s={args.spin:g}")
+    if args.cpu is not None:
+        overrides.append(f"rig.realtime.cpu={args.cpu}")
+    browser_cpus = {int(c) for c in args.browser_cpus.split(",")} if args.browser_cpus else None
+    views = args.views.split(",")
     case = load_case(case=args.case, overrides=overrides)
     sched = f"SCHED_FIFO {args.priority}" if args.priority is not None else "the normal scheduler"
     print(
         f"{args.case}: `dea track --realtime` (0.1 Hz open loop, then {args.seconds:g} s of tracking at "
-        f"{1 / case.rig.Ts:g} Hz), {sched}, {os.cpu_count()} CPUs"
+        f"{1 / case.rig.Ts:g} Hz), {sched}, spin {case.rig.realtime.spin_s * 1e3:g} ms, {os.cpu_count()} CPUs"
     )
     with tempfile.TemporaryDirectory() as d:
         for r in range(args.rounds):
             print(f"-- round {r + 1}")
-            for k, how in enumerate(("none", "client", "chromium")):
-                one_run(case, how, Path(d), 3 * r + k)
+            for k, how in enumerate(views):
+                one_run(case, how, Path(d), len(views) * r + k, browser_cpus)
 
 
 if __name__ == "__main__":

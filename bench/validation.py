@@ -138,6 +138,14 @@ MEASUREMENTS = (
         default=False,
     ),
     Measurement(
+        "live_pinned",
+        "Pacing with a live page open, the browser on another CPU",
+        "The same runs under the normal scheduler with the paced loop pinned to CPU 1 (`rig.realtime.cpu = 1`) and "
+        "the browser started on CPU 0: a machine with a core to spare for the loop.",
+        (PY, "bench/bench_live.py", "--seconds", "20", "--rounds", "2", "--cpu", "1", "--browser-cpus", "0"),
+        default=False,
+    ),
+    Measurement(
         "udp",
         "The udp backend on the loopback",
         "Lost, late and watchdog counts of a 1 kHz round trip to `dea rig-serve` for one minute.",
@@ -147,10 +155,17 @@ MEASUREMENTS = (
     Measurement(
         "tests",
         "The test suite",
-        "The README's test command, timed.",
-        (PY, "-m", "pytest", "-q", "-p", "no:cacheprovider"),
+        "The README's test command in a clean clone set up with the README's install command, run twice: from the "
+        "clean checkout (no numba cache) and again.",
+        (PY, "bench/bench_suite.py"),
         default=False,
-        tail=3,
+    ),
+    Measurement(
+        "tests_fast",
+        "The fast lane of the test suite",
+        'The same with `-m "not slow"`.',
+        (PY, "bench/bench_suite.py", "--fast"),
+        default=False,
     ),
 )
 BY_NAME = {m.name: m for m in MEASUREMENTS}

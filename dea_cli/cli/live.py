@@ -26,7 +26,7 @@ LiveOpt = Annotated[
         max=65535,
         metavar="[PORT]",
         help="follow the run in the browser: a page on 127.0.0.1 (at PORT, or any free port), its URL and token "
-        "printed; its Stop button stops the run as Ctrl-C does (needs the live extra)",
+        "printed; its Stop button stops the run as Ctrl-C does",
         show_default=False,
     ),
 ]
