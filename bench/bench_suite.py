@@ -52,8 +52,7 @@ def main() -> int:
     where = base / "dea"
     try:
         subprocess.run(["git", "clone", "-q", str(ROOT), str(where)], check=True)
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=where, capture_output=True, text=True)
-        print(f"clean clone of {head.stdout.strip()}, {os.cpu_count()} CPUs")
+        print(f"a clean clone of this repository's HEAD, {os.cpu_count()} CPUs")
         took, _, rc = timed(install, where)
         print(f"install ({install}): {took:.0f} s, exit code {rc}")
         if rc != 0:
