@@ -33,11 +33,13 @@ def readme_commands() -> tuple[str, str]:
 
 
 def timed(cmd: str, cwd: Path) -> tuple[float, str, int]:
-    """Run ``cmd`` in bash in ``cwd``: its wall time, its last output line, its exit code."""
+    """Run ``cmd`` in bash in ``cwd``: its wall time, its last output line (after pytest's lines of the tests that
+    failed or were skipped), its exit code."""
     t0 = time.monotonic()
     p = subprocess.run(["bash", "-c", cmd], cwd=cwd, capture_output=True, text=True)
     lines = (p.stdout + p.stderr).strip().splitlines()
-    return time.monotonic() - t0, lines[-1] if lines else "", p.returncode
+    said = [ln for ln in lines if ln.startswith(("FAILED", "ERROR", "SKIPPED"))]
+    return time.monotonic() - t0, "\n  ".join([*said, lines[-1]] if lines else said), p.returncode
 
 
 def main() -> int:

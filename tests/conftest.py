@@ -69,6 +69,12 @@ class Machine:
             begun, deadline = Path(f"{self.base}.begun"), time.monotonic() + self.FIRST_WAIT_S
             while not begun.exists() and time.monotonic() < deadline:
                 time.sleep(0.05)
+        if not self.started and alone:  # and they begin once every worker has collected (collecting takes a core)
+            workers, deadline = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")), time.monotonic() + 30
+            while len(list(self.base.parent.glob(f"{self.base.name}.collected.*"))) < workers:
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
         self.started, self.alone = True, alone
         gate, room = (os.open(f"{self.base}.{name}", os.O_WRONLY | os.O_CREAT, 0o600) for name in ("gate", "room"))
         self._held = [room, gate]
@@ -78,6 +84,11 @@ class Machine:
             Path(f"{self.base}.begun").touch()
         else:
             fcntl.flock(gate, fcntl.LOCK_UN)
+
+    def collected(self) -> None:
+        """Say that this worker has collected the session's tests."""
+        if self.base is not None:
+            Path(f"{self.base}.collected.{os.environ.get('PYTEST_XDIST_WORKER', 'main')}").touch()
 
     def leave(self) -> None:
         for fd in self._held:  # the room, then the gate
@@ -102,6 +113,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     # the tutorials (about 20 s each, nothing shared) next, so that the run does not end with one worker on one
     tutorials = [i for i in shared if i.path.name == "test_tutorials.py"]
     items[:] = alone + tutorials + [i for i in shared if i.path.name != "test_tutorials.py"]
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    MACHINE.collected()
 
 
 @pytest.hookimpl(wrapper=True)
