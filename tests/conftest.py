@@ -15,7 +15,7 @@ import fcntl
 import os
 import tempfile
 import time
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from pathlib import Path
 from typing import Any
 
@@ -50,45 +50,49 @@ class Machine:
     alone; it holds the gate while it waits, so the others queue behind it instead of keeping the room busy).
     Without workers, nothing to share."""
 
-    FIRST_WAIT_S = 30.0  # how long a worker's first shared test waits for the realtime tests to begin
+    START_WAIT_S = 30.0  # how long a worker waits, at its first test, for the others (see enter)
 
     def __init__(self) -> None:
         run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
         self.base = Path(tempfile.gettempdir()) / f"dea-tests-{run}" if run else None
         self.alone = False
         self.started = False  # this worker has run a test
+        self.realtime_ahead = False  # the session has realtime tests (known once collected)
         self._held: list[int] = []  # the two files' descriptors while held (closing one lets go of its lock)
 
-    def enter(self, alone: bool, realtime_ahead: bool) -> None:
-        """Take the room (whole when ``alone``). The realtime tests come first: a worker's first shared test, when
-        the session has realtime tests, lets them begin (up to ``FIRST_WAIT_S``), since otherwise the worker that
-        runs them waits for whatever long test the others began with."""
+    def collected(self, items: list[pytest.Item]) -> None:
+        """This worker has collected ``items`` (the session's, after deselection): said to the others."""
+        self.realtime_ahead = any(map(_realtime, items))
+        if self.base is not None:
+            Path(f"{self.base}.collected.{os.environ.get('PYTEST_XDIST_WORKER', 'main')}").touch()
+
+    def _wait(self, ready: Callable[[], bool]) -> None:
+        """Until ``ready()``, polling, for at most ``START_WAIT_S``."""
+        deadline = time.monotonic() + self.START_WAIT_S
+        while not ready() and time.monotonic() < deadline:
+            time.sleep(0.05)
+
+    def enter(self, alone: bool) -> None:
+        """Take the room (whole when ``alone``). The realtime tests come first, at the start of the run: they
+        begin once every worker has collected (collecting takes a core), and a worker's first shared test lets them
+        begin, since otherwise the worker that runs them waits for whatever long test the others began with."""
         if self.base is None or self._held:
             return
-        if not self.started and not alone and realtime_ahead:
-            begun, deadline = Path(f"{self.base}.begun"), time.monotonic() + self.FIRST_WAIT_S
-            while not begun.exists() and time.monotonic() < deadline:
-                time.sleep(0.05)
-        if not self.started and alone:  # and they begin once every worker has collected (collecting takes a core)
-            workers, deadline = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")), time.monotonic() + 30
-            while len(list(self.base.parent.glob(f"{self.base.name}.collected.*"))) < workers:
-                if time.monotonic() > deadline:
-                    break
-                time.sleep(0.05)
+        base = self.base
+        if not self.started and alone:
+            workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+            self._wait(lambda: len(list(base.parent.glob(f"{base.name}.collected.*"))) >= workers)
+        elif not self.started and self.realtime_ahead:
+            self._wait(Path(f"{base}.begun").exists)
         self.started, self.alone = True, alone
-        gate, room = (os.open(f"{self.base}.{name}", os.O_WRONLY | os.O_CREAT, 0o600) for name in ("gate", "room"))
+        gate, room = (os.open(f"{base}.{name}", os.O_WRONLY | os.O_CREAT, 0o600) for name in ("gate", "room"))
         self._held = [room, gate]
         fcntl.flock(gate, fcntl.LOCK_EX)
         fcntl.flock(room, fcntl.LOCK_EX if alone else fcntl.LOCK_SH)
         if alone:
-            Path(f"{self.base}.begun").touch()
+            Path(f"{base}.begun").touch()
         else:
             fcntl.flock(gate, fcntl.LOCK_UN)
-
-    def collected(self) -> None:
-        """Say that this worker has collected the session's tests."""
-        if self.base is not None:
-            Path(f"{self.base}.collected.{os.environ.get('PYTEST_XDIST_WORKER', 'main')}").touch()
 
     def leave(self) -> None:
         for fd in self._held:  # the room, then the gate
@@ -116,14 +120,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 
 def pytest_collection_finish(session: pytest.Session) -> None:
-    MACHINE.collected()
+    MACHINE.collected(session.items)
 
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None) -> Generator[None, object, object]:
     """A realtime test has the machine alone, kept for the next test when that one is realtime too."""
-    alone = _realtime(item)
-    MACHINE.enter(alone, not MACHINE.started and not alone and any(map(_realtime, item.session.items)))
+    MACHINE.enter(_realtime(item))
     try:
         return (yield)
     finally:
