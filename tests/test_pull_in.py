@@ -244,3 +244,27 @@ def test_show_prints_the_identified_models_margin(tmp_path: Path) -> None:
     assert res.exit_code == 0 and volts in res.output and "no voltage limit" in " ".join(res.output.split())
     res = runner.invoke(app, ["show", str(packaged_case_path("planar"))])
     assert res.exit_code == 0 and "35.34" in res.output and "606.9%" in res.output, res.output
+
+
+def test_reproduce_refuses_a_case_near_pull_in_unless_allowed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`dea reproduce` of a case whose model folds below the peak of its records: refused before its first step
+    arms the rig (exit 2, the axis and the option named, no run file). With --allow-pull-in the records are played:
+    the actuator pulls in, the safety layer stops at the out-of-range reading with 0 kV, and the report keeps the
+    run and says the check was overridden."""
+    import dea_cli.report.reproduce as reproduce
+
+    plain = reproduce.case_overrides
+    monkeypatch.setattr(reproduce, "case_overrides", lambda *a: [*plain(*a), BELOW])
+    args = ["reproduce", "table_ii", "--quick", "--case", "conical"]
+    refused = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "refused")])
+    assert refused.exit_code == 2, refused.output
+    text = " ".join(refused.output.split())
+    assert "axis x" in text and "refused before arming" in text and "--allow-pull-in" in text
+    assert not list((tmp_path / "refused" / "runs").glob("*.h5"))
+    allowed = CliRunner().invoke(app, [*args, "--allow-pull-in", "--out", str(tmp_path / "allowed")])
+    assert allowed.exit_code == 2, allowed.output
+    text = " ".join(allowed.output.split())
+    assert "sensor reading out of range" in text and "voltage set to 0 kV" in text
+    (run,) = (tmp_path / "allowed" / "runs").glob("*.h5")
+    assert run.name == "identify-conical.h5" and read_run(run).attrs["status"] == "aborted"
+    assert "overridden (`--allow-pull-in`)" in (tmp_path / "allowed" / "report.md").read_text()

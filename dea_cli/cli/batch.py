@@ -12,7 +12,7 @@ from rich.markup import escape
 from ..errors import DataError, did_you_mean
 from ..names import PROFILES
 from .app import app
-from .common import ProfileOpt, choice, expand_paths, reports_errors
+from .common import AllowPullInOpt, ProfileOpt, choice, expand_paths, reports_errors
 from .console import console, err_console
 
 NOT_BATCHES = ("paper_values.yaml",)  # experiments/ also holds the paper's tables (for comparison)
@@ -59,6 +59,7 @@ def reproduce(
         list[str] | None,
         typer.Option("--case", metavar="NAME", help="only this case of the batches (repeatable; default: all)"),
     ] = None,
+    allow_pull_in: AllowPullInOpt = False,
 ) -> None:
     """The whole framework in a lab's order (sweep -> identify -> tune -> control -> track), report.md beside
     the paper's values; exits 1 when a table cell is missing or a qualitative result of the paper fails."""
@@ -75,7 +76,9 @@ def reproduce(
         while (out / "report.md").exists() or (out / "runs").exists():
             out, n = base.with_name(f"{base.name}-{n}"), n + 1
     say = lambda m: err_console.print(escape(m))  # noqa: E731
-    rep = run_reproduce(bs, out, profile=profile, quick=quick, seed=seed, cases=case, say=say)
+    rep = run_reproduce(
+        bs, out, profile=profile, quick=quick, seed=seed, cases=case, allow_pull_in=allow_pull_in, say=say
+    )
     path, checks = write_report(rep)
     failed = [c for c in checks if not c.ok]
     console.print(f"report: {path} ({rep.wall_s:.0f} s); checks: {len(checks) - len(failed)} of {len(checks)} hold")

@@ -148,6 +148,7 @@ def _header(rep: Reproduction) -> list[str]:
         + ("quick (CI: fewer trials, shorter records)" if rep.quick else "full"),
         f"- Plant profile: {', '.join(sorted(prof))} (" + "; ".join(PROFILE_TEXT[p] for p in sorted(prof)) + ")",
         f"- Seeds: {seeds}; EERLSMC tuning seed 0",
+        *(["- The pull-in check before arming was overridden (`--allow-pull-in`)"] if rep.allow_pull_in else []),
         f"- Versions: {vers}; Python {platform.python_version()} on {platform.machine()}, {os.cpu_count()} cores",
         f"- Wall time: {rep.wall_s:.0f} s"
         + "".join(

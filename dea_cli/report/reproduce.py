@@ -75,6 +75,7 @@ class Reproduction:
     quick: bool
     seed: int | None
     planned: list[str] = field(default_factory=list)
+    allow_pull_in: bool = False  # the pull-in check before arming overridden (``--allow-pull-in``)
     wall_s: float = 0.0
     interrupted: str = ""
     traceback: str = ""
@@ -131,7 +132,11 @@ def _sweep_step(o: CaseOutcome, rep: Reproduction, say: Say) -> None:
     say(f"{c.name}: eq. (31) sweep")
     path = rep.out / "runs" / f"sweep-{c.name}.h5"
     o.runs.append(path)
-    run = _timed(o, "sweep", lambda: record(c, "sweep", sweep_plan(c), path=path, command="dea reproduce"))
+    run = _timed(
+        o,
+        "sweep",
+        lambda: record(c, "sweep", sweep_plan(c), path=path, command="dea reproduce", allow_pull_in=rep.allow_pull_in),
+    )
     o.sweep_rows = sweep_summary(run)
     o.add_figures(6, [save_figure(sweep_figure(run), rep.out / "figures" / f"fig6-sweep-{c.name}.png")])
 
@@ -144,7 +149,11 @@ def _identify_step(o: CaseOutcome, rep: Reproduction, say: Say) -> IdentifyRepor
     say(f"{c.name}: eq. (32) records and identification ({trials or c.identify.trials} trials per axis)")  # type: ignore[union-attr]
     path = rep.out / "runs" / f"identify-{c.name}.h5"
     o.runs.append(path)
-    report = _timed(o, "identify", lambda: run_identify(c, trials=trials, command="dea reproduce", path=path))
+    report = _timed(
+        o,
+        "identify",
+        lambda: run_identify(c, trials=trials, command="dea reproduce", path=path, allow_pull_in=rep.allow_pull_in),
+    )
     o.identify = report
     figs = rep.out / "figures"
     o.add_figures(7, [save_figure(sinusoid_figure(report.run), figs / f"fig7-sinusoids-{c.name}.png")])
@@ -186,7 +195,11 @@ def _control_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -
     o.runs.append(path)
     names = [*default_controllers(mc), *variants]
     result = _timed(
-        o, "control", lambda: run_control(c, controllers=names, command="dea reproduce", model=mc, path=path)
+        o,
+        "control",
+        lambda: run_control(
+            c, controllers=names, command="dea reproduce", model=mc, path=path, allow_pull_in=rep.allow_pull_in
+        ),
     )
     o.control_rows = result.rows
     o.reference_ranges_m = result.ranges_m
@@ -207,7 +220,15 @@ def _slope_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, say: Say) -> 
     ranges: RangeSource = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else "measured"
 
     def run() -> SlopeResult:  # timed with its figures: what the step adds to a reproduction
-        r = analyze_slope(c, model=mc, ranges_m=ranges, steps=steps, command="dea reproduce", path=path)
+        r = analyze_slope(
+            c,
+            model=mc,
+            ranges_m=ranges,
+            steps=steps,
+            command="dea reproduce",
+            path=path,
+            allow_pull_in=rep.allow_pull_in,
+        )
         o.add_figures(12, save_figures(slope_figures(r.run), rep.out / "figures" / f"fig12-slope-{name}"))
         return r
 
@@ -222,7 +243,13 @@ def _track_step(o: CaseOutcome, rep: Reproduction, mc: CaseConfig, traj: str, sa
     path = rep.out / "runs" / f"track-{name}-{traj}.h5"
     o.runs.append(path)
     ranges: RangeSource = [o.reference_ranges_m[a.name] for a in c.axes] if o.reference_ranges_m else "measured"
-    r = _timed(o, "track", lambda: run_track(c, traj, command="dea reproduce", model=mc, ranges_m=ranges, path=path))
+    r = _timed(
+        o,
+        "track",
+        lambda: run_track(
+            c, traj, command="dea reproduce", model=mc, ranges_m=ranges, path=path, allow_pull_in=rep.allow_pull_in
+        ),
+    )
     o.tracks.append(r)
     number = 13 if len(c.axes) == 2 else 12
     figs = track_figures(r.run, r.segment, f"{name}: EERLSMC, {traj} (Fig. {number})")
@@ -254,10 +281,12 @@ def run_reproduce(
     quick: bool = False,
     seed: int | None = None,
     cases: Sequence[str] | None = None,
+    allow_pull_in: bool = False,
     say: Say = lambda _m: None,
 ) -> Reproduction:
     """Run every case of the batches (merged: each step once per case), or only ``cases`` among them; Ctrl-C
-    stops after saving what ran."""
+    stops after saving what ran. ``allow_pull_in`` runs every step even where the model's pull-in voltage comes
+    within ``axes[].pull_in_margin`` of what it commands (each step refuses before arming otherwise)."""
     t0 = time.perf_counter()
     plans = merge_plan(batches)
     if cases:
@@ -273,7 +302,9 @@ def run_reproduce(
         (out / "figures").mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise DeaError(f"--out {out}: cannot create the report directories ({e})") from None
-    rep = Reproduction([], list(batches), out, profile, quick, seed, planned=[p.case for p in plans])
+    rep = Reproduction(
+        [], list(batches), out, profile, quick, seed, planned=[p.case for p in plans], allow_pull_in=allow_pull_in
+    )
     try:
         for plan, c in zip(plans, configs):
             o = CaseOutcome(plan, c)
