@@ -111,8 +111,11 @@ def test_sliding_variable_reaches_the_boundary_layer_within_eq27(tmp_path: Path)
 
 
 def test_random_gains_never_exceed_the_limits(tmp_path: Path) -> None:
+    from dea_cli.workflows.track import _clamped_after
+
     case = load_case(case="2dof")
     rng = np.random.default_rng(3)
+    clamped = 0
     with open_rig(case) as rig, Run({"channels": ["x", "y"]}, [RunFileWriter(tmp_path / "r.h5")]) as run:
         for trial in range(4):
             ctls = []
@@ -137,9 +140,14 @@ def test_random_gains_never_exceed_the_limits(tmp_path: Path) -> None:
             obs = [RheologicalObserver(a.model.parameters(), TS, BackwardDifference(TS)) for a in case.axes]
             xr = np.column_stack([signals.sinusoid_reference(signals.sample_times(0.6, TS), 5e-4, 1e-3, 2.0)] * 2)
             try:
-                run_closed_loop(rig, ctls, obs, Reference.from_samples(xr, TS), run, f"t{trial}")
+                seg = run_closed_loop(rig, ctls, obs, Reference.from_samples(xr, TS), run, f"t{trial}")
             except Exception as e:  # a wild controller may drive the stroke out of the sensor's range
                 assert "out of range" in str(e), e
+                continue
+            for i, c in enumerate(ctls):  # what a track run reports as clamped, from its commands: the law's count
+                assert _clamped_after(seg["u_cmd"][:, i], c.u_max) == c.saturated
+            clamped += sum(c.saturated for c in ctls)
+    assert clamped > 0
     run = read_run(tmp_path / "r.h5")
     for s in run.segments:
         assert np.all(s.data["u_sent"] >= 0) and np.all(s.data["u_sent"] <= 4.0)

@@ -267,7 +267,7 @@ def track_table(run: Run) -> Grid:
     title = f"{run.attrs.get('case', '')}: {ctl} tracking {traj} (after a {lead:g} s lead-in from rest)"
     heads = ("axis", "e_m (%)", "e_rms (%)", "max |e| (µm)", "RMS e (µm)", "RMS e (% sensor)", "chattering (V)")
     t = Grid(title, (*heads, "U^2 clamped"))
-    n = seg.n if seg is not None else 0
+    n = seg.n - int(seg.attrs.get("lead_in_samples", 0)) if seg is not None else 0  # the clamped count is after it
     for r in yaml.safe_load(str(run.attrs.get("errors_yaml", "[]"))) or []:
         clamped = f"{100 * r['clamped'] / n:.1f}%" if n else "-"
         errors: tuple[str, ...] = (_f(r["e_m"], 1, 2), _f(r["e_rms"], 1, 2), _f(r.get("max_abs_m", math.nan), 1e6, 1))

@@ -229,13 +229,19 @@ def _measured(
     sensor_span = float(np.ptp(case.rig.sensor.range_m))
     rows = [
         {"axis": n, **m, "rms_sensor_pct": 100 * m["rms_abs_m"] / sensor_span, "chattering_v": ch}
-        | {"clamped": int(c.saturated)}
-        for n, m, ch, c in zip(names, measured, chatter, ctls)
+        | {"clamped": _clamped_after(seg["u_cmd"][n0:, i], c.u_max)}
+        for i, (n, m, ch, c) in enumerate(zip(names, measured, chatter, ctls))
     ]
     run.set_attrs(errors_yaml=yaml.safe_dump(rows, sort_keys=False), closure=closure if closure is not None else -1.0)
     if contour is not None:
         run.set_attrs(contour_rms_m=contour[0], contour_max_m=contour[1])
     return errors, chatter, closure, contour
+
+
+def _clamped_after(u_cmd: np.ndarray, u_max: float) -> int:
+    """The samples of ``u_cmd`` (after the lead-in, where the errors are measured) whose U^2 the controller clamped:
+    the command at 0 kV or at its limit (a law asks for exactly either only when clamped)."""
+    return int(np.count_nonzero((u_cmd <= 0.0) | (u_cmd >= u_max)))
 
 
 def _range_samples(case: CaseConfig, mc: CaseConfig) -> int:
