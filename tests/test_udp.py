@@ -196,8 +196,8 @@ def test_a_command_not_finite_or_beyond_the_limit_is_refused_and_the_target_hold
             while True:
                 flags.append(P.parse(s.recv(65536)).flags)
         s.settimeout(1.0)
-        s.sendto(P.pack(P.ARM, 1), to)
-        s.sendto(P.pack(P.COMMAND, 2, np.array([-0.5])), to)  # negative: refused
+        s.sendto(P.pack(P.ARM, 5), to)
+        s.sendto(P.pack(P.COMMAND, 6, np.array([-0.5])), to)  # negative: refused
         time.sleep(0.05)
         after = stats(port)
     assert st["u_kv"] == [0.0] and st["rejected_command"] == 1 and st["rejected_after_refusal"] == 1, st
@@ -220,6 +220,45 @@ def test_the_udp_host_stops_on_a_refused_command(tmp_path: Path) -> None:
                     rig.make_step(np.array([np.nan]))
         finally:
             rig.close()
+
+
+def test_a_late_duplicate_arm_neither_rearms_nor_lets_old_commands_through() -> None:
+    """A host's packets number up over its socket's life: a late copy of its ARM, mid-run or after its STOP, is a
+    replay like any other (it would open the session again and the late COMMANDs after it would be applied, an old
+    voltage the host no longer asks for). A new socket (a host started again) arms from 1."""
+    from dea_cli.backends.udp_target import RigServer
+
+    server = RigServer(_CONICAL, watchdog_samples=10000)
+    host, again = ("127.0.0.1", 40001), ("127.0.0.1", 40002)
+    now = 0.0
+
+    def send(addr: tuple[str, int], *packet: object) -> None:
+        nonlocal now
+        server.handle(P.pack(*packet), addr, now)  # type: ignore[arg-type]
+        server.tick(now)
+        now += 1e-3
+
+    try:
+        send(host, P.ARM, 1)
+        send(host, P.COMMAND, 2, np.array([1.0]))
+        send(host, P.COMMAND, 3, np.array([4.0]))
+        send(host, P.COMMAND, 4, np.array([0.5]))
+        send(host, P.ARM, 1)  # late copies, mid-run
+        send(host, P.COMMAND, 3, np.array([4.0]))
+        assert server.cmd.tolist() == [0.5] and server.stats["rejected_replay"] == 2
+        send(host, P.STOP, 5)
+        send(host, P.ARM, 1)  # and after the STOP
+        send(host, P.COMMAND, 3, np.array([4.0]))
+        assert server.cmd.tolist() == [0.0] and server.released and server.stats["rejected_replay"] == 4
+        send(host, P.ARM, 6)  # the same host arming again, numbering on
+        send(host, P.COMMAND, 7, np.array([2.0]))
+        assert server.cmd.tolist() == [2.0]
+        send(host, P.STOP, 8)
+        send(again, P.ARM, 1)  # a new socket
+        send(again, P.COMMAND, 2, np.array([3.0]))
+        assert server.cmd.tolist() == [3.0] and server.peer == again
+    finally:
+        server.close()
 
 
 _VALUES = st.one_of(

@@ -61,6 +61,11 @@ SESSION_IDLE_S = 1.0
 """A host heard from within this long (and not STOPped) holds the target: another host's ARM is refused."""
 
 
+REMEMBERED_HOSTS = 256
+"""Host addresses whose newest sequence number the target remembers (a host's socket numbers its packets up from 1
+and never restarts, so any packet at or below it is a replay or a late duplicate, ARM included)."""
+
+
 class RigServer:
     """``serve()`` the simulated rig of ``case`` on ``host:port`` (port 0: any free one, see ``port``)."""
 
@@ -89,7 +94,7 @@ class RigServer:
         self.peer: Any = None
         self.armed = False
         self.sample = 0
-        self.last_seq = 0  # the newest sequence number accepted (a replay is one at or below it)
+        self.newest: dict[Any, int] = {}  # per host address, the newest seq accepted (a replay: one at or below)
         self.applied_seq = 0
         self.cmd = np.zeros(len(self.limits))
         self.pending: np.ndarray | None = None
@@ -154,7 +159,7 @@ class RigServer:
                 with contextlib.suppress(OSError):
                     self.sock.sendto(P.pack(P.REFUSED, p.seq, stats=reason), addr)
             return
-        if p.seq <= self.last_seq and p.type != P.ARM:
+        if p.seq <= self.newest.get(addr, 0):  # ARM too: a late duplicate ARM must not open a session again
             self.stats["rejected_replay"] += 1
             return
         if p.type == P.COMMAND and (addr != self.peer or self.released):  # only in the session an ARM opened
@@ -179,7 +184,11 @@ class RigServer:
 
     def _accept(self, p: P.Packet, addr: Any, now: float) -> None:
         self.stats["received"] += 1
-        self.last_seq, self.applied_seq, self.peer, self.heard = p.seq, p.seq, addr, now
+        self.applied_seq, self.peer, self.heard = p.seq, addr, now
+        self.newest.pop(addr, None)
+        self.newest[addr] = p.seq  # the newest last: the hosts heard longest ago are forgotten first
+        while len(self.newest) > REMEMBERED_HOSTS:
+            del self.newest[next(iter(self.newest))]
         if p.type == P.ARM:
             r = self.rig.arm()
             self.armed, self.cmd[:], self.pending, self.misses, self.refused = True, 0.0, None, 0, False
