@@ -128,6 +128,64 @@ def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: 
     assert np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
 
 
+_SCRIPT = """
+import sys, time
+import numpy as np
+from dea_cli.io.runwriter import RunFileWriter
+from dea_cli.results import Run
+from dea_cli.rig import Channel, Reading, Rig, SafeRig
+from dea_cli.workflows.recording import SegmentPlan, run_segments
+
+log = open(sys.argv[2], "w", buffering=1)
+
+class Slow(Rig):  # a DAQ that takes its time over each sample, one make_step at a time
+    name = "slow"
+    channels = (Channel("x", 5.0),)
+    Ts = 1e-3
+    def arm(self):
+        return Reading(np.zeros(1), np.zeros(1), np.ones(1, bool))
+    def make_step(self, u):
+        time.sleep(float(sys.argv[3]))
+        log.write(f"U {u[0]:g}\\n")
+        return Reading(np.array([1e-6 * u[0]]), np.array(u, dtype=float), np.ones(1, bool))
+    def safe_stop(self):
+        log.write("SAFE_STOP\\n")
+
+with Run({"kind": "script"}, [RunFileWriter(sys.argv[1])]) as run:
+    run_segments(SafeRig(Slow(), [5.0]), [SegmentPlan("p", np.full((100000, 1), 3.0))], run)
+"""
+
+
+@pytest.mark.parametrize(("signals", "step_s"), [(1, 1e-3), (2, 0.3)], ids=["once", "twice-within-a-sample"])
+def test_a_script_terminated_stops_at_0_kV_keeps_its_rows_and_says_aborted(
+    tmp_path: Path, signals: int, step_s: float
+) -> None:
+    """A script driving a rig, with SIGTERM's default handler (the process ends at once, no cleanup): the run still
+    ends at 0 kV with every sample played recorded and the file aborted, whether the signal comes once (the loop
+    stops at its next sample) or twice within one sample (no waiting: at once, the block's rows kept)."""
+    script, path, log = tmp_path / "drive.py", tmp_path / "run.h5", tmp_path / "log.txt"
+    script.write_text(_SCRIPT)
+    proc = subprocess.Popen(
+        [sys.executable, str(script), str(path), str(log), str(step_s)], stderr=subprocess.PIPE, text=True
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline and (not log.exists() or log.read_text().count("U 3") < 3):
+        time.sleep(0.05)
+    for _ in range(signals):
+        proc.send_signal(signal.SIGTERM)
+        time.sleep(0.05)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "terminated by SIGTERM" in err, err
+    lines = log.read_text().splitlines()
+    assert lines[-1] == "SAFE_STOP" and "SAFE_STOP" not in lines[: lines.index("U 3") + 1]
+    run = read_run(path)
+    assert run.status == "aborted" and "terminated by SIGTERM" in run.abort_reason
+    (seg,) = run.segments
+    played = lines.count("U 3")
+    assert seg.n == played + 1 and run.attrs["played_samples"] >= played - 1  # every row played, then 0 kV
+    assert seg.data["u"][-1].tolist() == [0.0] and np.all(seg.data["u"][:-1] == 3.0)
+
+
 @pytest.mark.slow
 def test_sigkill_leaves_a_readable_file_that_says_it_is_incomplete(tmp_path: Path) -> None:
     proc, path = _run_until(["sinusoid", "--case", "conical", "--freq", "0.001", "--no-plot"], tmp_path, 3000)

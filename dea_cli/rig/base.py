@@ -119,7 +119,8 @@ class Rig(ABC):
         and including it, and, when ``stop()`` turns true (a signal arrived), after the sample it is playing:
         a backend whose block takes no wall time (a simulation) may play it whole. This default plays the rows
         one ``make_step`` at a time; a backend with buffered, hardware-timed I/O overrides it. When a step
-        fails, the exception carries the readings before it as its ``block`` attribute, so they can be recorded.
+        fails or an interrupt arrives mid-block, the exception carries the readings before it as its ``block``
+        attribute, so they can be recorded.
         """
         readings: list[Reading] = []
         try:
@@ -130,7 +131,7 @@ class Rig(ABC):
                     break
                 if stop is not None and stop():
                     break
-        except Exception as e:
+        except BaseException as e:  # a failure, or a second Ctrl-C mid-block: the rows played go with it
             e.block = Block.of_readings(readings, len(self.channels))  # type: ignore[attr-defined]
             raise
         return Block.of_readings(readings, len(self.channels))

@@ -136,6 +136,12 @@ class SafeRig(RigWrapper):
                 self._count_played(safe, u, played_block.rows)
                 e.block = played_block  # type: ignore[union-attr]  # a stop carries its rows (Rig.play_block)
             raise
+        except KeyboardInterrupt as e:  # a second signal mid-block: 0 kV now, and the rows played are kept
+            self.safe_stop()
+            played_block = getattr(e, "block", None)
+            if played_block is not None:
+                self._count_played(safe, u, played_block.rows)
+            raise
         bad = self._invalid(b.x, b.in_range).any(axis=1) if b.rows else np.zeros(0, dtype=bool)
         played = int(np.argmax(bad)) + 1 if bad.any() else b.rows
         self._count_played(safe, u, played)

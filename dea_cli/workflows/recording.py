@@ -153,6 +153,9 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
                         block = getattr(e, "block", None) or block
                         asked = plan.u_cmd[min(k + block.rows, len(plan.u_cmd) - 1)]
                         raise
+                    except KeyboardInterrupt as e:  # a second signal mid-block: the rows played, then 0 kV
+                        block = getattr(e, "block", None) or block
+                        raise
                     finally:
                         if block.rows:  # what the actuator played is recorded before anything else
                             k0, k, before, r = k, k + block.rows, r, block.reading(block.rows - 1)
