@@ -74,6 +74,31 @@ def test_non_finite_command_stops_with_zero_voltage(bad: float) -> None:
     assert back.received == [] and back.stops >= 1
 
 
+@pytest.mark.parametrize("bad", [["3.0", "abc"], [object(), 1.0]], ids=["text", "object"])
+def test_a_command_that_is_not_numbers_stops_with_zero_voltage_and_latches(bad: list[object]) -> None:
+    """After a valid command, one of the right size that is not numbers: 0 kV, and nothing more until armed."""
+    back = RecordingBackend([5.0, 4.0])
+    rig = SafeRig(back)
+    rig.arm()
+    rig.make_step(np.array([4.0, 4.0]))
+    with pytest.raises(SafetyStop, match="not numeric"):
+        rig.make_step(bad)  # type: ignore[arg-type]
+    assert back.stops >= 1 and rig.last_sent.tolist() == [0.0, 0.0]
+    with pytest.raises(SafetyStop, match="arm"):
+        rig.make_step(np.array([4.5, 4.5]))
+    with pytest.raises(SafetyStop, match="not numeric"):  # a ragged block
+        rig.arm()
+        rig.play_block([[1.0, 1.0], [1.0]])  # type: ignore[arg-type]
+    assert [u.tolist() for u in back.received] == [[4.0, 4.0]]
+
+
+@pytest.mark.parametrize("limits", [[np.nan], [-2.0], [-np.inf], [0.0], ["x"]])
+def test_limits_that_are_not_positive_finite_voltages_are_refused(limits: list[object]) -> None:
+    """The limits a caller gives the layer (the config's are validated before): never a NaN or negative clamp."""
+    with pytest.raises(SafetyStop, match="invalid voltage limits"):
+        SafeRig(RecordingBackend([5.0]), limits)  # type: ignore[arg-type]
+
+
 def test_wrong_number_of_channels_is_refused() -> None:
     rig = SafeRig(RecordingBackend([5.0, 4.0]))
     with pytest.raises(SafetyStop, match="2 channels"):

@@ -16,6 +16,14 @@ __all__ = ["SafeRig"]
 _T = TypeVar("_T")
 
 
+def _numeric(values: object) -> np.ndarray | None:
+    """``values`` as an array of floats, or None when it is not one (a string, an object, ragged rows)."""
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
 class SafeRig(RigWrapper):
     """Wraps a backend: clamps every command to ``[0, limit]`` and stops on anything unsafe.
 
@@ -34,7 +42,9 @@ class SafeRig(RigWrapper):
         if np.any(~np.isfinite(reported)) or np.any(reported <= 0):
             raise SafetyStop(f"backend {backend.name!r} reports invalid channel limits {reported.tolist()}")
         if limits_kv is not None:
-            cfg = np.asarray(limits_kv, dtype=float)
+            cfg = _numeric(limits_kv)
+            if cfg is None or np.any(~np.isfinite(cfg)) or np.any(cfg <= 0):
+                raise SafetyStop(f"invalid voltage limits {limits_kv!r}: each must be a finite number above 0 kV")
             if cfg.shape != reported.shape:
                 raise BackendError(f"backend {backend.name!r} has {reported.size} channels, the config {cfg.size} axes")
             reported = np.minimum(reported, cfg)
@@ -78,8 +88,12 @@ class SafeRig(RigWrapper):
         return r
 
     def clamp(self, u_kv: np.ndarray) -> np.ndarray:
-        """The command that may leave the layer for a requested ``u_kv``; raises on NaN/inf or a wrong size."""
-        u = np.asarray(u_kv, dtype=float).reshape(-1)
+        """The command that may leave the layer for a requested ``u_kv``; raises on NaN/inf, a value that is not a
+        number, or a wrong size."""
+        u = _numeric(u_kv)
+        if u is None:
+            raise self._stop(f"command {u_kv!r} is not numeric")
+        u = u.reshape(-1)
         if u.shape != self._limits.shape:
             raise self._stop(f"command has {u.size} values for {self._limits.size} channels")
         if not np.all(np.isfinite(u)):
@@ -120,7 +134,9 @@ class SafeRig(RigWrapper):
         """
         if self._stopped is not None:
             raise SafetyStop(f"the rig was stopped ({self._stopped}); arm() it again before commanding")
-        u = np.asarray(u_kv, dtype=float)
+        u = _numeric(u_kv)
+        if u is None:
+            raise self._stop("command block is not numeric (a value that is not a number, or rows of unequal length)")
         if u.ndim != 2 or u.shape[1] != self._limits.size:
             raise self._stop(f"command block of shape {u.shape} for {self._limits.size} channels")
         finite = np.isfinite(u).all(axis=1)
