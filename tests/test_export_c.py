@@ -107,3 +107,49 @@ def test_export_controller_cli_writes_new_files_only(tmp_path: Path) -> None:
         app, ["export-controller", "configs/conical.yaml", "--controller", "pid", "--out", str(tmp_path / "d")]
     )
     assert res.exit_code == 2 and "no C twin" in res.output and not (tmp_path / "d").exists()
+
+
+AXIS_HARNESS = r"""
+#include <stdio.h>
+#include "dea_controller.h"
+/* init each of argv's axes and step it 100 samples toward 10 mm from rest: print init's result and the last U */
+int main(int argc, char **argv) {
+    int a, k;
+    for (a = 1; a < argc; a++) {
+        dea_ctl_state s;
+        double u = -1.0;
+        int r = dea_ctl_init(&s, atoi(argv[a]));
+        dea_ctl_reset(&s, 0.0);
+        for (k = 0; k < 100; k++) u = dea_ctl_step(&s, 0.0, 1e-2, 0.0, 0.0);
+        printf("%d %.17g\n", r, u);
+    }
+    return 0;
+}
+"""
+
+
+def test_an_axis_the_export_does_not_have_commands_0_kV_and_init_says_so(tmp_path: Path) -> None:
+    """A 2-DOF export with a higher limit on x than y: axis 2 or -1 (an off-by-one) is refused by init (-1) and
+    every step of it is 0 kV, never axis 0's law and limit; axes 0 and 1 run with their own limits (a reference
+    far beyond reach: each at its limit)."""
+    case = load_case(case="2dof", overrides=["axes.0.voltage_limit_kv=5.0"])
+    for name, text in controller_sources(case, "eerlsmc").items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "main.c").write_text("#include <stdlib.h>\n" + AXIS_HARNESS)
+    cmd = [str(CC), *FLAGS, "main.c", "dea_controller.c", "-lm", "-o", str(tmp_path / "axes")]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    out = subprocess.run([str(tmp_path / "axes"), "0", "1", "2", "-1"], capture_output=True, text=True, timeout=30)
+    rows = [line.split() for line in out.stdout.splitlines()]
+    assert [r[0] for r in rows] == ["0", "0", "-1", "-1"]
+    assert [float(r[1]) for r in rows] == [5.0, 4.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-Ofast", "-ffinite-math-only"])
+def test_the_controller_refuses_to_build_where_nan_and_infinity_are_assumed_away(tmp_path: Path, flag: str) -> None:
+    """Those flags fold the clamp's NaN / infinity tests away (a NaN U^2 then reaches the amplifier): an #error."""
+    for name, text in controller_sources(load_case(case="conical"), "eerlsmc").items():
+        (tmp_path / name).write_text(text)
+    cmd = [str(CC), "-std=c99", flag, "-c", "dea_controller.c", "-o", "ctl.o"]
+    res = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode != 0 and "needs IEEE arithmetic" in res.stderr, res.stderr

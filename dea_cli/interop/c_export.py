@@ -58,8 +58,9 @@ typedef struct {{
     long saturated;               /* samples with U^2 clamped to [0, U_max^2] */
 }} dea_ctl_state;
 
-/* Axis names, in the order of the `axis` argument: {names} */
-void dea_ctl_init(dea_ctl_state *s, int axis);
+/* Axis names, in the order of the `axis` argument: {names}. Returns 0, or -1 for an axis outside 0..DEA_AXES-1:
+   the state then commands 0 kV at every step (never another axis's limit). */
+int dea_ctl_init(dea_ctl_state *s, int axis);
 /* Before a run: x0 the first displacement measurement, m. */
 void dea_ctl_reset(dea_ctl_state *s, double x0);
 /* Every sample: the measured displacement (m) and the reference with its two derivatives (m, m/s, m/s^2);
@@ -78,6 +79,11 @@ SOURCE = """/* {banner} */
 #include <math.h>
 #include "dea_controller.h"
 
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "dea_controller.c needs IEEE arithmetic: its clamp of U^2 tests for NaN and infinity, which -ffast-math, \
+-Ofast and -ffinite-math-only assume away (a NaN would reach the amplifier); build this file without them"
+#endif
+
 typedef struct {{
     double {fields};
     int n_units, alpha_beta, dob, spring_ref;
@@ -93,9 +99,10 @@ static const dea_axis_params P[DEA_AXES] = {{
 /* The laws, generated from their numba kernels (dea_cli.model.kernels, dea_cli.control.kernels). */
 {laws}
 
-void dea_ctl_init(dea_ctl_state *s, int axis) {{
-    s->axis = (axis >= 0 && axis < DEA_AXES) ? axis : 0;
+int dea_ctl_init(dea_ctl_state *s, int axis) {{
+    s->axis = (axis >= 0 && axis < DEA_AXES) ? axis : -1;
     dea_ctl_reset(s, 0.0);
+    return s->axis < 0 ? -1 : 0;
 }}
 
 void dea_ctl_reset(dea_ctl_state *s, double x0) {{
@@ -119,8 +126,10 @@ double dea_ctl_step(dea_ctl_state *s, double x_meas, double x_r, double v_r, dou
 
 double dea_ctl_step_axes(dea_ctl_state *s, double x_meas, double x_r, double v_r, double a_r,
                          const double *x_axes, const double *u_axes) {{
-    const dea_axis_params *p = &P[s->axis];
+    const dea_axis_params *p;
     double x, v, visco, g0, delta, f_hat, u2, u, clamped;
+    if (s->axis < 0 || s->axis >= DEA_AXES) return 0.0;  /* not initialized for an axis of this export */
+    p = &P[s->axis];
     if (p->alpha_beta) {{  /* Kalata's alpha-beta filter */
         alpha_beta(s->x_hat, s->v_hat, x_meas, p->Ts, p->ab_alpha, p->ab_beta, &x, &v);
     }} else {{
@@ -201,7 +210,8 @@ GUIDE = """# The exported controller ({banner})
 
 ```c
 dea_ctl_state ctl;
-dea_ctl_init(&ctl, 0);            /* axis 0 ({names}) */
+if (dea_ctl_init(&ctl, 0) != 0)   /* axis 0 ({names}); -1: no such axis (then every step is 0 kV) */
+    fail();
 dea_ctl_reset(&ctl, x_first);     /* the first displacement measurement, m */
 /* every Ts = {Ts} s, hardware-timed: */
 u_kv = dea_ctl_step(&ctl, x_meas, x_r, v_r, a_r);   /* m, m, m/s, m/s^2 -> kV in [0, U_max] */
@@ -209,6 +219,8 @@ u_kv = dea_ctl_step(&ctl, x_meas, x_r, v_r, a_r);   /* m, m, m/s, m/s^2 -> kV in
 
 The reference and its two derivatives come from the caller (as `dea` computes them: the reference's samples and
 their central differences). The amplifier gets `u_kv`; `ctl.saturated` counts the samples clamped to [0, U_max].
+Build it with IEEE arithmetic: the file refuses to compile under `-ffast-math`, `-Ofast` or `-ffinite-math-only`,
+which would let a NaN through the clamp.
 
 ## In a Simulink S-function
 
