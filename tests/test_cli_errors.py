@@ -184,6 +184,9 @@ BAD_OPTIONS = [  # (command line, fragments of the one error message); none of t
         ["sinusoid", "--case", "conical", *TINY, "--backend", "nosuch"],
         ["--backend 'nosuch': unknown backend; installed: sim"],
     ),
+    (["track", "--case", "conical", "--x-unit", "km"], ["--x-unit 'km': choose one of m, mm, um"]),  # a named traj
+    (["identify", "--case", "conical", "--u-unit", "mV"], ["--u-unit 'mV': choose one of kV, V"]),  # no --data
+    (["reproduce", "--quick", "--seed", "-3"], ["--seed: -3; a seed is an integer from 0 to"]),
 ]
 
 
@@ -425,3 +428,25 @@ def test_a_packaged_batch_is_named_and_a_mistyped_one_says_what_there_is(runner:
     assert_error(
         runner.invoke(app, ["reproduce", "table_vi"]), "table_vi: no such batch file", "did you mean 'table_v'"
     )
+
+
+def test_data_that_cannot_be_identified_is_refused_before_a_run_file_is_written(
+    runner: CliRunner, tmp_path: Path
+) -> None:
+    """`dea identify --data` with no record to fit (a sweep only), a voltage that never left 0 kV, or one file given
+    as data and as held out: one error, exit 2, and no identify run file."""
+    sweep = tmp_path / "sweep.h5"
+    args = ["sweep", "--case", "conical", "--set", "experiments.sweep.T=5", "--no-plot", "--out", str(sweep)]
+    assert runner.invoke(app, args).exit_code == 0
+    zero = tmp_path / "zero.csv"
+    zero.write_text("t,u,x\n" + "".join(f"{k * 1e-3:.3f},0,{1e-4 * (k % 7):g}\n" for k in range(200)))
+    out = tmp_path / "out"
+    cases = [
+        (["--data", str(sweep)], ("--data: only held-out records (a sweep is held out) for axis x",)),
+        (["--data", str(zero)], ("zero.csv", "u is 0 kV throughout")),
+        (["--data", str(sweep), "--validate", str(sweep)], ("sweep.h5: also given to --data",)),
+    ]
+    for extra, says in cases:
+        res = runner.invoke(app, ["identify", "--case", "conical", "--trials", "3", *extra, "--out", str(out)])
+        assert_error(res, *says)
+        assert "cut short" not in res.output and not out.exists()

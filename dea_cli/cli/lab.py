@@ -132,12 +132,15 @@ def identify(
 ) -> None:
     """Identify the model of eq. (4): eq. (32) on the rig (or recorded data), Bayesian optimization of
     eq. (33), least-squares refinement; e_m / e_rms of eq. (35) beside Table II (Figs. 8, 9)."""
+    from ..io.columns import UNITS
     from ..io.runfile import check_writable
     from ..workflows.identify import run_identify
     from .console import TrialsBars
     from .identify_report import report_identify
 
     choice("--format", fmt, FORMATS)
+    choice("--x-unit", x_unit, list(UNITS["x"]))  # refused even when no file needs it
+    choice("--u-unit", u_unit, list(UNITS["u"]))
     if intervals is not None:
         set_ = [*(set_ or []), f"identify.intervals={choice('--intervals', intervals, INTERVAL_METHODS)}"]
     if structure is not None:
@@ -309,12 +312,14 @@ def track(
 
     A 0.1 Hz open-loop record is played first: the trajectory spans control.span of the range it reached, and a
     CSV trajectory beyond that range is refused before it is played."""
+    from ..io.columns import UNITS
     from ..workflows.track import run_track
     from .gains import checked_gains
     from .identify_report import say_run_file
     from .tables import track_table
 
     choice("--format", fmt, FORMATS)
+    choice("--x-unit", x_unit, list(UNITS["x"]))  # refused even when the trajectory is a named one
     c = _case(config, case, set_, profile, seed)
     mc = _model_case(c, model)
     checked_gains(mc, False, [controller])

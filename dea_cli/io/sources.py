@@ -58,6 +58,8 @@ def _check_plausible(where: str, u: np.ndarray, x: np.ndarray, limit_kv: float, 
         )
     if np.max(x) == np.min(x):
         raise DataError(f"{where}: x has no range (every value {x[0]:g} m): nothing to identify from")
+    if not np.max(u) > 0:
+        raise DataError(f"{where}: u is 0 kV throughout (nothing drove the actuator): nothing to identify from")
 
 
 def _check_values(where: str, u: np.ndarray, x: np.ndarray) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 
 from ..config.case import CaseConfig, load_case
 from ..errors import DataError, DeaError, interruption
+from ..limits import check_seed
 from ..workflows.characterize import sweep_plan, sweep_summary
 from ..workflows.control import ControlRow, run_control
 from ..workflows.controllers import default_controllers, make_controller
@@ -288,6 +289,7 @@ def run_reproduce(
     stops after saving what ran. ``allow_pull_in`` runs every step even where the model's pull-in voltage comes
     within ``axes[].pull_in_margin`` of what it commands (each step refuses before arming otherwise)."""
     t0 = time.perf_counter()
+    check_seed(seed, "--seed")
     plans = merge_plan(batches)
     if cases:
         known = [p.case for p in plans]

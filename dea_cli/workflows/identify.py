@@ -226,6 +226,8 @@ def run_identify(
     _check_storage(storage)
     files = experiments_from_files(data, case, x_unit, None, u_unit, columns) if data else None
     held = experiments_from_files(validate, case, x_unit, "validation", u_unit, columns) if validate else None
+    if files is not None:  # refused before anything is written
+        _check_records(case, files, data, validate)
     if files is None:  # recorded on the rig: the peak it plays against the config's model's pull-in
         check_pull_in(case, peaks_kv=plan_peaks(identify_plans(case), len(case.axes)), allow=allow_pull_in)
     attrs = {
@@ -325,6 +327,23 @@ def _add_couplings(run: Run, case: CaseConfig, fits: Sequence[CouplingFit]) -> N
             "held_out_rms_m": np.array([f.held_out_rms_m for f in fits]),
         },
     )
+
+
+def _check_records(
+    case: CaseConfig, files: dict[str, list[Record]], data: Sequence[Path], validate: Sequence[Path]
+) -> None:
+    """Refuse data that cannot be identified from: an axis without a record to fit, or a file both fitted and held
+    out (its held-out errors would be those of the fit)."""
+    both = sorted({p.resolve() for p in data} & {p.resolve() for p in validate})
+    if both:
+        raise DataError(f"--validate {both[0]}: also given to --data; a held-out record must not be one that is fitted")
+    for a in case.axes:
+        if not any(r.role == "fit" for r in files[a.name]):
+            found = "no records" if not files[a.name] else "only held-out records (a sweep is held out)"
+            raise DataError(
+                f"--data: {found} for axis {a.name}; give records to fit: the sinusoid segments of a run file "
+                "(dea sinusoid, dea identify) or lab files"
+            )
 
 
 def _identify_axes(
