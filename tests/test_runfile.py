@@ -222,3 +222,23 @@ def test_csv_export(tmp_path: Path) -> None:
     data = np.loadtxt(files[1], delimiter=",", skiprows=1)
     run = read_run(path)
     np.testing.assert_allclose(data[:, header.index("x_y_m")], run.segments[1].data["x"][:, 1], rtol=1e-8)
+    before = [f.read_bytes() for f in files]
+    with pytest.raises(DataError, match=r"already holds r_000_sin_x_2Hz\.csv; nothing is overwritten"):
+        export_csv(read_run(path), tmp_path / "csv")
+    assert [f.read_bytes() for f in files] == before
+
+
+def test_csv_export_refuses_a_name_taken_before_writing_any(tmp_path: Path) -> None:
+    """The second segment's name taken (by a directory): refused naming it before the first file is written; a run
+    without segments is refused."""
+    case = _case()
+    path = record(case, "sinusoid", sinusoid_plan(case, [2.0]), path=tmp_path / "r.h5").path
+    (tmp_path / "csv" / "r_001_sin_y_2Hz.csv").mkdir(parents=True)
+    with pytest.raises(DataError, match=r"already holds r_001_sin_y_2Hz\.csv"):
+        export_csv(read_run(path), tmp_path / "csv")
+    assert sorted(p.name for p in (tmp_path / "csv").iterdir()) == ["r_001_sin_y_2Hz.csv"]
+    empty = tmp_path / "empty.h5"
+    Run({}, [RunFileWriter(empty)]).finish()
+    with pytest.raises(DataError, match="has no segments; nothing to export"):
+        export_csv(read_run(empty), tmp_path / "csv2")
+    assert not (tmp_path / "csv2").exists()

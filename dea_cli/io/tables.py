@@ -33,20 +33,34 @@ def segment_columns(seg: Segment, channels: list[str]) -> tuple[list[str], np.nd
 
 def export_csv(run: Run, out_dir: Path) -> list[Path]:
     """One CSV per segment in ``out_dir``: ``<run stem>_<segment>.csv`` (``:`` of a gain set's name written
-    ``-``) with a header row of names and units."""
+    ``-``) with a header row of names and units. Never over a file: a name already there is refused before
+    anything is written, and a write that fails takes back the files written before it."""
     if out_dir.exists() and not out_dir.is_dir():
         raise DataError(f"--csv {out_dir}: is a file; give a directory")
+    if not run.segments:
+        raise DataError(f"{run.path or 'the run'}: has no segments; nothing to export")
+    stem = run.path.stem if run.path is not None else str(run.attrs.get("kind", "run"))
+    paths = [out_dir / f"{stem}_{seg.name.replace(':', '-')}.csv" for seg in run.segments]
+    there = [p for p in paths if p.exists() or p.is_symlink()]
+    if there:
+        raise DataError(
+            f"--csv {out_dir}: already holds {there[0].name}; nothing is overwritten (choose another directory)"
+        )
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise DataError(f"--csv {out_dir}: cannot create the directory ({e.strerror or e})") from None
-    stem = run.path.stem if run.path is not None else str(run.attrs.get("kind", "run"))
-    written = []
-    for seg in run.segments:
-        names, data = segment_columns(seg, run.channels)
-        path = out_dir / f"{stem}_{seg.name.replace(':', '-')}.csv"
-        np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
-        written.append(path)
+    written: list[Path] = []
+    try:
+        for seg, path in zip(run.segments, paths):
+            names, data = segment_columns(seg, run.channels)
+            with open(path, "x") as fh:
+                written.append(path)
+                np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    except OSError as e:
+        for p in written:
+            p.unlink(missing_ok=True)
+        raise DataError(f"--csv {out_dir}: cannot write {path.name} ({e.strerror or e}); nothing was kept") from None
     return written
 
 
