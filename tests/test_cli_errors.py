@@ -450,3 +450,19 @@ def test_data_that_cannot_be_identified_is_refused_before_a_run_file_is_written(
         res = runner.invoke(app, ["identify", "--case", "conical", "--trials", "3", *extra, "--out", str(out)])
         assert_error(res, *says)
         assert "cut short" not in res.output and not out.exists()
+
+
+def test_a_run_stopped_before_it_recorded_anything_leaves_no_file(runner: CliRunner, tmp_path: Path) -> None:
+    """The udp backend with nothing listening fails at its arm: one error naming the backend, no run file and no
+    directory made for it (a file of no sample would say nothing but that it was aborted)."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "new" / "runs"
+    args = ["sinusoid", "--case", "conical", *TINY, "--backend", "udp", "--set", f"rig.udp.port={port}"]
+    res = runner.invoke(app, [*args, "--out", str(out)])
+    assert_error(res, "backend 'udp' failed in arm", "nothing listens there")
+    assert "no run file is kept" in res.output and "cut short" not in res.output
+    assert not (tmp_path / "new").exists()

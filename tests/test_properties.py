@@ -78,7 +78,8 @@ def one_error(result: Result) -> str:
 
 def check_cli(result: Result, out: Path, names: list[str]) -> None:
     """The property of a command writing a run to ``out``: exit 0 with one complete run file, or one clean error
-    naming one of ``names`` with nothing written -- or a run stopped by the safety layer, kept as aborted."""
+    naming one of ``names`` with nothing written -- or a run stopped by the safety layer, kept as aborted (or, when
+    it stopped at the first reading, with nothing recorded, no file)."""
     assert result.exit_code in (0, 2), outcome(result)
     if result.exit_code == 0:
         files = list(out.glob("*.h5"))
@@ -92,6 +93,9 @@ def check_cli(result: Result, out: Path, names: list[str]) -> None:
         attrs = read_run(files[0]).attrs
         assert attrs["status"] == "aborted", (attrs["status"], outcome(result))
         assert "run cut short" in result.output, outcome(result)
+        return
+    if "no run file is kept" in result.output:  # stopped by the safety layer at its first reading: nothing recorded
+        assert "voltage set to 0 kV" in err, outcome(result)
         return
     assert any(flat(n) in flat(err) for n in names), f"the message names none of {names}:\n{outcome(result)}"
 

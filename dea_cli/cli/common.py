@@ -266,11 +266,15 @@ def run_writer(out: Path, kind: str, case: CaseConfig, *, plot: bool, fmt: str, 
 @contextlib.contextmanager
 def cut_short_kept(writer: Any) -> Iterator[None]:
     """On an error or Ctrl-C during a run, say that what was recorded is kept (when this run created a file),
-    then re-raise."""
+    then re-raise; a run stopped before it recorded anything (a backend that did not answer its arm) leaves no
+    file."""
     try:
         yield
     except (DeaError, KeyboardInterrupt):
-        if writer.created:
+        if writer.created and not writer.recorded:
+            writer.discard()
+            err_console.print("run stopped before anything was recorded: no run file is kept", soft_wrap=True)
+        elif writer.created:
             where = escape(str(writer.path))
             err_console.print(f"run cut short: what was recorded is kept in {where} (marked aborted)", soft_wrap=True)
         raise

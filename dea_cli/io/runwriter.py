@@ -53,6 +53,8 @@ class RunFileWriter(Subscriber):
         self._fd = -1
         self._pending: tuple[Segment, int, int] | None = None  # rows recorded, not yet written
         self._written = 0.0  # time.monotonic() of the last write
+        self.recorded = False  # a sample or a result came (a run stopped before either holds only its description)
+        self._made: list[Path] = []  # the directories made for the file, deepest first
 
     def _refuse_existing(self) -> None:
         if self.path.exists() or self.path.is_symlink():
@@ -60,6 +62,7 @@ class RunFileWriter(Subscriber):
 
     def _create(self) -> h5py.File:
         try:
+            self._made = [d for d in (self.path.parent, *self.path.parent.parents) if not d.exists()]
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise DataError(f"{self.path.parent}: cannot create the output directory ({e.strerror or e})") from None
@@ -79,6 +82,13 @@ class RunFileWriter(Subscriber):
             return h5py.File(self.path, "w")  # the empty file this process just created
         except OSError as e:
             raise DataError(f"{self.path}: cannot create the run file ({e})") from None
+
+    def discard(self) -> None:
+        """Remove the closed file of a run that recorded nothing, and the directories made for it."""
+        self.path.unlink(missing_ok=True)
+        for d in self._made:
+            with contextlib.suppress(OSError):  # not empty: something else is there now
+                d.rmdir()
 
     @property
     def created(self) -> bool:
@@ -173,6 +183,7 @@ class RunFileWriter(Subscriber):
         self._guarded(f"segment {seg.name}", create)
 
     def rows(self, run: Run, seg: Segment, lo: int, hi: int) -> None:
+        self.recorded = self.recorded or hi > lo
         if self.failed:
             return
         if self._pending is not None and self._pending[0] is not seg:
@@ -226,6 +237,7 @@ class RunFileWriter(Subscriber):
         self._guarded(f"end of {seg.name}", end)
 
     def update(self, run: Run, path: str, attrs: Mapping[str, Any], data: Mapping[str, tuple[np.ndarray, str]]) -> None:
+        self.recorded = self.recorded or bool(data)  # results (attributes alone describe the run)
         self._write_pending()
 
         def add() -> None:
