@@ -32,7 +32,7 @@ from ..signals.metrics import chattering, cross_coupling_errors, prediction_erro
 from .controllers import control_section, default_controllers, make_controller, make_observers
 from .pull_in import check_pull_in
 from .recording import Recording, SegmentPlan, recording_subscribers, rig_attrs, run_attrs, run_segments
-from .references import after_first_cycle, record_duration, tracking_reference
+from .references import after_first_cycle, check_hold, record_duration, tracking_reference
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -201,6 +201,7 @@ def run_control(
     freqs = list(frequencies or c.frequencies_hz)
     ctls = [[make_controller(mc, i, n) for i in range(len(case.axes))] for n in controllers]  # fail early
     check_pull_in(case, mc, allow=allow_pull_in)
+    check_hold(mc)  # before arming: a 2-DOF hold the other axis can reach
     rows: list[ControlRow] = []
     ranges: dict[str, tuple[float, float]] = {}
     backend, seed = recording.get("backend", "sim"), recording.get("seed")

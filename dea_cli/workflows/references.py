@@ -10,11 +10,19 @@ import numpy as np
 from ..config.case import CaseConfig
 from ..config.control import ControlSection
 from ..errors import DeaError
-from ..model import required_voltage, simulate_states
+from ..model import required_voltage, simulate_states, static_equilibrium
 from ..signals import excitation as signals
 from ..signals.reference import Reference
 
-__all__ = ["after_first_cycle", "model_range", "record_duration", "reference_amplitude", "tracking_reference"]
+__all__ = [
+    "after_first_cycle",
+    "check_hold",
+    "model_range",
+    "reachable_span",
+    "record_duration",
+    "reference_amplitude",
+    "tracking_reference",
+]
 
 
 def _control(case: CaseConfig) -> ControlSection:
@@ -81,3 +89,30 @@ def reference_amplitude(
             return C1, C2, math.sqrt(u2.max())
         C1 *= 0.9
     raise DeaError(f"axis {a.name} at {f:g} Hz: no eq. (34) reference within the voltage limit; lower the frequency")
+
+
+def reachable_span(mc: CaseConfig) -> list[tuple[float, float]]:
+    """Per axis, the model's static range from 0 kV to the voltage limit (up to the instability, if it comes first)."""
+    out = []
+    for a in mc.axes:
+        try:
+            hi = static_equilibrium(a.model.parameters(), a.voltage_limit_kv)
+        except ValueError:  # electromechanical instability below the limit: no static bound from above
+            hi = float("inf")
+        out.append((0.0, hi))
+    return out
+
+
+def check_hold(mc: CaseConfig) -> None:
+    """Refuse a ``control.hold_m`` that an axis of a multi-axis case cannot hold within its voltage limit, by the
+    model (``reachable_span``): the held axis would sit at a limit for the whole record."""
+    if len(mc.axes) < 2:
+        return
+    hold = _control(mc).hold_m
+    for a, (lo, hi) in zip(mc.axes, reachable_span(mc)):
+        if not lo < hold < hi:
+            raise DeaError(
+                f"control.hold_m = {1e3 * hold:.4g} mm: axis {a.name} cannot hold it within its "
+                f"{a.voltage_limit_kv:g} kV limit (the model's static range: {1e3 * lo:.4g}-{1e3 * hi:.4g} mm); "
+                "choose a hold inside it"
+            )

@@ -17,7 +17,7 @@ from ..control.loop import run_closed_loop
 from ..errors import DeaError
 from ..io.tables import read_trajectory_csv
 from ..limits import check_samples
-from ..model import required_voltage, static_equilibrium
+from ..model import required_voltage
 from ..results import Run, Segment
 from ..rig import SafeRig
 from ..signals.excitation import tabulated
@@ -29,7 +29,7 @@ from .controllers import control_section as _section
 from .controllers import make_controller, make_observers
 from .pull_in import check_pull_in
 from .recording import Recording, recording_subscribers, rig_attrs, run_attrs, run_segments
-from .references import model_range, record_duration, reference_amplitude
+from .references import model_range, reachable_span, record_duration, reference_amplitude
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -263,18 +263,6 @@ def measured_ranges(case: CaseConfig, mc: CaseConfig, rig: SafeRig, run: Run) ->
     c = _section(mc)
     run_segments(rig, [open_loop_plan(case, c, i, 0.1) for i in range(len(case.axes))], run)
     return [open_loop_range(s, i, case.rig.Ts) for i, s in enumerate(run.of_kind("open_loop"))]
-
-
-def reachable_span(mc: CaseConfig) -> list[tuple[float, float]]:
-    """Per axis, the model's static range from 0 kV to the voltage limit (up to the instability, if it comes first)."""
-    out = []
-    for a in mc.axes:
-        try:
-            hi = static_equilibrium(a.model.parameters(), a.voltage_limit_kv)
-        except ValueError:  # electromechanical instability below the limit: no static bound from above
-            hi = float("inf")
-        out.append((0.0, hi))
-    return out
 
 
 def _refuse_beyond(
