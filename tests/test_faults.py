@@ -12,6 +12,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -552,6 +553,26 @@ def test_files_beside_a_run_are_never_overwritten(tmp_path: Path) -> None:
     res = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--out", str(tmp_path / "s.h5")])
     _clean_error(res, "s.png", "exists already")
     assert (tmp_path / "s.png").read_text() == "keep me" and not (tmp_path / "s.h5").exists()
+
+
+def test_ctrl_c_while_the_figures_are_drawn_keeps_the_run_and_no_partial_figure(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The run is recorded and complete when a Ctrl-C lands in the figures (here in the middle of writing the first
+    PNG): exit 130, the message names the run file and how to draw its figures, and no half-written PNG is left."""
+    from matplotlib.figure import Figure
+
+    def interrupted(self: Figure, fh: Any, **kw: Any) -> None:
+        fh.write(b"\x89PNG half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    out = tmp_path / "s.h5"
+    res = runner.invoke(app, ["sinusoid", "--case", "conical", "--freq", "5", *SHORT, "--out", str(out)])
+    assert res.exit_code == 130, res.output
+    text = " ".join(res.output.split())
+    assert f"interrupted while drawing the figures: the run file {out} is kept as it was (dea plot {out}" in text
+    assert read_run(out).status == "complete" and not list(tmp_path.glob("*.png"))
 
 
 def test_a_model_that_is_not_a_model_and_an_unknown_trajectory(tmp_path: Path) -> None:

@@ -49,7 +49,7 @@ def _report(run: Run, path: Path, plot: bool, fmt: str, dpi: float) -> None:
         console.print(sinusoid_table(sinusoid_summary(run), f"{name}: sinusoidal voltages, eq. (32)"))
     say_run_file(path, run)
     if plot:
-        save_figures(run.plot(), path, fmt, dpi)
+        save_figures(run.plot, path, fmt, dpi)
 
 
 @app.command(epilog="Example: dea sweep configs/2dof.yaml   |   dea sweep --case conical --profile lab --no-plot")

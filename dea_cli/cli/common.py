@@ -287,16 +287,25 @@ def _command() -> str:
     return mask_credentials("dea " + shlex.join(sys.argv[1:]))
 
 
-def save_figures(figures: list[Any], path: Path, fmt: str, dpi: float, overwrite: bool = False) -> None:
-    """Save a run's figures beside its file (``<stem>[_<label>].<fmt>``, over a file only with ``overwrite``)
-    and say where."""
+def save_figures(
+    figures: list[Any] | Callable[[], list[Any]], path: Path, fmt: str, dpi: float, overwrite: bool = False
+) -> None:
+    """Save a run's figures (or those a call draws) beside its file (``<stem>[_<label>].<fmt>``, over a file only
+    with ``overwrite``) and say where; interrupted, say that the run file is kept and how to draw them."""
     from ..report.figures import save_figures as save
 
     try:
-        for f in save(
-            figures, path.with_suffix(""), fmt=choice("--format", fmt, FORMATS), dpi=dpi, overwrite=overwrite
-        ):
+        drawn = figures() if callable(figures) else figures
+        for f in save(drawn, path.with_suffix(""), fmt=choice("--format", fmt, FORMATS), dpi=dpi, overwrite=overwrite):
             console.print(f"figure:   {f}")
+    except KeyboardInterrupt:
+        where = escape(str(path))
+        err_console.print(
+            f"interrupted while drawing the figures: the run file {where} is kept as it was (dea plot {where} "
+            "draws them)",
+            soft_wrap=True,
+        )
+        raise
     except OSError as e:
         raise DataError(str(e) if isinstance(e, FileExistsError) else f"cannot write a figure: {e}") from None
 

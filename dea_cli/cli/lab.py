@@ -176,7 +176,7 @@ def identify(
     path = writer.path
     report_identify(report, path, write_config)
     if plot:
-        save_figures(report.plot(), path, fmt, dpi)
+        save_figures(report.plot, path, fmt, dpi)
     if report.interrupted:
         err_console.print(
             f"[yellow]cut short[/yellow]: {escape(report.interrupted)}; the best result found so far is kept "
@@ -262,7 +262,7 @@ def control(
     console.print(control_table(result.rows, c.name), _reference_ranges(result.ranges_m), sep="\n")
     say_run_file(writer.path, result.run)
     if plot:
-        save_figures(result.plot(), writer.path, fmt, dpi)
+        save_figures(result.plot, writer.path, fmt, dpi)
 
 
 @app.command(epilog="Example: dea track --traj triangle   |   dea track --case 2dof --traj butterfly")
@@ -353,4 +353,4 @@ def track(
         console.print(f"the drawing closes on itself within {100 * r.closure:.2f}% of its size")
     say_run_file(path, r.run)
     if plot:
-        save_figures(r.plot(), path, fmt, dpi)
+        save_figures(r.plot, path, fmt, dpi)

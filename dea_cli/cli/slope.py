@@ -111,4 +111,4 @@ def analyze_slope(
     console.print(slope_table(r.run), slopes_tried_table(r.run), sep="\n")
     say_run_file(writer.path, r.run)
     if plot:
-        save_figures(r.plot(), writer.path, fmt, dpi)
+        save_figures(r.plot, writer.path, fmt, dpi)

@@ -86,7 +86,12 @@ def save_figure(
         # PNG at zlib level 1: 10% larger files, written in half the time (0.75 against 1.32 s for identify's two)
         extra: dict[str, Any] = {"pil_kwargs": {"compress_level": 1}} if fmt_ == "png" else {}
         with open(path, "wb" if overwrite else "xb") as fh:  # exclusive unless asked: never over a file unasked
-            fig.savefig(fh, dpi=dpi, format=fmt_, **extra)
+            try:
+                fig.savefig(fh, dpi=dpi, format=fmt_, **extra)
+            except BaseException:  # a failed or interrupted write leaves no partial figure
+                fh.close()
+                path.unlink(missing_ok=True)
+                raise
     except FileExistsError:
         raise FileExistsError(
             f"{path}: exists already; a figure never overwrites a file (dea plot --force redraws it, --out puts "
