@@ -127,6 +127,8 @@ def test_a_termination_signal_during_the_search_keeps_the_best_result(tmp_path: 
     assert run.abort_reason == "terminated by SIGTERM; the best result found so far is kept"
     assert "cut short: terminated by SIGTERM; the best result found so far is kept" in " ".join(err.split())
     assert np.asarray(run.attrs["voltage_at_stop_kv"]).tolist() == [0.0]
+    model = next(tmp_path.glob("*.model.yaml")).read_text()
+    assert model.startswith("# from an identification cut short (terminated by SIGTERM") and "p:" in model
 
 
 _SCRIPT = """

@@ -107,7 +107,12 @@ def report_identify(report: Any, path: Path, write_config: Path | None) -> None:
     for line in coupling_lines(report):
         console.print(line, soft_wrap=True)
     model_path = path.with_suffix(".model.yaml")
-    write_new(model_path, report.model_yaml)
+    cut = (
+        f"# from an identification cut short ({report.interrupted}): the best found by then, not a finished fit\n"
+        if report.interrupted
+        else ""
+    )
+    write_new(model_path, cut + report.model_yaml)
     console.print("identified model (drops into a config's axes):")
     console.print(report.model_yaml, markup=False, highlight=False)
     say_run_file(path, report.run, f"\nmodel:    {model_path}")
