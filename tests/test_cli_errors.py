@@ -188,6 +188,10 @@ BAD_OPTIONS = [  # (command line, fragments of the one error message); none of t
     (["identify", "--case", "conical", "--u-unit", "mV"], ["--u-unit 'mV': choose one of kV, V"]),  # no --data
     (["reproduce", "--quick", "--seed", "-3"], ["--seed: -3; a seed is an integer from 0 to"]),
     (["control", "--case", "2dof", "--set", "control.hold_m=0.05"], ["control.hold_m = 50 mm: axis x cannot hold it"]),
+    (
+        ["track", "--case", "conical", "--model", "configs/2dof.yaml"],
+        ["--model configs/2dof.yaml: models axes x, y, but case conical has x"],
+    ),
     (["control", "--case", "2dof", "--set", "control.hold_m=-0.001"], ["control.hold_m = -1 mm", "static range: 0-"]),
 ]
 

@@ -147,9 +147,16 @@ def case_with_models(case: CaseConfig, source: Path) -> CaseConfig:
     """``case`` with its axes' models (their terms beyond eq. (4), their coupling) taken from an identification: an
     identify run file (.h5), its ``.model.yaml``, or a config; every axis of ``case`` must be covered."""
     axes = identified_models(source)
-    missing = [a.name for a in case.axes if a.name not in axes]
+    names = [a.name for a in case.axes]
+    missing = [n for n in names if n not in axes]
     if missing:
         raise DataError(f"--model {source}: no model for axis {', '.join(missing)}")
+    extra = [n for n in axes if n not in names]
+    if extra:
+        raise DataError(
+            f"--model {source}: models axes {', '.join(axes)}, but case {case.name} has {', '.join(names)}; give a "
+            "model of this case's axes"
+        )
     data = case.model_dump(mode="json")
     for a in data["axes"]:
         a["model"], a["beyond_eq4"], a["coupling"] = axes[a["name"]]
