@@ -472,3 +472,17 @@ def test_a_run_stopped_before_it_recorded_anything_leaves_no_file(runner: CliRun
     assert_error(res, "backend 'udp' failed in arm", "nothing listens there")
     assert "no run file is kept" in res.output and "cut short" not in res.output
     assert not (tmp_path / "new").exists()
+
+
+def test_plot_checks_every_input_and_its_out_before_drawing(runner: CliRunner, tmp_path: Path) -> None:
+    """`dea plot` of a good run and a file that is not one writes no figure; an --out that is a file is named."""
+    good = tmp_path / "good.h5"
+    assert runner.invoke(app, ["sinusoid", "--case", "conical", *TINY, "--out", str(good)]).exit_code == 0
+    bad = tmp_path / "bad.h5"
+    bad.write_text("not a run")
+    out = tmp_path / "figs"
+    assert_error(runner.invoke(app, ["plot", str(good), str(bad), "--out", str(out)]), "bad.h5", "not a readable")
+    assert not out.exists()
+    afile = tmp_path / "afile"
+    afile.write_text("")
+    assert_error(runner.invoke(app, ["plot", str(good), "--out", str(afile)]), f"--out {afile}: is a file")

@@ -147,11 +147,17 @@ def plot(
     from ..io.runfile import read_run
 
     choice("--format", fmt, FORMATS)
-    for p in _run_files(runs):
+    if out is not None and out.exists() and not out.is_dir():
+        raise DataError(f"--out {out}: is a file; give a directory for the figures")
+    files = _run_files(runs)
+    for p in files:  # every file checked to be a run before the first figure is written
+        read_run(p, with_data=False)
+    for p in files:
         run = read_run(p)
         figures = run.plot()
         if not figures:
-            console.print(f"{p}: a {run.attrs.get('kind', '?')} run has no figures")
+            kind = str(run.attrs.get("kind", "?"))
+            console.print(f"{p}: {'an' if kind[:1] in 'aeiou' else 'a'} {kind} run has no figures")
         save_figures(figures, (out / p.name) if out is not None else p, fmt, dpi, overwrite=force)
 
 
