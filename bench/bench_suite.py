@@ -32,13 +32,22 @@ def readme_commands() -> tuple[str, str]:
     return install, test
 
 
+FAILURE_LINES = 80
+"""Lines of pytest's report of the failures printed when a run fails (the end of it: the assertion and its values)."""
+
+
 def timed(cmd: str, cwd: Path) -> tuple[float, str, int]:
     """Run ``cmd`` in bash in ``cwd``: its wall time, its last output line (after pytest's lines of the tests that
-    failed or were skipped), its exit code."""
+    failed or were skipped, and, when one failed, the end of pytest's report of why), its exit code."""
     t0 = time.monotonic()
     p = subprocess.run(["bash", "-c", cmd], cwd=cwd, capture_output=True, text=True)
     lines = (p.stdout + p.stderr).strip().splitlines()
     said = [ln for ln in lines if ln.startswith(("FAILED", "ERROR", "SKIPPED"))]
+    starts = [i for i, ln in enumerate(lines) if re.match(r"^=+ (FAILURES|ERRORS) =+$", ln)]
+    ends = [i for i, ln in enumerate(lines) if re.match(r"^=+ short test summary info =+$", ln)]
+    if starts:
+        report = lines[starts[0] : ends[0] if ends else len(lines)]
+        said += ["", *report[-FAILURE_LINES:], ""]
     return time.monotonic() - t0, "\n  ".join([*said, lines[-1]] if lines else said), p.returncode
 
 
