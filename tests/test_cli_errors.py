@@ -193,6 +193,10 @@ BAD_OPTIONS = [  # (command line, fragments of the one error message); none of t
         ["--model configs/2dof.yaml: models axes x, y, but case conical has x"],
     ),
     (["control", "--case", "2dof", "--set", "control.hold_m=-0.001"], ["control.hold_m = -1 mm", "static range: 0-"]),
+    (  # before the tuning, whose objective scores the other axis holding it
+        ["control", "--case", "2dof", "--tune", "--set", "control.hold_m=0.05"],
+        ["control.hold_m = 50 mm: axis x cannot hold it"],
+    ),
 ]
 
 

@@ -149,12 +149,10 @@ def run_segments(rig: SafeRig, plans: Sequence[SegmentPlan], run: Run) -> None:
                     cmd, block = plan.u_cmd[k : k + block_samples], Block.of_readings([], len(rig.channels))
                     try:
                         block = rig.play_block(cmd, stop=held.requested)
-                    except DeaError as e:  # a safety stop: the rows played, then the stop's row
-                        block = getattr(e, "block", None) or block
-                        asked = plan.u_cmd[min(k + block.rows, len(plan.u_cmd) - 1)]
-                        raise
-                    except KeyboardInterrupt as e:  # a second signal mid-block: the rows played, then 0 kV
-                        block = getattr(e, "block", None) or block
+                    except (DeaError, KeyboardInterrupt) as e:  # a safety stop, a second signal: the rows played,
+                        block = getattr(e, "block", None) or block  # then the stop's row (with what a stop refused)
+                        if isinstance(e, DeaError):
+                            asked = plan.u_cmd[min(k + block.rows, len(plan.u_cmd) - 1)]
                         raise
                     finally:
                         if block.rows:  # what the actuator played is recorded before anything else

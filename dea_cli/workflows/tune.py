@@ -43,7 +43,7 @@ from ..sim.fastloop import FastRun, fast_closed_loop, has_compiled_twin
 from .controllers import control_section as _section
 from .controllers import controller_gains, controller_spec, make_controller, make_observers
 from .ensemble import PERTURBED, perturbed_plants
-from .references import after_first_cycle, tracking_reference
+from .references import after_first_cycle, check_hold, tracking_reference
 
 __all__ = [
     "PERTURBED",
@@ -339,6 +339,7 @@ def tune_case(
     the tuned gains (for the EERLSMC as its selected ``control.retuned`` set, for another controller in its
     own section), and the per-axis results. With ``rig`` (the simulated rig's case), each axis's tuned set is
     checked on it first and a starting set kept where the tuned one does worse there (``TuneResult.kept_start``)."""
+    check_hold(case)  # before the tuning: its objective scores the other axes holding control.hold_m
     section = controller_spec(controller).gains_section
     case = _own_section(case, controller)
     results = []
